@@ -1,0 +1,1 @@
+//! Placeholder: the embedded demo generator is being written (helper task).

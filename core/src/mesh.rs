@@ -1,0 +1,698 @@
+//! The mesh model: flat arrays of positions, tetrahedra and point fields, and
+//! the face topology the ray walk runs on.
+//!
+//! A [`Mesh`] is always valid once constructed: indices are in range,
+//! coordinates finite, every tetrahedron positively oriented (or flagged as
+//! zero-volume), and its [`Topology`] built. Readers produce a [`MeshParts`]
+//! and hand it to [`Mesh::new`], so every source goes through the same checks.
+//!
+//! # Policies
+//! - **Inverted tetrahedra** (negative signed volume by the exact `orient3d`
+//!   predicate) are reoriented by swapping their last two vertices, and counted.
+//! - **Zero-volume tetrahedra** (exactly flat) are kept, counted, and given the
+//!   orientation the majority of the mesh had before reorientation, so that a
+//!   structured grid's collapsed hexahedra keep their generator's order. The
+//!   walk passes through them with a zero-length segment.
+//! - **Tetrahedra that repeat a vertex id** are *dropped with a warning*: they
+//!   have no interior and no consistent faces, and dropping them keeps files
+//!   from mesh generators that emit a few of them renderable. The count is in
+//!   [`MeshReport::dropped_repeated`] and a line is added to
+//!   [`MeshReport::warnings`].
+//! - **A face shared by more than two tetrahedra** is an error
+//!   ([`MeshError::NonManifold`]).
+
+use crate::ids::{FaceId, TetId, VertId};
+use glam::Vec3;
+use std::fmt;
+
+/// The local faces of a positively oriented tetrahedron `[a, b, c, d]`.
+///
+/// Face `i` is opposite vertex `i`, and its vertex order makes
+/// `(v1 - v0) x (v2 - v0)` point out of the tetrahedron.
+pub const LOCAL_FACES: [[usize; 3]; 4] = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
+
+/// One named point field: one `f32` per vertex.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Field {
+    /// Name used by `--field`.
+    pub name: String,
+    /// One value per vertex.
+    pub values: Vec<f32>,
+}
+
+impl Field {
+    /// Create a field.
+    pub fn new(name: impl Into<String>, values: Vec<f32>) -> Self {
+        Field {
+            name: name.into(),
+            values,
+        }
+    }
+
+    /// Minimum and maximum over finite values, or `None` when there is none.
+    pub fn range(&self) -> Option<(f32, f32)> {
+        let mut it = self.values.iter().copied().filter(|v| v.is_finite());
+        let first = it.next()?;
+        Some(it.fold((first, first), |(lo, hi), v| (lo.min(v), hi.max(v))))
+    }
+}
+
+/// What a reader produces: unchecked arrays, before validation and topology.
+#[derive(Clone, Debug, Default)]
+pub struct MeshParts {
+    /// Vertex positions.
+    pub positions: Vec<Vec3>,
+    /// Tetrahedra as four vertex ids, in any orientation.
+    pub tets: Vec<[VertId; 4]>,
+    /// Point fields; each must have one value per vertex.
+    pub fields: Vec<Field>,
+    /// Warnings from the reader (trailing bytes, ignored sections, ...).
+    pub warnings: Vec<String>,
+}
+
+/// Errors from [`Mesh::new`].
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum MeshError {
+    /// The mesh has no tetrahedra (after dropping degenerate ones).
+    #[error("the mesh has no tetrahedra")]
+    Empty,
+    /// More vertices or tetrahedra than `u32` ids can name.
+    #[error("too many {what}: {count} (at most {} fit a u32 id)", u32::MAX - 1)]
+    TooLarge {
+        /// "vertices" or "tetrahedra".
+        what: &'static str,
+        /// The count found.
+        count: usize,
+    },
+    /// A tetrahedron names a vertex that does not exist.
+    #[error("tetrahedron {tet} names vertex {vertex}, but there are only {vertices} vertices")]
+    IndexOutOfRange {
+        /// The tetrahedron's position in the input.
+        tet: usize,
+        /// The bad vertex id.
+        vertex: u32,
+        /// The number of vertices.
+        vertices: usize,
+    },
+    /// A coordinate is NaN or infinite.
+    #[error("vertex {vertex} has a non-finite coordinate {value:?}")]
+    NonFinite {
+        /// The vertex.
+        vertex: usize,
+        /// Its position.
+        value: [f32; 3],
+    },
+    /// A field does not have one value per vertex.
+    #[error("field {name:?} has {len} values for {vertices} vertices")]
+    FieldLength {
+        /// Field name.
+        name: String,
+        /// Its length.
+        len: usize,
+        /// Vertex count.
+        vertices: usize,
+    },
+    /// A face is shared by more than two tetrahedra.
+    #[error("non-manifold face {face:?}: shared by {count} tetrahedra (first {first:?})")]
+    NonManifold {
+        /// The face's vertex ids, sorted.
+        face: [u32; 3],
+        /// How many tetrahedra share it.
+        count: usize,
+        /// Up to three of them (input positions).
+        first: Vec<usize>,
+    },
+}
+
+/// Counts and warnings from building a mesh.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MeshReport {
+    /// Tetrahedra with exactly zero volume, kept.
+    pub zero_volume: usize,
+    /// Tetrahedra with negative volume, reoriented.
+    pub inverted: usize,
+    /// Tetrahedra that repeated a vertex id, dropped.
+    pub dropped_repeated: usize,
+    /// Human-readable warnings, from the reader and from validation.
+    pub warnings: Vec<String>,
+}
+
+/// Face connectivity of a tetrahedral mesh.
+///
+/// All arrays are flat and indexed by the `u32` ids. Raw `u32::MAX` entries
+/// mean "none" (a boundary side); use [`TetId::get`] to turn them into
+/// `Option`s.
+#[derive(Clone, Debug, Default)]
+pub struct Topology {
+    /// Unique faces. A boundary face is ordered so that its normal
+    /// `(v1 - v0) x (v2 - v0)` points out of the mesh; an interior face is
+    /// ordered outward from `face_cells[f][0]`.
+    pub faces: Vec<[VertId; 3]>,
+    /// The one or two tetrahedra of each face; the second is `TetId::NONE` on
+    /// the boundary.
+    pub face_cells: Vec<[TetId; 2]>,
+    /// Per tetrahedron, the face opposite each of its four vertices.
+    pub tet_faces: Vec<[FaceId; 4]>,
+    /// Per tetrahedron, the neighbour across the face opposite each vertex,
+    /// or `TetId::NONE` on the boundary.
+    pub tet_neighbors: Vec<[TetId; 4]>,
+    /// The boundary faces, in face-id order.
+    pub boundary_faces: Vec<FaceId>,
+    /// Per vertex: does it lie on a boundary face?
+    pub boundary_vertex: Vec<bool>,
+}
+
+impl Topology {
+    /// Number of unique faces.
+    pub fn face_count(&self) -> usize {
+        self.faces.len()
+    }
+
+    /// Whether face `f` is on the boundary.
+    #[inline]
+    pub fn is_boundary(&self, f: FaceId) -> bool {
+        self.face_cells[f.idx()][1].is_none()
+    }
+
+    /// Number of boundary vertices.
+    pub fn boundary_vertex_count(&self) -> usize {
+        self.boundary_vertex.iter().filter(|&&b| b).count()
+    }
+}
+
+/// A validated tetrahedral mesh with point fields and topology.
+#[derive(Clone)]
+pub struct Mesh {
+    positions: Vec<Vec3>,
+    tets: Vec<[VertId; 4]>,
+    zero_volume: Vec<bool>,
+    fields: Vec<Field>,
+    active: usize,
+    topology: Topology,
+    report: MeshReport,
+}
+
+impl fmt::Debug for Mesh {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Mesh")
+            .field("vertices", &self.positions.len())
+            .field("tets", &self.tets.len())
+            .field("faces", &self.topology.faces.len())
+            .field("fields", &self.field_names())
+            .finish()
+    }
+}
+
+/// `6 x` signed volume of `[a, b, c, d]`, exact in sign (Shewchuk's
+/// adaptive `orient3d`), positive when `d` is on the side `(b-a) x (c-a)`
+/// points to.
+pub fn orient(a: Vec3, b: Vec3, c: Vec3, d: Vec3) -> f64 {
+    let p = |v: Vec3| robust::Coord3D {
+        x: v.x as f64,
+        y: v.y as f64,
+        z: v.z as f64,
+    };
+    -robust::orient3d(p(a), p(b), p(c), p(d))
+}
+
+impl Mesh {
+    /// Validate `parts`, reorient inverted cells, drop cells that repeat a
+    /// vertex, and build the topology.
+    ///
+    /// ```
+    /// use tetcast_core::{Mesh, MeshParts, VertId, Field};
+    /// use glam::Vec3;
+    /// let parts = MeshParts {
+    ///     positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z],
+    ///     tets: vec![[VertId(0), VertId(2), VertId(1), VertId(3)]], // inverted
+    ///     fields: vec![Field::new("s", vec![0.0, 1.0, 2.0, 3.0])],
+    ///     warnings: vec![],
+    /// };
+    /// let mesh = Mesh::new(parts).unwrap();
+    /// assert_eq!(mesh.report().inverted, 1);
+    /// assert_eq!(mesh.topology().faces.len(), 4);
+    /// assert_eq!(mesh.topology().boundary_faces.len(), 4);
+    /// ```
+    pub fn new(parts: MeshParts) -> Result<Mesh, MeshError> {
+        let MeshParts {
+            positions,
+            tets,
+            fields,
+            warnings,
+        } = parts;
+        let nv = positions.len();
+        if nv >= u32::MAX as usize {
+            return Err(MeshError::TooLarge {
+                what: "vertices",
+                count: nv,
+            });
+        }
+        if tets.len() >= u32::MAX as usize {
+            return Err(MeshError::TooLarge {
+                what: "tetrahedra",
+                count: tets.len(),
+            });
+        }
+        for (i, p) in positions.iter().enumerate() {
+            if !p.is_finite() {
+                return Err(MeshError::NonFinite {
+                    vertex: i,
+                    value: p.to_array(),
+                });
+            }
+        }
+        for f in &fields {
+            if f.values.len() != nv {
+                return Err(MeshError::FieldLength {
+                    name: f.name.clone(),
+                    len: f.values.len(),
+                    vertices: nv,
+                });
+            }
+        }
+        let mut report = MeshReport {
+            warnings,
+            ..MeshReport::default()
+        };
+        let mut kept: Vec<[VertId; 4]> = Vec::with_capacity(tets.len());
+        let mut input_index: Vec<u32> = Vec::with_capacity(tets.len());
+        for (i, t) in tets.iter().enumerate() {
+            for v in t {
+                if v.idx() >= nv {
+                    return Err(MeshError::IndexOutOfRange {
+                        tet: i,
+                        vertex: v.0,
+                        vertices: nv,
+                    });
+                }
+            }
+            let [a, b, c, d] = *t;
+            if a == b || a == c || a == d || b == c || b == d || c == d {
+                report.dropped_repeated += 1;
+                continue;
+            }
+            kept.push(*t);
+            input_index.push(i as u32);
+        }
+        if report.dropped_repeated > 0 {
+            report.warnings.push(format!(
+                "dropped {} tetrahedra that repeat a vertex id",
+                report.dropped_repeated
+            ));
+        }
+        if kept.is_empty() {
+            return Err(MeshError::Empty);
+        }
+        // Orientation by the exact predicate.
+        let signs: Vec<i8> = kept
+            .iter()
+            .map(|t| {
+                let v = orient(
+                    positions[t[0].idx()],
+                    positions[t[1].idx()],
+                    positions[t[2].idx()],
+                    positions[t[3].idx()],
+                );
+                if v > 0.0 {
+                    1
+                } else if v < 0.0 {
+                    -1
+                } else {
+                    0
+                }
+            })
+            .collect();
+        let positive = signs.iter().filter(|&&s| s > 0).count();
+        let negative = signs.iter().filter(|&&s| s < 0).count();
+        let flip_flat = negative > positive;
+        let mut zero_volume = vec![false; kept.len()];
+        for (i, t) in kept.iter_mut().enumerate() {
+            let flip = match signs[i] {
+                1 => false,
+                -1 => {
+                    report.inverted += 1;
+                    true
+                }
+                _ => {
+                    report.zero_volume += 1;
+                    zero_volume[i] = true;
+                    flip_flat
+                }
+            };
+            if flip {
+                t.swap(2, 3);
+            }
+        }
+        let topology = build_topology(nv, &kept).map_err(|e| match e {
+            MeshError::NonManifold { face, count, first } => MeshError::NonManifold {
+                face,
+                count,
+                first: first
+                    .iter()
+                    .map(|&t| input_index[t] as usize)
+                    .collect(),
+            },
+            other => other,
+        })?;
+        Ok(Mesh {
+            positions,
+            tets: kept,
+            zero_volume,
+            fields,
+            active: 0,
+            topology,
+            report,
+        })
+    }
+
+    /// Vertex positions.
+    #[inline]
+    pub fn positions(&self) -> &[Vec3] {
+        &self.positions
+    }
+
+    /// Tetrahedra, positively oriented (or flat).
+    #[inline]
+    pub fn tets(&self) -> &[[VertId; 4]] {
+        &self.tets
+    }
+
+    /// Per tetrahedron: is it exactly flat?
+    #[inline]
+    pub fn zero_volume(&self) -> &[bool] {
+        &self.zero_volume
+    }
+
+    /// The face topology.
+    #[inline]
+    pub fn topology(&self) -> &Topology {
+        &self.topology
+    }
+
+    /// What validation found.
+    pub fn report(&self) -> &MeshReport {
+        &self.report
+    }
+
+    /// Number of vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Number of tetrahedra.
+    pub fn tet_count(&self) -> usize {
+        self.tets.len()
+    }
+
+    /// All point fields.
+    pub fn fields(&self) -> &[Field] {
+        &self.fields
+    }
+
+    /// Names of all point fields.
+    pub fn field_names(&self) -> Vec<&str> {
+        self.fields.iter().map(|f| f.name.as_str()).collect()
+    }
+
+    /// The active field, if the mesh has any.
+    pub fn active_field(&self) -> Option<&Field> {
+        self.fields.get(self.active)
+    }
+
+    /// The active scalar, one per vertex, or `None` when the mesh has no field.
+    pub fn scalars(&self) -> Option<&[f32]> {
+        self.active_field().map(|f| f.values.as_slice())
+    }
+
+    /// Make the field called `name` active. Returns `false` (and changes
+    /// nothing) when there is no such field.
+    pub fn select_field(&mut self, name: &str) -> bool {
+        match self.fields.iter().position(|f| f.name == name) {
+            Some(i) => {
+                self.active = i;
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Add a field (replacing one of the same name). Errors if its length is
+    /// not the vertex count.
+    pub fn add_field(&mut self, field: Field) -> Result<(), MeshError> {
+        if field.values.len() != self.positions.len() {
+            return Err(MeshError::FieldLength {
+                name: field.name,
+                len: field.values.len(),
+                vertices: self.positions.len(),
+            });
+        }
+        if let Some(i) = self.fields.iter().position(|f| f.name == field.name) {
+            self.fields[i] = field;
+        } else {
+            self.fields.push(field);
+        }
+        Ok(())
+    }
+
+    /// Axis-aligned bounding box `(min, max)`.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        self.positions.iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), &p| (lo.min(p), hi.max(p)),
+        )
+    }
+
+    /// Length of the bounding-box diagonal.
+    pub fn diagonal(&self) -> f32 {
+        let (lo, hi) = self.bounds();
+        (hi - lo).length()
+    }
+
+    /// The four corner positions of tetrahedron `t`.
+    #[inline]
+    pub fn tet_points(&self, t: TetId) -> [Vec3; 4] {
+        let v = self.tets[t.idx()];
+        [
+            self.positions[v[0].idx()],
+            self.positions[v[1].idx()],
+            self.positions[v[2].idx()],
+            self.positions[v[3].idx()],
+        ]
+    }
+
+    /// Signed volume of tetrahedron `t`, in f64.
+    pub fn tet_volume(&self, t: TetId) -> f64 {
+        let [a, b, c, d] = self.tet_points(t).map(|p| p.as_dvec3());
+        (b - a).cross(c - a).dot(d - a) / 6.0
+    }
+
+    /// Sum of all tetrahedron volumes, in f64.
+    pub fn volume(&self) -> f64 {
+        (0..self.tets.len())
+            .map(|t| self.tet_volume(TetId(t as u32)))
+            .sum()
+    }
+}
+
+/// Build the face topology of positively oriented tetrahedra over `nv`
+/// vertices.
+///
+/// Linear time: the `4n` face slots are bucketed by their smallest vertex
+/// with a counting sort, and each (short) bucket is sorted by the other two
+/// vertices to pair the two slots of every interior face. Face ids follow the
+/// bucket order, so they are deterministic.
+pub fn build_topology(nv: usize, tets: &[[VertId; 4]]) -> Result<Topology, MeshError> {
+    let nt = tets.len();
+    let slots = nt * 4;
+    // Bucket start per smallest vertex.
+    let mut start = vec![0u32; nv + 1];
+    let sorted_face = |t: usize, i: usize| -> [u32; 3] {
+        let tv = &tets[t];
+        let lf = LOCAL_FACES[i];
+        let mut k = [tv[lf[0]].0, tv[lf[1]].0, tv[lf[2]].0];
+        if k[0] > k[1] {
+            k.swap(0, 1);
+        }
+        if k[1] > k[2] {
+            k.swap(1, 2);
+        }
+        if k[0] > k[1] {
+            k.swap(0, 1);
+        }
+        k
+    };
+    for t in 0..nt {
+        for i in 0..4 {
+            start[sorted_face(t, i)[0] as usize + 1] += 1;
+        }
+    }
+    for v in 0..nv {
+        start[v + 1] += start[v];
+    }
+    // Scatter (key of the two larger vertices, slot) into bucket order.
+    let mut fill = start.clone();
+    let mut entries: Vec<(u64, u32)> = vec![(0, 0); slots];
+    for t in 0..nt {
+        for i in 0..4 {
+            let k = sorted_face(t, i);
+            let pos = &mut fill[k[0] as usize];
+            entries[*pos as usize] = (((k[1] as u64) << 32) | k[2] as u64, (t * 4 + i) as u32);
+            *pos += 1;
+        }
+    }
+    drop(fill);
+    let mut faces: Vec<[VertId; 3]> = Vec::with_capacity(slots / 2 + slots / 16);
+    let mut face_cells: Vec<[TetId; 2]> = Vec::with_capacity(faces.capacity());
+    let mut tet_faces = vec![[FaceId::NONE; 4]; nt];
+    let mut tet_neighbors = vec![[TetId::NONE; 4]; nt];
+    let mut boundary_faces = Vec::new();
+    let mut boundary_vertex = vec![false; nv];
+    for v in 0..nv {
+        let bucket = &mut entries[start[v] as usize..start[v + 1] as usize];
+        bucket.sort_unstable();
+        let mut i = 0;
+        while i < bucket.len() {
+            let key = bucket[i].0;
+            let mut j = i + 1;
+            while j < bucket.len() && bucket[j].0 == key {
+                j += 1;
+            }
+            let group = &bucket[i..j];
+            if group.len() > 2 {
+                return Err(MeshError::NonManifold {
+                    face: [v as u32, (key >> 32) as u32, key as u32],
+                    count: group.len(),
+                    first: group.iter().take(3).map(|e| (e.1 / 4) as usize).collect(),
+                });
+            }
+            let fid = FaceId(faces.len() as u32);
+            let (t0, l0) = ((group[0].1 / 4) as usize, (group[0].1 % 4) as usize);
+            let lf = LOCAL_FACES[l0];
+            let tv = &tets[t0];
+            faces.push([tv[lf[0]], tv[lf[1]], tv[lf[2]]]);
+            tet_faces[t0][l0] = fid;
+            if group.len() == 2 {
+                let (t1, l1) = ((group[1].1 / 4) as usize, (group[1].1 % 4) as usize);
+                tet_faces[t1][l1] = fid;
+                tet_neighbors[t0][l0] = TetId(t1 as u32);
+                tet_neighbors[t1][l1] = TetId(t0 as u32);
+                face_cells.push([TetId(t0 as u32), TetId(t1 as u32)]);
+            } else {
+                face_cells.push([TetId(t0 as u32), TetId::NONE]);
+                boundary_faces.push(fid);
+                for &k in &[v as u32, (key >> 32) as u32, key as u32] {
+                    boundary_vertex[k as usize] = true;
+                }
+            }
+            i = j;
+        }
+    }
+    Ok(Topology {
+        faces,
+        face_cells,
+        tet_faces,
+        tet_neighbors,
+        boundary_faces,
+        boundary_vertex,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn v(i: u32) -> VertId {
+        VertId(i)
+    }
+
+    fn two_tets() -> MeshParts {
+        // Two tets sharing face (1,2,3).
+        MeshParts {
+            positions: vec![
+                Vec3::ZERO,
+                Vec3::X,
+                Vec3::Y,
+                Vec3::Z,
+                Vec3::new(1.0, 1.0, 1.0),
+            ],
+            tets: vec![[v(0), v(1), v(2), v(3)], [v(4), v(1), v(3), v(2)]],
+            fields: vec![Field::new("s", vec![0.0; 5])],
+            warnings: vec![],
+        }
+    }
+
+    #[test]
+    fn shared_face_and_outward_boundary() {
+        let m = Mesh::new(two_tets()).unwrap();
+        let t = m.topology();
+        assert_eq!(t.faces.len(), 7);
+        assert_eq!(t.boundary_faces.len(), 6);
+        assert_eq!(t.tet_neighbors[0][0], TetId(1));
+        assert_eq!(t.tet_neighbors[1][0], TetId(0));
+        // Every boundary face's normal points away from its cell's centroid.
+        for &f in &t.boundary_faces {
+            let [a, b, c] = t.faces[f.idx()].map(|v| m.positions()[v.idx()]);
+            let n = (b - a).cross(c - a);
+            let cell = t.face_cells[f.idx()][0];
+            let cen = m.tet_points(cell).iter().copied().sum::<Vec3>() / 4.0;
+            assert!(n.dot(a - cen) > 0.0);
+        }
+        assert_eq!(m.report().inverted, 0);
+        assert!((m.volume() - (1.0 / 6.0 + 1.0 / 3.0)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn non_manifold_is_an_error() {
+        let mut p = two_tets();
+        p.positions.push(Vec3::new(-1.0, 2.0, 2.0));
+        p.fields[0].values.push(0.0);
+        p.tets.push([v(5), v(1), v(2), v(3)]);
+        match Mesh::new(p) {
+            Err(MeshError::NonManifold { face, count, .. }) => {
+                assert_eq!(face, [1, 2, 3]);
+                assert_eq!(count, 3);
+            }
+            other => panic!("expected non-manifold, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn repeated_vertex_dropped_with_warning() {
+        let mut p = two_tets();
+        p.tets.push([v(0), v(0), v(1), v(2)]);
+        let m = Mesh::new(p).unwrap();
+        assert_eq!(m.tet_count(), 2);
+        assert_eq!(m.report().dropped_repeated, 1);
+        assert_eq!(m.report().warnings.len(), 1);
+    }
+
+    #[test]
+    fn bad_input_errors() {
+        let mut p = two_tets();
+        p.tets.push([v(0), v(1), v(2), v(9)]);
+        assert!(matches!(
+            Mesh::new(p),
+            Err(MeshError::IndexOutOfRange { vertex: 9, .. })
+        ));
+        let mut p = two_tets();
+        p.positions[2].y = f32::NAN;
+        assert!(matches!(Mesh::new(p), Err(MeshError::NonFinite { vertex: 2, .. })));
+        let mut p = two_tets();
+        p.fields[0].values.pop();
+        assert!(matches!(Mesh::new(p), Err(MeshError::FieldLength { .. })));
+        let p = MeshParts::default();
+        assert_eq!(Mesh::new(p).unwrap_err(), MeshError::Empty);
+    }
+
+    #[test]
+    fn flat_tet_is_kept_and_counted() {
+        let mut p = two_tets();
+        p.positions.push(Vec3::new(0.5, 0.5, 0.0)); // in the plane z = 0 of 0,1,2
+        p.fields[0].values.push(0.0);
+        p.tets.push([v(0), v(1), v(5), v(2)]);
+        // It shares face (0, 1, 2) with tet 0 only, so the mesh stays manifold.
+        let m = Mesh::new(p).unwrap();
+        assert_eq!(m.report().zero_volume, 1);
+        assert!(m.zero_volume()[2]);
+    }
+}
