@@ -20,6 +20,7 @@ pub mod demo;
 pub mod ids;
 pub mod io;
 pub mod mesh;
+pub mod render;
 pub mod structured;
 
 pub use ids::{FaceId, TetId, VertId};

@@ -7,8 +7,13 @@
 //! and hand it to [`Mesh::new`], so every source goes through the same checks.
 //!
 //! # Policies
-//! - **Inverted tetrahedra** (negative signed volume by the exact `orient3d`
-//!   predicate) are reoriented by swapping their last two vertices, and counted.
+//! - **Orientation** is judged by the exact `orient3d` predicate. Every cell
+//!   with negative volume is reoriented (its last two vertices swapped), so
+//!   that the walk can rely on positive cells. A cell is counted as
+//!   **inverted** when its sign is against the mesh's majority: a generator
+//!   that writes every cell left-handed (a left-handed structured grid) is
+//!   consistent, not inverted, while the few cells of a folded grid that
+//!   disagree with their neighbours are.
 //! - **Zero-volume tetrahedra** (exactly flat) are kept, counted, and given the
 //!   orientation the majority of the mesh had before reorientation, so that a
 //!   structured grid's collapsed hexahedra keep their generator's order. The
@@ -129,8 +134,13 @@ pub enum MeshError {
 pub struct MeshReport {
     /// Tetrahedra with exactly zero volume, kept.
     pub zero_volume: usize,
-    /// Tetrahedra with negative volume, reoriented.
+    /// Tetrahedra whose orientation is against the mesh's majority (all
+    /// negative cells are reoriented; these are the ones that disagree with
+    /// their generator's handedness).
     pub inverted: usize,
+    /// Tetrahedra reoriented in all (negative volume), including a whole
+    /// left-handed mesh.
+    pub reoriented: usize,
     /// Tetrahedra that repeated a vertex id, dropped.
     pub dropped_repeated: usize,
     /// Human-readable warnings, from the reader and from validation.
@@ -229,7 +239,9 @@ impl Mesh {
     ///     warnings: vec![],
     /// };
     /// let mesh = Mesh::new(parts).unwrap();
-    /// assert_eq!(mesh.report().inverted, 1);
+    /// assert_eq!(mesh.report().reoriented, 1);
+    /// // One cell is its own majority: reoriented, but not "inverted".
+    /// assert_eq!(mesh.report().inverted, 0);
     /// assert_eq!(mesh.topology().faces.len(), 4);
     /// assert_eq!(mesh.topology().boundary_faces.len(), 4);
     /// ```
@@ -325,14 +337,13 @@ impl Mesh {
         let positive = signs.iter().filter(|&&s| s > 0).count();
         let negative = signs.iter().filter(|&&s| s < 0).count();
         let flip_flat = negative > positive;
+        report.inverted = positive.min(negative);
+        report.reoriented = negative;
         let mut zero_volume = vec![false; kept.len()];
         for (i, t) in kept.iter_mut().enumerate() {
             let flip = match signs[i] {
                 1 => false,
-                -1 => {
-                    report.inverted += 1;
-                    true
-                }
+                -1 => true,
                 _ => {
                     report.zero_volume += 1;
                     zero_volume[i] = true;

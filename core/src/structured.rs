@@ -7,6 +7,11 @@
 //! `{100, 010, 001, 111}` and corners at `000, 110, 101, 011`. Neighbouring
 //! cells have opposite parity, so a shared quad face is cut along the same
 //! diagonal from both sides and the result is conforming.
+//!
+//! The vertex order inside each table entry is chosen so that every
+//! tetrahedron of a right-handed unit grid has positive volume; a grid whose
+//! `(i, j, k)` axes are left-handed is then uniformly negative, and
+//! [`crate::Mesh::new`] reorients it without calling its cells inverted.
 
 use crate::ids::VertId;
 
@@ -14,19 +19,19 @@ use crate::ids::VertId;
 type Corner = (usize, usize, usize);
 
 const EVEN: [[Corner; 4]; 5] = [
-    [(0, 0, 0), (1, 1, 0), (1, 0, 1), (0, 1, 1)],
-    [(1, 0, 0), (0, 0, 0), (1, 1, 0), (1, 0, 1)],
+    [(0, 0, 0), (1, 1, 0), (0, 1, 1), (1, 0, 1)],
+    [(1, 0, 0), (0, 0, 0), (1, 0, 1), (1, 1, 0)],
     [(0, 1, 0), (0, 0, 0), (1, 1, 0), (0, 1, 1)],
-    [(0, 0, 1), (0, 0, 0), (1, 0, 1), (0, 1, 1)],
+    [(0, 0, 1), (0, 0, 0), (0, 1, 1), (1, 0, 1)],
     [(1, 1, 1), (1, 1, 0), (1, 0, 1), (0, 1, 1)],
 ];
 
 const ODD: [[Corner; 4]; 5] = [
     [(1, 0, 0), (0, 1, 0), (0, 0, 1), (1, 1, 1)],
     [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1)],
-    [(1, 1, 0), (1, 0, 0), (0, 1, 0), (1, 1, 1)],
+    [(1, 1, 0), (1, 0, 0), (1, 1, 1), (0, 1, 0)],
     [(1, 0, 1), (1, 0, 0), (0, 0, 1), (1, 1, 1)],
-    [(0, 1, 1), (0, 1, 0), (0, 0, 1), (1, 1, 1)],
+    [(0, 1, 1), (0, 1, 0), (1, 1, 1), (0, 0, 1)],
 ];
 
 /// The id of grid point `(i, j, k)` in a grid of `dims = [ni, nj, nk]` points.
@@ -112,7 +117,14 @@ mod tests {
         let t = m.tet_count();
         let b = m.topology().boundary_faces.len();
         assert_eq!(m.topology().faces.len(), (4 * t + b) / 2);
-        assert_eq!(m.report().inverted + m.report().zero_volume, m.report().inverted);
+        assert_eq!(m.report().inverted, 0);
+        assert_eq!(m.report().zero_volume, 0);
+        // Every table entry is positive on a unit grid, before any reorientation.
+        let parts = unit_grid(dims);
+        for t in &parts.tets {
+            let p = t.map(|v| parts.positions[v.idx()]);
+            assert!(crate::orient(p[0], p[1], p[2], p[3]) > 0.0);
+        }
         assert!((m.volume() - cells as f64).abs() < 1e-9);
     }
 }

@@ -1,0 +1,1391 @@
+//! The exact ray caster: Bunyk et al.'s boundary projection and cell-to-cell
+//! walk, as the Farias et al. paper optimises it.
+//!
+//! ## One frame
+//! 1. **Setup.** The camera is resolved to a [`View`]; the frame's epoch is
+//!    bumped, which invalidates every cached vertex transform at once (no array
+//!    is cleared).
+//! 2. **Projection.** Each boundary face is transformed (its three vertices to
+//!    camera coordinates; in lazy mode only these), culled if it clearly faces
+//!    away, clipped against the eye plane, and its pixel bounding box binned
+//!    into screen tiles by counting, a prefix sum and a scatter.
+//! 3. **Tiles, in parallel.** For each tile a worker takes its own scratch,
+//!    tests every binned face against every pixel of the tile with the walk's
+//!    own exact predicate ([`plucker`]), and builds the tile's per-pixel entry
+//!    lists in one flat buffer (count, prefix sum, scatter), each list ordered
+//!    by the true depth of the crossing along that pixel's ray.
+//! 4. **Walk.** Each ray starts at its first entry (or, with the eye inside
+//!    the mesh, in the cell that holds its origin), steps face to face
+//!    through [`Topology::tet_neighbors`](crate::Topology), and at a boundary
+//!    exit resumes at the next entry of its list beyond the current depth.
+//!
+//! ## Why the hot loop looks like this
+//! - A walk step reads one 32-byte cell record (four vertex ids, four
+//!   neighbour ids with the back-slot packed into their top bits), one new
+//!   vertex, and evaluates three Plücker sides; the entry face's three sides
+//!   and vertices are carried in registers from the previous step.
+//! - The kernel is generic over the projection and the optical model, and
+//!   over lazy or eager transformation, so each combination is compiled
+//!   straight, with no per-step branching on scene options.
+//! - Every buffer lives in [`Renderer`], sized at construction; a frame
+//!   allocates nothing once warm. Capacity that a view could exceed (face
+//!   bins) grows only between frames and is counted in [`FrameStats::grows`];
+//!   a tile whose entry fragments overflow its fixed buffer falls back to a
+//!   per-pixel scan, counted in [`FrameStats::list_fallbacks`].
+//! - Output is tile-major, so tiles are disjoint `&mut` chunks for rayon and
+//!   the image is bit-identical whatever the thread count.
+
+pub mod camera;
+pub mod optics;
+pub mod plucker;
+pub mod tf;
+
+use crate::ids::TetId;
+use crate::mesh::{Mesh, LOCAL_FACES};
+use camera::{Camera, CameraError, View};
+use glam::DVec3;
+use optics::Optics;
+use plucker::{side, FVert, Ortho, Persp, Proj, Ray, Side};
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+use tf::TransferFunction;
+
+/// Tile edge in pixels.
+pub const TILE: u32 = 16;
+const TILE_PX: usize = (TILE * TILE) as usize;
+/// Fragment capacity of one tile's entry buffer (entries per pixel on average).
+const FRAGS_PER_PIXEL: usize = 48;
+const BACK_SHIFT: u32 = 30;
+const ID_MASK: u32 = (1 << BACK_SHIFT) - 1;
+const NO_CELL: u32 = u32::MAX;
+
+/// The optical model of a scene.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum OpticsKind {
+    /// The image model's emission and absorption.
+    #[default]
+    EmissionAbsorption,
+    /// Absorption only (the background seen through the medium).
+    Absorption,
+    /// Emission only (no attenuation).
+    Emission,
+    /// Maximum intensity projection.
+    MaxIntensity,
+}
+
+/// What a pixel holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Quantity {
+    /// Premultiplied colour and opacity.
+    #[default]
+    Color,
+    /// Length of the ray inside the mesh.
+    Thickness,
+    /// Number of cell segments of positive length.
+    Crossings,
+}
+
+/// Everything a frame renders, besides the mesh.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// The camera.
+    pub camera: Camera,
+    /// The transfer function.
+    pub tf: TransferFunction,
+    /// Optical model.
+    pub optics: OpticsKind,
+    /// Colour or diagnostic quantity.
+    pub quantity: Quantity,
+    /// Early ray termination when the transmittance falls below this
+    /// (opacity above `1 - eps`); `None` integrates every ray to its end.
+    pub eps: Option<f64>,
+}
+
+/// Renderer options fixed at construction.
+#[derive(Clone, Copy, Debug)]
+pub struct RenderOptions {
+    /// Transform interior vertices only when a ray reaches them.
+    pub lazy: bool,
+    /// Worker threads (0: all cores).
+    pub threads: usize,
+    /// Largest image width.
+    pub max_width: u32,
+    /// Largest image height.
+    pub max_height: u32,
+    /// Walk steps allowed per ray before it is counted as a failure.
+    pub step_limit: u32,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            lazy: true,
+            threads: 0,
+            max_width: 1024,
+            max_height: 1024,
+            step_limit: 1 << 20,
+        }
+    }
+}
+
+/// Errors from the renderer.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// The camera is unusable.
+    #[error(transparent)]
+    Camera(#[from] CameraError),
+    /// The mesh has no active scalar field.
+    #[error("the mesh has no scalar field to render")]
+    NoField,
+    /// More cells than the packed neighbour table can name.
+    #[error("mesh too large for the renderer: {0} tetrahedra (at most {ID_MASK})")]
+    TooLarge(usize),
+    /// The image is larger than the renderer was built for.
+    #[error("image {w}x{h} exceeds the renderer's capacity {max_w}x{max_h}")]
+    ImageTooLarge {
+        /// Asked width.
+        w: u32,
+        /// Asked height.
+        h: u32,
+        /// Capacity width.
+        max_w: u32,
+        /// Capacity height.
+        max_h: u32,
+    },
+    /// The thread pool could not start.
+    #[error("thread pool: {0}")]
+    Threads(String),
+}
+
+/// What one frame did and where its time went.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrameStats {
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// Rays traced.
+    pub rays: u64,
+    /// Rays that met the mesh.
+    pub rays_hit: u64,
+    /// Cell segments walked (including zero-length ones).
+    pub segments: u64,
+    /// Entry fragments (ray, boundary face) found.
+    pub entries: u64,
+    /// Rays that re-entered the mesh after leaving it.
+    pub reentries: u64,
+    /// Vertices transformed this frame.
+    pub vertices_transformed: u64,
+    /// Distinct cells reached this frame (lazy mode; all cells when eager).
+    pub cells_transformed: u64,
+    /// Rays whose walk failed (no exit face, or the step limit).
+    pub walk_failures: u64,
+    /// Tiles whose entry lists overflowed and were scanned per pixel.
+    pub list_fallbacks: u64,
+    /// Capacity growths between frames (allocation; zero once warm).
+    pub grows: u64,
+    /// Cells holding a ray origin (eye inside the mesh).
+    pub near_cells: u64,
+    /// Seconds in setup and projection (transform, cull, bin).
+    pub t_project: f64,
+    /// Seconds in tiles (entry lists, walk, compositing).
+    pub t_walk: f64,
+    /// Seconds in the whole frame.
+    pub t_total: f64,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct CellRec {
+    v: [u32; 4],
+    /// Neighbour id in the low 30 bits and its slot facing back in the top 2,
+    /// or `NO_CELL`.
+    n: [u32; 4],
+}
+
+#[derive(Clone, Copy, Debug)]
+struct BFace {
+    v: [u32; 3],
+    cell: u32,
+    slot: u8,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct Frag {
+    t: f64,
+    face: u32,
+    pix: u16,
+}
+
+#[derive(Default, Clone, Copy)]
+struct Counters {
+    rays_hit: u64,
+    segments: u64,
+    entries: u64,
+    reentries: u64,
+    verts: u64,
+    cells: u64,
+    failures: u64,
+    fallbacks: u64,
+}
+
+impl Counters {
+    fn add(&mut self, o: &Counters) {
+        self.rays_hit += o.rays_hit;
+        self.segments += o.segments;
+        self.entries += o.entries;
+        self.reentries += o.reentries;
+        self.verts += o.verts;
+        self.cells += o.cells;
+        self.failures += o.failures;
+        self.fallbacks += o.fallbacks;
+    }
+}
+
+/// Per-thread scratch, allocated once.
+struct Scratch {
+    frags: Vec<Frag>,
+    sorted: Vec<Frag>,
+    count: Vec<u32>,
+    counters: Counters,
+}
+
+impl Scratch {
+    fn new() -> Self {
+        Scratch {
+            frags: Vec::with_capacity(TILE_PX * FRAGS_PER_PIXEL),
+            sorted: vec![Frag::default(); TILE_PX * FRAGS_PER_PIXEL],
+            count: vec![0; TILE_PX + 1],
+            counters: Counters::default(),
+        }
+    }
+}
+
+/// Cached frame coordinates of one vertex, published by an epoch tag.
+struct VSlot {
+    rec: [AtomicU64; 4],
+    tag: AtomicU32,
+}
+
+/// The constants of one frame, shared by all workers.
+#[derive(Clone, Copy)]
+struct FrameK {
+    view: View,
+    tol: f64,
+    epoch: u32,
+    step_limit: u32,
+    diag: f64,
+}
+
+/// An exact ray caster for one mesh, owning every buffer a frame needs.
+pub struct Renderer {
+    cells: Vec<CellRec>,
+    pos: Vec<DVec3>,
+    scalar: Vec<f64>,
+    bfaces: Vec<BFace>,
+    lo: DVec3,
+    hi: DVec3,
+    verts: Vec<VSlot>,
+    cell_tag: Vec<AtomicU32>,
+    epoch: u32,
+    opts: RenderOptions,
+    // Projection, reused per frame.
+    face_box: Vec<[u16; 4]>,
+    tile_count: Vec<u32>,
+    tile_start: Vec<u32>,
+    tile_faces: Vec<u32>,
+    near: Vec<u32>,
+    near_box: Vec<[u16; 4]>,
+    grows_pending: u64,
+    // Output, tile-major.
+    image: Vec<[f32; 4]>,
+    tiles_x: u32,
+    width: u32,
+    height: u32,
+    scratch: Vec<Mutex<Scratch>>,
+    pool: rayon::ThreadPool,
+}
+
+impl Renderer {
+    /// Build a renderer for `mesh`'s active field.
+    pub fn new(mesh: &Mesh, opts: RenderOptions) -> Result<Renderer, RenderError> {
+        let scalars = mesh.scalars().ok_or(RenderError::NoField)?;
+        if mesh.tet_count() >= ID_MASK as usize {
+            return Err(RenderError::TooLarge(mesh.tet_count()));
+        }
+        let topo = mesh.topology();
+        let cells: Vec<CellRec> = mesh
+            .tets()
+            .iter()
+            .zip(&topo.tet_neighbors)
+            .enumerate()
+            .map(|(t, (v, n))| {
+                let mut packed = [NO_CELL; 4];
+                for j in 0..4 {
+                    if let Some(nb) = n[j].get() {
+                        let back = topo.tet_neighbors[nb.idx()]
+                            .iter()
+                            .position(|&x| x == TetId(t as u32))
+                            .unwrap_or(0) as u32;
+                        packed[j] = nb.0 | (back << BACK_SHIFT);
+                    }
+                }
+                CellRec {
+                    v: v.map(|x| x.0),
+                    n: packed,
+                }
+            })
+            .collect();
+        let bfaces: Vec<BFace> = topo
+            .boundary_faces
+            .iter()
+            .map(|&f| {
+                let cell = topo.face_cells[f.idx()][0];
+                let slot = topo.tet_faces[cell.idx()]
+                    .iter()
+                    .position(|&x| x == f)
+                    .unwrap_or(0) as u8;
+                BFace {
+                    v: topo.faces[f.idx()].map(|x| x.0),
+                    cell: cell.0,
+                    slot,
+                }
+            })
+            .collect();
+        let pos: Vec<DVec3> = mesh.positions().iter().map(|p| p.as_dvec3()).collect();
+        let (lo, hi) = mesh.bounds();
+        let threads = if opts.threads == 0 {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        } else {
+            opts.threads
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| RenderError::Threads(e.to_string()))?;
+        let tiles_x = opts.max_width.div_ceil(TILE);
+        let tiles_y = opts.max_height.div_ceil(TILE);
+        let ntiles = (tiles_x * tiles_y) as usize;
+        let nb = bfaces.len();
+        Ok(Renderer {
+            verts: (0..pos.len())
+                .map(|_| VSlot {
+                    rec: [
+                        AtomicU64::new(0),
+                        AtomicU64::new(0),
+                        AtomicU64::new(0),
+                        AtomicU64::new(0),
+                    ],
+                    tag: AtomicU32::new(0),
+                })
+                .collect(),
+            cell_tag: (0..cells.len()).map(|_| AtomicU32::new(0)).collect(),
+            scalar: scalars.iter().map(|&s| s as f64).collect(),
+            cells,
+            pos,
+            face_box: vec![[0; 4]; nb],
+            tile_count: vec![0; ntiles + 1],
+            tile_start: vec![0; ntiles + 1],
+            tile_faces: Vec::with_capacity(nb * 4),
+            near: Vec::with_capacity(64),
+            near_box: Vec::with_capacity(64),
+            grows_pending: 0,
+            bfaces,
+            lo: lo.as_dvec3(),
+            hi: hi.as_dvec3(),
+            epoch: 0,
+            opts,
+            image: vec![[0.0; 4]; ntiles * TILE_PX],
+            tiles_x,
+            width: 0,
+            height: 0,
+            scratch: (0..threads).map(|_| Mutex::new(Scratch::new())).collect(),
+            pool,
+        })
+    }
+
+    /// Replace the rendered scalar (one value per vertex).
+    pub fn set_scalars(&mut self, s: &[f32]) -> Result<(), RenderError> {
+        if s.len() != self.scalar.len() {
+            return Err(RenderError::NoField);
+        }
+        for (d, &v) in self.scalar.iter_mut().zip(s) {
+            *d = v as f64;
+        }
+        // Cached records carry the scalar: invalidate them.
+        self.epoch = self.epoch.wrapping_add(1);
+        Ok(())
+    }
+
+    /// Number of worker threads.
+    pub fn threads(&self) -> usize {
+        self.scratch.len()
+    }
+
+    /// Width and height of the last frame.
+    pub fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+
+    /// Raw value `(C, A)` (or the quantity in R) of pixel `(i, j)` of the last
+    /// frame.
+    #[inline]
+    pub fn pixel(&self, i: u32, j: u32) -> [f32; 4] {
+        let (tx, ty) = (i / TILE, j / TILE);
+        let tile = (ty * self.tiles_x + tx) as usize;
+        self.image[tile * TILE_PX + ((j % TILE) * TILE + (i % TILE)) as usize]
+    }
+
+    /// Copy the last frame into `out` in row-major order (`out.len()` must be
+    /// at least `width * height`).
+    pub fn copy_rows(&self, out: &mut [[f32; 4]]) {
+        let w = self.width;
+        for j in 0..self.height {
+            for i in 0..w {
+                if let Some(o) = out.get_mut((j * w + i) as usize) {
+                    *o = self.pixel(i, j);
+                }
+            }
+        }
+    }
+
+    /// Render one frame of `scene` at `width x height`.
+    pub fn render(&mut self, scene: &Scene, width: u32, height: u32) -> Result<FrameStats, RenderError> {
+        if width > self.opts.max_width || height > self.opts.max_height {
+            return Err(RenderError::ImageTooLarge {
+                w: width,
+                h: height,
+                max_w: self.opts.max_width,
+                max_h: self.opts.max_height,
+            });
+        }
+        let view = scene.camera.view(width, height)?;
+        let eps = scene.eps.unwrap_or(0.0);
+        let tf = &scene.tf;
+        macro_rules! go {
+            ($o:expr) => {
+                match (view.perspective, self.opts.lazy) {
+                    (true, true) => self.frame::<Persp, _, true>(view, tf, $o),
+                    (true, false) => self.frame::<Persp, _, false>(view, tf, $o),
+                    (false, true) => self.frame::<Ortho, _, true>(view, tf, $o),
+                    (false, false) => self.frame::<Ortho, _, false>(view, tf, $o),
+                }
+            };
+        }
+        let stats = match (scene.quantity, scene.optics) {
+            (Quantity::Thickness, _) => go!(optics::Thickness),
+            (Quantity::Crossings, _) => go!(optics::Crossings),
+            (Quantity::Color, OpticsKind::EmissionAbsorption) => {
+                go!(optics::EmissionAbsorption { eps })
+            }
+            (Quantity::Color, OpticsKind::Absorption) => go!(optics::AbsorptionOnly { eps }),
+            (Quantity::Color, OpticsKind::Emission) => go!(optics::EmissionOnly),
+            (Quantity::Color, OpticsKind::MaxIntensity) => go!(optics::MaxIntensity),
+        };
+        Ok(stats)
+    }
+
+    fn frame<P: Proj, O: Optics, const LAZY: bool>(
+        &mut self,
+        view: View,
+        tf: &TransferFunction,
+        optics: O,
+    ) -> FrameStats {
+        let t0 = Instant::now();
+        let mut stats = FrameStats {
+            width: view.width,
+            height: view.height,
+            ..FrameStats::default()
+        };
+        self.width = view.width;
+        self.height = view.height;
+        self.epoch = self.epoch.wrapping_add(1);
+        if self.epoch >= (u32::MAX >> 1) - 1 {
+            for t in &self.verts {
+                t.tag.store(0, Ordering::Relaxed);
+            }
+            for t in &self.cell_tag {
+                t.store(0, Ordering::Relaxed);
+            }
+            self.epoch = 1;
+        }
+        // Bound on camera coordinates: the farthest bounding-box corner.
+        let mut m: f64 = 1.0;
+        for c in 0..8 {
+            let p = DVec3::new(
+                if c & 1 == 0 { self.lo.x } else { self.hi.x },
+                if c & 2 == 0 { self.lo.y } else { self.hi.y },
+                if c & 4 == 0 { self.lo.z } else { self.hi.z },
+            );
+            m = m.max((p - view.eye).length() * 1.001);
+        }
+        let k = FrameK {
+            view,
+            tol: plucker::tolerance(m, view.a.max(view.b) * 1.001),
+            epoch: self.epoch,
+            step_limit: self.opts.step_limit,
+            diag: (self.hi - self.lo).length(),
+        };
+        let mut proj_counters = Counters::default();
+        if !LAZY {
+            let verts = &self.verts;
+            let pos = &self.pos;
+            let scalar = &self.scalar;
+            self.pool.install(|| {
+                use rayon::prelude::*;
+                verts.par_iter().enumerate().for_each(|(v, slot)| {
+                    let r = transform(&k.view, pos[v], scalar[v]);
+                    store(slot, &r, k.epoch);
+                });
+            });
+            proj_counters.verts = self.verts.len() as u64;
+            proj_counters.cells = self.cells.len() as u64;
+        }
+        self.project::<P, LAZY>(&k, &mut proj_counters);
+        self.find_near::<P, LAZY>(&k, &mut proj_counters);
+        stats.near_cells = self.near.len() as u64;
+        let t1 = Instant::now();
+        stats.t_project = (t1 - t0).as_secs_f64();
+
+        // Tiles.
+        let tiles_x = view.width.div_ceil(TILE);
+        let tiles_y = view.height.div_ceil(TILE);
+        let mut image = std::mem::take(&mut self.image);
+        let ctx = TileCtx {
+            r: self,
+            k,
+            tf,
+            tiles_x,
+        };
+        let used = (self.tiles_x * tiles_y) as usize * TILE_PX;
+        let stride_x = self.tiles_x;
+        self.pool.install(|| {
+            use rayon::prelude::*;
+            image[..used]
+                .par_chunks_mut(TILE_PX)
+                .enumerate()
+                .for_each(|(tile, out)| {
+                    let (tx, ty) = (tile as u32 % stride_x, tile as u32 / stride_x);
+                    if tx >= tiles_x || ty >= tiles_y {
+                        return;
+                    }
+                    let idx = rayon::current_thread_index().unwrap_or(0) % ctx.r.scratch.len();
+                    let mut guard = match ctx.r.scratch[idx].lock() {
+                        Ok(g) => g,
+                        Err(p) => p.into_inner(),
+                    };
+                    ctx.tile::<P, O, LAZY>(tx, ty, optics, &mut guard, out);
+                });
+        });
+        self.image = image;
+        let mut c = proj_counters;
+        for s in &self.scratch {
+            let mut g = match s.lock() {
+                Ok(g) => g,
+                Err(p) => p.into_inner(),
+            };
+            c.add(&g.counters);
+            g.counters = Counters::default();
+        }
+        let t2 = Instant::now();
+        stats.rays = view.width as u64 * view.height as u64;
+        stats.rays_hit = c.rays_hit;
+        stats.segments = c.segments;
+        stats.entries = c.entries;
+        stats.reentries = c.reentries;
+        stats.vertices_transformed = c.verts;
+        stats.cells_transformed = c.cells;
+        stats.walk_failures = c.failures;
+        stats.list_fallbacks = c.fallbacks;
+        stats.grows = self.grows_pending;
+        self.grows_pending = 0;
+        stats.t_walk = (t2 - t1).as_secs_f64();
+        stats.t_total = (t2 - t0).as_secs_f64();
+        stats
+    }
+}
+
+#[inline(always)]
+fn transform(view: &View, p: DVec3, s: f64) -> FVert {
+    let c = view.to_camera(p);
+    FVert {
+        x: c.x,
+        y: c.y,
+        z: c.z,
+        s,
+    }
+}
+
+#[inline(always)]
+fn store(slot: &VSlot, r: &FVert, epoch: u32) {
+    slot.rec[0].store(r.x.to_bits(), Ordering::Relaxed);
+    slot.rec[1].store(r.y.to_bits(), Ordering::Relaxed);
+    slot.rec[2].store(r.z.to_bits(), Ordering::Relaxed);
+    slot.rec[3].store(r.s.to_bits(), Ordering::Relaxed);
+    slot.tag.store(2 * epoch + 1, Ordering::Release);
+}
+
+#[inline(always)]
+fn load(slot: &VSlot) -> FVert {
+    FVert {
+        x: f64::from_bits(slot.rec[0].load(Ordering::Relaxed)),
+        y: f64::from_bits(slot.rec[1].load(Ordering::Relaxed)),
+        z: f64::from_bits(slot.rec[2].load(Ordering::Relaxed)),
+        s: f64::from_bits(slot.rec[3].load(Ordering::Relaxed)),
+    }
+}
+
+impl Renderer {
+    /// The frame coordinates of vertex `v`, transforming it on first use in
+    /// lazy mode. Each vertex is stored (and counted) once per frame: the
+    /// first thread to claim its tag writes it, and a thread that finds it
+    /// claimed but not yet published computes the same value locally.
+    #[inline(always)]
+    fn fetch<const LAZY: bool>(&self, v: u32, k: &FrameK, counted: &mut u64) -> FVert {
+        let slot = &self.verts[v as usize];
+        if !LAZY || slot.tag.load(Ordering::Acquire) == 2 * k.epoch + 1 {
+            return load(slot);
+        }
+        self.fetch_slow(v, k, counted)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn fetch_slow(&self, v: u32, k: &FrameK, counted: &mut u64) -> FVert {
+        let slot = &self.verts[v as usize];
+        let (claimed, done) = (2 * k.epoch, 2 * k.epoch + 1);
+        let cur = slot.tag.load(Ordering::Acquire);
+        if cur == done {
+            return load(slot);
+        }
+        let r = transform(&k.view, self.pos[v as usize], self.scalar[v as usize]);
+        if cur != claimed
+            && slot
+                .tag
+                .compare_exchange(cur, claimed, Ordering::AcqRel, Ordering::Acquire)
+                .is_ok()
+        {
+            store(slot, &r, k.epoch);
+            *counted += 1;
+        }
+        r
+    }
+
+    /// Transform, cull, clip and bin the boundary faces.
+    fn project<P: Proj, const LAZY: bool>(&mut self, k: &FrameK, c: &mut Counters) {
+        let view = k.view;
+        let (w, h) = (view.width, view.height);
+        let zmin = 1e-9 * (self.hi - self.lo).length().max(1e-30);
+        let mut boxes = std::mem::take(&mut self.face_box);
+        let this = &*self;
+        let transformed: u64 = this.pool.install(|| {
+            use rayon::prelude::*;
+            boxes
+                .par_chunks_mut(1024)
+                .enumerate()
+                .map(|(chunk, out)| {
+                    let mut n = 0u64;
+                    for (o, bx) in out.iter_mut().enumerate() {
+                        let f = &this.bfaces[chunk * 1024 + o];
+                        let p = f.v.map(|v| this.fetch::<LAZY>(v, k, &mut n));
+                        *bx = face_box::<P>(&view, &p, zmin, w, h);
+                    }
+                    n
+                })
+                .sum()
+        });
+        self.face_box = boxes;
+        c.verts += transformed;
+        // Bin into tiles: count, prefix sum, scatter.
+        let tiles_x = w.div_ceil(TILE);
+        let ntiles = (tiles_x * h.div_ceil(TILE)) as usize;
+        let counts = &mut self.tile_count[..ntiles + 1];
+        counts.iter_mut().for_each(|x| *x = 0);
+        for b in &self.face_box {
+            if b[0] > b[2] {
+                continue;
+            }
+            for ty in b[1] as u32 / TILE..=b[3] as u32 / TILE {
+                for tx in b[0] as u32 / TILE..=b[2] as u32 / TILE {
+                    counts[(ty * tiles_x + tx) as usize + 1] += 1;
+                }
+            }
+        }
+        for i in 0..ntiles {
+            counts[i + 1] += counts[i];
+        }
+        let total = counts[ntiles] as usize;
+        self.tile_start[..ntiles + 1].copy_from_slice(counts);
+        if total > self.tile_faces.capacity() {
+            self.grows_pending += 1;
+            self.tile_faces.reserve(total - self.tile_faces.len());
+        }
+        self.tile_faces.clear();
+        self.tile_faces.resize(total, 0);
+        let cursor = &mut self.tile_count[..ntiles + 1];
+        for (fi, b) in self.face_box.iter().enumerate() {
+            if b[0] > b[2] {
+                continue;
+            }
+            for ty in b[1] as u32 / TILE..=b[3] as u32 / TILE {
+                for tx in b[0] as u32 / TILE..=b[2] as u32 / TILE {
+                    let t = (ty * tiles_x + tx) as usize;
+                    self.tile_faces[cursor[t] as usize] = fi as u32;
+                    cursor[t] += 1;
+                }
+            }
+        }
+    }
+
+    /// Find the cells that hold a ray origin: the eye's cell (perspective) or
+    /// the cells cut by the eye plane (orthographic).
+    fn find_near<P: Proj, const LAZY: bool>(&mut self, k: &FrameK, c: &mut Counters) {
+        self.near.clear();
+        self.near_box.clear();
+        let view = k.view;
+        let slack = 1e-7 * (self.hi - self.lo).length();
+        let lo = self.lo - DVec3::splat(slack);
+        let hi = self.hi + DVec3::splat(slack);
+        let z_of = |p: DVec3| (p - view.eye).dot(view.f);
+        if P::PERSPECTIVE {
+            let e = view.eye;
+            if e.cmplt(lo).any() || e.cmpgt(hi).any() {
+                return;
+            }
+        } else {
+            let mut zlo = f64::INFINITY;
+            let mut zhi = f64::NEG_INFINITY;
+            for cix in 0..8 {
+                let p = DVec3::new(
+                    if cix & 1 == 0 { lo.x } else { hi.x },
+                    if cix & 2 == 0 { lo.y } else { hi.y },
+                    if cix & 4 == 0 { lo.z } else { hi.z },
+                );
+                zlo = zlo.min(z_of(p));
+                zhi = zhi.max(z_of(p));
+            }
+            if !(zlo <= 0.0 && zhi >= 0.0) {
+                return;
+            }
+        }
+        let full = [0, 0, view.width as u16 - 1, view.height as u16 - 1];
+        for (ci, cell) in self.cells.iter().enumerate() {
+            let p = cell.v.map(|v| self.pos[v as usize]);
+            let hit = if P::PERSPECTIVE {
+                contains_closed(&p, view.eye, slack)
+            } else {
+                let z = p.map(z_of);
+                let (a, b) = z.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                });
+                a <= slack && b >= -slack
+            };
+            if !hit {
+                continue;
+            }
+            if self.near.len() == self.near.capacity() {
+                self.grows_pending += 1;
+            }
+            self.near.push(ci as u32);
+            let bx = if P::PERSPECTIVE {
+                full
+            } else {
+                let fv = cell.v.map(|v| self.fetch::<LAZY>(v, k, &mut c.verts));
+                let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+                for q in &fv {
+                    let (pi, pj) = view.xy_to_pixel(q.x, q.y);
+                    b = [b[0].min(pi), b[1].min(pj), b[2].max(pi), b[3].max(pj)];
+                }
+                pixel_range(b, view.width, view.height)
+            };
+            if self.near_box.len() == self.near_box.capacity() {
+                self.grows_pending += 1;
+            }
+            self.near_box.push(bx);
+        }
+    }
+}
+
+/// Whether `e` lies in the closed tetrahedron `p` (with slack), in f64.
+fn contains_closed(p: &[DVec3; 4], e: DVec3, slack: f64) -> bool {
+    for (i, f) in LOCAL_FACES.iter().enumerate() {
+        let (a, b, c) = (p[f[0]], p[f[1]], p[f[2]]);
+        let n = (b - a).cross(c - a);
+        let len = n.length();
+        if len == 0.0 {
+            continue;
+        }
+        // Outward normal: the opposite vertex is behind it for positive cells.
+        let d = n.dot(e - a) / len;
+        let opp = n.dot(p[i] - a) / len;
+        if opp < 0.0 && d > slack {
+            return false;
+        }
+        if opp > 0.0 && d < -slack {
+            return false;
+        }
+    }
+    true
+}
+
+/// Inclusive pixel ranges `[i0, j0, i1, j1]` whose centres may lie in the
+/// continuous pixel box `b` (one pixel of margin), or an empty box.
+fn pixel_range(b: [f64; 4], w: u32, h: u32) -> [u16; 4] {
+    if !(b[0] <= b[2] && b[1] <= b[3]) {
+        return [1, 1, 0, 0];
+    }
+    let lo_i = (b[0] - 0.5).floor() - 1.0;
+    let lo_j = (b[1] - 0.5).floor() - 1.0;
+    let hi_i = (b[2] - 0.5).ceil() + 1.0;
+    let hi_j = (b[3] - 0.5).ceil() + 1.0;
+    if hi_i < 0.0 || hi_j < 0.0 || lo_i > (w - 1) as f64 || lo_j > (h - 1) as f64 {
+        return [1, 1, 0, 0];
+    }
+    let cl = |v: f64, m: u32| v.clamp(0.0, (m - 1) as f64) as u16;
+    [cl(lo_i, w), cl(lo_j, h), cl(hi_i, w), cl(hi_j, h)]
+}
+
+/// The pixel box of a boundary face, or an empty box when it faces away or
+/// lies behind the eye. Faces crossing the eye plane are clipped to it.
+fn face_box<P: Proj>(view: &View, p: &[FVert; 3], zmin: f64, w: u32, h: u32) -> [u16; 4] {
+    let a = DVec3::new(p[0].x, p[0].y, p[0].z);
+    let b = DVec3::new(p[1].x, p[1].y, p[1].z);
+    let c = DVec3::new(p[2].x, p[2].y, p[2].z);
+    let n = (b - a).cross(c - a);
+    // Entering an outward face means its camera-space normal points along
+    // the ray (the camera basis is left-handed). Cull only clear back faces;
+    // the per-pixel exact test decides the rest.
+    let facing = if P::PERSPECTIVE { n.dot(a) } else { n.z };
+    let scale = n.length() * if P::PERSPECTIVE { a.length() } else { 1.0 };
+    if facing < -1e-12 * scale {
+        return [1, 1, 0, 0];
+    }
+    let mut bb = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+    let mut add = |x: f64, y: f64| {
+        let (pi, pj) = view.xy_to_pixel(x, y);
+        bb = [bb[0].min(pi), bb[1].min(pj), bb[2].max(pi), bb[3].max(pj)];
+    };
+    if P::PERSPECTIVE {
+        let pts = [a, b, c];
+        if pts.iter().all(|q| q.z <= zmin) {
+            return [1, 1, 0, 0];
+        }
+        // Clip the polygon to z >= zmin (Sutherland-Hodgman, one plane).
+        for i in 0..3 {
+            let (u, v) = (pts[i], pts[(i + 1) % 3]);
+            if u.z > zmin {
+                add(u.x / u.z, u.y / u.z);
+            }
+            if (u.z > zmin) != (v.z > zmin) {
+                let t = (zmin - u.z) / (v.z - u.z);
+                let q = u + (v - u) * t;
+                add(q.x / zmin, q.y / zmin);
+            }
+        }
+    } else {
+        if a.z < 0.0 && b.z < 0.0 && c.z < 0.0 {
+            return [1, 1, 0, 0];
+        }
+        add(a.x, a.y);
+        add(b.x, b.y);
+        add(c.x, c.y);
+    }
+    pixel_range(bb, w, h)
+}
+
+/// The walk state: the current cell, the slot of the vertex opposite the
+/// entry face, and the entry face as a ray-oriented triple.
+#[derive(Clone, Copy)]
+struct Walk {
+    cell: u32,
+    slot: usize,
+    id: [u32; 3],
+    v: [FVert; 3],
+    /// Sides `s(a,b)`, `s(b,c)`, `s(c,a)`, all positive.
+    s: [Side; 3],
+    t_in: f64,
+    s_in: f64,
+}
+
+enum Outcome {
+    Exit(f64),
+    Done,
+    Fail,
+}
+
+struct TileCtx<'a> {
+    r: &'a Renderer,
+    k: FrameK,
+    tf: &'a TransferFunction,
+    tiles_x: u32,
+}
+
+impl TileCtx<'_> {
+    #[inline(always)]
+    fn ray<P: Proj>(&self, i: u32, j: u32) -> Ray {
+        let (x, y) = self.k.view.pixel_xy(i, j);
+        Ray {
+            x,
+            y,
+            t_scale: if P::PERSPECTIVE {
+                (x * x + y * y + 1.0).sqrt()
+            } else {
+                1.0
+            },
+        }
+    }
+
+    /// Does `ray` enter through boundary face `fi`? Returns the entry depth.
+    #[inline(always)]
+    fn covers<P: Proj>(&self, ray: &Ray, f: &BFace, p: &[FVert; 3]) -> Option<f64> {
+        let tol = self.k.tol;
+        let s01 = side::<P>(ray, f.v[0], &p[0], f.v[1], &p[1], tol);
+        if s01.sign <= 0 {
+            return None;
+        }
+        let s12 = side::<P>(ray, f.v[1], &p[1], f.v[2], &p[2], tol);
+        if s12.sign <= 0 {
+            return None;
+        }
+        let s20 = side::<P>(ray, f.v[2], &p[2], f.v[0], &p[0], tol);
+        if s20.sign <= 0 {
+            return None;
+        }
+        let (z, _) = plucker::hit(&p[0], &p[1], &p[2], s01.v, s12.v, s20.v);
+        let t = z * ray.t_scale;
+        (t > 0.0).then_some(t)
+    }
+
+    fn tile<P: Proj, O: Optics, const LAZY: bool>(
+        &self,
+        tx: u32,
+        ty: u32,
+        optics: O,
+        sc: &mut Scratch,
+        out: &mut [[f32; 4]],
+    ) {
+        let r = self.r;
+        let (w, h) = (self.k.view.width, self.k.view.height);
+        let (x0, y0) = (tx * TILE, ty * TILE);
+        let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
+        let tile = (ty * self.tiles_x + tx) as usize;
+        let bin = &r.tile_faces[r.tile_start[tile] as usize..r.tile_start[tile + 1] as usize];
+        let mut counted = 0u64;
+        // 1. Entry fragments of every (face, pixel) pair in the tile.
+        sc.frags.clear();
+        let cap = sc.frags.capacity();
+        let mut overflow = false;
+        'faces: for &fi in bin {
+            let f = &r.bfaces[fi as usize];
+            let b = r.face_box[fi as usize];
+            let p = f.v.map(|v| r.fetch::<LAZY>(v, &self.k, &mut counted));
+            for j in (b[1] as u32).max(y0)..=(b[3] as u32).min(y1 - 1) {
+                for i in (b[0] as u32).max(x0)..=(b[2] as u32).min(x1 - 1) {
+                    let ray = self.ray::<P>(i, j);
+                    if let Some(t) = self.covers::<P>(&ray, f, &p) {
+                        if sc.frags.len() == cap {
+                            overflow = true;
+                            break 'faces;
+                        }
+                        let pix = ((j - y0) * TILE + (i - x0)) as u16;
+                        sc.frags.push(Frag { t, face: fi, pix });
+                    }
+                }
+            }
+        }
+        // 2. Per-pixel lists in one flat buffer: count, prefix sum, scatter,
+        //    then order each short list by depth.
+        let counts = &mut sc.count;
+        counts.iter_mut().for_each(|c| *c = 0);
+        if !overflow {
+            for f in &sc.frags {
+                counts[f.pix as usize + 1] += 1;
+            }
+            for i in 0..TILE_PX {
+                counts[i + 1] += counts[i];
+            }
+            for f in &sc.frags {
+                let slot = &mut counts[f.pix as usize];
+                sc.sorted[*slot as usize] = *f;
+                *slot += 1;
+            }
+            // counts[p] is now the end of pixel p's list; its start is the
+            // previous pixel's end.
+            let mut start = 0usize;
+            for p in 0..TILE_PX {
+                let end = counts[p] as usize;
+                insertion_sort(&mut sc.sorted[start..end]);
+                start = end;
+            }
+        } else {
+            sc.counters.fallbacks += 1;
+        }
+        // 3. Walk every pixel.
+        let mut c = Counters::default();
+        for j in y0..y1 {
+            for i in x0..x1 {
+                let lp = ((j - y0) * TILE + (i - x0)) as usize;
+                let ray = self.ray::<P>(i, j);
+                let (start, end) = if overflow {
+                    // Measured fallback: this pixel's entries alone.
+                    let mut n = 0usize;
+                    for &fi in bin {
+                        let f = &r.bfaces[fi as usize];
+                        let b = r.face_box[fi as usize];
+                        if i < b[0] as u32 || i > b[2] as u32 || j < b[1] as u32 || j > b[3] as u32 {
+                            continue;
+                        }
+                        let p = f.v.map(|v| r.fetch::<LAZY>(v, &self.k, &mut counted));
+                        if let Some(t) = self.covers::<P>(&ray, f, &p) {
+                            if n == sc.sorted.len() {
+                                c.failures += 1;
+                                break;
+                            }
+                            sc.sorted[n] = Frag { t, face: fi, pix: lp as u16 };
+                            n += 1;
+                        }
+                    }
+                    insertion_sort(&mut sc.sorted[..n]);
+                    (0, n)
+                } else {
+                    let s = if lp == 0 { 0 } else { counts[lp - 1] as usize };
+                    (s, counts[lp] as usize)
+                };
+                c.entries += (end - start) as u64;
+                out[lp] = self.trace::<P, O, LAZY>(&ray, i, j, &sc.sorted[start..end], optics, &mut c, &mut counted);
+            }
+        }
+        // Pixels of an edge tile outside the image.
+        for j in 0..TILE {
+            for i in 0..TILE {
+                if x0 + i >= x1 || y0 + j >= y1 {
+                    out[(j * TILE + i) as usize] = [0.0; 4];
+                }
+            }
+        }
+        c.verts += counted;
+        sc.counters.add(&c);
+    }
+
+    /// Integrate one ray through all its entries.
+    #[allow(clippy::too_many_arguments)]
+    fn trace<P: Proj, O: Optics, const LAZY: bool>(
+        &self,
+        ray: &Ray,
+        i: u32,
+        j: u32,
+        entries: &[Frag],
+        optics: O,
+        c: &mut Counters,
+        counted: &mut u64,
+    ) -> [f32; 4] {
+        let r = self.r;
+        let mut acc = optics.start();
+        let mut cur = if r.near.is_empty() {
+            None
+        } else {
+            self.near_start::<P, LAZY>(ray, i, j, counted)
+        };
+        let mut idx = 0usize;
+        let mut t_last = f64::NEG_INFINITY;
+        let mut entered = false;
+        let delta = 1e-9 * self.k.diag;
+        loop {
+            let w = match cur.take() {
+                Some(w) => w,
+                None => {
+                    while idx < entries.len() && entries[idx].t < t_last - delta {
+                        idx += 1;
+                    }
+                    let Some(e) = entries.get(idx) else { break };
+                    idx += 1;
+                    let f = &r.bfaces[e.face as usize];
+                    let p = f.v.map(|v| r.fetch::<LAZY>(v, &self.k, counted));
+                    let tol = self.k.tol;
+                    let s = [
+                        side::<P>(ray, f.v[0], &p[0], f.v[1], &p[1], tol),
+                        side::<P>(ray, f.v[1], &p[1], f.v[2], &p[2], tol),
+                        side::<P>(ray, f.v[2], &p[2], f.v[0], &p[0], tol),
+                    ];
+                    let (_, s_in) = plucker::hit(&p[0], &p[1], &p[2], s[0].v, s[1].v, s[2].v);
+                    Walk {
+                        cell: f.cell,
+                        slot: f.slot as usize,
+                        id: f.v,
+                        v: p,
+                        s,
+                        t_in: e.t,
+                        s_in,
+                    }
+                }
+            };
+            if entered {
+                c.reentries += 1;
+            }
+            entered = true;
+            match self.walk::<P, O, LAZY>(ray, w, &mut acc, optics, c, counted) {
+                Outcome::Exit(t) => t_last = t,
+                Outcome::Done => break,
+                Outcome::Fail => {
+                    c.failures += 1;
+                    break;
+                }
+            }
+        }
+        if entered {
+            c.rays_hit += 1;
+        }
+        optics.finish(&acc)
+    }
+
+    /// Walk from `w` until the ray leaves the mesh.
+    #[inline(always)]
+    fn walk<P: Proj, O: Optics, const LAZY: bool>(
+        &self,
+        ray: &Ray,
+        mut w: Walk,
+        acc: &mut O::Acc,
+        optics: O,
+        c: &mut Counters,
+        counted: &mut u64,
+    ) -> Outcome {
+        let r = self.r;
+        let tol = self.k.tol;
+        let mut steps = 0u32;
+        loop {
+            steps += 1;
+            if steps > self.k.step_limit {
+                return Outcome::Fail;
+            }
+            let cell = r.cells[w.cell as usize];
+            if LAZY {
+                let tag = &r.cell_tag[w.cell as usize];
+                if tag.load(Ordering::Relaxed) != self.k.epoch
+                    && tag.swap(self.k.epoch, Ordering::Relaxed) != self.k.epoch
+                {
+                    c.cells += 1;
+                }
+            }
+            let vid = cell.v[w.slot];
+            let v = r.fetch::<LAZY>(vid, &self.k, counted);
+            let [a, b, cc] = w.id;
+            let [pa, pb, pc] = w.v;
+            let sva = side::<P>(ray, vid, &v, a, &pa, tol);
+            let svb = side::<P>(ray, vid, &v, b, &pb, tol);
+            let svc = side::<P>(ray, vid, &v, cc, &pc, tol);
+            // The exit face is the other face the line passes through.
+            let (opp, id, pv, s) = if svb.sign > 0 && svc.sign < 0 {
+                (a, [vid, b, cc], [v, pb, pc], [svb, w.s[1], svc.neg()])
+            } else if svc.sign > 0 && sva.sign < 0 {
+                (b, [vid, cc, a], [v, pc, pa], [svc, w.s[2], sva.neg()])
+            } else if sva.sign > 0 && svb.sign < 0 {
+                (cc, [vid, a, b], [v, pa, pb], [sva, w.s[0], svb.neg()])
+            } else {
+                return Outcome::Fail;
+            };
+            let (z, s_out) = plucker::hit(&pv[0], &pv[1], &pv[2], s[0].v, s[1].v, s[2].v);
+            let t_out = z * ray.t_scale;
+            // Clip to the part in front of the ray origin.
+            if t_out > 0.0 {
+                let (t0, s0) = if w.t_in < 0.0 {
+                    let u = -w.t_in / (t_out - w.t_in);
+                    (0.0, w.s_in + (s_out - w.s_in) * u)
+                } else {
+                    (w.t_in, w.s_in)
+                };
+                optics.segment(acc, self.tf, s0, s_out, (t_out - t0).max(0.0));
+            }
+            c.segments += 1;
+            if optics.done(acc) {
+                return Outcome::Done;
+            }
+            let jslot = if cell.v[0] == opp {
+                0
+            } else if cell.v[1] == opp {
+                1
+            } else if cell.v[2] == opp {
+                2
+            } else {
+                3
+            };
+            let nb = cell.n[jslot];
+            if nb == NO_CELL {
+                return Outcome::Exit(t_out.max(w.t_in));
+            }
+            w = Walk {
+                cell: nb & ID_MASK,
+                slot: (nb >> BACK_SHIFT) as usize,
+                id,
+                v: pv,
+                s,
+                t_in: t_out.max(w.t_in),
+                s_in: s_out,
+            };
+        }
+    }
+
+    /// The walk state of a ray whose origin lies inside the mesh, or `None`.
+    ///
+    /// A cell holds the origin when the ray's line enters it at `t <= 0` and
+    /// leaves it at `t > 0`. Face depths are computed canonically (vertices
+    /// in id order), so neighbouring cells agree on a shared face and exactly
+    /// one cell takes a ray whose origin lies on it.
+    fn near_start<P: Proj, const LAZY: bool>(&self, ray: &Ray, i: u32, j: u32, counted: &mut u64) -> Option<Walk> {
+        let r = self.r;
+        let tol = self.k.tol;
+        for (n, &ci) in r.near.iter().enumerate() {
+            let b = r.near_box[n];
+            if i < b[0] as u32 || i > b[2] as u32 || j < b[1] as u32 || j > b[3] as u32 {
+                continue;
+            }
+            let cell = r.cells[ci as usize];
+            let p = cell.v.map(|v| r.fetch::<LAZY>(v, &self.k, counted));
+            let mut enter: Option<(usize, [Side; 3], f64, f64)> = None;
+            let mut exit_t: Option<f64> = None;
+            for (k, lf) in LOCAL_FACES.iter().enumerate() {
+                let id = lf.map(|x| cell.v[x]);
+                let q = lf.map(|x| p[x]);
+                let s = [
+                    side::<P>(ray, id[0], &q[0], id[1], &q[1], tol),
+                    side::<P>(ray, id[1], &q[1], id[2], &q[2], tol),
+                    side::<P>(ray, id[2], &q[2], id[0], &q[0], tol),
+                ];
+                if s.iter().all(|x| x.sign > 0) {
+                    let (z, sv) = hit_canonical(id, q, [s[0].v, s[1].v, s[2].v]);
+                    enter = Some((k, s, z * ray.t_scale, sv));
+                } else if s.iter().all(|x| x.sign < 0) {
+                    // Reverse to a positive triple for the canonical depth.
+                    let rid = [id[0], id[2], id[1]];
+                    let rq = [q[0], q[2], q[1]];
+                    let (z, _) = hit_canonical(rid, rq, [-s[2].v, -s[1].v, -s[0].v]);
+                    exit_t = Some(z * ray.t_scale);
+                }
+            }
+            if let (Some((k, s, t_in, s_in)), Some(t_out)) = (enter, exit_t) {
+                if t_in <= 0.0 && t_out > 0.0 {
+                    let lf = LOCAL_FACES[k];
+                    return Some(Walk {
+                        cell: ci,
+                        slot: k,
+                        id: lf.map(|x| cell.v[x]),
+                        v: lf.map(|x| p[x]),
+                        s,
+                        t_in,
+                        s_in,
+                    });
+                }
+            }
+        }
+        None
+    }
+}
+
+/// [`plucker::hit`] with the sum taken in vertex-id order, so that both cells
+/// of a face get bit-identical depths.
+fn hit_canonical(id: [u32; 3], v: [FVert; 3], s: [f64; 3]) -> (f64, f64) {
+    // Weight of vertex k is the side of the edge opposite it.
+    let mut wv = [(id[0], s[1], v[0]), (id[1], s[2], v[1]), (id[2], s[0], v[2])];
+    wv.sort_unstable_by_key(|x| x.0);
+    let sum = wv[0].1 + wv[1].1 + wv[2].1;
+    if sum > 0.0 {
+        (
+            (wv[0].1 * wv[0].2.z + wv[1].1 * wv[1].2.z + wv[2].1 * wv[2].2.z) / sum,
+            (wv[0].1 * wv[0].2.s + wv[1].1 * wv[1].2.s + wv[2].1 * wv[2].2.s) / sum,
+        )
+    } else {
+        (
+            (wv[0].2.z + wv[1].2.z + wv[2].2.z) / 3.0,
+            (wv[0].2.s + wv[1].2.s + wv[2].2.s) / 3.0,
+        )
+    }
+}
+
+#[inline]
+fn insertion_sort(v: &mut [Frag]) {
+    for i in 1..v.len() {
+        let x = v[i];
+        let mut j = i;
+        while j > 0 && (v[j - 1].t > x.t || (v[j - 1].t == x.t && v[j - 1].face > x.face)) {
+            v[j] = v[j - 1];
+            j -= 1;
+        }
+        v[j] = x;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::camera::Projection;
+    use super::*;
+    use crate::{Field, MeshParts};
+    use glam::Vec3;
+
+    fn grid(n: usize) -> Mesh {
+        let dims = [n + 1; 3];
+        let mut positions = Vec::new();
+        for k in 0..=n {
+            for j in 0..=n {
+                for i in 0..=n {
+                    positions.push(Vec3::new(i as f32, j as f32, k as f32) / n as f32);
+                }
+            }
+        }
+        let s = positions.iter().map(|p| p.x + 2.0 * p.y).collect();
+        Mesh::new(MeshParts {
+            positions,
+            tets: crate::structured::split(dims),
+            fields: vec![Field::new("s", s)],
+            warnings: vec![],
+        })
+        .unwrap()
+    }
+
+    fn scene(camera: Camera, q: Quantity) -> Scene {
+        Scene {
+            camera,
+            tf: TransferFunction::from_points(&[[0.0, 1.0, 1.0, 1.0, 1.0]]).unwrap(),
+            optics: OpticsKind::EmissionAbsorption,
+            quantity: q,
+            eps: None,
+        }
+    }
+
+    #[test]
+    fn axis_aligned_thickness_is_exact() {
+        let m = grid(4);
+        let mut r = Renderer::new(&m, RenderOptions { max_width: 64, max_height: 64, ..Default::default() }).unwrap();
+        // Looking down -z at the unit cube, pixel centres on grid lines.
+        let cam = Camera {
+            eye: [0.5, 0.5, 3.0],
+            target: [0.5, 0.5, 0.0],
+            up: [0.0, 1.0, 0.0],
+            projection: Projection::Orthographic { height: 2.0 },
+        };
+        let st = r.render(&scene(cam, Quantity::Thickness), 32, 32).unwrap();
+        assert_eq!(st.walk_failures, 0);
+        let mut inside = 0;
+        for j in 0..32 {
+            for i in 0..32 {
+                let v = r.view_ray_xy(&cam, 32, 32, i, j);
+                let t = r.pixel(i, j)[0] as f64;
+                let expect = if (0.0..=1.0).contains(&v.0) && (0.0..=1.0).contains(&v.1) { 1.0 } else { 0.0 };
+                // Edge pixels of the cube are silhouettes: either value.
+                let on_edge = v.0 == 0.0 || v.0 == 1.0 || v.1 == 0.0 || v.1 == 1.0;
+                if !on_edge {
+                    assert!((t - expect).abs() < 1e-6, "pixel {i},{j} at {v:?}: {t} vs {expect}");
+                    inside += (expect > 0.0) as usize;
+                }
+            }
+        }
+        assert!(inside > 100);
+        let st = r.render(&scene(cam, Quantity::Crossings), 32, 32).unwrap();
+        assert_eq!(st.walk_failures, 0);
+    }
+
+    impl Renderer {
+        fn view_ray_xy(&self, cam: &Camera, w: u32, h: u32, i: u32, j: u32) -> (f64, f64) {
+            let (o, _) = cam.view(w, h).unwrap().ray(i, j);
+            (o.x, o.y)
+        }
+    }
+}

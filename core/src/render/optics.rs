@@ -1,0 +1,422 @@
+//! Optical models, one monomorphised kernel each.
+//!
+//! The walk calls [`Optics::segment`] once per cell with the scalar at the
+//! entry and exit points and the segment's length. Each model is its own
+//! type, so the compiler emits one walk per model and a scene pays only for
+//! the effects it uses: the thickness kernel is a single add per cell, the
+//! emission-absorption kernel splits at transfer-function breakpoints and
+//! integrates each linear piece in closed form.
+//!
+//! ## The emission-absorption integral of one linear piece
+//! On a piece of length `l` where `tau` and `c` are linear (from `tau0, c0` to
+//! `tau1, c1`), with `D(x)` the optical depth from the piece's start,
+//! integration by parts gives exactly
+//!
+//! ```text
+//! C = c0 - c1 T + (c1 - c0) J,   T = exp(-D(l)),   J = (1/l) int_0^l exp(-D(x)) dx
+//! ```
+//!
+//! `J = int_0^1 exp(-(a u + b u^2)) du` with `a = tau0 l`, `b = (tau1 - tau0) l / 2`
+//! is evaluated by the Taylor series of `exp(-D)` (recurrence
+//! `(n+1) e[n+1] = -(a e[n] + 2 b e[n-1])`), which converges to 1e-12 in a few
+//! terms while the piece's steepest optical slope `m = l max(tau0, tau1)` is at
+//! most 1. Thicker pieces are cut into `ceil(m)` sub-pieces; once the optical
+//! depth passes 50 the rest is below `exp(-50)` and is skipped. The result is
+//! exact to about 1e-10 per piece, far inside the 1e-5 the issue asks.
+
+use super::tf::TransferFunction;
+
+/// What a kernel accumulates along one ray.
+pub trait Optics: Copy + Send + Sync + 'static {
+    /// The per-ray accumulator.
+    type Acc: Copy;
+    /// A fresh accumulator.
+    fn start(&self) -> Self::Acc;
+    /// Integrate one cell's segment: scalar `s0` at entry, `s1` at exit,
+    /// length `len >= 0`.
+    fn segment(&self, acc: &mut Self::Acc, tf: &TransferFunction, s0: f64, s1: f64, len: f64);
+    /// Whether the ray can stop (early termination).
+    fn done(&self, _acc: &Self::Acc) -> bool {
+        false
+    }
+    /// The pixel's raw value `(C, A)` (for quantities, the value in R).
+    fn finish(&self, acc: &Self::Acc) -> [f32; 4];
+}
+
+/// Call `f(tau0, tau1, c0, c1, l)` for each linear piece of the segment from
+/// scalar `s0` to `s1` of length `len`, split at the transfer function's
+/// breakpoints.
+#[inline]
+pub fn for_each_piece(
+    tf: &TransferFunction,
+    s0: f64,
+    s1: f64,
+    len: f64,
+    mut f: impl FnMut(f64, f64, [f64; 3], [f64; 3], f64),
+) {
+    let (c0, t0) = tf.eval(s0);
+    let (lo, hi) = if s0 <= s1 { (s0, s1) } else { (s1, s0) };
+    // Breakpoints strictly inside (lo, hi), in ray order.
+    let first = tf.s.partition_point(|&x| x <= lo);
+    let last = tf.s.partition_point(|&x| x < hi);
+    if first >= last || s0 == s1 {
+        let (c1, t1) = tf.eval(s1);
+        f(t0, t1, c0, c1, len);
+        return;
+    }
+    let inv = 1.0 / (s1 - s0);
+    let (mut prev_u, mut prev_c, mut prev_t) = (0.0, c0, t0);
+    let mut emit = |k: usize, f: &mut dyn FnMut(f64, f64, [f64; 3], [f64; 3], f64)| {
+        let u = ((tf.s[k] - s0) * inv).clamp(0.0, 1.0);
+        let (c, t) = (tf.rgb[k], tf.tau[k]);
+        f(prev_t, t, prev_c, c, (u - prev_u) * len);
+        prev_u = u;
+        prev_c = c;
+        prev_t = t;
+    };
+    if s0 < s1 {
+        for k in first..last {
+            emit(k, &mut f);
+        }
+    } else {
+        for k in (first..last).rev() {
+            emit(k, &mut f);
+        }
+    }
+    let (c1, t1) = tf.eval(s1);
+    f(prev_t, t1, prev_c, c1, (1.0 - prev_u) * len);
+}
+
+/// `J(a, b) = int_0^1 exp(-(a u + b u^2)) du` for `max(a, a + 2b) <= 1`.
+#[inline]
+fn j_series(a: f64, b: f64) -> f64 {
+    // Taylor coefficients of exp(-(a u + b u^2)) at 0.
+    let mut e_prev = 0.0; // e[n-1]
+    let mut e = 1.0; // e[n]
+    let mut sum = 1.0; // e[0] / 1
+    let mut n = 0usize;
+    while n < 24 {
+        let next = -(a * e + 2.0 * b * e_prev) / (n as f64 + 1.0);
+        e_prev = e;
+        e = next;
+        n += 1;
+        let term = e / (n as f64 + 1.0);
+        sum += term;
+        if term.abs() < 1e-13 && e_prev.abs() < 1e-12 {
+            break;
+        }
+    }
+    sum
+}
+
+/// Emission-absorption of one linear piece: returns `(C, T)`.
+#[inline]
+pub fn ea_piece(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64) -> ([f64; 3], f64) {
+    if l <= 0.0 || (tau0 == 0.0 && tau1 == 0.0) {
+        return ([0.0; 3], 1.0);
+    }
+    let m = l * tau0.max(tau1);
+    if m <= 1.0 {
+        let a = tau0 * l;
+        let b = (tau1 - tau0) * l * 0.5;
+        let t = (-(a + b)).exp();
+        let j = j_series(a, b);
+        let c = [
+            c0[0] - c1[0] * t + (c1[0] - c0[0]) * j,
+            c0[1] - c1[1] * t + (c1[1] - c0[1]) * j,
+            c0[2] - c1[2] * t + (c1[2] - c0[2]) * j,
+        ];
+        return (c, t);
+    }
+    // Thick piece: sub-pieces of optical slope <= 1, composited front to back.
+    let k = m.ceil().min(1.0e6) as usize;
+    let mut acc = [0.0; 3];
+    let mut trans = 1.0;
+    for i in 0..k {
+        let u0 = i as f64 / k as f64;
+        let u1 = (i + 1) as f64 / k as f64;
+        let lerp = |x: f64, y: f64, u: f64| x + (y - x) * u;
+        let ca = [lerp(c0[0], c1[0], u0), lerp(c0[1], c1[1], u0), lerp(c0[2], c1[2], u0)];
+        let cb = [lerp(c0[0], c1[0], u1), lerp(c0[1], c1[1], u1), lerp(c0[2], c1[2], u1)];
+        let (c, t) = ea_piece(lerp(tau0, tau1, u0), lerp(tau0, tau1, u1), ca, cb, l / k as f64);
+        for ch in 0..3 {
+            acc[ch] += trans * c[ch];
+        }
+        trans *= t;
+        if trans < 1e-22 {
+            trans = 0.0;
+            break;
+        }
+    }
+    (acc, trans)
+}
+
+/// Emission and absorption, the image model's optics.
+#[derive(Clone, Copy, Debug)]
+pub struct EmissionAbsorption {
+    /// Stop when the transmittance falls below this (0: never).
+    pub eps: f64,
+}
+
+/// Accumulator of [`EmissionAbsorption`]: premultiplied colour and
+/// transmittance.
+#[derive(Clone, Copy, Debug)]
+pub struct EaAcc {
+    /// Premultiplied colour so far.
+    pub c: [f64; 3],
+    /// Transmittance so far.
+    pub t: f64,
+}
+
+impl Optics for EmissionAbsorption {
+    type Acc = EaAcc;
+    #[inline]
+    fn start(&self) -> EaAcc {
+        EaAcc { c: [0.0; 3], t: 1.0 }
+    }
+    #[inline]
+    fn segment(&self, acc: &mut EaAcc, tf: &TransferFunction, s0: f64, s1: f64, len: f64) {
+        if len <= 0.0 {
+            return;
+        }
+        for_each_piece(tf, s0, s1, len, |t0, t1, c0, c1, l| {
+            let (c, t) = ea_piece(t0, t1, c0, c1, l);
+            for ch in 0..3 {
+                acc.c[ch] += acc.t * c[ch];
+            }
+            acc.t *= t;
+        });
+    }
+    #[inline]
+    fn done(&self, acc: &EaAcc) -> bool {
+        acc.t < self.eps
+    }
+    fn finish(&self, acc: &EaAcc) -> [f32; 4] {
+        [acc.c[0] as f32, acc.c[1] as f32, acc.c[2] as f32, (1.0 - acc.t) as f32]
+    }
+}
+
+/// Absorption only: the background seen through the medium; `C = 0`.
+#[derive(Clone, Copy, Debug)]
+pub struct AbsorptionOnly {
+    /// Stop when the transmittance falls below this (0: never).
+    pub eps: f64,
+}
+
+impl Optics for AbsorptionOnly {
+    type Acc = f64;
+    #[inline]
+    fn start(&self) -> f64 {
+        0.0
+    }
+    #[inline]
+    fn segment(&self, depth: &mut f64, tf: &TransferFunction, s0: f64, s1: f64, len: f64) {
+        if len <= 0.0 {
+            return;
+        }
+        for_each_piece(tf, s0, s1, len, |t0, t1, _, _, l| *depth += 0.5 * (t0 + t1) * l);
+    }
+    #[inline]
+    fn done(&self, depth: &f64) -> bool {
+        (-*depth).exp() < self.eps
+    }
+    fn finish(&self, depth: &f64) -> [f32; 4] {
+        [0.0, 0.0, 0.0, (1.0 - (-*depth).exp()) as f32]
+    }
+}
+
+/// Emission only: `C = int c tau dt` with no attenuation; `A = 0`.
+#[derive(Clone, Copy, Debug)]
+pub struct EmissionOnly;
+
+impl Optics for EmissionOnly {
+    type Acc = [f64; 3];
+    #[inline]
+    fn start(&self) -> [f64; 3] {
+        [0.0; 3]
+    }
+    #[inline]
+    fn segment(&self, acc: &mut [f64; 3], tf: &TransferFunction, s0: f64, s1: f64, len: f64) {
+        if len <= 0.0 {
+            return;
+        }
+        for_each_piece(tf, s0, s1, len, |t0, t1, c0, c1, l| {
+            // Exact integral of the product of two linear functions.
+            for ch in 0..3 {
+                acc[ch] += l * (c0[ch] * t0 / 3.0 + (c0[ch] * t1 + c1[ch] * t0) / 6.0 + c1[ch] * t1 / 3.0);
+            }
+        });
+    }
+    fn finish(&self, acc: &[f64; 3]) -> [f32; 4] {
+        [acc[0] as f32, acc[1] as f32, acc[2] as f32, 0.0]
+    }
+}
+
+/// Maximum intensity projection: the colour of the largest scalar met, with
+/// opacity 1 where the ray meets the mesh.
+#[derive(Clone, Copy, Debug)]
+pub struct MaxIntensity;
+
+/// Accumulator of [`MaxIntensity`]: the largest scalar so far.
+#[derive(Clone, Copy, Debug)]
+pub struct MipAcc {
+    max: f64,
+    tf_color: [f64; 3],
+}
+
+impl Optics for MaxIntensity {
+    type Acc = MipAcc;
+    #[inline]
+    fn start(&self) -> MipAcc {
+        MipAcc {
+            max: f64::NEG_INFINITY,
+            tf_color: [0.0; 3],
+        }
+    }
+    #[inline]
+    fn segment(&self, acc: &mut MipAcc, tf: &TransferFunction, s0: f64, s1: f64, _len: f64) {
+        // The field is linear in a cell, so its maximum is at an end.
+        let m = s0.max(s1);
+        if m > acc.max {
+            acc.max = m;
+            acc.tf_color = tf.eval(m).0;
+        }
+    }
+    fn finish(&self, acc: &MipAcc) -> [f32; 4] {
+        if acc.max == f64::NEG_INFINITY {
+            [0.0; 4]
+        } else {
+            let c = acc.tf_color;
+            [c[0] as f32, c[1] as f32, c[2] as f32, 1.0]
+        }
+    }
+}
+
+/// Diagnostic: total length of the ray inside the mesh, in R.
+#[derive(Clone, Copy, Debug)]
+pub struct Thickness;
+
+impl Optics for Thickness {
+    type Acc = f64;
+    #[inline]
+    fn start(&self) -> f64 {
+        0.0
+    }
+    #[inline]
+    fn segment(&self, acc: &mut f64, _: &TransferFunction, _: f64, _: f64, len: f64) {
+        *acc += len;
+    }
+    fn finish(&self, acc: &f64) -> [f32; 4] {
+        [*acc as f32, 0.0, 0.0, 0.0]
+    }
+}
+
+/// Diagnostic: number of cell segments of positive length, in R.
+#[derive(Clone, Copy, Debug)]
+pub struct Crossings;
+
+impl Optics for Crossings {
+    type Acc = u32;
+    #[inline]
+    fn start(&self) -> u32 {
+        0
+    }
+    #[inline]
+    fn segment(&self, acc: &mut u32, _: &TransferFunction, _: f64, _: f64, len: f64) {
+        if len > 0.0 {
+            *acc += 1;
+        }
+    }
+    fn finish(&self, acc: &u32) -> [f32; 4] {
+        [*acc as f32, 0.0, 0.0, 0.0]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Brute-force midpoint integration of one linear piece.
+    fn brute(t0: f64, t1: f64, c0: f64, c1: f64, l: f64) -> (f64, f64) {
+        let n = 200_000;
+        let h = l / n as f64;
+        let (mut c, mut depth) = (0.0, 0.0);
+        for i in 0..n {
+            let u = (i as f64 + 0.5) / n as f64;
+            let tau = t0 + (t1 - t0) * u;
+            let col = c0 + (c1 - c0) * u;
+            // Transmittance to the midpoint of this step.
+            c += col * tau * (-(depth + 0.5 * tau * h)).exp() * h;
+            depth += tau * h;
+        }
+        (c, (-depth).exp())
+    }
+
+    #[test]
+    fn piece_matches_brute_force() {
+        for &(t0, t1, c0, c1, l) in &[
+            (0.3, 0.9, 0.2, 0.8, 0.7),
+            (2.0, 0.0, 1.0, 0.0, 1.3),
+            (0.0, 5.0, 0.0, 1.0, 2.0),
+            (40.0, 10.0, 0.5, 0.1, 1.0),
+            (1e-6, 2e-6, 1.0, 1.0, 0.01),
+            (0.7, 0.7, 0.4, 0.4, 3.0),
+        ] {
+            let (c, t) = ea_piece(t0, t1, [c0; 3], [c1; 3], l);
+            let (bc, bt) = brute(t0, t1, c0, c1, l);
+            assert!((c[0] - bc).abs() < 2e-6, "C {c:?} vs {bc} for {t0} {t1} {c0} {c1} {l}");
+            assert!((t - bt).abs() < 2e-6, "T {t} vs {bt}");
+        }
+    }
+
+    #[test]
+    fn constant_medium_closed_form() {
+        // Constant tau and c: C = c (1 - exp(-tau l)).
+        let (c, t) = ea_piece(1.5, 1.5, [0.25, 0.5, 1.0], [0.25, 0.5, 1.0], 2.0);
+        let want_t = (-3.0f64).exp();
+        assert!((t - want_t).abs() < 1e-13);
+        for (ch, &k) in [0.25, 0.5, 1.0].iter().enumerate() {
+            assert!((c[ch] - k * (1.0 - want_t)).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn splitting_at_breakpoints_is_exact() {
+        // tau(s) = |s| with a kink at 0; the segment goes from s = -1 to 1
+        // over length 2, so tau(x) = |x - 1| and the optical depth is 1.
+        let tf = TransferFunction::from_points(&[
+            [-1.0, 1.0, 1.0, 1.0, 1.0],
+            [0.0, 1.0, 1.0, 1.0, 0.0],
+            [1.0, 1.0, 1.0, 1.0, 1.0],
+        ])
+        .unwrap();
+        let mut d = 0.0;
+        AbsorptionOnly { eps: 0.0 }.segment(&mut d, &tf, -1.0, 1.0, 2.0);
+        assert!((d - 1.0).abs() < 1e-14);
+        // Backwards gives the same depth.
+        let mut d2 = 0.0;
+        AbsorptionOnly { eps: 0.0 }.segment(&mut d2, &tf, 1.0, -1.0, 2.0);
+        assert!((d2 - 1.0).abs() < 1e-14);
+        // White emission: C = 1 - T.
+        let ea = EmissionAbsorption { eps: 0.0 };
+        let mut acc = ea.start();
+        ea.segment(&mut acc, &tf, -1.0, 1.0, 2.0);
+        assert!((acc.t - (-1.0f64).exp()).abs() < 1e-12);
+        assert!((acc.c[0] - (1.0 - acc.t)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn emission_only_and_mip() {
+        let tf = TransferFunction::from_points(&[[0.0, 1.0, 0.0, 0.0, 0.0], [1.0, 1.0, 0.0, 0.0, 2.0]])
+            .unwrap();
+        let mut acc = EmissionOnly.start();
+        // tau goes 0 -> 2 over length 1: int tau = 1.
+        EmissionOnly.segment(&mut acc, &tf, 0.0, 1.0, 1.0);
+        assert!((acc[0] - 1.0).abs() < 1e-14);
+        let mut m = MaxIntensity.start();
+        MaxIntensity.segment(&mut m, &tf, 0.2, 0.7, 1.0);
+        MaxIntensity.segment(&mut m, &tf, 0.7, 0.4, 1.0);
+        assert_eq!(m.max, 0.7);
+        assert_eq!(MaxIntensity.finish(&m)[3], 1.0);
+    }
+}

@@ -1,0 +1,45 @@
+//! Loading the mesh a command names, with the user's context on errors.
+
+use crate::cli::MeshArgs;
+use anyhow::{bail, Context};
+use std::path::Path;
+use std::time::{Duration, Instant};
+use tetcast_core::{io, Mesh};
+
+/// A loaded mesh with what the user called it and how long it took.
+pub struct Loaded {
+    pub mesh: Mesh,
+    pub name: String,
+    pub load_time: Duration,
+}
+
+/// Load `args.mesh` (a file or `demo`) and select `args.field`.
+pub fn load(args: &MeshArgs) -> anyhow::Result<Loaded> {
+    let start = Instant::now();
+    let mut mesh = if args.mesh == "demo" {
+        tetcast_core::demo::demo_mesh().context("building the embedded demo mesh")?
+    } else {
+        let path = Path::new(&args.mesh);
+        let opts = io::LoadOptions { q: args.q.clone() };
+        io::load(path, &opts)?
+    };
+    let load_time = start.elapsed();
+    if let Some(name) = &args.field {
+        if !mesh.select_field(name) {
+            let have = mesh.field_names().join(", ");
+            bail!(
+                "{}: no field named {name:?} (it has: {})",
+                args.mesh,
+                if have.is_empty() { "none" } else { &have }
+            );
+        }
+    }
+    for w in &mesh.report().warnings {
+        eprintln!("tetcast: warning: {}: {w}", args.mesh);
+    }
+    Ok(Loaded {
+        mesh,
+        name: args.mesh.clone(),
+        load_time,
+    })
+}
