@@ -17,6 +17,20 @@ pub enum Command {
     Info(InfoArgs),
     /// Convert a mesh to .vtu (with all fields) or .off (active field).
     Convert(ConvertArgs),
+    /// Render one exact frame.
+    Render(RenderArgs),
+    /// The whole system on the embedded demo scene, writing into a folder.
+    Demo(DemoArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct DemoArgs {
+    /// Output folder.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+    /// Image size WxH.
+    #[arg(long, default_value = "512x512")]
+    pub size: String,
 }
 
 /// Which mesh to load: a file, or `demo` for the embedded default scene.
@@ -32,17 +46,56 @@ pub struct MeshArgs {
     pub q: Option<PathBuf>,
 }
 
-#[derive(Args, Debug)]
+#[derive(Args, Debug, Clone)]
 pub struct InfoArgs {
     #[command(flatten)]
     pub mesh: MeshArgs,
 }
 
-#[derive(Args, Debug)]
+#[derive(Args, Debug, Clone)]
 pub struct ConvertArgs {
     #[command(flatten)]
     pub mesh: MeshArgs,
     /// Output file: .vtu or .off.
     #[arg(long)]
     pub out: PathBuf,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    pub mesh: MeshArgs,
+    /// Transfer function JSON, or `auto` (from the field's range).
+    #[arg(long)]
+    pub tf: Option<String>,
+    /// Camera JSON, or `auto` (a three-quarter view).
+    #[arg(long)]
+    pub camera: Option<String>,
+    /// Image size WxH.
+    #[arg(long, default_value = "512x512")]
+    pub size: String,
+    /// PNG output (8-bit, over the background).
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// OpenEXR output (raw float C and A, or the quantity in R).
+    #[arg(long)]
+    pub exr: Option<PathBuf>,
+    /// color, thickness or crossings.
+    #[arg(long, default_value = "color")]
+    pub quantity: String,
+    /// emission-absorption, absorption, emission or mip.
+    #[arg(long, default_value = "emission-absorption")]
+    pub optics: String,
+    /// Background r,g,b in [0, 1] (default black; white for absorption).
+    #[arg(long)]
+    pub background: Option<String>,
+    /// Early ray termination at opacity 1 - eps (default: none).
+    #[arg(long)]
+    pub eps: Option<f64>,
+    /// Transform every vertex up front instead of lazily.
+    #[arg(long)]
+    pub eager: bool,
+    /// Worker threads (0: all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
 }

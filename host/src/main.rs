@@ -9,10 +9,12 @@
 mod cli;
 mod info;
 mod load;
+mod render;
 
 use clap::Parser;
 
 fn main() -> std::process::ExitCode {
+    reset_sigpipe();
     let args = cli::Cli::parse();
     match run(args) {
         Ok(()) => std::process::ExitCode::SUCCESS,
@@ -27,5 +29,51 @@ fn run(args: cli::Cli) -> anyhow::Result<()> {
     match args.command {
         cli::Command::Info(a) => info::info(&a),
         cli::Command::Convert(a) => info::convert(&a),
+        cli::Command::Render(a) => render::render(&a),
+        cli::Command::Demo(a) => demo(&a),
+    }
+}
+
+/// `tetcast demo`: info, convert and an exact render of the embedded scene.
+fn demo(a: &cli::DemoArgs) -> anyhow::Result<()> {
+    use anyhow::Context;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let mesh = cli::MeshArgs {
+        mesh: "demo".into(),
+        field: None,
+        q: None,
+    };
+    println!("== tetcast info demo");
+    info::info(&cli::InfoArgs { mesh: mesh.clone() })?;
+    println!("\n== tetcast convert demo");
+    info::convert(&cli::ConvertArgs {
+        mesh: mesh.clone(),
+        out: a.out.join("demo.vtu"),
+    })?;
+    println!("\n== tetcast render demo");
+    render::render(&cli::RenderArgs {
+        mesh,
+        tf: None,
+        camera: None,
+        size: a.size.clone(),
+        png: Some(a.out.join("demo.png")),
+        exr: None,
+        quantity: "color".into(),
+        optics: "emission-absorption".into(),
+        background: None,
+        eps: None,
+        eager: false,
+        threads: 0,
+    })
+}
+
+/// Let a closed pipe (`tetcast info x | head`) end the process quietly, as
+/// Unix tools do, instead of making `println!` panic.
+fn reset_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread
+    // starts; no handler is installed.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }

@@ -147,7 +147,7 @@ impl Camera {
         let c = (lo + hi) / 2.0;
         let radius = ((hi - lo).length() / 2.0).max(1e-9);
         let fov = 30.0f64;
-        let dist = radius / (fov.to_radians() / 2.0).sin() * 1.05;
+        let dist = radius / (fov.to_radians() / 2.0).sin() * 0.92;
         let dir = DVec3::new(1.0, 0.8, 0.6).normalize();
         let eye = c + dir * dist;
         Camera {

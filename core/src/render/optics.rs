@@ -46,7 +46,7 @@ pub trait Optics: Copy + Send + Sync + 'static {
 /// Call `f(tau0, tau1, c0, c1, l)` for each linear piece of the segment from
 /// scalar `s0` to `s1` of length `len`, split at the transfer function's
 /// breakpoints.
-#[inline]
+#[inline(always)]
 pub fn for_each_piece(
     tf: &TransferFunction,
     s0: f64,
@@ -54,16 +54,16 @@ pub fn for_each_piece(
     len: f64,
     mut f: impl FnMut(f64, f64, [f64; 3], [f64; 3], f64),
 ) {
-    let (c0, t0) = tf.eval(s0);
-    let (lo, hi) = if s0 <= s1 { (s0, s1) } else { (s1, s0) };
-    // Breakpoints strictly inside (lo, hi), in ray order.
-    let first = tf.s.partition_point(|&x| x <= lo);
-    let last = tf.s.partition_point(|&x| x < hi);
-    if first >= last || s0 == s1 {
-        let (c1, t1) = tf.eval(s1);
+    let k0 = tf.piece(s0);
+    let k1 = tf.piece(s1);
+    let (c0, t0) = tf.eval_in(k0, s0);
+    if k0 == k1 {
+        let (c1, t1) = tf.eval_in(k1, s1);
         f(t0, t1, c0, c1, len);
         return;
     }
+    // Breakpoints crossed, in ray order: indices k0..k1 going up (s[k0] is
+    // the first breakpoint above s0), k1..k0 going down.
     let inv = 1.0 / (s1 - s0);
     let (mut prev_u, mut prev_c, mut prev_t) = (0.0, c0, t0);
     let mut emit = |k: usize, f: &mut dyn FnMut(f64, f64, [f64; 3], [f64; 3], f64)| {
@@ -74,71 +74,123 @@ pub fn for_each_piece(
         prev_c = c;
         prev_t = t;
     };
-    if s0 < s1 {
-        for k in first..last {
+    if k0 < k1 {
+        for k in k0..k1 {
             emit(k, &mut f);
         }
     } else {
-        for k in (first..last).rev() {
+        for k in (k1..k0).rev() {
             emit(k, &mut f);
         }
     }
-    let (c1, t1) = tf.eval(s1);
+    let (c1, t1) = tf.eval_in(k1, s1);
     f(prev_t, t1, prev_c, c1, (1.0 - prev_u) * len);
 }
 
-/// `J(a, b) = int_0^1 exp(-(a u + b u^2)) du` for `max(a, a + 2b) <= 1`.
-#[inline]
-fn j_series(a: f64, b: f64) -> f64 {
-    // Taylor coefficients of exp(-(a u + b u^2)) at 0.
-    let mut e_prev = 0.0; // e[n-1]
-    let mut e = 1.0; // e[n]
-    let mut sum = 1.0; // e[0] / 1
-    let mut n = 0usize;
-    while n < 24 {
-        let next = -(a * e + 2.0 * b * e_prev) / (n as f64 + 1.0);
-        e_prev = e;
-        e = next;
-        n += 1;
-        let term = e / (n as f64 + 1.0);
-        sum += term;
-        if term.abs() < 1e-13 && e_prev.abs() < 1e-12 {
-            break;
-        }
+/// `1 / (n + 2)` for the series below.
+const INV: [f64; 26] = {
+    let mut t = [0.0; 26];
+    let mut i = 0;
+    while i < 26 {
+        t[i] = 1.0 / (i as f64 + 1.0);
+        i += 1;
     }
-    sum
+    t
+};
+
+/// `J(a, b) = int_0^1 exp(-(a u + b u^2)) du` for `max(a, a + 2b) <= m <= 1`.
+///
+/// The Taylor coefficients `e[n]` of `exp(-(a u + b u^2))` obey
+/// `|e[n]| <= (2m)^n / n!` (the generating function is dominated by
+/// `exp(m u + m u^2)`), so `N` terms leave at most `(2m)^(N+1) / (N+1)!`.
+/// The term count is fixed per range of `m` so the loop has no exit test:
+/// `m <= 1/16`: 6 terms (error < 3e-11); `<= 1/4`: 10 (< 3e-11);
+/// `<= 1`: 18 (< 1e-11).
+#[inline(always)]
+fn j_series(a: f64, b: f64, m: f64) -> f64 {
+    #[inline(always)]
+    fn run<const N: usize>(a: f64, b: f64) -> f64 {
+        let mut e_prev = 0.0;
+        let mut e = 1.0;
+        let mut sum = 1.0;
+        for n in 0..N {
+            let next = -(a * e + 2.0 * b * e_prev) * INV[n];
+            e_prev = e;
+            e = next;
+            sum += e * INV[n + 1];
+        }
+        sum
+    }
+    if m <= 0.0625 {
+        run::<6>(a, b)
+    } else if m <= 0.25 {
+        run::<10>(a, b)
+    } else {
+        run::<18>(a, b)
+    }
+}
+
+/// `exp(-x)` for `x >= 0`, by a short Taylor polynomial when `x` is small
+/// (the common thin segment) and the library otherwise.
+#[inline(always)]
+fn exp_neg(x: f64) -> f64 {
+    if x < 0.0625 {
+        // Error below x^8 / 8! < 1e-14.
+        let p = 1.0
+            - x * (1.0
+                - x * (0.5
+                    - x * (1.0 / 6.0
+                        - x * (1.0 / 24.0 - x * (1.0 / 120.0 - x * (1.0 / 720.0 - x * (1.0 / 5040.0)))))));
+        return p;
+    }
+    (-x).exp()
 }
 
 /// Emission-absorption of one linear piece: returns `(C, T)`.
-#[inline]
+#[inline(always)]
 pub fn ea_piece(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64) -> ([f64; 3], f64) {
     if l <= 0.0 || (tau0 == 0.0 && tau1 == 0.0) {
         return ([0.0; 3], 1.0);
     }
     let m = l * tau0.max(tau1);
     if m <= 1.0 {
-        let a = tau0 * l;
-        let b = (tau1 - tau0) * l * 0.5;
-        let t = (-(a + b)).exp();
-        let j = j_series(a, b);
-        let c = [
-            c0[0] - c1[0] * t + (c1[0] - c0[0]) * j,
-            c0[1] - c1[1] * t + (c1[1] - c0[1]) * j,
-            c0[2] - c1[2] * t + (c1[2] - c0[2]) * j,
-        ];
-        return (c, t);
+        ea_thin(tau0, tau1, c0, c1, l, m)
+    } else {
+        ea_thick(tau0, tau1, c0, c1, l, m)
     }
-    // Thick piece: sub-pieces of optical slope <= 1, composited front to back.
+}
+
+#[inline(always)]
+fn ea_thin(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64, m: f64) -> ([f64; 3], f64) {
+    let a = tau0 * l;
+    let b = (tau1 - tau0) * l * 0.5;
+    let t = exp_neg(a + b);
+    let j = j_series(a, b, m);
+    let c = [
+        c0[0] - c1[0] * t + (c1[0] - c0[0]) * j,
+        c0[1] - c1[1] * t + (c1[1] - c0[1]) * j,
+        c0[2] - c1[2] * t + (c1[2] - c0[2]) * j,
+    ];
+    (c, t)
+}
+
+/// A piece of optical slope above 1: sub-pieces of slope at most 1,
+/// composited front to back, stopping once the rest is below `exp(-50)`.
+#[cold]
+#[inline(never)]
+fn ea_thick(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64, m: f64) -> ([f64; 3], f64) {
     let k = m.ceil().min(1.0e6) as usize;
     let mut acc = [0.0; 3];
     let mut trans = 1.0;
+    let lerp = |x: f64, y: f64, u: f64| x + (y - x) * u;
     for i in 0..k {
         let u0 = i as f64 / k as f64;
         let u1 = (i + 1) as f64 / k as f64;
-        let lerp = |x: f64, y: f64, u: f64| x + (y - x) * u;
         let ca = [lerp(c0[0], c1[0], u0), lerp(c0[1], c1[1], u0), lerp(c0[2], c1[2], u0)];
         let cb = [lerp(c0[0], c1[0], u1), lerp(c0[1], c1[1], u1), lerp(c0[2], c1[2], u1)];
-        let (c, t) = ea_piece(lerp(tau0, tau1, u0), lerp(tau0, tau1, u1), ca, cb, l / k as f64);
+        let (ta, tb) = (lerp(tau0, tau1, u0), lerp(tau0, tau1, u1));
+        let sub = l / k as f64;
+        let (c, t) = ea_thin(ta, tb, ca, cb, sub, (sub * ta.max(tb)).min(1.0));
         for ch in 0..3 {
             acc[ch] += trans * c[ch];
         }
@@ -366,6 +418,14 @@ mod tests {
             let (bc, bt) = brute(t0, t1, c0, c1, l);
             assert!((c[0] - bc).abs() < 2e-6, "C {c:?} vs {bc} for {t0} {t1} {c0} {c1} {l}");
             assert!((t - bt).abs() < 2e-6, "T {t} vs {bt}");
+        }
+    }
+
+    #[test]
+    fn short_exp_matches_library() {
+        for i in 0..2000 {
+            let x = i as f64 * 1e-4;
+            assert!((exp_neg(x) - (-x).exp()).abs() < 1e-14, "{x}");
         }
     }
 

@@ -8,10 +8,10 @@
 //! says on which side of the edge the line passes.
 //!
 //! ## Why the walk always makes progress
-//! 1. *Consistency.* An edge's side is computed once per ray from the same
-//!    stored frame coordinates, always in the canonical direction (lower
-//!    vertex id first) and negated for the other direction, so every face and
-//!    cell that shares an edge sees the same answer.
+//! 1. *Consistency.* An edge's side is computed from the same stored frame
+//!    coordinates by every face and cell that shares it, and the evaluation
+//!    is exactly antisymmetric (see [`side`]), so all of them see the same
+//!    answer for the same ray.
 //! 2. *Exactness.* A fast f64 evaluation is trusted only when it exceeds a
 //!    per-frame forward error bound; otherwise the sign comes from Shewchuk's
 //!    adaptive exact `orient3d` on the same f64 inputs.
@@ -146,7 +146,7 @@ pub fn exact_sign(x: f64, y: f64, a: [f64; 3], b: [f64; 3]) -> i8 {
     sgn(robust::orient2d(c2(a[0], a[1]), c2(b[0], b[1]), o))
 }
 
-/// Side of the canonical (lower id first) edge `A -> B` for `ray`.
+/// Side of the directed edge `A -> B` for `ray`.
 #[inline(always)]
 fn canonical<P: Proj>(ray: &Ray, a: &FVert, b: &FVert, tol: f64) -> Side {
     let (aw, bw) = (P::w(a.z), P::w(b.z));
@@ -165,13 +165,18 @@ fn canonical<P: Proj>(ray: &Ray, a: &FVert, b: &FVert, tol: f64) -> Side {
 }
 
 /// Directed side of edge `ia -> ib`, consistent for every face that has it.
+///
+/// No canonical reordering is needed: every step of the evaluation is exactly
+/// antisymmetric in IEEE arithmetic (products commute, `fl(p - q) = -fl(q - p)`,
+/// and rounding to nearest is symmetric), the error test is symmetric, and
+/// the exact and perturbed signs are antisymmetric by construction. So
+/// `side(b, a)` is bit for bit `side(a, b).neg()`, which a unit test checks.
+/// The ids are kept in the signature for the debug check of that identity.
 #[inline(always)]
-pub fn side<P: Proj>(ray: &Ray, ia: u32, a: &FVert, ib: u32, b: &FVert, tol: f64) -> Side {
-    if ia < ib {
-        canonical::<P>(ray, a, b, tol)
-    } else {
-        canonical::<P>(ray, b, a, tol).neg()
-    }
+pub fn side<P: Proj>(ray: &Ray, _ia: u32, a: &FVert, _ib: u32, b: &FVert, tol: f64) -> Side {
+    let s = canonical::<P>(ray, a, b, tol);
+    debug_assert_eq!(s, canonical::<P>(ray, b, a, tol).neg());
+    s
 }
 
 /// A forward error bound for the fast side evaluation: coordinates bounded by
@@ -255,6 +260,31 @@ mod tests {
         // to the same point, so it is the only kind of zero.
         let d = fv(0.0, 0.0, 5.0);
         assert_eq!(side::<Ortho>(&ray, 0, &a, 3, &d, tol).sign, 0);
+    }
+
+    #[test]
+    fn evaluation_is_bitwise_antisymmetric() {
+        let mut seed = 99u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 4.0 - 2.0
+        };
+        for _ in 0..20_000 {
+            let ray = Ray { x: rnd(), y: rnd(), t_scale: 1.0 };
+            let a = fv(rnd(), rnd(), rnd());
+            let b = fv(rnd(), rnd(), rnd());
+            for tol in [0.0, 1e-3] {
+                let ab = canonical::<Persp>(&ray, &a, &b, tol);
+                let ba = canonical::<Persp>(&ray, &b, &a, tol);
+                // Bitwise, except that a trusted-zero value may be 0 or -0.
+                assert!(ab.v == -ba.v && (ab.v == 0.0 || ab.v.to_bits() == (-ba.v).to_bits()));
+                assert_eq!(ab.sign, -ba.sign);
+                let ab = canonical::<Ortho>(&ray, &a, &b, tol);
+                let ba = canonical::<Ortho>(&ray, &b, &a, tol);
+                assert!(ab.v == -ba.v && (ab.v == 0.0 || ab.v.to_bits() == (-ba.v).to_bits()));
+                assert_eq!(ab.sign, -ba.sign);
+            }
+        }
     }
 
     #[test]

@@ -50,6 +50,9 @@ pub struct TransferFunction {
     /// Extinction per world unit at each breakpoint (after any opacity
     /// conversion).
     pub tau: Vec<f64>,
+    /// `1 / (s[k] - s[k-1])` for `k >= 1` (0 at `k = 0`): lerp without a
+    /// division.
+    inv_width: Vec<f64>,
 }
 
 impl TransferFunction {
@@ -108,34 +111,56 @@ impl TransferFunction {
                 });
             }
         }
-        Ok(TransferFunction {
-            s: points.iter().map(|p| p[0]).collect(),
+        Ok(Self::build(points))
+    }
+
+    fn build(points: &[[f64; 5]]) -> Self {
+        let s: Vec<f64> = points.iter().map(|p| p[0]).collect();
+        let inv_width = (0..s.len())
+            .map(|k| if k == 0 { 0.0 } else { 1.0 / (s[k] - s[k - 1]) })
+            .collect();
+        TransferFunction {
+            s,
             rgb: points.iter().map(|p| [p[1], p[2], p[3]]).collect(),
             tau: points.iter().map(|p| p[4]).collect(),
-        })
+            inv_width,
+        }
     }
 
     /// A default for a field with range `[lo, hi]` on a mesh of bounding-box
     /// diagonal `diag`: a blue-to-red ramp whose extinction rises with the
-    /// scalar, scaled so a ray crossing the whole mesh at the top value
-    /// accumulates an optical depth of about 4.
+    /// scalar, scaled so a ray crossing half the diagonal at the top value
+    /// accumulates an optical depth of about 6.
     pub fn auto(lo: f64, hi: f64, diag: f64) -> Self {
         let (lo, hi) = if hi > lo { (lo, hi) } else { (lo - 0.5, lo + 0.5) };
-        let k = 4.0 / diag.max(1e-12);
+        let k = 12.0 / diag.max(1e-12);
         let at = |f: f64| lo + (hi - lo) * f;
         let pts = [
-            [at(0.0), 0.10, 0.20, 0.80, 0.0],
-            [at(0.25), 0.10, 0.60, 0.90, 0.15 * k],
-            [at(0.5), 0.30, 0.90, 0.30, 0.35 * k],
-            [at(0.75), 0.95, 0.80, 0.10, 0.7 * k],
-            [at(1.0), 0.95, 0.15, 0.05, 1.2 * k],
+            [at(0.0), 0.20, 0.35, 1.00, 0.02 * k],
+            [at(0.25), 0.15, 0.85, 1.00, 0.12 * k],
+            [at(0.5), 0.40, 1.00, 0.35, 0.30 * k],
+            [at(0.75), 1.00, 0.85, 0.15, 0.60 * k],
+            [at(1.0), 1.00, 0.25, 0.10, 1.00 * k],
         ];
         // The points are valid by construction.
-        TransferFunction {
-            s: pts.iter().map(|p| p[0]).collect(),
-            rgb: pts.iter().map(|p| [p[1], p[2], p[3]]).collect(),
-            tau: pts.iter().map(|p| p[4]).collect(),
+        Self::build(&pts)
+    }
+
+    /// A default for a field's `values` on a mesh of diagonal `diag`: the
+    /// ramp of [`Self::auto`] over the field's 1st to 99th percentile, so
+    /// that a few extreme vertices (a stagnation point, a wall value) do not
+    /// squeeze the interesting range into one colour.
+    pub fn auto_from_values(values: &[f32], diag: f64) -> Self {
+        let mut v: Vec<f32> = values.iter().copied().filter(|x| x.is_finite()).collect();
+        if v.is_empty() {
+            return Self::auto(0.0, 1.0, diag);
         }
+        let n = v.len();
+        let lo_i = n / 100;
+        let hi_i = (n - 1) - n / 100;
+        let lo = *v.select_nth_unstable_by(lo_i, f32::total_cmp).1 as f64;
+        let hi = *v.select_nth_unstable_by(hi_i, f32::total_cmp).1 as f64;
+        Self::auto(lo, hi, diag)
     }
 
     /// Number of breakpoints.
@@ -148,20 +173,33 @@ impl TransferFunction {
         self.s.is_empty()
     }
 
-    /// Colour and extinction at `s`.
-    #[inline]
-    pub fn eval(&self, s: f64) -> ([f64; 3], f64) {
+    /// The piece holding `s`: the number of breakpoints `<= s`, so 0 is below
+    /// the first point, `len()` above the last, and `k` in between means the
+    /// segment `[s[k-1], s[k]]`. A linear scan: transfer functions have a
+    /// handful of points, and the walk asks for neighbouring values.
+    #[inline(always)]
+    pub fn piece(&self, s: f64) -> usize {
+        if self.s.len() > 16 {
+            return self.s.partition_point(|&x| x <= s);
+        }
+        let mut k = 0;
+        while k < self.s.len() && self.s[k] <= s {
+            k += 1;
+        }
+        k
+    }
+
+    /// Colour and extinction at `s`, which lies in piece `k` ([`Self::piece`]).
+    #[inline(always)]
+    pub fn eval_in(&self, k: usize, s: f64) -> ([f64; 3], f64) {
         let n = self.s.len();
-        if s <= self.s[0] {
+        if k == 0 {
             return (self.rgb[0], self.tau[0]);
         }
-        if s >= self.s[n - 1] {
+        if k >= n {
             return (self.rgb[n - 1], self.tau[n - 1]);
         }
-        // First breakpoint strictly above s; the piece is [k-1, k].
-        let k = self.s.partition_point(|&x| x <= s);
-        let (s0, s1) = (self.s[k - 1], self.s[k]);
-        let w = (s - s0) / (s1 - s0);
+        let w = (s - self.s[k - 1]) * self.inv_width[k];
         let c0 = self.rgb[k - 1];
         let c1 = self.rgb[k];
         (
@@ -172,6 +210,12 @@ impl TransferFunction {
             ],
             self.tau[k - 1] + (self.tau[k] - self.tau[k - 1]) * w,
         )
+    }
+
+    /// Colour and extinction at `s`.
+    #[inline]
+    pub fn eval(&self, s: f64) -> ([f64; 3], f64) {
+        self.eval_in(self.piece(s), s)
     }
 
     /// The largest extinction anywhere.
