@@ -13,7 +13,10 @@ use tetcast_core::Mesh;
 
 fn scene_for(m: &Mesh) -> Scene {
     let (lo, hi) = m.bounds();
-    let (a, b) = m.active_field().and_then(|f| f.range()).unwrap_or((0.0, 1.0));
+    let (a, b) = m
+        .active_field()
+        .and_then(|f| f.range())
+        .unwrap_or((0.0, 1.0));
     Scene {
         camera: Camera::auto(lo.as_dvec3().to_array(), hi.as_dvec3().to_array()),
         tf: TransferFunction::auto(a as f64, b as f64, m.diagonal() as f64),
@@ -47,9 +50,13 @@ fn bench(c: &mut Criterion) {
                         max_height: size,
                         ..RenderOptions::default()
                     };
-                    let Ok(mut r) = Renderer::new(m, opts) else { continue };
+                    let Ok(mut r) = Renderer::new(m, opts) else {
+                        continue;
+                    };
                     let id = format!("{size}/t{threads}/{}", if lazy { "lazy" } else { "eager" });
-                    g.bench_function(id, |b| b.iter(|| r.render(&scene, size, size).map(|s| s.segments)));
+                    g.bench_function(id, |b| {
+                        b.iter(|| r.render(&scene, size, size).map(|s| s.segments))
+                    });
                 }
             }
         }

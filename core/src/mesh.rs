@@ -358,10 +358,7 @@ impl Mesh {
             MeshError::NonManifold { face, count, first } => MeshError::NonManifold {
                 face,
                 count,
-                first: first
-                    .iter()
-                    .map(|&t| input_index[t] as usize)
-                    .collect(),
+                first: first.iter().map(|&t| input_index[t] as usize).collect(),
             },
             other => other,
         })?;
@@ -687,7 +684,10 @@ mod tests {
         ));
         let mut p = two_tets();
         p.positions[2].y = f32::NAN;
-        assert!(matches!(Mesh::new(p), Err(MeshError::NonFinite { vertex: 2, .. })));
+        assert!(matches!(
+            Mesh::new(p),
+            Err(MeshError::NonFinite { vertex: 2, .. })
+        ));
         let mut p = two_tets();
         p.fields[0].values.pop();
         assert!(matches!(Mesh::new(p), Err(MeshError::FieldLength { .. })));

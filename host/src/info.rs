@@ -31,10 +31,16 @@ pub fn info(args: &InfoArgs) -> anyhow::Result<()> {
     println!("boundary faces  {}", thousands(t.boundary_faces.len()));
     println!("boundary verts  {}", thousands(t.boundary_vertex_count()));
     println!("zero-volume     {}", thousands(r.zero_volume));
-    println!("inverted        {} (against the majority orientation)", thousands(r.inverted));
+    println!(
+        "inverted        {} (against the majority orientation)",
+        thousands(r.inverted)
+    );
     println!("reoriented      {}", thousands(r.reoriented));
     if r.dropped_repeated > 0 {
-        println!("dropped         {} (repeated vertex)", thousands(r.dropped_repeated));
+        println!(
+            "dropped         {} (repeated vertex)",
+            thousands(r.dropped_repeated)
+        );
     }
     println!(
         "bounds          [{:.6}, {:.6}, {:.6}] .. [{:.6}, {:.6}, {:.6}]",
@@ -47,7 +53,11 @@ pub fn info(args: &InfoArgs) -> anyhow::Result<()> {
         println!("fields          none");
     }
     for f in m.fields() {
-        let mark = if Some(f.name.as_str()) == active { "*" } else { " " };
+        let mark = if Some(f.name.as_str()) == active {
+            "*"
+        } else {
+            " "
+        };
         match f.range() {
             Some((a, b)) => println!("field {mark}        {:<20} [{a:.6e}, {b:.6e}]", f.name),
             None => println!("field {mark}        {:<20} (no finite values)", f.name),

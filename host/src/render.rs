@@ -14,8 +14,14 @@ pub fn parse_size(s: &str) -> anyhow::Result<(u32, u32)> {
     let (w, h) = s
         .split_once(['x', 'X'])
         .with_context(|| format!("--size {s:?}: expected WxH, e.g. 512x512"))?;
-    let w: u32 = w.trim().parse().with_context(|| format!("--size {s:?}: bad width"))?;
-    let h: u32 = h.trim().parse().with_context(|| format!("--size {s:?}: bad height"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .with_context(|| format!("--size {s:?}: bad width"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .with_context(|| format!("--size {s:?}: bad height"))?;
     if w == 0 || h == 0 || w > 16384 || h > 16384 {
         bail!("--size {s:?}: each side must be in 1..=16384");
     }
@@ -40,10 +46,14 @@ pub fn camera_arg(arg: Option<&str>, loaded: &Loaded) -> anyhow::Result<Camera> 
     match arg {
         None | Some("auto") => {
             let (lo, hi) = loaded.mesh.bounds();
-            Ok(Camera::auto(lo.as_dvec3().to_array(), hi.as_dvec3().to_array()))
+            Ok(Camera::auto(
+                lo.as_dvec3().to_array(),
+                hi.as_dvec3().to_array(),
+            ))
         }
         Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading camera {path}"))?;
+            let text =
+                std::fs::read_to_string(path).with_context(|| format!("reading camera {path}"))?;
             Camera::from_json(&text).with_context(|| format!("camera {path}"))
         }
     }
@@ -60,10 +70,14 @@ pub fn tf_arg(arg: Option<&str>, loaded: &Loaded) -> anyhow::Result<TransferFunc
             if f.range().is_none() {
                 bail!("{}: field {:?} has no finite values", loaded.name, f.name);
             }
-            Ok(TransferFunction::auto_from_values(&f.values, loaded.mesh.diagonal() as f64))
+            Ok(TransferFunction::auto_from_values(
+                &f.values,
+                loaded.mesh.diagonal() as f64,
+            ))
         }
         Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading transfer function {path}"))?;
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading transfer function {path}"))?;
             TransferFunction::from_json(&text).with_context(|| format!("transfer function {path}"))
         }
     }
@@ -80,11 +94,26 @@ pub fn peak_rss_mib() -> Option<f64> {
 /// Print a frame's statistics, one line each.
 pub fn print_stats(s: &FrameStats) {
     println!("frame           {}x{}", s.width, s.height);
-    println!("time            {:.2} ms (projection {:.2} ms, tiles {:.2} ms)", s.t_total * 1e3, s.t_project * 1e3, s.t_walk * 1e3);
-    println!("rays            {} ({} hit, {} re-entered)", s.rays, s.rays_hit, s.reentries);
-    println!("segments        {} ({:.1} per hit ray)", s.segments, s.segments as f64 / s.rays_hit.max(1) as f64);
+    println!(
+        "time            {:.2} ms (projection {:.2} ms, tiles {:.2} ms)",
+        s.t_total * 1e3,
+        s.t_project * 1e3,
+        s.t_walk * 1e3
+    );
+    println!(
+        "rays            {} ({} hit, {} re-entered)",
+        s.rays, s.rays_hit, s.reentries
+    );
+    println!(
+        "segments        {} ({:.1} per hit ray)",
+        s.segments,
+        s.segments as f64 / s.rays_hit.max(1) as f64
+    );
     println!("entries         {}", s.entries);
-    println!("transformed     {} vertices, {} cells", s.vertices_transformed, s.cells_transformed);
+    println!(
+        "transformed     {} vertices, {} cells",
+        s.vertices_transformed, s.cells_transformed
+    );
     println!("walk failures   {}", s.walk_failures);
     if let Some(mb) = peak_rss_mib() {
         println!("peak RSS        {mb:.1} MiB");
@@ -105,8 +134,11 @@ pub fn display(px: [f32; 4], bg: [f32; 3]) -> [u8; 3] {
 pub fn write_png(path: &Path, w: u32, h: u32, rgb: Vec<u8>) -> anyhow::Result<()> {
     let img = image::RgbImage::from_raw(w, h, rgb).context("image buffer size")?;
     let mut bytes = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .context("encoding PNG")?;
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )
+    .context("encoding PNG")?;
     write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
 }
 
@@ -116,7 +148,10 @@ pub fn write_exr(path: &Path, w: u32, h: u32, rgba: &[[f32; 4]]) -> anyhow::Resu
     let img = image::Rgba32FImage::from_raw(w, h, flat).context("image buffer size")?;
     let mut bytes = Vec::new();
     image::DynamicImage::ImageRgba32F(img)
-        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::OpenExr)
+        .write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::OpenExr,
+        )
         .context("encoding EXR")?;
     write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
 }
@@ -164,7 +199,8 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
         max_height: h,
         ..RenderOptions::default()
     };
-    let mut r = Renderer::new(&loaded.mesh, opts).with_context(|| format!("preparing {}", loaded.name))?;
+    let mut r =
+        Renderer::new(&loaded.mesh, opts).with_context(|| format!("preparing {}", loaded.name))?;
     let stats = r.render(&scene, w, h)?;
     print_stats(&stats);
     let mut raw = vec![[0f32; 4]; (w * h) as usize];
@@ -191,7 +227,10 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
         println!("wrote           {}", exr.display());
     }
     if stats.walk_failures > 0 {
-        eprintln!("tetcast: warning: {} rays failed to walk", stats.walk_failures);
+        eprintln!(
+            "tetcast: warning: {} rays failed to walk",
+            stats.walk_failures
+        );
     }
     Ok(())
 }

@@ -169,7 +169,11 @@ mod tests {
 
     #[test]
     fn error_names_file_and_position() {
-        let e = ReadError::new("a/b.vtk", At::Line(7), Problem::Syntax("expected a number".into()));
+        let e = ReadError::new(
+            "a/b.vtk",
+            At::Line(7),
+            Problem::Syntax("expected a number".into()),
+        );
         assert_eq!(e.to_string(), "a/b.vtk: line 7: syntax: expected a number");
     }
 }

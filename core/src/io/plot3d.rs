@@ -140,7 +140,12 @@ fn floats(
             )
         })?;
     let mut out = Vec::with_capacity(n);
-    for (i, c) in bytes.get(off..end).unwrap_or(&[]).chunks_exact(4).enumerate() {
+    for (i, c) in bytes
+        .get(off..end)
+        .unwrap_or(&[])
+        .chunks_exact(4)
+        .enumerate()
+    {
         let mut b = [c[0], c[1], c[2], c[3]];
         if big {
             b.reverse();
@@ -287,8 +292,7 @@ pub fn parse_grid(path: &Path, bytes: &[u8]) -> Result<Grid, ReadError> {
     }
     if l.trailing > 0 {
         warnings.push(format!(
-            "{}: ignored {} trailing bytes after the grid arrays",
-            path.display(),
+            "ignored {} trailing bytes after the grid arrays",
             l.trailing
         ));
     }
@@ -357,7 +361,13 @@ pub fn parse_q(path: &Path, bytes: &[u8], dims: [usize; 3]) -> Result<Solution, 
             .unwrap_or(0.0)
     };
     let (mach, alpha, reynolds, time) = (scalar(0), scalar(1), scalar(2), scalar(3));
-    let names = ["density", "x momentum", "y momentum", "z momentum", "energy"];
+    let names = [
+        "density",
+        "x momentum",
+        "y momentum",
+        "z momentum",
+        "energy",
+    ];
     let mut arrays = Vec::with_capacity(5);
     for (k, name) in names.iter().enumerate() {
         arrays.push(floats(path, bytes, 28 + 4 * k * n, n, big, name)?);
@@ -374,7 +384,11 @@ pub fn parse_q(path: &Path, bytes: &[u8], dims: [usize; 3]) -> Result<Solution, 
     let (Some(rho), Some(mx), Some(my), Some(mz), Some(energy)) =
         (it.next(), it.next(), it.next(), it.next(), it.next())
     else {
-        return Err(err(path, At::File, Problem::Syntax("missing Q arrays".into())));
+        return Err(err(
+            path,
+            At::File,
+            Problem::Syntax("missing Q arrays".into()),
+        ));
     };
     let mut mom = Vec::with_capacity(n);
     let mut vel = Vec::with_capacity(n);
@@ -442,7 +456,11 @@ pub fn q_candidates(xyz: &Path) -> Vec<PathBuf> {
     if let Some(name) = xyz.file_name().and_then(|n| n.to_str()) {
         let lower = name.to_ascii_lowercase();
         if let Some(i) = lower.rfind("xyz") {
-            let q = if name.get(i..i + 3) == Some("XYZ") { "Q" } else { "q" };
+            let q = if name.get(i..i + 3) == Some("XYZ") {
+                "Q"
+            } else {
+                "q"
+            };
             if let (Some(a), Some(b)) = (name.get(..i), name.get(i + 3..)) {
                 out.push(xyz.with_file_name(format!("{a}{q}{b}")));
             }
@@ -451,7 +469,11 @@ pub fn q_candidates(xyz: &Path) -> Vec<PathBuf> {
     if let Some(ext) = xyz.extension().and_then(|e| e.to_str()) {
         let lower = ext.to_ascii_lowercase();
         if lower == "x" || lower == "xyz" {
-            let q = if ext.chars().all(|c| c.is_ascii_uppercase()) { "Q" } else { "q" };
+            let q = if ext.chars().all(|c| c.is_ascii_uppercase()) {
+                "Q"
+            } else {
+                "q"
+            };
             let p = xyz.with_extension(q);
             if !out.contains(&p) {
                 out.push(p);
@@ -502,11 +524,19 @@ mod tests {
     use super::*;
 
     fn put_i(b: &mut Vec<u8>, v: i32, big: bool) {
-        b.extend_from_slice(&if big { v.to_be_bytes() } else { v.to_le_bytes() });
+        b.extend_from_slice(&if big {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        });
     }
 
     fn put_f(b: &mut Vec<u8>, v: f32, big: bool) {
-        b.extend_from_slice(&if big { v.to_be_bytes() } else { v.to_le_bytes() });
+        b.extend_from_slice(&if big {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        });
     }
 
     /// A unit-spaced grid file.
@@ -518,7 +548,11 @@ mod tests {
         let n = dims[0] * dims[1] * dims[2];
         for axis in 0..3 {
             for p in 0..n {
-                let ijk = [p % dims[0], (p / dims[0]) % dims[1], p / (dims[0] * dims[1])];
+                let ijk = [
+                    p % dims[0],
+                    (p / dims[0]) % dims[1],
+                    p / (dims[0] * dims[1]),
+                ];
                 put_f(&mut b, ijk[axis] as f32, big);
             }
         }
@@ -591,11 +625,19 @@ mod tests {
         for big in [true, false] {
             let mut qb = q(dims, !big);
             qb.extend_from_slice(&[0; 9]);
-            let parts = parse_with_q(p(), &xyz(dims, big, true, 0), Some((Path::new("q"), &qb))).unwrap();
+            let parts =
+                parse_with_q(p(), &xyz(dims, big, true, 0), Some((Path::new("q"), &qb))).unwrap();
             let names: Vec<_> = parts.fields.iter().map(|f| f.name.as_str()).collect();
             assert_eq!(
                 names,
-                ["density", "momentum_magnitude", "energy", "velocity_magnitude", "pressure", "iblank"]
+                [
+                    "density",
+                    "momentum_magnitude",
+                    "energy",
+                    "velocity_magnitude",
+                    "pressure",
+                    "iblank"
+                ]
             );
             let get = |n: &str| &parts.fields.iter().find(|f| f.name == n).unwrap().values;
             assert_eq!(get("density")[1], 2.0);
@@ -626,7 +668,16 @@ mod tests {
         }
         b.resize(1024, 0);
         let e = parse(p(), &b).unwrap_err();
-        assert!(matches!(e.problem, Problem::Truncated { needed: 12_000_012, len: 1024 }), "{e}");
+        assert!(
+            matches!(
+                e.problem,
+                Problem::Truncated {
+                    needed: 12_000_012,
+                    len: 1024
+                }
+            ),
+            "{e}"
+        );
         // Absurd dimensions.
         let mut b = Vec::new();
         for d in [-5, 1, i32::MAX] {
@@ -648,7 +699,9 @@ mod tests {
         let mut short = q([2, 2, 2], true);
         short.truncate(60);
         assert!(matches!(
-            parse_q(Path::new("q"), &short, [2, 2, 2]).unwrap_err().problem,
+            parse_q(Path::new("q"), &short, [2, 2, 2])
+                .unwrap_err()
+                .problem,
             Problem::Truncated { .. }
         ));
     }

@@ -144,8 +144,8 @@ const HEX_FACES: [&[usize]; 6] = [
     &[2, 3, 7, 6],
     &[3, 0, 4, 7],
 ];
-/// Voxel corner `i` is hexahedron corner `VOXEL_TO_HEX[i]`... inverted: the
-/// hexahedron corner `k` is voxel corner `VOXEL_ORDER[k]`.
+/// Hexahedron corner `k` is voxel corner `VOXEL_ORDER[k]` (the voxel orders
+/// its corners x fastest, then y, then z; the map is its own inverse).
 const VOXEL_ORDER: [usize; 8] = [0, 1, 3, 2, 4, 5, 7, 6];
 /// Reference coordinates of the VTK wedge: (0, 1, 2) is the bottom triangle.
 const WEDGE_REF: [[i32; 3]; 6] = [
@@ -165,7 +165,13 @@ const WEDGE_FACES: [&[usize]; 5] = [
 ];
 /// Reference coordinates of the VTK pyramid (doubled to stay integral).
 const PYRAMID_REF: [[i32; 3]; 5] = [[0, 0, 0], [2, 0, 0], [2, 2, 0], [0, 2, 0], [1, 1, 2]];
-const PYRAMID_FACES: [&[usize]; 5] = [&[0, 3, 2, 1], &[0, 1, 4], &[1, 2, 4], &[2, 3, 4], &[3, 0, 4]];
+const PYRAMID_FACES: [&[usize]; 5] = [
+    &[0, 3, 2, 1],
+    &[0, 1, 4],
+    &[1, 2, 4],
+    &[2, 3, 4],
+    &[3, 0, 4],
+];
 
 /// Local index of the smallest global id (the first one on ties).
 fn argmin(ids: &[u32]) -> usize {
@@ -262,7 +268,8 @@ fn split_hex(ids: &[u32], out: &mut Vec<[VertId; 4]>) {
         cone(ids, &HEX_FACES, &HEX_REF, out);
         return;
     }
-    let at = |from: usize, d: i32| -> Vec<usize> { (0..8).filter(|&j| dist(from, j) == d).collect() };
+    let at =
+        |from: usize, d: i32| -> Vec<usize> { (0..8).filter(|&j| dist(from, j) == d).collect() };
     if let [a, b, c] = at(apex, 2)[..] {
         push_local([apex, a, b, c], ids, &HEX_REF, out);
     }
@@ -362,9 +369,12 @@ pub fn tetrahedralize(
         }
         let ids = &ids[..need];
         match ty {
-            cell_type::TETRA => out
-                .tets
-                .push([VertId(ids[0]), VertId(ids[1]), VertId(ids[2]), VertId(ids[3])]),
+            cell_type::TETRA => out.tets.push([
+                VertId(ids[0]),
+                VertId(ids[1]),
+                VertId(ids[2]),
+                VertId(ids[3]),
+            ]),
             cell_type::VOXEL => {
                 let hex = VOXEL_ORDER.map(|k| ids[k]);
                 split_hex(&hex, &mut out.tets);
@@ -661,9 +671,10 @@ impl<'a> Cur<'a> {
     /// The first token of the next non-blank line, without consuming it.
     fn peek_keyword(&mut self) -> Option<String> {
         let (pos, line) = (self.pos, self.line);
-        let k = self
-            .line()
-            .and_then(|(_, t)| t.first().map(|w| String::from_utf8_lossy(w).to_ascii_uppercase()));
+        let k = self.line().and_then(|(_, t)| {
+            t.first()
+                .map(|w| String::from_utf8_lossy(w).to_ascii_uppercase())
+        });
         self.pos = pos;
         self.line = line;
         k
@@ -684,9 +695,12 @@ impl<'a> Cur<'a> {
 
     /// The bytes of `count` binary values of type `num`.
     fn bin(&mut self, count: usize, num: Num, what: &str) -> Result<&'a [u8], Fail> {
-        let need = count
-            .checked_mul(num.size())
-            .ok_or_else(|| (self.at(), Problem::Header(format!("{what}: {count} values overflow"))))?;
+        let need = count.checked_mul(num.size()).ok_or_else(|| {
+            (
+                self.at(),
+                Problem::Header(format!("{what}: {count} values overflow")),
+            )
+        })?;
         if need > self.rest() {
             return Err((
                 self.at(),
@@ -788,7 +802,10 @@ fn count_arg(toks: &[&[u8]], i: usize, at: At, what: &str) -> Result<usize, Fail
         .ok_or_else(|| {
             (
                 at,
-                Problem::Header(format!("{what}: bad count {:?}", String::from_utf8_lossy(t))),
+                Problem::Header(format!(
+                    "{what}: bad count {:?}",
+                    String::from_utf8_lossy(t)
+                )),
             )
         })
 }
@@ -832,18 +849,28 @@ fn parse_inner(bytes: &[u8]) -> Result<MeshParts, Fail> {
         .raw_line()
         .ok_or((At::File, Problem::Syntax("empty file".into())))?;
     let first = String::from_utf8_lossy(first);
-    if !first.trim_start().to_ascii_lowercase().starts_with("# vtk datafile") {
+    if !first
+        .trim_start()
+        .to_ascii_lowercase()
+        .starts_with("# vtk datafile")
+    {
         return Err((
             At::Line(1),
-            Problem::Header("not a VTK legacy file: expected \"# vtk DataFile Version x.x\"".into()),
+            Problem::Header(
+                "not a VTK legacy file: expected \"# vtk DataFile Version x.x\"".into(),
+            ),
         ));
     }
     if c.raw_line().is_none() {
-        return Err((At::Line(2), Problem::Syntax("the file ends before its title line".into())));
+        return Err((
+            At::Line(2),
+            Problem::Syntax("the file ends before its title line".into()),
+        ));
     }
-    let (at, fmt) = c
-        .line()
-        .ok_or((At::Line(3), Problem::Syntax("missing ASCII / BINARY line".into())))?;
+    let (at, fmt) = c.line().ok_or((
+        At::Line(3),
+        Problem::Syntax("missing ASCII / BINARY line".into()),
+    ))?;
     match fmt.first().map(|t| upper(t)).as_deref() {
         Some("ASCII") => {}
         Some("BINARY") => c.binary = true,
@@ -864,9 +891,7 @@ fn parse_inner(bytes: &[u8]) -> Result<MeshParts, Fail> {
     if kind != "UNSTRUCTURED_GRID" {
         return Err((
             at,
-            Problem::Unsupported(format!(
-                "DATASET {kind}: only UNSTRUCTURED_GRID is read"
-            )),
+            Problem::Unsupported(format!("DATASET {kind}: only UNSTRUCTURED_GRID is read")),
         ));
     }
     let mut st = Legacy::default();
@@ -892,8 +917,9 @@ fn parse_inner(bytes: &[u8]) -> Result<MeshParts, Fail> {
         }
     }
     if cell_arrays > 0 {
-        st.warnings
-            .push(format!("ignored {cell_arrays} CELL_DATA arrays (only point data is used)"));
+        st.warnings.push(format!(
+            "ignored {cell_arrays} CELL_DATA arrays (only point data is used)"
+        ));
     }
     let points = st
         .points
@@ -966,7 +992,7 @@ fn keyword(
             let n3 = n
                 .checked_mul(3)
                 .ok_or((at, Problem::Header(format!("POINTS {n}: too many"))))?;
-            let v = c.floats(n3, num, "POINTS")?;
+            let v = c.floats(n3, num, &format!("POINTS {n}"))?;
             st.points = Some(
                 v.chunks_exact(3)
                     .map(|p| Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32))
@@ -1041,10 +1067,8 @@ fn keyword(
                 match field {
                     Some(f) if keep => {
                         if st.fields.iter().any(|g| g.name == f.name) {
-                            st.warnings.push(format!(
-                                "ignored a second point array named {:?}",
-                                f.name
-                            ));
+                            st.warnings
+                                .push(format!("ignored a second point array named {:?}", f.name));
                         } else {
                             st.fields.push(f);
                         }
@@ -1056,22 +1080,24 @@ fn keyword(
                 }
             }
         }
-        _ => {
-            return Err((
-                at,
-                Problem::Syntax(format!("unknown keyword {key:?}")),
-            ))
-        }
+        _ => return Err((at, Problem::Syntax(format!("unknown keyword {key:?}")))),
     }
     Ok(())
 }
 
 /// The old layout: `size` integers, each cell its count then its ids.
-fn cells_old(c: &mut Cur<'_>, at: At, ncells: usize, size: usize) -> Result<(Vec<usize>, Vec<i64>), Fail> {
+fn cells_old(
+    c: &mut Cur<'_>,
+    at: At,
+    ncells: usize,
+    size: usize,
+) -> Result<(Vec<usize>, Vec<i64>), Fail> {
     if ncells > size {
         return Err((
             at,
-            Problem::Header(format!("CELLS {ncells} {size}: more cells than list entries")),
+            Problem::Header(format!(
+                "CELLS {ncells} {size}: more cells than list entries"
+            )),
         ));
     }
     let list = c.ints(size, Num::I32, "CELLS")?;
@@ -1084,18 +1110,20 @@ fn cells_old(c: &mut Cur<'_>, at: At, ncells: usize, size: usize) -> Result<(Vec
         let n = list
             .get(p)
             .and_then(|&n| usize::try_from(n).ok())
-            .ok_or_else(|| (at, Problem::Value(format!("CELLS: cell {i} has a bad point count"))))?;
-        let ids = list
-            .get(p + 1..)
-            .and_then(|r| r.get(..n))
             .ok_or_else(|| {
                 (
                     at,
-                    Problem::Value(format!(
-                        "CELLS: cell {i} declares {n} points, past the end of the {size}-entry list"
-                    )),
+                    Problem::Value(format!("CELLS: cell {i} has a bad point count")),
                 )
             })?;
+        let ids = list.get(p + 1..).and_then(|r| r.get(..n)).ok_or_else(|| {
+            (
+                at,
+                Problem::Value(format!(
+                    "CELLS: cell {i} declares {n} points, past the end of the {size}-entry list"
+                )),
+            )
+        })?;
         conn.extend_from_slice(ids);
         offsets.push(conn.len());
         p += 1 + n;
@@ -1123,7 +1151,10 @@ fn cells_51(c: &mut Cur<'_>, noff: usize, nconn: usize) -> Result<(Vec<usize>, V
         .line()
         .ok_or((c.at(), Problem::Syntax("missing CONNECTIVITY".into())))?;
     if toks.first().map(|t| upper(t)).as_deref() != Some("CONNECTIVITY") {
-        return Err((cat, Problem::Syntax("expected CONNECTIVITY after OFFSETS".into())));
+        return Err((
+            cat,
+            Problem::Syntax("expected CONNECTIVITY after OFFSETS".into()),
+        ));
     }
     let num = typed(arg(&toks, 1, cat, "CONNECTIVITY")?, cat)?;
     let conn = c.ints(nconn, num, "CONNECTIVITY")?;
@@ -1174,14 +1205,18 @@ fn field_block(
     if narrays > c.rest() / 2 + 1 {
         return Err((
             at,
-            Problem::Header(format!("FIELD declares {narrays} arrays in {} bytes", c.rest())),
+            Problem::Header(format!(
+                "FIELD declares {narrays} arrays in {} bytes",
+                c.rest()
+            )),
         ));
     }
     let mut out = Vec::new();
     for _ in 0..narrays {
-        let (aat, a) = c
-            .line()
-            .ok_or((c.at(), Problem::Syntax("FIELD: the file ends before an array".into())))?;
+        let (aat, a) = c.line().ok_or((
+            c.at(),
+            Problem::Syntax("FIELD: the file ends before an array".into()),
+        ))?;
         let name = decode_name(arg(&a, 0, aat, "FIELD array")?);
         if name == "NULL_ARRAY" {
             continue;
@@ -1194,7 +1229,8 @@ fn field_block(
             .ok_or((aat, Problem::Header("FIELD array size overflows".into())))?;
         let v = c.floats(n, num, "FIELD array")?;
         c.skip_metadata();
-        let f = (keep_tuples == Some(ntup) && ncomp >= 1).then(|| field_from(name.clone(), &v, ncomp));
+        let f =
+            (keep_tuples == Some(ntup) && ncomp >= 1).then(|| field_from(name.clone(), &v, ncomp));
         out.push((name, f));
     }
     Ok(out)
@@ -1209,15 +1245,18 @@ fn attribute(
     n: usize,
 ) -> Result<Vec<(String, Option<Field>)>, Fail> {
     let name = || -> Result<String, Fail> { Ok(decode_name(arg(toks, 1, at, key)?)) };
-    let simple = |c: &mut Cur<'_>, ncomp: usize, num: Num, keep: bool| -> Result<Option<Field>, Fail> {
-        let total = n
-            .checked_mul(ncomp)
-            .ok_or((at, Problem::Header(format!("{key}: size overflows"))))?;
-        let v = c.floats(total, num, key)?;
-        c.skip_metadata();
-        Ok(keep.then(|| field_from(decode_name(toks.get(1).copied().unwrap_or(b"")), &v, ncomp)))
-    };
-    let one = |f: Option<Field>| -> Result<Vec<(String, Option<Field>)>, Fail> { Ok(vec![(name()?, f)]) };
+    let simple =
+        |c: &mut Cur<'_>, ncomp: usize, num: Num, keep: bool| -> Result<Option<Field>, Fail> {
+            let total = n
+                .checked_mul(ncomp)
+                .ok_or((at, Problem::Header(format!("{key}: size overflows"))))?;
+            let v = c.floats(total, num, key)?;
+            c.skip_metadata();
+            Ok(keep
+                .then(|| field_from(decode_name(toks.get(1).copied().unwrap_or(b"")), &v, ncomp)))
+        };
+    let one =
+        |f: Option<Field>| -> Result<Vec<(String, Option<Field>)>, Fail> { Ok(vec![(name()?, f)]) };
     match key {
         "SCALARS" => {
             let num = typed(arg(toks, 2, at, key)?, at)?;
@@ -1386,7 +1425,11 @@ mod tests {
                  CELL_TYPES 2\n10 1\n";
         let parts = parse(p(), s.as_bytes()).unwrap();
         assert_eq!(parts.tets.len(), 1);
-        assert!(parts.warnings[0].contains("skipped 1 cells"), "{:?}", parts.warnings);
+        assert!(
+            parts.warnings[0].contains("skipped 1 cells"),
+            "{:?}",
+            parts.warnings
+        );
     }
 
     #[test]
@@ -1402,7 +1445,10 @@ mod tests {
         let e = bad(&format!(
             "{head}POINTS 4 float\n0 0 0 1 0 0 0 1 0 0 0 1\nCELLS 1 11\n10 0 1 2 3 0 1 2 3 0 1\nCELL_TYPES 1\n24\n"
         ));
-        assert!(e.contains("unsupported") && e.contains("quadratic tetra"), "{e}");
+        assert!(
+            e.contains("unsupported") && e.contains("quadratic tetra"),
+            "{e}"
+        );
         let e = bad("# vtk DataFile Version 3.0\nx\nASCII\nDATASET STRUCTURED_POINTS\n");
         assert!(e.contains("STRUCTURED_POINTS"), "{e}");
         assert!(bad("").contains("empty file"));

@@ -98,7 +98,9 @@ impl Camera {
         }
         let r = f.normalize().cross(DVec3::from(self.up));
         if r.length() < 1e-12 {
-            return Err(CameraError::Degenerate("up is parallel to the view direction"));
+            return Err(CameraError::Degenerate(
+                "up is parallel to the view direction",
+            ));
         }
         match self.projection {
             Projection::Perspective { fov_y_deg } if !(fov_y_deg > 0.0 && fov_y_deg < 180.0) => {

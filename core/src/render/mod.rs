@@ -450,7 +450,12 @@ impl Renderer {
     }
 
     /// Render one frame of `scene` at `width x height`.
-    pub fn render(&mut self, scene: &Scene, width: u32, height: u32) -> Result<FrameStats, RenderError> {
+    pub fn render(
+        &mut self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+    ) -> Result<FrameStats, RenderError> {
         if width > self.opts.max_width || height > self.opts.max_height {
             return Err(RenderError::ImageTooLarge {
                 w: width,
@@ -775,9 +780,11 @@ impl Renderer {
                 contains_closed(&p, view.eye, slack)
             } else {
                 let z = p.map(z_of);
-                let (a, b) = z.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
-                    (a.min(x), b.max(x))
-                });
+                let (a, b) = z
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                        (a.min(x), b.max(x))
+                    });
                 a <= slack && b >= -slack
             };
             if !hit {
@@ -791,7 +798,12 @@ impl Renderer {
                 full
             } else {
                 let fv = cell.v.map(|v| self.fetch::<LAZY>(v, k, &mut c.verts));
-                let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+                let mut b = [
+                    f64::INFINITY,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::NEG_INFINITY,
+                ];
                 for q in &fv {
                     let (pi, pj) = view.xy_to_pixel(q.x, q.y);
                     b = [b[0].min(pi), b[1].min(pj), b[2].max(pi), b[3].max(pj)];
@@ -860,7 +872,12 @@ fn face_box<P: Proj>(view: &View, p: &[FVert; 3], zmin: f64, w: u32, h: u32) -> 
     if facing < -1e-12 * scale {
         return [1, 1, 0, 0];
     }
-    let mut bb = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+    let mut bb = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
     let mut add = |x: f64, y: f64| {
         let (pi, pj) = view.xy_to_pixel(x, y);
         bb = [bb[0].min(pi), bb[1].min(pj), bb[2].max(pi), bb[3].max(pj)];
@@ -1012,10 +1029,9 @@ impl TileCtx<'_> {
             // counts[p] is now the end of pixel p's list; its start is the
             // previous pixel's end.
             let mut start = 0usize;
-            for p in 0..TILE_PX {
-                let end = counts[p] as usize;
-                insertion_sort(&mut sc.sorted[start..end]);
-                start = end;
+            for &end in counts.iter().take(TILE_PX) {
+                insertion_sort(&mut sc.sorted[start..end as usize]);
+                start = end as usize;
             }
         } else {
             sc.counters.fallbacks += 1;
@@ -1032,7 +1048,8 @@ impl TileCtx<'_> {
                     for &fi in bin {
                         let f = &r.bfaces[fi as usize];
                         let b = r.face_box[fi as usize];
-                        if i < b[0] as u32 || i > b[2] as u32 || j < b[1] as u32 || j > b[3] as u32 {
+                        if i < b[0] as u32 || i > b[2] as u32 || j < b[1] as u32 || j > b[3] as u32
+                        {
                             continue;
                         }
                         let p = f.v.map(|v| r.fetch::<LAZY>(v, &self.k, &mut counted));
@@ -1041,7 +1058,11 @@ impl TileCtx<'_> {
                                 c.failures += 1;
                                 break;
                             }
-                            sc.sorted[n] = Frag { t, face: fi, pix: lp as u16 };
+                            sc.sorted[n] = Frag {
+                                t,
+                                face: fi,
+                                pix: lp as u16,
+                            };
                             n += 1;
                         }
                     }
@@ -1052,7 +1073,15 @@ impl TileCtx<'_> {
                     (s, counts[lp] as usize)
                 };
                 c.entries += (end - start) as u64;
-                out[lp] = self.trace::<P, O, LAZY>(&ray, i, j, &sc.sorted[start..end], optics, &mut c, &mut counted);
+                out[lp] = self.trace::<P, O, LAZY>(
+                    &ray,
+                    i,
+                    j,
+                    &sc.sorted[start..end],
+                    optics,
+                    &mut c,
+                    &mut counted,
+                );
             }
         }
         // Pixels of an edge tile outside the image.
@@ -1175,11 +1204,11 @@ impl TileCtx<'_> {
             let svc = side::<P>(ray, vid, &v, cc, &pc, tol);
             // The exit face is the other face the line passes through.
             let (opp, id, pv, s) = if svb.sign > 0 && svc.sign < 0 {
-                (a, [vid, b, cc], [v, pb, pc], [svb, w.s[1], svc.neg()])
+                (a, [vid, b, cc], [v, pb, pc], [svb, w.s[1], -svc])
             } else if svc.sign > 0 && sva.sign < 0 {
-                (b, [vid, cc, a], [v, pc, pa], [svc, w.s[2], sva.neg()])
+                (b, [vid, cc, a], [v, pc, pa], [svc, w.s[2], -sva])
             } else if sva.sign > 0 && svb.sign < 0 {
-                (cc, [vid, a, b], [v, pa, pb], [sva, w.s[0], svb.neg()])
+                (cc, [vid, a, b], [v, pa, pb], [sva, w.s[0], -svb])
             } else {
                 return Outcome::Fail;
             };
@@ -1230,7 +1259,13 @@ impl TileCtx<'_> {
     /// leaves it at `t > 0`. Face depths are computed canonically (vertices
     /// in id order), so neighbouring cells agree on a shared face and exactly
     /// one cell takes a ray whose origin lies on it.
-    fn near_start<P: Proj, const LAZY: bool>(&self, ray: &Ray, i: u32, j: u32, counted: &mut u64) -> Option<Walk> {
+    fn near_start<P: Proj, const LAZY: bool>(
+        &self,
+        ray: &Ray,
+        i: u32,
+        j: u32,
+        counted: &mut u64,
+    ) -> Option<Walk> {
         let r = self.r;
         let tol = self.k.tol;
         for (n, &ci) in r.near.iter().enumerate() {
@@ -1284,7 +1319,11 @@ impl TileCtx<'_> {
 /// of a face get bit-identical depths.
 fn hit_canonical(id: [u32; 3], v: [FVert; 3], s: [f64; 3]) -> (f64, f64) {
     // Weight of vertex k is the side of the edge opposite it.
-    let mut wv = [(id[0], s[1], v[0]), (id[1], s[2], v[1]), (id[2], s[0], v[2])];
+    let mut wv = [
+        (id[0], s[1], v[0]),
+        (id[1], s[2], v[1]),
+        (id[2], s[0], v[2]),
+    ];
     wv.sort_unstable_by_key(|x| x.0);
     let sum = wv[0].1 + wv[1].1 + wv[2].1;
     if sum > 0.0 {
@@ -1353,7 +1392,15 @@ mod tests {
     #[test]
     fn axis_aligned_thickness_is_exact() {
         let m = grid(4);
-        let mut r = Renderer::new(&m, RenderOptions { max_width: 64, max_height: 64, ..Default::default() }).unwrap();
+        let mut r = Renderer::new(
+            &m,
+            RenderOptions {
+                max_width: 64,
+                max_height: 64,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         // Looking down -z at the unit cube, pixel centres on grid lines.
         let cam = Camera {
             eye: [0.5, 0.5, 3.0],
@@ -1368,11 +1415,18 @@ mod tests {
             for i in 0..32 {
                 let v = r.view_ray_xy(&cam, 32, 32, i, j);
                 let t = r.pixel(i, j)[0] as f64;
-                let expect = if (0.0..=1.0).contains(&v.0) && (0.0..=1.0).contains(&v.1) { 1.0 } else { 0.0 };
+                let expect = if (0.0..=1.0).contains(&v.0) && (0.0..=1.0).contains(&v.1) {
+                    1.0
+                } else {
+                    0.0
+                };
                 // Edge pixels of the cube are silhouettes: either value.
                 let on_edge = v.0 == 0.0 || v.0 == 1.0 || v.1 == 0.0 || v.1 == 1.0;
                 if !on_edge {
-                    assert!((t - expect).abs() < 1e-6, "pixel {i},{j} at {v:?}: {t} vs {expect}");
+                    assert!(
+                        (t - expect).abs() < 1e-6,
+                        "pixel {i},{j} at {v:?}: {t} vs {expect}"
+                    );
                     inside += (expect > 0.0) as usize;
                 }
             }

@@ -17,12 +17,12 @@
 //! ```
 //!
 //! `J = int_0^1 exp(-(a u + b u^2)) du` with `a = tau0 l`, `b = (tau1 - tau0) l / 2`
-//! is evaluated by the Taylor series of `exp(-D)` (recurrence
-//! `(n+1) e[n+1] = -(a e[n] + 2 b e[n-1])`), which converges to 1e-12 in a few
-//! terms while the piece's steepest optical slope `m = l max(tau0, tau1)` is at
-//! most 1. Thicker pieces are cut into `ceil(m)` sub-pieces; once the optical
-//! depth passes 50 the rest is below `exp(-50)` and is skipped. The result is
-//! exact to about 1e-10 per piece, far inside the 1e-5 the issue asks.
+//! is evaluated by a short series about the piece's midpoint (see
+//! `j_series`), accurate to 3e-8 while the piece's steepest optical slope
+//! `m = l max(tau0, tau1)` is at most 1. Thicker pieces are cut into
+//! `ceil(m)` sub-pieces; once the optical depth passes 50 the rest is below
+//! `exp(-50)` and is skipped. Each piece is exact to better than 1e-7, inside
+//! the 1e-5 the issue asks; the unit tests check it against quadrature.
 
 use super::tf::TransferFunction;
 
@@ -87,63 +87,37 @@ pub fn for_each_piece(
     f(prev_t, t1, prev_c, c1, (1.0 - prev_u) * len);
 }
 
-/// `1 / (n + 2)` for the series below.
-const INV: [f64; 26] = {
-    let mut t = [0.0; 26];
-    let mut i = 0;
-    while i < 26 {
-        t[i] = 1.0 / (i as f64 + 1.0);
-        i += 1;
-    }
-    t
-};
-
 /// `J(a, b) = int_0^1 exp(-(a u + b u^2)) du` for `max(a, a + 2b) <= m <= 1`.
 ///
-/// The Taylor coefficients `e[n]` of `exp(-(a u + b u^2))` obey
-/// `|e[n]| <= (2m)^n / n!` (the generating function is dominated by
-/// `exp(m u + m u^2)`), so `N` terms leave at most `(2m)^(N+1) / (N+1)!`.
-/// The term count is fixed per range of `m` so the loop has no exit test:
-/// `m <= 1/16`: 6 terms (error < 3e-11); `<= 1/4`: 10 (< 3e-11);
-/// `<= 1`: 18 (< 1e-11).
+/// Expanded about the midpoint `u = 1/2 + v`: `D = D(1/2) + g v + b v^2` with
+/// `g = a + b`, so `J = exp(-D(1/2)) K`, `K = int_{-1/2}^{1/2} exp(-(g v + b v^2)) dv`.
+/// Odd powers of `v` integrate to zero, and `|v| <= 1/2` shrinks the
+/// parameters to `g/2 <= m/2` and `b/4 <= m/8`, so the series
+/// `K = sum over even n of e[n] / (2^n (n + 1))`, with the Taylor coefficients
+/// `(n + 1) e[n+1] = -(g e[n] + 2 b e[n-1])`, needs few terms. The slowest
+/// tail is the pure `b` one, `(b/4)^k / (k! (2k + 1))`: through `e[4]` for
+/// `m <= 1/16` (truncation below 2e-8), `e[6]` for `m <= 1/4` (below 5e-9)
+/// and `e[8]` for `m <= 1` (below 3e-8). The unit test checks all three
+/// against quadrature.
 #[inline(always)]
 fn j_series(a: f64, b: f64, m: f64) -> f64 {
-    #[inline(always)]
-    fn run<const N: usize>(a: f64, b: f64) -> f64 {
-        let mut e_prev = 0.0;
-        let mut e = 1.0;
-        let mut sum = 1.0;
-        for n in 0..N {
-            let next = -(a * e + 2.0 * b * e_prev) * INV[n];
-            e_prev = e;
-            e = next;
-            sum += e * INV[n + 1];
+    let g = a + b;
+    let e1 = -g;
+    let e2 = -(g * e1 + 2.0 * b) * 0.5;
+    let e3 = -(g * e2 + 2.0 * b * e1) * (1.0 / 3.0);
+    let e4 = -(g * e3 + 2.0 * b * e2) * 0.25;
+    let mut k = 1.0 + e2 * (1.0 / 12.0) + e4 * (1.0 / 80.0);
+    if m > 0.0625 {
+        let e5 = -(g * e4 + 2.0 * b * e3) * 0.2;
+        let e6 = -(g * e5 + 2.0 * b * e4) * (1.0 / 6.0);
+        k += e6 * (1.0 / 448.0);
+        if m > 0.25 {
+            let e7 = -(g * e6 + 2.0 * b * e5) * (1.0 / 7.0);
+            let e8 = -(g * e7 + 2.0 * b * e6) * 0.125;
+            k += e8 * (1.0 / 2304.0);
         }
-        sum
     }
-    if m <= 0.0625 {
-        run::<6>(a, b)
-    } else if m <= 0.25 {
-        run::<10>(a, b)
-    } else {
-        run::<18>(a, b)
-    }
-}
-
-/// `exp(-x)` for `x >= 0`, by a short Taylor polynomial when `x` is small
-/// (the common thin segment) and the library otherwise.
-#[inline(always)]
-fn exp_neg(x: f64) -> f64 {
-    if x < 0.0625 {
-        // Error below x^8 / 8! < 1e-14.
-        let p = 1.0
-            - x * (1.0
-                - x * (0.5
-                    - x * (1.0 / 6.0
-                        - x * (1.0 / 24.0 - x * (1.0 / 120.0 - x * (1.0 / 720.0 - x * (1.0 / 5040.0)))))));
-        return p;
-    }
-    (-x).exp()
+    (-(0.5 * a + 0.25 * b)).exp() * k
 }
 
 /// Emission-absorption of one linear piece: returns `(C, T)`.
@@ -164,7 +138,7 @@ pub fn ea_piece(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64) -> ([f
 fn ea_thin(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64, m: f64) -> ([f64; 3], f64) {
     let a = tau0 * l;
     let b = (tau1 - tau0) * l * 0.5;
-    let t = exp_neg(a + b);
+    let t = (-(a + b)).exp();
     let j = j_series(a, b, m);
     let c = [
         c0[0] - c1[0] * t + (c1[0] - c0[0]) * j,
@@ -186,13 +160,21 @@ fn ea_thick(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64, m: f64) ->
     for i in 0..k {
         let u0 = i as f64 / k as f64;
         let u1 = (i + 1) as f64 / k as f64;
-        let ca = [lerp(c0[0], c1[0], u0), lerp(c0[1], c1[1], u0), lerp(c0[2], c1[2], u0)];
-        let cb = [lerp(c0[0], c1[0], u1), lerp(c0[1], c1[1], u1), lerp(c0[2], c1[2], u1)];
+        let ca = [
+            lerp(c0[0], c1[0], u0),
+            lerp(c0[1], c1[1], u0),
+            lerp(c0[2], c1[2], u0),
+        ];
+        let cb = [
+            lerp(c0[0], c1[0], u1),
+            lerp(c0[1], c1[1], u1),
+            lerp(c0[2], c1[2], u1),
+        ];
         let (ta, tb) = (lerp(tau0, tau1, u0), lerp(tau0, tau1, u1));
         let sub = l / k as f64;
         let (c, t) = ea_thin(ta, tb, ca, cb, sub, (sub * ta.max(tb)).min(1.0));
-        for ch in 0..3 {
-            acc[ch] += trans * c[ch];
+        for (a, c) in acc.iter_mut().zip(c) {
+            *a += trans * c;
         }
         trans *= t;
         if trans < 1e-22 {
@@ -224,7 +206,10 @@ impl Optics for EmissionAbsorption {
     type Acc = EaAcc;
     #[inline]
     fn start(&self) -> EaAcc {
-        EaAcc { c: [0.0; 3], t: 1.0 }
+        EaAcc {
+            c: [0.0; 3],
+            t: 1.0,
+        }
     }
     #[inline]
     fn segment(&self, acc: &mut EaAcc, tf: &TransferFunction, s0: f64, s1: f64, len: f64) {
@@ -233,8 +218,9 @@ impl Optics for EmissionAbsorption {
         }
         for_each_piece(tf, s0, s1, len, |t0, t1, c0, c1, l| {
             let (c, t) = ea_piece(t0, t1, c0, c1, l);
-            for ch in 0..3 {
-                acc.c[ch] += acc.t * c[ch];
+            let tr = acc.t;
+            for (a, c) in acc.c.iter_mut().zip(c) {
+                *a += tr * c;
             }
             acc.t *= t;
         });
@@ -244,7 +230,12 @@ impl Optics for EmissionAbsorption {
         acc.t < self.eps
     }
     fn finish(&self, acc: &EaAcc) -> [f32; 4] {
-        [acc.c[0] as f32, acc.c[1] as f32, acc.c[2] as f32, (1.0 - acc.t) as f32]
+        [
+            acc.c[0] as f32,
+            acc.c[1] as f32,
+            acc.c[2] as f32,
+            (1.0 - acc.t) as f32,
+        ]
     }
 }
 
@@ -266,7 +257,9 @@ impl Optics for AbsorptionOnly {
         if len <= 0.0 {
             return;
         }
-        for_each_piece(tf, s0, s1, len, |t0, t1, _, _, l| *depth += 0.5 * (t0 + t1) * l);
+        for_each_piece(tf, s0, s1, len, |t0, t1, _, _, l| {
+            *depth += 0.5 * (t0 + t1) * l
+        });
     }
     #[inline]
     fn done(&self, depth: &f64) -> bool {
@@ -295,7 +288,8 @@ impl Optics for EmissionOnly {
         for_each_piece(tf, s0, s1, len, |t0, t1, c0, c1, l| {
             // Exact integral of the product of two linear functions.
             for ch in 0..3 {
-                acc[ch] += l * (c0[ch] * t0 / 3.0 + (c0[ch] * t1 + c1[ch] * t0) / 6.0 + c1[ch] * t1 / 3.0);
+                acc[ch] +=
+                    l * (c0[ch] * t0 / 3.0 + (c0[ch] * t1 + c1[ch] * t0) / 6.0 + c1[ch] * t1 / 3.0);
             }
         });
     }
@@ -412,20 +406,48 @@ mod tests {
             (0.0, 5.0, 0.0, 1.0, 2.0),
             (40.0, 10.0, 0.5, 0.1, 1.0),
             (1e-6, 2e-6, 1.0, 1.0, 0.01),
+            (0.9, 0.05, 1.0, 0.0, 1.0),
             (0.7, 0.7, 0.4, 0.4, 3.0),
         ] {
             let (c, t) = ea_piece(t0, t1, [c0; 3], [c1; 3], l);
             let (bc, bt) = brute(t0, t1, c0, c1, l);
-            assert!((c[0] - bc).abs() < 2e-6, "C {c:?} vs {bc} for {t0} {t1} {c0} {c1} {l}");
+            assert!(
+                (c[0] - bc).abs() < 2e-6,
+                "C {c:?} vs {bc} for {t0} {t1} {c0} {c1} {l}"
+            );
             assert!((t - bt).abs() < 2e-6, "T {t} vs {bt}");
         }
     }
 
     #[test]
-    fn short_exp_matches_library() {
-        for i in 0..2000 {
-            let x = i as f64 * 1e-4;
-            assert!((exp_neg(x) - (-x).exp()).abs() < 1e-14, "{x}");
+    fn series_meets_its_error_bound_across_ranges() {
+        // Reference J by fine midpoint quadrature.
+        let j_ref = |a: f64, b: f64| {
+            let n = 20_000;
+            (0..n)
+                .map(|i| {
+                    let u = (i as f64 + 0.5) / n as f64;
+                    (-(a * u + b * u * u)).exp()
+                })
+                .sum::<f64>()
+                / n as f64
+        };
+        for &(t0, t1) in &[
+            (0.06, 0.0),
+            (0.0, 0.06),
+            (0.25, 0.1),
+            (0.1, 0.25),
+            (0.25, 0.0),
+            (0.0, 0.25),
+            (1.0, 0.0),
+            (0.0, 1.0),
+            (1.0, 1.0),
+            (0.5, 0.7),
+        ] {
+            let (a, b) = (t0, (t1 - t0) * 0.5);
+            let m = f64::max(t0, t1);
+            let err = (j_series(a, b, m) - j_ref(a, b)).abs();
+            assert!(err < 5e-8, "J({a}, {b}) off by {err}");
         }
     }
 
@@ -467,8 +489,9 @@ mod tests {
 
     #[test]
     fn emission_only_and_mip() {
-        let tf = TransferFunction::from_points(&[[0.0, 1.0, 0.0, 0.0, 0.0], [1.0, 1.0, 0.0, 0.0, 2.0]])
-            .unwrap();
+        let tf =
+            TransferFunction::from_points(&[[0.0, 1.0, 0.0, 0.0, 0.0], [1.0, 1.0, 0.0, 0.0, 2.0]])
+                .unwrap();
         let mut acc = EmissionOnly.start();
         // tau goes 0 -> 2 over length 1: int tau = 1.
         EmissionOnly.segment(&mut acc, &tf, 0.0, 1.0, 1.0);

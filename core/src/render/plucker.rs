@@ -97,10 +97,11 @@ pub struct Side {
     pub sign: i8,
 }
 
-impl Side {
+impl std::ops::Neg for Side {
+    type Output = Side;
     /// The opposite direction.
     #[inline(always)]
-    pub fn neg(self) -> Side {
+    fn neg(self) -> Side {
         Side {
             v: -self.v,
             sign: -self.sign,
@@ -175,7 +176,7 @@ fn canonical<P: Proj>(ray: &Ray, a: &FVert, b: &FVert, tol: f64) -> Side {
 #[inline(always)]
 pub fn side<P: Proj>(ray: &Ray, _ia: u32, a: &FVert, _ib: u32, b: &FVert, tol: f64) -> Side {
     let s = canonical::<P>(ray, a, b, tol);
-    debug_assert_eq!(s, canonical::<P>(ray, b, a, tol).neg());
+    debug_assert_eq!(s.sign, -canonical::<P>(ray, b, a, tol).sign);
     s
 }
 
@@ -221,7 +222,9 @@ mod tests {
     fn exact_sign_matches_determinant_off_degenerate() {
         let mut seed = 12345u64;
         let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         };
         for _ in 0..2000 {
@@ -266,11 +269,17 @@ mod tests {
     fn evaluation_is_bitwise_antisymmetric() {
         let mut seed = 99u64;
         let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64) * 4.0 - 2.0
         };
         for _ in 0..20_000 {
-            let ray = Ray { x: rnd(), y: rnd(), t_scale: 1.0 };
+            let ray = Ray {
+                x: rnd(),
+                y: rnd(),
+                t_scale: 1.0,
+            };
             let a = fv(rnd(), rnd(), rnd());
             let b = fv(rnd(), rnd(), rnd());
             for tol in [0.0, 1e-3] {
@@ -289,10 +298,29 @@ mod tests {
 
     #[test]
     fn hit_interpolates_barycentrically() {
-        let p = FVert { x: 0.0, y: 0.0, z: 1.0, s: 0.0 };
-        let q = FVert { x: 1.0, y: 0.0, z: 2.0, s: 1.0 };
-        let r = FVert { x: 0.0, y: 1.0, z: 3.0, s: 2.0 };
-        let ray = Ray { x: 0.25, y: 0.25, t_scale: 1.0 };
+        let p = FVert {
+            x: 0.0,
+            y: 0.0,
+            z: 1.0,
+            s: 0.0,
+        };
+        let q = FVert {
+            x: 1.0,
+            y: 0.0,
+            z: 2.0,
+            s: 1.0,
+        };
+        let r = FVert {
+            x: 0.0,
+            y: 1.0,
+            z: 3.0,
+            s: 2.0,
+        };
+        let ray = Ray {
+            x: 0.25,
+            y: 0.25,
+            t_scale: 1.0,
+        };
         let tol = tolerance(4.0, 1.0);
         let spq = side::<Ortho>(&ray, 0, &p, 1, &q, tol);
         let sqr = side::<Ortho>(&ray, 1, &q, 2, &r, tol);

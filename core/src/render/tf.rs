@@ -132,7 +132,11 @@ impl TransferFunction {
     /// scalar, scaled so a ray crossing half the diagonal at the top value
     /// accumulates an optical depth of about 6.
     pub fn auto(lo: f64, hi: f64, diag: f64) -> Self {
-        let (lo, hi) = if hi > lo { (lo, hi) } else { (lo - 0.5, lo + 0.5) };
+        let (lo, hi) = if hi > lo {
+            (lo, hi)
+        } else {
+            (lo - 0.5, lo + 0.5)
+        };
         let k = 12.0 / diag.max(1e-12);
         let at = |f: f64| lo + (hi - lo) * f;
         let pts = [
@@ -230,10 +234,8 @@ mod tests {
 
     #[test]
     fn parse_eval_and_clamp() {
-        let tf = TransferFunction::from_json(
-            r#"{"points": [[0, 0, 0, 0, 0], [1, 1, 0.5, 0, 2]]}"#,
-        )
-        .unwrap();
+        let tf = TransferFunction::from_json(r#"{"points": [[0, 0, 0, 0, 0], [1, 1, 0.5, 0, 2]]}"#)
+            .unwrap();
         let (c, t) = tf.eval(0.5);
         assert_eq!(c, [0.5, 0.25, 0.0]);
         assert_eq!(t, 1.0);
@@ -259,7 +261,10 @@ mod tests {
         ));
         assert!(TransferFunction::from_points(&[[0.0, 2.0, 0.0, 0.0, 0.0]]).is_err());
         assert!(TransferFunction::from_points(&[[0.0, 0.0, 0.0, 0.0, -1.0]]).is_err());
-        assert!(TransferFunction::from_json(r#"{"points": [[0,0,0,0,1.0]], "opacity_unit_distance": 1}"#).is_err());
+        assert!(TransferFunction::from_json(
+            r#"{"points": [[0,0,0,0,1.0]], "opacity_unit_distance": 1}"#
+        )
+        .is_err());
         assert!(TransferFunction::from_json("{").is_err());
     }
 }
