@@ -19,6 +19,7 @@
 pub mod demo;
 pub mod ids;
 pub mod io;
+pub mod lod;
 pub mod mesh;
 pub mod render;
 pub mod structured;

@@ -1197,22 +1197,39 @@ impl TileCtx<'_> {
             }
             let vid = cell.v[w.slot];
             let v = r.fetch::<LAZY>(vid, &self.k, counted);
-            let [a, b, cc] = w.id;
-            let [pa, pb, pc] = w.v;
-            let sva = side::<P>(ray, vid, &v, a, &pa, tol);
-            let svb = side::<P>(ray, vid, &v, b, &pb, tol);
-            let svc = side::<P>(ray, vid, &v, cc, &pc, tol);
-            // The exit face is the other face the line passes through.
-            let (opp, id, pv, s) = if svb.sign > 0 && svc.sign < 0 {
-                (a, [vid, b, cc], [v, pb, pc], [svb, w.s[1], -svc])
-            } else if svc.sign > 0 && sva.sign < 0 {
-                (b, [vid, cc, a], [v, pc, pa], [svc, w.s[2], -sva])
-            } else if sva.sign > 0 && svb.sign < 0 {
-                (cc, [vid, a, b], [v, pa, pb], [sva, w.s[0], -svb])
+            // Sides of the edges from the new vertex to the entry triple.
+            let sv = [
+                side::<P>(ray, vid, &v, w.id[0], &w.v[0], tol),
+                side::<P>(ray, vid, &v, w.id[1], &w.v[1], tol),
+                side::<P>(ray, vid, &v, w.id[2], &w.v[2], tol),
+            ];
+            // The exit face is the other face the line passes through: the
+            // one opposite triple vertex k, made of v and the other two.
+            // Vertex k is replaced by v in place: the triple stays a
+            // positive cycle, and only the two sides at slot k change.
+            let opp;
+            if sv[1].sign > 0 && sv[2].sign < 0 {
+                opp = w.id[0];
+                w.s[2] = -sv[2];
+                w.s[0] = sv[1];
+                w.id[0] = vid;
+                w.v[0] = v;
+            } else if sv[2].sign > 0 && sv[0].sign < 0 {
+                opp = w.id[1];
+                w.s[0] = -sv[0];
+                w.s[1] = sv[2];
+                w.id[1] = vid;
+                w.v[1] = v;
+            } else if sv[0].sign > 0 && sv[1].sign < 0 {
+                opp = w.id[2];
+                w.s[1] = -sv[1];
+                w.s[2] = sv[0];
+                w.id[2] = vid;
+                w.v[2] = v;
             } else {
                 return Outcome::Fail;
-            };
-            let (z, s_out) = plucker::hit(&pv[0], &pv[1], &pv[2], s[0].v, s[1].v, s[2].v);
+            }
+            let (z, s_out) = plucker::hit(&w.v[0], &w.v[1], &w.v[2], w.s[0].v, w.s[1].v, w.s[2].v);
             let t_out = z * ray.t_scale;
             // Clip to the part in front of the ray origin.
             if t_out > 0.0 {
@@ -1228,28 +1245,19 @@ impl TileCtx<'_> {
             if optics.done(acc) {
                 return Outcome::Done;
             }
-            let jslot = if cell.v[0] == opp {
-                0
-            } else if cell.v[1] == opp {
-                1
-            } else if cell.v[2] == opp {
-                2
-            } else {
-                3
-            };
+            // The cell slot of the vertex opposite the exit face.
+            let jslot = (cell.v[1] == opp) as usize
+                + 2 * (cell.v[2] == opp) as usize
+                + 3 * (cell.v[3] == opp) as usize;
             let nb = cell.n[jslot];
+            let t_next = t_out.max(w.t_in);
             if nb == NO_CELL {
-                return Outcome::Exit(t_out.max(w.t_in));
+                return Outcome::Exit(t_next);
             }
-            w = Walk {
-                cell: nb & ID_MASK,
-                slot: (nb >> BACK_SHIFT) as usize,
-                id,
-                v: pv,
-                s,
-                t_in: t_out.max(w.t_in),
-                s_in: s_out,
-            };
+            w.cell = nb & ID_MASK;
+            w.slot = (nb >> BACK_SHIFT) as usize;
+            w.t_in = t_next;
+            w.s_in = s_out;
         }
     }
 

@@ -43,30 +43,77 @@ pub trait Optics: Copy + Send + Sync + 'static {
     fn finish(&self, acc: &Self::Acc) -> [f32; 4];
 }
 
-/// Call `f(tau0, tau1, c0, c1, l)` for each linear piece of the segment from
-/// scalar `s0` to `s1` of length `len`, split at the transfer function's
-/// breakpoints.
+/// The transfer function at the end of the previous segment, which is where
+/// the next one starts: the walk hands over the exit scalar bit for bit, so
+/// one lookup per segment is saved.
+#[derive(Clone, Copy, Debug)]
+pub struct PieceCache {
+    s: f64,
+    k: usize,
+    c: [f64; 3],
+    tau: f64,
+}
+
+impl Default for PieceCache {
+    fn default() -> Self {
+        PieceCache {
+            s: f64::NAN,
+            k: 0,
+            c: [0.0; 3],
+            tau: 0.0,
+        }
+    }
+}
+
+/// [`for_each_piece`] with the start of the segment taken from `cache` when
+/// it matches, and the end stored into it.
 #[inline(always)]
-pub fn for_each_piece(
+pub fn for_each_piece_cached(
     tf: &TransferFunction,
+    cache: &mut PieceCache,
     s0: f64,
     s1: f64,
     len: f64,
     mut f: impl FnMut(f64, f64, [f64; 3], [f64; 3], f64),
 ) {
-    let k0 = tf.piece(s0);
+    let (k0, c0, t0) = if s0 == cache.s {
+        (cache.k, cache.c, cache.tau)
+    } else {
+        let k = tf.piece(s0);
+        let (c, t) = tf.eval_in(k, s0);
+        (k, c, t)
+    };
     let k1 = tf.piece(s1);
-    let (c0, t0) = tf.eval_in(k0, s0);
+    let (c1, t1) = tf.eval_in(k1, s1);
+    *cache = PieceCache {
+        s: s1,
+        k: k1,
+        c: c1,
+        tau: t1,
+    };
     if k0 == k1 {
-        let (c1, t1) = tf.eval_in(k1, s1);
         f(t0, t1, c0, c1, len);
         return;
     }
+    split_pieces(tf, s0, s1, len, (k0, c0, t0), (k1, c1, t1), &mut f);
+}
+
+/// The pieces of a segment that crosses breakpoints.
+#[inline(never)]
+fn split_pieces(
+    tf: &TransferFunction,
+    s0: f64,
+    s1: f64,
+    len: f64,
+    (k0, c0, t0): (usize, [f64; 3], f64),
+    (k1, c1, t1): (usize, [f64; 3], f64),
+    f: &mut dyn FnMut(f64, f64, [f64; 3], [f64; 3], f64),
+) {
     // Breakpoints crossed, in ray order: indices k0..k1 going up (s[k0] is
     // the first breakpoint above s0), k1..k0 going down.
     let inv = 1.0 / (s1 - s0);
     let (mut prev_u, mut prev_c, mut prev_t) = (0.0, c0, t0);
-    let mut emit = |k: usize, f: &mut dyn FnMut(f64, f64, [f64; 3], [f64; 3], f64)| {
+    let mut emit = |k: usize| {
         let u = ((tf.s[k] - s0) * inv).clamp(0.0, 1.0);
         let (c, t) = (tf.rgb[k], tf.tau[k]);
         f(prev_t, t, prev_c, c, (u - prev_u) * len);
@@ -76,15 +123,28 @@ pub fn for_each_piece(
     };
     if k0 < k1 {
         for k in k0..k1 {
-            emit(k, &mut f);
+            emit(k);
         }
     } else {
         for k in (k1..k0).rev() {
-            emit(k, &mut f);
+            emit(k);
         }
     }
-    let (c1, t1) = tf.eval_in(k1, s1);
     f(prev_t, t1, prev_c, c1, (1.0 - prev_u) * len);
+}
+
+/// Call `f(tau0, tau1, c0, c1, l)` for each linear piece of the segment from
+/// scalar `s0` to `s1` of length `len`, split at the transfer function's
+/// breakpoints.
+#[inline(always)]
+pub fn for_each_piece(
+    tf: &TransferFunction,
+    s0: f64,
+    s1: f64,
+    len: f64,
+    f: impl FnMut(f64, f64, [f64; 3], [f64; 3], f64),
+) {
+    for_each_piece_cached(tf, &mut PieceCache::default(), s0, s1, len, f)
 }
 
 /// `J(a, b) = int_0^1 exp(-(a u + b u^2)) du` for `max(a, a + 2b) <= m <= 1`.
@@ -99,8 +159,13 @@ pub fn for_each_piece(
 /// `m <= 1/16` (truncation below 2e-8), `e[6]` for `m <= 1/4` (below 5e-9)
 /// and `e[8]` for `m <= 1` (below 3e-8). The unit test checks all three
 /// against quadrature.
+///
+/// `t` is `exp(-(a + b))`, which the caller has already: the midpoint factor
+/// is `exp(-(a/2 + b/4)) = sqrt(t) exp(b/4)`, and `|b/4| <= m/8` is small
+/// enough for a short polynomial (relative error below 6e-9 at `m = 1`,
+/// 2e-12 at `m = 1/4`), which saves a second `exp`.
 #[inline(always)]
-fn j_series(a: f64, b: f64, m: f64) -> f64 {
+fn j_series(a: f64, b: f64, m: f64, t: f64) -> f64 {
     let g = a + b;
     let e1 = -g;
     let e2 = -(g * e1 + 2.0 * b) * 0.5;
@@ -117,7 +182,42 @@ fn j_series(a: f64, b: f64, m: f64) -> f64 {
             k += e8 * (1.0 / 2304.0);
         }
     }
-    (-(0.5 * a + 0.25 * b)).exp() * k
+    let x = 0.25 * b;
+    let exp_x =
+        1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0)))));
+    t.sqrt() * exp_x * k
+}
+
+/// `exp(-x)` for `0 <= x <= 1` (a thin piece's optical depth), without the
+/// library call and its error handling: `exp(-1/2) exp(-y)` with
+/// `y = x - 1/2`, `|y| <= 1/2`, by its Taylor polynomial of degree 11
+/// (relative error below 1e-12), evaluated by Estrin's scheme so the
+/// multiplications run in parallel.
+#[inline(always)]
+fn exp_neg_unit(x: f64) -> f64 {
+    const C: [f64; 12] = {
+        let mut c = [1.0; 12];
+        let mut i = 1;
+        while i < 12 {
+            c[i] = -c[i - 1] / i as f64;
+            i += 1;
+        }
+        c
+    };
+    let y = x - 0.5;
+    let y2 = y * y;
+    let y4 = y2 * y2;
+    let y8 = y4 * y4;
+    let p01 = C[0] + C[1] * y;
+    let p23 = C[2] + C[3] * y;
+    let p45 = C[4] + C[5] * y;
+    let p67 = C[6] + C[7] * y;
+    let p89 = C[8] + C[9] * y;
+    let pab = C[10] + C[11] * y;
+    let q0 = p01 + p23 * y2;
+    let q1 = p45 + p67 * y2;
+    let q2 = p89 + pab * y2;
+    0.606_530_659_712_633_4 * ((q0 + q1 * y4) + q2 * y8)
 }
 
 /// Emission-absorption of one linear piece: returns `(C, T)`.
@@ -138,8 +238,9 @@ pub fn ea_piece(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64) -> ([f
 fn ea_thin(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64, m: f64) -> ([f64; 3], f64) {
     let a = tau0 * l;
     let b = (tau1 - tau0) * l * 0.5;
-    let t = (-(a + b)).exp();
-    let j = j_series(a, b, m);
+    // a + b = l (tau0 + tau1) / 2 <= m <= 1.
+    let t = exp_neg_unit(a + b);
+    let j = j_series(a, b, m, t);
     let c = [
         c0[0] - c1[0] * t + (c1[0] - c0[0]) * j,
         c0[1] - c1[1] * t + (c1[1] - c0[1]) * j,
@@ -200,6 +301,7 @@ pub struct EaAcc {
     pub c: [f64; 3],
     /// Transmittance so far.
     pub t: f64,
+    cache: PieceCache,
 }
 
 impl Optics for EmissionAbsorption {
@@ -209,6 +311,7 @@ impl Optics for EmissionAbsorption {
         EaAcc {
             c: [0.0; 3],
             t: 1.0,
+            cache: PieceCache::default(),
         }
     }
     #[inline]
@@ -216,14 +319,16 @@ impl Optics for EmissionAbsorption {
         if len <= 0.0 {
             return;
         }
-        for_each_piece(tf, s0, s1, len, |t0, t1, c0, c1, l| {
+        let (mut col, mut tr) = (acc.c, acc.t);
+        for_each_piece_cached(tf, &mut acc.cache, s0, s1, len, |t0, t1, c0, c1, l| {
             let (c, t) = ea_piece(t0, t1, c0, c1, l);
-            let tr = acc.t;
-            for (a, c) in acc.c.iter_mut().zip(c) {
+            for (a, c) in col.iter_mut().zip(c) {
                 *a += tr * c;
             }
-            acc.t *= t;
+            tr *= t;
         });
+        acc.c = col;
+        acc.t = tr;
     }
     #[inline]
     fn done(&self, acc: &EaAcc) -> bool {
@@ -420,6 +525,15 @@ mod tests {
     }
 
     #[test]
+    fn short_exp_matches_library() {
+        for i in 0..=10_000 {
+            let x = i as f64 * 1e-4;
+            let (mine, lib) = (exp_neg_unit(x), (-x).exp());
+            assert!(((mine - lib) / lib).abs() < 1e-12, "{x}: {mine} vs {lib}");
+        }
+    }
+
+    #[test]
     fn series_meets_its_error_bound_across_ranges() {
         // Reference J by fine midpoint quadrature.
         let j_ref = |a: f64, b: f64| {
@@ -446,7 +560,7 @@ mod tests {
         ] {
             let (a, b) = (t0, (t1 - t0) * 0.5);
             let m = f64::max(t0, t1);
-            let err = (j_series(a, b, m) - j_ref(a, b)).abs();
+            let err = (j_series(a, b, m, (-(a + b)).exp()) - j_ref(a, b)).abs();
             assert!(err < 5e-8, "J({a}, {b}) off by {err}");
         }
     }
@@ -456,7 +570,7 @@ mod tests {
         // Constant tau and c: C = c (1 - exp(-tau l)).
         let (c, t) = ea_piece(1.5, 1.5, [0.25, 0.5, 1.0], [0.25, 0.5, 1.0], 2.0);
         let want_t = (-3.0f64).exp();
-        assert!((t - want_t).abs() < 1e-13);
+        assert!((t - want_t).abs() < 1e-12);
         for (ch, &k) in [0.25, 0.5, 1.0].iter().enumerate() {
             assert!((c[ch] - k * (1.0 - want_t)).abs() < 1e-12);
         }

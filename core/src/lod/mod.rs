@@ -1,0 +1,3 @@
+//! Levels of detail (placeholder during development).
+pub mod cluster;
+pub mod delaunay;
