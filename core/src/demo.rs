@@ -42,13 +42,10 @@
 //! The frame `(dC/ds, n, ẑ)` is right-handed and the map has a positive
 //! Jacobian everywhere (its smallest stretch factor is `1 - w/R ≈ 0.42`, at
 //! the inner wall of the bend), so every tetrahedron is non-degenerate. The
-//! pinned split's vertex order makes some tetrahedra negatively oriented even
-//! in a unit grid (in an even cell the central one and the corners at 100
-//! and 001; in an odd cell the corners at 110 and 011), so [`demo_parts`]
-//! swaps the last two vertices of exactly those, decided from the split's
-//! tables and not from this mesh's geometry. That every tetrahedron then
-//! comes out positive, with [`Mesh::new`] reporting no inverted and no
-//! zero-volume cells, is a check that the map does not fold.
+//! split's tables are positively oriented on a right-handed unit grid, so
+//! that every tetrahedron comes out positive, with [`Mesh::new`] reporting
+//! no reoriented and no zero-volume cells, is a check that the map does not
+//! fold.
 //!
 //! | size | cells (leg, bend, width, height) | points | vertices | tetrahedra | faces | boundary faces |
 //! |---|---|---|---|---|---|---|
@@ -304,27 +301,6 @@ fn sample(s: f64, u: f64, v: f64, p: DVec3) -> [f64; 4] {
     [flow, temperature, swirl, d].map(|f| f.clamp(0.0, 1.0))
 }
 
-/// Which of the five tetrahedra of an even (`[0]`) and an odd (`[1]`) cell
-/// [`structured::cell_tets`] orients negatively in the unit grid
-/// `x = i, y = j, z = k`, by exact integer arithmetic.
-fn unit_grid_flips() -> [[bool; 5]; 2] {
-    let dims = [3, 2, 2];
-    let point = |id: u32| {
-        let id = id as i64;
-        [id % 3, (id / 3) % 2, id / 6]
-    };
-    std::array::from_fn(|parity| {
-        structured::cell_tets(dims, parity, 0, 0).map(|t| {
-            let [a, b, c, d] = t.map(|v| point(v.0));
-            let e = |p: [i64; 3]| [p[0] - a[0], p[1] - a[1], p[2] - a[2]];
-            let (b, c, d) = (e(b), e(c), e(d));
-            let det = b[0] * (c[1] * d[2] - c[2] * d[1]) - b[1] * (c[0] * d[2] - c[2] * d[0])
-                + b[2] * (c[0] * d[1] - c[1] * d[0]);
-            det < 0
-        })
-    })
-}
-
 /// The demo duct at `size`, unvalidated: positions (`i` fastest), the pinned
 /// split with every tetrahedron positively oriented, and the four fields
 /// (see the [module documentation](self)).
@@ -350,22 +326,7 @@ pub fn demo_parts(size: DemoSize) -> MeshParts {
             }
         }
     }
-    let mut tets = structured::split(dims);
-    // The split lists cells i-fastest, five tetrahedra each, and some of
-    // them come out negatively oriented (which ones depends on the cell's
-    // parity). The grid map preserves orientation, so the ones to fix are
-    // those that are negative in a unit grid; swapping two vertices fixes
-    // them without changing the split.
-    let flips = unit_grid_flips();
-    let (ci, cj) = (dims[0] - 1, dims[1] - 1);
-    for (c, five) in tets.chunks_exact_mut(5).enumerate() {
-        let (i, j, k) = (c % ci, (c / ci) % cj, c / (ci * cj));
-        for (t, &flip) in five.iter_mut().zip(&flips[(i + j + k) % 2]) {
-            if flip {
-                t.swap(2, 3);
-            }
-        }
-    }
+    let tets = structured::split(dims);
     let fields = FIELD_NAMES
         .iter()
         .zip(values)
@@ -441,16 +402,11 @@ mod tests {
     }
 
     #[test]
-    fn demo_flips_follow_the_split_tables() {
-        // Negative in a unit grid: even cells' central tetrahedron and
-        // corners 100 and 001, odd cells' corners 110 and 011.
-        assert_eq!(
-            unit_grid_flips(),
-            [
-                [true, true, false, true, false],
-                [false, false, true, false, true]
-            ]
-        );
+    fn demo_needs_no_reorientation() {
+        // The split's tables are positive on a right-handed grid and the duct
+        // map preserves orientation: nothing is reoriented.
+        let m = demo_mesh_sized(DemoSize::Small).unwrap();
+        assert_eq!(m.report().reoriented, 0);
     }
 
     #[test]
