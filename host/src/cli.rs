@@ -98,4 +98,17 @@ pub struct RenderArgs {
     /// Worker threads (0: all cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// Trace one ray per PxP block (1..=9) and reconstruct the full image.
+    #[arg(long)]
+    pub block: Option<u32>,
+    /// Reconstruction of block and anytime frames: nearest or bilinear.
+    #[arg(long, default_value = "nearest")]
+    pub reconstruct: String,
+    /// Anytime frame: trace the progressive hierarchy until T milliseconds
+    /// after the frame starts, then reconstruct.
+    #[arg(long)]
+    pub deadline_ms: Option<f64>,
+    /// Also render the exact image and report the error against it.
+    #[arg(long)]
+    pub compare_exact: bool,
 }

@@ -64,6 +64,10 @@ fn demo(a: &cli::DemoArgs) -> anyhow::Result<()> {
         eps: None,
         eager: false,
         threads: 0,
+        block: None,
+        reconstruct: "nearest".into(),
+        deadline_ms: None,
+        compare_exact: false,
     })
 }
 

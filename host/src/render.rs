@@ -7,7 +7,10 @@ use std::path::Path;
 use tetcast_core::io::write_atomic;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::tf::TransferFunction;
-use tetcast_core::render::{FrameStats, OpticsKind, Quantity, RenderOptions, Renderer, Scene};
+use tetcast_core::render::metrics::{compare, display8};
+use tetcast_core::render::{
+    FrameStats, Mode, OpticsKind, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
+};
 
 /// Parse `WxH`.
 pub fn parse_size(s: &str) -> anyhow::Result<(u32, u32)> {
@@ -95,14 +98,15 @@ pub fn peak_rss_mib() -> Option<f64> {
 pub fn print_stats(s: &FrameStats) {
     println!("frame           {}x{}", s.width, s.height);
     println!(
-        "time            {:.2} ms (projection {:.2} ms, tiles {:.2} ms)",
+        "time            {:.2} ms (projection {:.2} ms, tiles {:.2} ms, reconstruction {:.2} ms)",
         s.t_total * 1e3,
         s.t_project * 1e3,
-        s.t_walk * 1e3
+        s.t_walk * 1e3,
+        s.t_reconstruct * 1e3
     );
     println!(
-        "rays            {} ({} hit, {} re-entered)",
-        s.rays, s.rays_hit, s.reentries
+        "rays            {} traced for {} pixels ({} hit, {} re-entered)",
+        s.samples, s.rays, s.rays_hit, s.reentries
     );
     println!(
         "segments        {} ({:.1} per hit ray)",
@@ -123,12 +127,6 @@ pub fn print_stats(s: &FrameStats) {
     }
 }
 
-/// 8-bit display value of a raw `(C, A)` over `bg`, as the image model
-/// defines it: `round(255 * clamp(C + (1 - A) bg))`.
-pub fn display(px: [f32; 4], bg: [f32; 3]) -> [u8; 3] {
-    let f = |c: f32, b: f32| ((c + (1.0 - px[3]) * b).clamp(0.0, 1.0) * 255.0).round() as u8;
-    [f(px[0], bg[0]), f(px[1], bg[1]), f(px[2], bg[2])]
-}
 
 /// Encode an RGB8 image as PNG and write it atomically.
 pub fn write_png(path: &Path, w: u32, h: u32, rgb: Vec<u8>) -> anyhow::Result<()> {
@@ -199,15 +197,59 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
         max_height: h,
         ..RenderOptions::default()
     };
-    let mut r =
-        Renderer::new(&loaded.mesh, opts).with_context(|| format!("preparing {}", loaded.name))?;
-    let stats = r.render(&scene, w, h)?;
+    let reconstruct = match args.reconstruct.as_str() {
+        "nearest" => Reconstruct::Nearest,
+        "bilinear" => Reconstruct::Bilinear,
+        o => bail!("--reconstruct {o:?}: use nearest or bilinear"),
+    };
+    let mut r = Renderer::new(&loaded.mesh, opts)
+        .with_context(|| format!("preparing {}", loaded.name))?;
+    let stats = match (args.block, args.deadline_ms) {
+        (Some(_), Some(_)) => bail!("--block and --deadline-ms are alternatives; give one"),
+        (Some(p), None) => r.render_mode(&scene, w, h, Mode::Block { p, reconstruct })?,
+        (None, Some(ms)) => {
+            if !(ms.is_finite() && ms >= 0.0) {
+                bail!("--deadline-ms {ms}: must be a non-negative number");
+            }
+            let deadline =
+                std::time::Instant::now() + std::time::Duration::from_secs_f64(ms / 1e3);
+            let mode = Mode::Anytime {
+                deadline,
+                restart: true,
+                reconstruct,
+            };
+            r.render_mode(&scene, w, h, mode)?
+        }
+        (None, None) => r.render(&scene, w, h)?,
+    };
     print_stats(&stats);
+    if args.deadline_ms.is_some() {
+        println!(
+            "anytime         {} samples, finest complete grid {}, {}, overrun {:.3} ms",
+            stats.samples,
+            stats.step,
+            if stats.cut {
+                "cut at the deadline"
+            } else {
+                "finished before the deadline"
+            },
+            stats.overrun * 1e3
+        );
+    }
     let mut raw = vec![[0f32; 4]; (w * h) as usize];
     r.copy_rows(&mut raw);
+    if args.compare_exact {
+        if quantity != Quantity::Color {
+            bail!("--compare-exact compares colour images; drop --quantity");
+        }
+        let t = r.render(&scene, w, h)?;
+        let err = compare(r.image(), &raw, background);
+        println!("exact           {:.2} ms", t.t_total * 1e3);
+        println!("error           {err}");
+    }
     if let Some(png) = &args.png {
         let rgb: Vec<u8> = match quantity {
-            Quantity::Color => raw.iter().flat_map(|&p| display(p, background)).collect(),
+            Quantity::Color => raw.iter().flat_map(|&p| display8(p, background)).collect(),
             _ => {
                 // Diagnostics: grey scale normalised by the frame's maximum.
                 let max = raw.iter().map(|p| p[0]).fold(0.0f32, f32::max).max(1e-30);
@@ -251,7 +293,7 @@ mod tests {
     #[test]
     fn display_rounds_over_background() {
         // Half-transparent black over white: 0.5 -> 127.5 rounds to 128.
-        assert_eq!(display([0.0, 0.0, 0.0, 0.5], [1.0; 3]), [128; 3]);
-        assert_eq!(display([2.0, -1.0, 0.25, 1.0], [0.0; 3]), [255, 0, 64]);
+        assert_eq!(display8([0.0, 0.0, 0.0, 0.5], [1.0; 3]), [128; 3]);
+        assert_eq!(display8([2.0, -1.0, 0.25, 1.0], [0.0; 3]), [255, 0, 64]);
     }
 }

@@ -36,6 +36,7 @@
 //!   the image is bit-identical whatever the thread count.
 
 pub mod camera;
+pub mod metrics;
 pub mod optics;
 pub mod plucker;
 pub mod tf;
@@ -46,7 +47,7 @@ use camera::{Camera, CameraError, View};
 use glam::DVec3;
 use optics::Optics;
 use plucker::{side, FVert, Ortho, Persp, Proj, Ray, Side};
-use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 use tf::TransferFunction;
@@ -84,6 +85,95 @@ pub enum Quantity {
     Thickness,
     /// Number of cell segments of positive length.
     Crossings,
+}
+
+/// How the full image is rebuilt from a grid of samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Reconstruct {
+    /// Each pixel takes its nearest sample (the paper's duplication).
+    #[default]
+    Nearest,
+    /// Bilinear interpolation between the four surrounding samples.
+    Bilinear,
+}
+
+/// What one call to [`Renderer::render_mode`] traces.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Mode {
+    /// Every pixel: the exact image.
+    Exact,
+    /// One ray per `p x p` block (`p` in 1..=9), the samples on the grid of
+    /// pixels whose coordinates are multiples of `p`.
+    Block {
+        /// Block size.
+        p: u32,
+        /// Reconstruction.
+        reconstruct: Reconstruct,
+    },
+    /// Progressive refinement of a still view: each call traces the next
+    /// level of the hierarchy (the `p = 8` grid, then what `p = 4` adds, then
+    /// 2, then 1), reusing every sample already traced. `restart` begins a
+    /// new view.
+    Refine {
+        /// Start over (a new view).
+        restart: bool,
+        /// Reconstruction of the levels not yet complete.
+        reconstruct: Reconstruct,
+    },
+    /// An anytime frame: trace the progressive hierarchy in order until the
+    /// deadline, then reconstruct from the finest complete level. Continues a
+    /// refinement unless `restart`. The coarsest level (`p = 8`) always
+    /// completes, deadline or not, so the frame is always a full image; past
+    /// it, workers check the deadline between (level, tile) items.
+    Anytime {
+        /// When to stop.
+        deadline: Instant,
+        /// Start over (a new view).
+        restart: bool,
+        /// Reconstruction.
+        reconstruct: Reconstruct,
+    },
+}
+
+/// The progressive hierarchy: `(step, skip)` per level; a level traces the
+/// pixels on the `step` grid that are not on the `skip` grid.
+pub const LEVELS: [(u32, u32); 4] = [(8, 0), (4, 8), (2, 4), (1, 2)];
+
+/// `(p, 0)` for block size `p` (index 0 unused).
+const BLOCK_STEPS: [(u32, u32); 10] = [
+    (1, 0),
+    (1, 0),
+    (2, 0),
+    (3, 0),
+    (4, 0),
+    (5, 0),
+    (6, 0),
+    (7, 0),
+    (8, 0),
+    (9, 0),
+];
+
+/// The tile-major sample store, shared by the workers. Each (level, tile)
+/// item writes only its own tile's pixels of its own level, and items are
+/// handed out once each, so no two workers write the same element.
+struct SharedOut {
+    ptr: *mut [f32; 4],
+    len: usize,
+}
+
+// SAFETY: see the type's doc: writes are to disjoint elements, and the
+// buffer outlives the parallel section that uses it.
+unsafe impl Sync for SharedOut {}
+unsafe impl Send for SharedOut {}
+
+impl SharedOut {
+    #[inline(always)]
+    fn write(&self, idx: usize, v: [f32; 4]) {
+        if idx < self.len {
+            // SAFETY: in bounds (checked), and disjoint across workers (type doc).
+            unsafe { *self.ptr.add(idx) = v };
+        }
+    }
 }
 
 /// Everything a frame renders, besides the mesh.
@@ -156,6 +246,9 @@ pub enum RenderError {
     /// The thread pool could not start.
     #[error("thread pool: {0}")]
     Threads(String),
+    /// A block size outside 1..=9.
+    #[error("block size {0} is outside 1..=9")]
+    Block(u32),
 }
 
 /// What one frame did and where its time went.
@@ -187,8 +280,21 @@ pub struct FrameStats {
     pub grows: u64,
     /// Cells holding a ray origin (eye inside the mesh).
     pub near_cells: u64,
+    /// Rays traced this frame (all pixels in exact mode; fewer in block,
+    /// progressive and anytime frames).
+    pub samples: u64,
+    /// Spacing of the finest sample grid complete after this frame: 1 is the
+    /// exact image, `p` a block image.
+    pub step: u32,
+    /// Whether an anytime frame was cut off by its deadline.
+    pub cut: bool,
+    /// Seconds past the deadline at which the last worker stopped (anytime
+    /// frames; 0 otherwise, and 0 when the work ended before the deadline).
+    pub overrun: f64,
     /// Seconds in setup and projection (transform, cull, bin).
     pub t_project: f64,
+    /// Seconds reconstructing the full image from the samples.
+    pub t_reconstruct: f64,
     /// Seconds in tiles (entry lists, walk, compositing).
     pub t_walk: f64,
     /// Seconds in the whole frame.
@@ -227,6 +333,7 @@ struct Counters {
     cells: u64,
     failures: u64,
     fallbacks: u64,
+    rays: u64,
 }
 
 impl Counters {
@@ -239,6 +346,7 @@ impl Counters {
         self.cells += o.cells;
         self.failures += o.failures;
         self.fallbacks += o.fallbacks;
+        self.rays += o.rays;
     }
 }
 
@@ -297,8 +405,11 @@ pub struct Renderer {
     near: Vec<u32>,
     near_box: Vec<[u16; 4]>,
     grows_pending: u64,
-    // Output, tile-major.
+    // Output: samples tile-major, the reconstructed image row-major.
     image: Vec<[f32; 4]>,
+    display: Vec<[f32; 4]>,
+    /// Per tile, the progressive levels already traced (bit per level).
+    tile_done: Vec<std::sync::atomic::AtomicU8>,
     tiles_x: u32,
     width: u32,
     height: u32,
@@ -396,6 +507,8 @@ impl Renderer {
             epoch: 0,
             opts,
             image: vec![[0.0; 4]; ntiles * TILE_PX],
+            display: vec![[0.0; 4]; (opts.max_width * opts.max_height) as usize],
+            tile_done: (0..ntiles).map(|_| std::sync::atomic::AtomicU8::new(0)).collect(),
             tiles_x,
             width: 0,
             height: 0,
@@ -428,33 +541,50 @@ impl Renderer {
     }
 
     /// Raw value `(C, A)` (or the quantity in R) of pixel `(i, j)` of the last
-    /// frame.
+    /// frame, after reconstruction.
     #[inline]
     pub fn pixel(&self, i: u32, j: u32) -> [f32; 4] {
-        let (tx, ty) = (i / TILE, j / TILE);
-        let tile = (ty * self.tiles_x + tx) as usize;
-        self.image[tile * TILE_PX + ((j % TILE) * TILE + (i % TILE)) as usize]
+        self.display[(j * self.width + i) as usize]
+    }
+
+    /// The last frame, row-major, `width * height` raw values.
+    pub fn image(&self) -> &[[f32; 4]] {
+        &self.display[..(self.width * self.height) as usize]
     }
 
     /// Copy the last frame into `out` in row-major order (`out.len()` must be
     /// at least `width * height`).
     pub fn copy_rows(&self, out: &mut [[f32; 4]]) {
-        let w = self.width;
-        for j in 0..self.height {
-            for i in 0..w {
-                if let Some(o) = out.get_mut((j * w + i) as usize) {
-                    *o = self.pixel(i, j);
-                }
-            }
-        }
+        let img = self.image();
+        let n = img.len().min(out.len());
+        out[..n].copy_from_slice(&img[..n]);
     }
 
-    /// Render one frame of `scene` at `width x height`.
+    /// The traced sample at pixel `(i, j)` (tile-major store).
+    #[inline]
+    fn sample(&self, i: u32, j: u32) -> [f32; 4] {
+        let (tx, ty) = (i / TILE, j / TILE);
+        let tile = (ty * self.tiles_x + tx) as usize;
+        self.image[tile * TILE_PX + ((j % TILE) * TILE + (i % TILE)) as usize]
+    }
+
+    /// Render one exact frame of `scene` at `width x height`.
     pub fn render(
         &mut self,
         scene: &Scene,
         width: u32,
         height: u32,
+    ) -> Result<FrameStats, RenderError> {
+        self.render_mode(scene, width, height, Mode::Exact)
+    }
+
+    /// Render one frame of `scene` at `width x height` in `mode`.
+    pub fn render_mode(
+        &mut self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+        mode: Mode,
     ) -> Result<FrameStats, RenderError> {
         if width > self.opts.max_width || height > self.opts.max_height {
             return Err(RenderError::ImageTooLarge {
@@ -465,15 +595,30 @@ impl Renderer {
             });
         }
         let view = scene.camera.view(width, height)?;
+        if let Mode::Block { p, .. } = mode {
+            if !(1..=9).contains(&p) {
+                return Err(RenderError::Block(p));
+            }
+        }
+        let resized = (width, height) != (self.width, self.height);
+        let restart = match mode {
+            Mode::Exact | Mode::Block { .. } => true,
+            Mode::Refine { restart, .. } | Mode::Anytime { restart, .. } => restart || resized,
+        };
+        if restart {
+            for t in &self.tile_done {
+                t.store(0, Ordering::Relaxed);
+            }
+        }
         let eps = scene.eps.unwrap_or(0.0);
         let tf = &scene.tf;
         macro_rules! go {
             ($o:expr) => {
                 match (view.perspective, self.opts.lazy) {
-                    (true, true) => self.frame::<Persp, _, true>(view, tf, $o),
-                    (true, false) => self.frame::<Persp, _, false>(view, tf, $o),
-                    (false, true) => self.frame::<Ortho, _, true>(view, tf, $o),
-                    (false, false) => self.frame::<Ortho, _, false>(view, tf, $o),
+                    (true, true) => self.frame::<Persp, _, true>(view, tf, $o, mode),
+                    (true, false) => self.frame::<Persp, _, false>(view, tf, $o, mode),
+                    (false, true) => self.frame::<Ortho, _, true>(view, tf, $o, mode),
+                    (false, false) => self.frame::<Ortho, _, false>(view, tf, $o, mode),
                 }
             };
         }
@@ -495,6 +640,7 @@ impl Renderer {
         view: View,
         tf: &TransferFunction,
         optics: O,
+        mode: Mode,
     ) -> FrameStats {
         let t0 = Instant::now();
         let mut stats = FrameStats {
@@ -552,37 +698,105 @@ impl Renderer {
         let t1 = Instant::now();
         stats.t_project = (t1 - t0).as_secs_f64();
 
-        // Tiles.
+        // The levels this frame may trace, and when to stop.
+        let (levels, deadline, recon): (&[(u32, u32)], Option<Instant>, Reconstruct) = match mode {
+            Mode::Exact => (&[(1, 0)], None, Reconstruct::Nearest),
+            Mode::Block { p, reconstruct } => (std::slice::from_ref(&BLOCK_STEPS[p as usize]), None, reconstruct),
+            Mode::Refine { reconstruct, .. } => {
+                // The next level not yet complete.
+                let next = (0..LEVELS.len()).find(|&l| !self.level_complete(l, view)).unwrap_or(LEVELS.len());
+                (&LEVELS[next.min(LEVELS.len())..(next + 1).min(LEVELS.len())], None, reconstruct)
+            }
+            Mode::Anytime { deadline, reconstruct, .. } => (&LEVELS[..], Some(deadline), reconstruct),
+        };
+        let progressive = matches!(mode, Mode::Refine { .. } | Mode::Anytime { .. });
+        // Tiles: a shared counter hands out (level, tile) items in level-major
+        // order, so every tile gets the coarse samples before any gets finer
+        // ones, and a deadline is checked between items.
         let tiles_x = view.width.div_ceil(TILE);
         let tiles_y = view.height.div_ceil(TILE);
+        let ntiles = (tiles_x * tiles_y) as usize;
         let mut image = std::mem::take(&mut self.image);
+        let out = SharedOut {
+            ptr: image.as_mut_ptr(),
+            len: image.len(),
+        };
         let ctx = TileCtx {
             r: self,
             k,
             tf,
             tiles_x,
         };
-        let used = (self.tiles_x * tiles_y) as usize * TILE_PX;
-        let stride_x = self.tiles_x;
+        let next = AtomicUsize::new(0);
+        let cut = AtomicBool::new(false);
+        let last_stop = AtomicU64::new(0);
+        let total = levels.len() * ntiles;
+        let threads = self.scratch.len();
+        let first_level = if progressive {
+            LEVELS.iter().position(|l| Some(l) == levels.first()).unwrap_or(0)
+        } else {
+            0
+        };
         self.pool.install(|| {
             use rayon::prelude::*;
-            image[..used]
-                .par_chunks_mut(TILE_PX)
-                .enumerate()
-                .for_each(|(tile, out)| {
-                    let (tx, ty) = (tile as u32 % stride_x, tile as u32 / stride_x);
-                    if tx >= tiles_x || ty >= tiles_y {
-                        return;
+            (0..threads).into_par_iter().for_each(|_| {
+                let idx = rayon::current_thread_index().unwrap_or(0) % ctx.r.scratch.len();
+                let mut guard = match ctx.r.scratch[idx].lock() {
+                    Ok(g) => g,
+                    Err(p) => p.into_inner(),
+                };
+                loop {
+                    let item = next.fetch_add(1, Ordering::Relaxed);
+                    if item >= total {
+                        break;
                     }
-                    let idx = rayon::current_thread_index().unwrap_or(0) % ctx.r.scratch.len();
-                    let mut guard = match ctx.r.scratch[idx].lock() {
-                        Ok(g) => g,
-                        Err(p) => p.into_inner(),
-                    };
-                    ctx.tile::<P, O, LAZY>(tx, ty, optics, &mut guard, out);
-                });
+                    let (li, tile) = (item / ntiles, item % ntiles);
+                    // The coarsest level is the floor of an anytime frame:
+                    // it always completes, so every frame is a full image.
+                    if let Some(d) = deadline {
+                        if first_level + li > 0 && Instant::now() >= d {
+                            cut.store(true, Ordering::Relaxed);
+                            break;
+                        }
+                    }
+                    let bit = 1u8 << (first_level + li);
+                    if progressive && ctx.r.tile_done[tile].load(Ordering::Relaxed) & bit != 0 {
+                        continue;
+                    }
+                    let (tx, ty) = (tile as u32 % tiles_x, tile as u32 / tiles_x);
+                    let (step, skip) = levels[li];
+                    ctx.tile::<P, O, LAZY>(tx, ty, step, skip, optics, &mut guard, &out);
+                    if progressive {
+                        ctx.r.tile_done[tile].fetch_or(bit, Ordering::Relaxed);
+                    }
+                }
+                if let Some(d) = deadline {
+                    let over = Instant::now().saturating_duration_since(d).as_nanos() as u64;
+                    last_stop.fetch_max(over, Ordering::Relaxed);
+                }
+            });
         });
         self.image = image;
+        stats.cut = cut.load(Ordering::Relaxed);
+        stats.overrun = last_stop.load(Ordering::Relaxed) as f64 * 1e-9;
+        // Reconstruction from the finest complete grid.
+        let t_rec = Instant::now();
+        let step = if progressive {
+            (0..LEVELS.len())
+                .rev()
+                .find(|&l| self.level_complete(l, view))
+                .map_or(0, |l| LEVELS[l].0)
+        } else {
+            levels[0].0
+        };
+        stats.step = step;
+        if step > 0 {
+            self.reconstruct(step, recon);
+        } else {
+            // Not even the coarsest level finished: a blank frame, counted.
+            self.display.iter_mut().for_each(|p| *p = [0.0; 4]);
+        }
+        stats.t_reconstruct = t_rec.elapsed().as_secs_f64();
         let mut c = proj_counters;
         for s in &self.scratch {
             let mut g = match s.lock() {
@@ -594,6 +808,7 @@ impl Renderer {
         }
         let t2 = Instant::now();
         stats.rays = view.width as u64 * view.height as u64;
+        stats.samples = c.rays;
         stats.rays_hit = c.rays_hit;
         stats.segments = c.segments;
         stats.entries = c.entries;
@@ -604,7 +819,7 @@ impl Renderer {
         stats.list_fallbacks = c.fallbacks;
         stats.grows = self.grows_pending;
         self.grows_pending = 0;
-        stats.t_walk = (t2 - t1).as_secs_f64();
+        stats.t_walk = (t2 - t1).as_secs_f64() - stats.t_reconstruct;
         stats.t_total = (t2 - t0).as_secs_f64();
         stats
     }
@@ -641,6 +856,72 @@ fn load(slot: &VSlot) -> FVert {
 }
 
 impl Renderer {
+    /// Whether progressive level `l` is traced on every tile of `view`.
+    fn level_complete(&self, l: usize, view: View) -> bool {
+        let ntiles = (view.width.div_ceil(TILE) * view.height.div_ceil(TILE)) as usize;
+        let bit = 1u8 << l;
+        self.tile_done[..ntiles].iter().all(|t| t.load(Ordering::Relaxed) & bit != 0)
+    }
+
+    /// Rebuild the full image from the samples on the `step` grid.
+    ///
+    /// Nearest gives each pixel the closest sample (the paper's duplication,
+    /// centred on the samples); bilinear blends the four samples around the
+    /// pixel on premultiplied values. Beyond the last sample row or column
+    /// the nearest edge sample holds. With `step = 1` both are the identity.
+    fn reconstruct(&mut self, step: u32, recon: Reconstruct) {
+        let (w, h) = (self.width, self.height);
+        let mut display = std::mem::take(&mut self.display);
+        let this = &*self;
+        let q = step;
+        let (last_i, last_j) = ((w - 1) / q * q, (h - 1) / q * q);
+        this.pool.install(|| {
+            use rayon::prelude::*;
+            display[..(w * h) as usize]
+                .par_chunks_mut(w as usize)
+                .enumerate()
+                .for_each(|(j, row)| {
+                    let j = j as u32;
+                    if q == 1 {
+                        for (i, px) in row.iter_mut().enumerate() {
+                            *px = this.sample(i as u32, j);
+                        }
+                        return;
+                    }
+                    match recon {
+                        Reconstruct::Nearest => {
+                            let sj = ((j + q / 2) / q * q).min(last_j);
+                            for (i, px) in row.iter_mut().enumerate() {
+                                let si = ((i as u32 + q / 2) / q * q).min(last_i);
+                                *px = this.sample(si, sj);
+                            }
+                        }
+                        Reconstruct::Bilinear => {
+                            let j0 = (j / q * q).min(last_j);
+                            let j1 = (j0 + q).min(last_j);
+                            let fy = if j1 > j0 { (j - j0) as f32 / q as f32 } else { 0.0 };
+                            for (i, px) in row.iter_mut().enumerate() {
+                                let i = i as u32;
+                                let i0 = (i / q * q).min(last_i);
+                                let i1 = (i0 + q).min(last_i);
+                                let fx = if i1 > i0 { (i - i0) as f32 / q as f32 } else { 0.0 };
+                                let (a, b) = (this.sample(i0, j0), this.sample(i1, j0));
+                                let (c, d) = (this.sample(i0, j1), this.sample(i1, j1));
+                                let mut o = [0.0f32; 4];
+                                for ch in 0..4 {
+                                    let top = a[ch] + (b[ch] - a[ch]) * fx;
+                                    let bot = c[ch] + (d[ch] - c[ch]) * fx;
+                                    o[ch] = top + (bot - top) * fy;
+                                }
+                                *px = o;
+                            }
+                        }
+                    }
+                });
+        });
+        self.display = display;
+    }
+
     /// The frame coordinates of vertex `v`, transforming it on first use in
     /// lazy mode. Each vertex is stored (and counted) once per frame: the
     /// first thread to claim its tag writes it, and a thread that finds it
@@ -973,21 +1254,29 @@ impl TileCtx<'_> {
         (t > 0.0).then_some(t)
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn tile<P: Proj, O: Optics, const LAZY: bool>(
         &self,
         tx: u32,
         ty: u32,
+        step: u32,
+        skip: u32,
         optics: O,
         sc: &mut Scratch,
-        out: &mut [[f32; 4]],
+        out: &SharedOut,
     ) {
         let r = self.r;
         let (w, h) = (self.k.view.width, self.k.view.height);
         let (x0, y0) = (tx * TILE, ty * TILE);
         let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
         let tile = (ty * self.tiles_x + tx) as usize;
+        let out_base = (ty * r.tiles_x + tx) as usize * TILE_PX;
         let bin = &r.tile_faces[r.tile_start[tile] as usize..r.tile_start[tile + 1] as usize];
         let mut counted = 0u64;
+        // The traced pixels: on the `step` grid and, for a refinement level,
+        // not on the coarser `skip` grid already traced.
+        let first = |lo: u32| lo.div_ceil(step) * step;
+        let traced = |i: u32, j: u32| skip == 0 || i % skip != 0 || j % skip != 0;
         // 1. Entry fragments of every (face, pixel) pair in the tile.
         sc.frags.clear();
         let cap = sc.frags.capacity();
@@ -996,8 +1285,13 @@ impl TileCtx<'_> {
             let f = &r.bfaces[fi as usize];
             let b = r.face_box[fi as usize];
             let p = f.v.map(|v| r.fetch::<LAZY>(v, &self.k, &mut counted));
-            for j in (b[1] as u32).max(y0)..=(b[3] as u32).min(y1 - 1) {
-                for i in (b[0] as u32).max(x0)..=(b[2] as u32).min(x1 - 1) {
+            let (jb, je) = (first((b[1] as u32).max(y0)), (b[3] as u32).min(y1 - 1));
+            let (ib, ie) = (first((b[0] as u32).max(x0)), (b[2] as u32).min(x1 - 1));
+            for j in (jb..=je).step_by(step as usize) {
+                for i in (ib..=ie).step_by(step as usize) {
+                    if !traced(i, j) {
+                        continue;
+                    }
                     let ray = self.ray::<P>(i, j);
                     if let Some(t) = self.covers::<P>(&ray, f, &p) {
                         if sc.frags.len() == cap {
@@ -1036,10 +1330,14 @@ impl TileCtx<'_> {
         } else {
             sc.counters.fallbacks += 1;
         }
-        // 3. Walk every pixel.
+        // 3. Walk every traced pixel.
         let mut c = Counters::default();
-        for j in y0..y1 {
-            for i in x0..x1 {
+        for j in (first(y0)..y1).step_by(step as usize) {
+            for i in (first(x0)..x1).step_by(step as usize) {
+                if !traced(i, j) {
+                    continue;
+                }
+                c.rays += 1;
                 let lp = ((j - y0) * TILE + (i - x0)) as usize;
                 let ray = self.ray::<P>(i, j);
                 let (start, end) = if overflow {
@@ -1073,7 +1371,7 @@ impl TileCtx<'_> {
                     (s, counts[lp] as usize)
                 };
                 c.entries += (end - start) as u64;
-                out[lp] = self.trace::<P, O, LAZY>(
+                let v = self.trace::<P, O, LAZY>(
                     &ray,
                     i,
                     j,
@@ -1082,14 +1380,7 @@ impl TileCtx<'_> {
                     &mut c,
                     &mut counted,
                 );
-            }
-        }
-        // Pixels of an edge tile outside the image.
-        for j in 0..TILE {
-            for i in 0..TILE {
-                if x0 + i >= x1 || y0 + j >= y1 {
-                    out[(j * TILE + i) as usize] = [0.0; 4];
-                }
+                out.write(out_base + lp, v);
             }
         }
         c.verts += counted;
@@ -1442,6 +1733,129 @@ mod tests {
         assert!(inside > 100);
         let st = r.render(&scene(cam, Quantity::Crossings), 32, 32).unwrap();
         assert_eq!(st.walk_failures, 0);
+    }
+
+    fn ea_scene(camera: Camera) -> Scene {
+        Scene {
+            camera,
+            tf: TransferFunction::from_points(&[[0.0, 0.2, 0.4, 1.0, 0.5], [3.0, 1.0, 0.5, 0.1, 4.0]]).unwrap(),
+            optics: OpticsKind::EmissionAbsorption,
+            quantity: Quantity::Color,
+            eps: None,
+        }
+    }
+
+    fn persp() -> Camera {
+        Camera {
+            eye: [2.2, 1.7, 1.4],
+            target: [0.5, 0.5, 0.5],
+            up: [0.0, 0.0, 1.0],
+            projection: Projection::Perspective { fov_y_deg: 35.0 },
+        }
+    }
+
+    fn bits(r: &Renderer) -> Vec<[u32; 4]> {
+        r.image().iter().map(|p| p.map(f32::to_bits)).collect()
+    }
+
+    #[test]
+    fn block_one_is_exact_bit_for_bit() {
+        let m = grid(5);
+        let opts = RenderOptions { max_width: 61, max_height: 47, ..Default::default() };
+        let mut r = Renderer::new(&m, opts).unwrap();
+        let sc = ea_scene(persp());
+        r.render(&sc, 61, 47).unwrap();
+        let exact = bits(&r);
+        for recon in [Reconstruct::Nearest, Reconstruct::Bilinear] {
+            let st = r.render_mode(&sc, 61, 47, Mode::Block { p: 1, reconstruct: recon }).unwrap();
+            assert_eq!(bits(&r), exact);
+            assert_eq!(st.samples, 61 * 47);
+        }
+        // Coarser blocks trace one ray per block.
+        let st = r.render_mode(&sc, 61, 47, Mode::Block { p: 3, reconstruct: Reconstruct::Nearest }).unwrap();
+        assert_eq!(st.samples, 61u64.div_ceil(3) * 47u64.div_ceil(3));
+        assert!(r.render_mode(&sc, 61, 47, Mode::Block { p: 10, reconstruct: Reconstruct::Nearest }).is_err());
+    }
+
+    #[test]
+    fn progressive_refinement_ends_exact_tracing_each_pixel_once() {
+        let m = grid(5);
+        let opts = RenderOptions { max_width: 70, max_height: 45, ..Default::default() };
+        let mut r = Renderer::new(&m, opts).unwrap();
+        let sc = ea_scene(persp());
+        r.render(&sc, 70, 45).unwrap();
+        let exact = bits(&r);
+        let mut total = 0;
+        let mut steps = Vec::new();
+        for n in 0..6 {
+            let st = r
+                .render_mode(&sc, 70, 45, Mode::Refine { restart: n == 0, reconstruct: Reconstruct::Bilinear })
+                .unwrap();
+            total += st.samples;
+            steps.push(st.step);
+        }
+        assert_eq!(steps, [8, 4, 2, 1, 1, 1]);
+        assert_eq!(total, 70 * 45);
+        assert_eq!(bits(&r), exact);
+    }
+
+    #[test]
+    fn anytime_frames_are_full_images() {
+        let m = grid(5);
+        let opts = RenderOptions { max_width: 64, max_height: 64, ..Default::default() };
+        let mut r = Renderer::new(&m, opts).unwrap();
+        let sc = ea_scene(persp());
+        r.render(&sc, 64, 64).unwrap();
+        let exact = bits(&r);
+        // A deadline already past: the floor level only, reconstructed.
+        let st = r
+            .render_mode(&sc, 64, 64, Mode::Anytime { deadline: Instant::now(), restart: true, reconstruct: Reconstruct::Bilinear })
+            .unwrap();
+        assert!(st.cut);
+        assert_eq!(st.step, 8);
+        assert_eq!(st.samples, 8 * 8);
+        // Every pixel is set from the samples: opaque where the cube is.
+        assert!(r.image().iter().filter(|p| p[3] > 0.0).count() > 64 * 64 / 4);
+        // An ample deadline reaches the exact image.
+        let far = Instant::now() + std::time::Duration::from_secs(60);
+        let st = r
+            .render_mode(&sc, 64, 64, Mode::Anytime { deadline: far, restart: true, reconstruct: Reconstruct::Nearest })
+            .unwrap();
+        assert!(!st.cut);
+        assert_eq!(st.step, 1);
+        assert_eq!(bits(&r), exact);
+    }
+
+    #[test]
+    fn reconstruction_is_exact_for_constants_and_ramps() {
+        let m = grid(2);
+        let opts = RenderOptions { max_width: 50, max_height: 40, ..Default::default() };
+        let mut r = Renderer::new(&m, opts).unwrap();
+        r.width = 50;
+        r.height = 40;
+        let ramp = |i: u32, j: u32| [0.25, i as f32 * 0.01, j as f32 * 0.02, 0.5 + 0.003 * (i + j) as f32];
+        for j in 0..40 {
+            for i in 0..50 {
+                let (tx, ty) = (i / TILE, j / TILE);
+                let t = (ty * r.tiles_x + tx) as usize;
+                r.image[t * TILE_PX + ((j % TILE) * TILE + i % TILE) as usize] = ramp(i, j);
+            }
+        }
+        for q in [2u32, 3, 4, 7, 8] {
+            r.reconstruct(q, Reconstruct::Bilinear);
+            let (li, lj) = ((50 - 1) / q * q, (40 - 1) / q * q);
+            for j in 0..=lj {
+                for i in 0..=li {
+                    let (got, want) = (r.pixel(i, j), ramp(i, j));
+                    for ch in 0..4 {
+                        assert!((got[ch] - want[ch]).abs() < 1e-5, "q {q} at {i},{j}: {got:?} vs {want:?}");
+                    }
+                }
+            }
+            r.reconstruct(q, Reconstruct::Nearest);
+            // Nearest reproduces the channel that is constant everywhere.
+            assert!(r.image().iter().all(|p| p[0] == 0.25));
+        }
     }
 
     impl Renderer {
