@@ -6,8 +6,8 @@ use anyhow::{bail, Context};
 use std::path::Path;
 use tetcast_core::io::write_atomic;
 use tetcast_core::render::camera::Camera;
-use tetcast_core::render::tf::TransferFunction;
 use tetcast_core::render::metrics::{compare, display8};
+use tetcast_core::render::tf::TransferFunction;
 use tetcast_core::render::{
     FrameStats, Mode, OpticsKind, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
 };
@@ -127,7 +127,6 @@ pub fn print_stats(s: &FrameStats) {
     }
 }
 
-
 /// Encode an RGB8 image as PNG and write it atomically.
 pub fn write_png(path: &Path, w: u32, h: u32, rgb: Vec<u8>) -> anyhow::Result<()> {
     let img = image::RgbImage::from_raw(w, h, rgb).context("image buffer size")?;
@@ -202,8 +201,8 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
         "bilinear" => Reconstruct::Bilinear,
         o => bail!("--reconstruct {o:?}: use nearest or bilinear"),
     };
-    let mut r = Renderer::new(&loaded.mesh, opts)
-        .with_context(|| format!("preparing {}", loaded.name))?;
+    let mut r =
+        Renderer::new(&loaded.mesh, opts).with_context(|| format!("preparing {}", loaded.name))?;
     let stats = match (args.block, args.deadline_ms) {
         (Some(_), Some(_)) => bail!("--block and --deadline-ms are alternatives; give one"),
         (Some(p), None) => r.render_mode(&scene, w, h, Mode::Block { p, reconstruct })?,
@@ -211,8 +210,7 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
             if !(ms.is_finite() && ms >= 0.0) {
                 bail!("--deadline-ms {ms}: must be a non-negative number");
             }
-            let deadline =
-                std::time::Instant::now() + std::time::Duration::from_secs_f64(ms / 1e3);
+            let deadline = std::time::Instant::now() + std::time::Duration::from_secs_f64(ms / 1e3);
             let mode = Mode::Anytime {
                 deadline,
                 restart: true,

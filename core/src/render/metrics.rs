@@ -77,7 +77,11 @@ pub fn compare(exact: &[[f32; 4]], approx: &[[f32; 4]], bg: [f32; 3]) -> ImageEr
     ImageError {
         mae: sum.map(|s| s / n as f64),
         rmse,
-        psnr: if rmse > 0.0 { -20.0 * rmse.log10() } else { f64::INFINITY },
+        psnr: if rmse > 0.0 {
+            -20.0 * rmse.log10()
+        } else {
+            f64::INFINITY
+        },
         max,
         frac_over_2: over as f64 / n as f64,
         pixels: n,
@@ -124,7 +128,10 @@ mod tests {
         assert!((e.max - 0.1).abs() < 1e-6);
         assert_eq!(e.frac_over_2, 1.0);
         // The background shows through transparent pixels.
-        assert_eq!(display([0.0, 0.0, 0.0, 0.0], [0.5, 0.25, 1.0]), [0.5, 0.25, 1.0]);
+        assert_eq!(
+            display([0.0, 0.0, 0.0, 0.0], [0.5, 0.25, 1.0]),
+            [0.5, 0.25, 1.0]
+        );
         assert_eq!(display8([0.0, 0.0, 0.0, 0.5], [1.0; 3]), [128; 3]);
     }
 }

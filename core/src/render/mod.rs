@@ -508,7 +508,9 @@ impl Renderer {
             opts,
             image: vec![[0.0; 4]; ntiles * TILE_PX],
             display: vec![[0.0; 4]; (opts.max_width * opts.max_height) as usize],
-            tile_done: (0..ntiles).map(|_| std::sync::atomic::AtomicU8::new(0)).collect(),
+            tile_done: (0..ntiles)
+                .map(|_| std::sync::atomic::AtomicU8::new(0))
+                .collect(),
             tiles_x,
             width: 0,
             height: 0,
@@ -701,13 +703,27 @@ impl Renderer {
         // The levels this frame may trace, and when to stop.
         let (levels, deadline, recon): (&[(u32, u32)], Option<Instant>, Reconstruct) = match mode {
             Mode::Exact => (&[(1, 0)], None, Reconstruct::Nearest),
-            Mode::Block { p, reconstruct } => (std::slice::from_ref(&BLOCK_STEPS[p as usize]), None, reconstruct),
+            Mode::Block { p, reconstruct } => (
+                std::slice::from_ref(&BLOCK_STEPS[p as usize]),
+                None,
+                reconstruct,
+            ),
             Mode::Refine { reconstruct, .. } => {
                 // The next level not yet complete.
-                let next = (0..LEVELS.len()).find(|&l| !self.level_complete(l, view)).unwrap_or(LEVELS.len());
-                (&LEVELS[next.min(LEVELS.len())..(next + 1).min(LEVELS.len())], None, reconstruct)
+                let next = (0..LEVELS.len())
+                    .find(|&l| !self.level_complete(l, view))
+                    .unwrap_or(LEVELS.len());
+                (
+                    &LEVELS[next.min(LEVELS.len())..(next + 1).min(LEVELS.len())],
+                    None,
+                    reconstruct,
+                )
             }
-            Mode::Anytime { deadline, reconstruct, .. } => (&LEVELS[..], Some(deadline), reconstruct),
+            Mode::Anytime {
+                deadline,
+                reconstruct,
+                ..
+            } => (&LEVELS[..], Some(deadline), reconstruct),
         };
         let progressive = matches!(mode, Mode::Refine { .. } | Mode::Anytime { .. });
         // Tiles: a shared counter hands out (level, tile) items in level-major
@@ -733,7 +749,10 @@ impl Renderer {
         let total = levels.len() * ntiles;
         let threads = self.scratch.len();
         let first_level = if progressive {
-            LEVELS.iter().position(|l| Some(l) == levels.first()).unwrap_or(0)
+            LEVELS
+                .iter()
+                .position(|l| Some(l) == levels.first())
+                .unwrap_or(0)
         } else {
             0
         };
@@ -860,7 +879,9 @@ impl Renderer {
     fn level_complete(&self, l: usize, view: View) -> bool {
         let ntiles = (view.width.div_ceil(TILE) * view.height.div_ceil(TILE)) as usize;
         let bit = 1u8 << l;
-        self.tile_done[..ntiles].iter().all(|t| t.load(Ordering::Relaxed) & bit != 0)
+        self.tile_done[..ntiles]
+            .iter()
+            .all(|t| t.load(Ordering::Relaxed) & bit != 0)
     }
 
     /// Rebuild the full image from the samples on the `step` grid.
@@ -899,12 +920,20 @@ impl Renderer {
                         Reconstruct::Bilinear => {
                             let j0 = (j / q * q).min(last_j);
                             let j1 = (j0 + q).min(last_j);
-                            let fy = if j1 > j0 { (j - j0) as f32 / q as f32 } else { 0.0 };
+                            let fy = if j1 > j0 {
+                                (j - j0) as f32 / q as f32
+                            } else {
+                                0.0
+                            };
                             for (i, px) in row.iter_mut().enumerate() {
                                 let i = i as u32;
                                 let i0 = (i / q * q).min(last_i);
                                 let i1 = (i0 + q).min(last_i);
-                                let fx = if i1 > i0 { (i - i0) as f32 / q as f32 } else { 0.0 };
+                                let fx = if i1 > i0 {
+                                    (i - i0) as f32 / q as f32
+                                } else {
+                                    0.0
+                                };
                                 let (a, b) = (this.sample(i0, j0), this.sample(i1, j0));
                                 let (c, d) = (this.sample(i0, j1), this.sample(i1, j1));
                                 let mut o = [0.0f32; 4];
@@ -1238,18 +1267,18 @@ impl TileCtx<'_> {
     fn covers<P: Proj>(&self, ray: &Ray, f: &BFace, p: &[FVert; 3]) -> Option<f64> {
         let tol = self.k.tol;
         let s01 = side::<P>(ray, f.v[0], &p[0], f.v[1], &p[1], tol);
-        if s01.sign <= 0 {
+        if s01 <= 0.0 {
             return None;
         }
         let s12 = side::<P>(ray, f.v[1], &p[1], f.v[2], &p[2], tol);
-        if s12.sign <= 0 {
+        if s12 <= 0.0 {
             return None;
         }
         let s20 = side::<P>(ray, f.v[2], &p[2], f.v[0], &p[0], tol);
-        if s20.sign <= 0 {
+        if s20 <= 0.0 {
             return None;
         }
-        let (z, _) = plucker::hit(&p[0], &p[1], &p[2], s01.v, s12.v, s20.v);
+        let (z, _) = plucker::hit(&p[0], &p[1], &p[2], s01, s12, s20);
         let t = z * ray.t_scale;
         (t > 0.0).then_some(t)
     }
@@ -1427,7 +1456,7 @@ impl TileCtx<'_> {
                         side::<P>(ray, f.v[1], &p[1], f.v[2], &p[2], tol),
                         side::<P>(ray, f.v[2], &p[2], f.v[0], &p[0], tol),
                     ];
-                    let (_, s_in) = plucker::hit(&p[0], &p[1], &p[2], s[0].v, s[1].v, s[2].v);
+                    let (_, s_in) = plucker::hit(&p[0], &p[1], &p[2], s[0], s[1], s[2]);
                     Walk {
                         cell: f.cell,
                         slot: f.slot as usize,
@@ -1499,19 +1528,19 @@ impl TileCtx<'_> {
             // Vertex k is replaced by v in place: the triple stays a
             // positive cycle, and only the two sides at slot k change.
             let opp;
-            if sv[1].sign > 0 && sv[2].sign < 0 {
+            if sv[1] > 0.0 && sv[2] < 0.0 {
                 opp = w.id[0];
                 w.s[2] = -sv[2];
                 w.s[0] = sv[1];
                 w.id[0] = vid;
                 w.v[0] = v;
-            } else if sv[2].sign > 0 && sv[0].sign < 0 {
+            } else if sv[2] > 0.0 && sv[0] < 0.0 {
                 opp = w.id[1];
                 w.s[0] = -sv[0];
                 w.s[1] = sv[2];
                 w.id[1] = vid;
                 w.v[1] = v;
-            } else if sv[0].sign > 0 && sv[1].sign < 0 {
+            } else if sv[0] > 0.0 && sv[1] < 0.0 {
                 opp = w.id[2];
                 w.s[1] = -sv[1];
                 w.s[2] = sv[0];
@@ -1520,7 +1549,7 @@ impl TileCtx<'_> {
             } else {
                 return Outcome::Fail;
             }
-            let (z, s_out) = plucker::hit(&w.v[0], &w.v[1], &w.v[2], w.s[0].v, w.s[1].v, w.s[2].v);
+            let (z, s_out) = plucker::hit(&w.v[0], &w.v[1], &w.v[2], w.s[0], w.s[1], w.s[2]);
             let t_out = z * ray.t_scale;
             // Clip to the part in front of the ray origin.
             if t_out > 0.0 {
@@ -1584,14 +1613,14 @@ impl TileCtx<'_> {
                     side::<P>(ray, id[1], &q[1], id[2], &q[2], tol),
                     side::<P>(ray, id[2], &q[2], id[0], &q[0], tol),
                 ];
-                if s.iter().all(|x| x.sign > 0) {
-                    let (z, sv) = hit_canonical(id, q, [s[0].v, s[1].v, s[2].v]);
+                if s.iter().all(|x| *x > 0.0) {
+                    let (z, sv) = hit_canonical(id, q, [s[0], s[1], s[2]]);
                     enter = Some((k, s, z * ray.t_scale, sv));
-                } else if s.iter().all(|x| x.sign < 0) {
+                } else if s.iter().all(|x| *x < 0.0) {
                     // Reverse to a positive triple for the canonical depth.
                     let rid = [id[0], id[2], id[1]];
                     let rq = [q[0], q[2], q[1]];
-                    let (z, _) = hit_canonical(rid, rq, [-s[2].v, -s[1].v, -s[0].v]);
+                    let (z, _) = hit_canonical(rid, rq, [-s[2], -s[1], -s[0]]);
                     exit_t = Some(z * ray.t_scale);
                 }
             }
@@ -1738,7 +1767,11 @@ mod tests {
     fn ea_scene(camera: Camera) -> Scene {
         Scene {
             camera,
-            tf: TransferFunction::from_points(&[[0.0, 0.2, 0.4, 1.0, 0.5], [3.0, 1.0, 0.5, 0.1, 4.0]]).unwrap(),
+            tf: TransferFunction::from_points(&[
+                [0.0, 0.2, 0.4, 1.0, 0.5],
+                [3.0, 1.0, 0.5, 0.1, 4.0],
+            ])
+            .unwrap(),
             optics: OpticsKind::EmissionAbsorption,
             quantity: Quantity::Color,
             eps: None,
@@ -1761,26 +1794,64 @@ mod tests {
     #[test]
     fn block_one_is_exact_bit_for_bit() {
         let m = grid(5);
-        let opts = RenderOptions { max_width: 61, max_height: 47, ..Default::default() };
+        let opts = RenderOptions {
+            max_width: 61,
+            max_height: 47,
+            ..Default::default()
+        };
         let mut r = Renderer::new(&m, opts).unwrap();
         let sc = ea_scene(persp());
         r.render(&sc, 61, 47).unwrap();
         let exact = bits(&r);
         for recon in [Reconstruct::Nearest, Reconstruct::Bilinear] {
-            let st = r.render_mode(&sc, 61, 47, Mode::Block { p: 1, reconstruct: recon }).unwrap();
+            let st = r
+                .render_mode(
+                    &sc,
+                    61,
+                    47,
+                    Mode::Block {
+                        p: 1,
+                        reconstruct: recon,
+                    },
+                )
+                .unwrap();
             assert_eq!(bits(&r), exact);
             assert_eq!(st.samples, 61 * 47);
         }
         // Coarser blocks trace one ray per block.
-        let st = r.render_mode(&sc, 61, 47, Mode::Block { p: 3, reconstruct: Reconstruct::Nearest }).unwrap();
+        let st = r
+            .render_mode(
+                &sc,
+                61,
+                47,
+                Mode::Block {
+                    p: 3,
+                    reconstruct: Reconstruct::Nearest,
+                },
+            )
+            .unwrap();
         assert_eq!(st.samples, 61u64.div_ceil(3) * 47u64.div_ceil(3));
-        assert!(r.render_mode(&sc, 61, 47, Mode::Block { p: 10, reconstruct: Reconstruct::Nearest }).is_err());
+        assert!(r
+            .render_mode(
+                &sc,
+                61,
+                47,
+                Mode::Block {
+                    p: 10,
+                    reconstruct: Reconstruct::Nearest
+                }
+            )
+            .is_err());
     }
 
     #[test]
     fn progressive_refinement_ends_exact_tracing_each_pixel_once() {
         let m = grid(5);
-        let opts = RenderOptions { max_width: 70, max_height: 45, ..Default::default() };
+        let opts = RenderOptions {
+            max_width: 70,
+            max_height: 45,
+            ..Default::default()
+        };
         let mut r = Renderer::new(&m, opts).unwrap();
         let sc = ea_scene(persp());
         r.render(&sc, 70, 45).unwrap();
@@ -1789,7 +1860,15 @@ mod tests {
         let mut steps = Vec::new();
         for n in 0..6 {
             let st = r
-                .render_mode(&sc, 70, 45, Mode::Refine { restart: n == 0, reconstruct: Reconstruct::Bilinear })
+                .render_mode(
+                    &sc,
+                    70,
+                    45,
+                    Mode::Refine {
+                        restart: n == 0,
+                        reconstruct: Reconstruct::Bilinear,
+                    },
+                )
                 .unwrap();
             total += st.samples;
             steps.push(st.step);
@@ -1802,14 +1881,27 @@ mod tests {
     #[test]
     fn anytime_frames_are_full_images() {
         let m = grid(5);
-        let opts = RenderOptions { max_width: 64, max_height: 64, ..Default::default() };
+        let opts = RenderOptions {
+            max_width: 64,
+            max_height: 64,
+            ..Default::default()
+        };
         let mut r = Renderer::new(&m, opts).unwrap();
         let sc = ea_scene(persp());
         r.render(&sc, 64, 64).unwrap();
         let exact = bits(&r);
         // A deadline already past: the floor level only, reconstructed.
         let st = r
-            .render_mode(&sc, 64, 64, Mode::Anytime { deadline: Instant::now(), restart: true, reconstruct: Reconstruct::Bilinear })
+            .render_mode(
+                &sc,
+                64,
+                64,
+                Mode::Anytime {
+                    deadline: Instant::now(),
+                    restart: true,
+                    reconstruct: Reconstruct::Bilinear,
+                },
+            )
             .unwrap();
         assert!(st.cut);
         assert_eq!(st.step, 8);
@@ -1819,7 +1911,16 @@ mod tests {
         // An ample deadline reaches the exact image.
         let far = Instant::now() + std::time::Duration::from_secs(60);
         let st = r
-            .render_mode(&sc, 64, 64, Mode::Anytime { deadline: far, restart: true, reconstruct: Reconstruct::Nearest })
+            .render_mode(
+                &sc,
+                64,
+                64,
+                Mode::Anytime {
+                    deadline: far,
+                    restart: true,
+                    reconstruct: Reconstruct::Nearest,
+                },
+            )
             .unwrap();
         assert!(!st.cut);
         assert_eq!(st.step, 1);
@@ -1829,11 +1930,22 @@ mod tests {
     #[test]
     fn reconstruction_is_exact_for_constants_and_ramps() {
         let m = grid(2);
-        let opts = RenderOptions { max_width: 50, max_height: 40, ..Default::default() };
+        let opts = RenderOptions {
+            max_width: 50,
+            max_height: 40,
+            ..Default::default()
+        };
         let mut r = Renderer::new(&m, opts).unwrap();
         r.width = 50;
         r.height = 40;
-        let ramp = |i: u32, j: u32| [0.25, i as f32 * 0.01, j as f32 * 0.02, 0.5 + 0.003 * (i + j) as f32];
+        let ramp = |i: u32, j: u32| {
+            [
+                0.25,
+                i as f32 * 0.01,
+                j as f32 * 0.02,
+                0.5 + 0.003 * (i + j) as f32,
+            ]
+        };
         for j in 0..40 {
             for i in 0..50 {
                 let (tx, ty) = (i / TILE, j / TILE);
@@ -1848,7 +1960,10 @@ mod tests {
                 for i in 0..=li {
                     let (got, want) = (r.pixel(i, j), ramp(i, j));
                     for ch in 0..4 {
-                        assert!((got[ch] - want[ch]).abs() < 1e-5, "q {q} at {i},{j}: {got:?} vs {want:?}");
+                        assert!(
+                            (got[ch] - want[ch]).abs() < 1e-5,
+                            "q {q} at {i},{j}: {got:?} vs {want:?}"
+                        );
                     }
                 }
             }

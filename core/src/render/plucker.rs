@@ -87,27 +87,13 @@ pub struct Ray {
     pub t_scale: f64,
 }
 
-/// A directed side: the value used for barycentric weights (0 when the fast
-/// evaluation was not trusted) and the exact, perturbed sign.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Side {
-    /// Plücker product, or 0 when within the error bound.
-    pub v: f64,
-    /// -1, 0 (edge on a line through the eye) or +1.
-    pub sign: i8,
-}
-
-impl std::ops::Neg for Side {
-    type Output = Side;
-    /// The opposite direction.
-    #[inline(always)]
-    fn neg(self) -> Side {
-        Side {
-            v: -self.v,
-            sign: -self.sign,
-        }
-    }
-}
+/// A directed side: the Plücker product when the fast evaluation is trusted;
+/// otherwise `+-f64::MIN_POSITIVE`, carrying the exact, perturbed sign with
+/// a weight too small to matter; and `0.0` only for an edge on a line
+/// through the eye. So the walk's tests are plain `> 0.0` and `< 0.0`, and a
+/// face whose three sides were all too close to call gets equal weights:
+/// its centroid, which is within rounding of the true crossing.
+pub type Side = f64;
 
 #[inline(always)]
 fn sgn(v: f64) -> i8 {
@@ -156,12 +142,9 @@ fn canonical<P: Proj>(ray: &Ray, a: &FVert, b: &FVert, tol: f64) -> Side {
     let cz = a.x * b.y - a.y * b.x;
     let v = ray.x * cx + ray.y * cy + cz;
     if v.abs() > tol {
-        Side { v, sign: sgn(v) }
+        v
     } else {
-        Side {
-            v: 0.0,
-            sign: exact_sign(ray.x, ray.y, [a.x, a.y, aw], [b.x, b.y, bw]),
-        }
+        f64::MIN_POSITIVE * exact_sign(ray.x, ray.y, [a.x, a.y, aw], [b.x, b.y, bw]) as f64
     }
 }
 
@@ -176,7 +159,7 @@ fn canonical<P: Proj>(ray: &Ray, a: &FVert, b: &FVert, tol: f64) -> Side {
 #[inline(always)]
 pub fn side<P: Proj>(ray: &Ray, _ia: u32, a: &FVert, _ib: u32, b: &FVert, tol: f64) -> Side {
     let s = canonical::<P>(ray, a, b, tol);
-    debug_assert_eq!(s.sign, -canonical::<P>(ray, b, a, tol).sign);
+    debug_assert_eq!(s, -canonical::<P>(ray, b, a, tol));
     s
 }
 
@@ -197,17 +180,13 @@ pub fn tolerance(m: f64, xy: f64) -> f64 {
 pub fn hit(p: &FVert, q: &FVert, r: &FVert, spq: f64, sqr: f64, srp: f64) -> (f64, f64) {
     let (wp, wq, wr) = (sqr, srp, spq);
     let sum = wp + wq + wr;
-    if sum > 0.0 {
-        let inv = 1.0 / sum;
-        (
-            (wp * p.z + wq * q.z + wr * r.z) * inv,
-            (wp * p.s + wq * q.s + wr * r.s) * inv,
-        )
-    } else {
-        // All three within the error bound: a face the ray meets at a point
-        // too close to call; its centroid is within rounding of the truth.
-        ((p.z + q.z + r.z) / 3.0, (p.s + q.s + r.s) / 3.0)
-    }
+    // Sides of a crossed face are all positive (see [`Side`]), so the sum is.
+    debug_assert!(sum > 0.0);
+    let inv = 1.0 / sum;
+    (
+        (wp * p.z + wq * q.z + wr * r.z) * inv,
+        (wp * p.s + wq * q.s + wr * r.s) * inv,
+    )
 }
 
 #[cfg(test)]
@@ -256,13 +235,13 @@ mod tests {
         for (i, j, p, q) in [(0, 1, &a, &b), (1, 2, &b, &c), (2, 0, &c, &a)] {
             let s1 = side::<Ortho>(&ray, i, p, j, q, tol);
             let s2 = side::<Ortho>(&ray, j, q, i, p, tol);
-            assert_eq!(s1.sign, -s2.sign);
-            assert_ne!(s1.sign, 0);
+            assert_eq!(s1, -s2);
+            assert_ne!(s1, 0.0);
         }
         // An edge along the view direction (orthographic): both ends project
         // to the same point, so it is the only kind of zero.
         let d = fv(0.0, 0.0, 5.0);
-        assert_eq!(side::<Ortho>(&ray, 0, &a, 3, &d, tol).sign, 0);
+        assert_eq!(side::<Ortho>(&ray, 0, &a, 3, &d, tol), 0.0);
     }
 
     #[test]
@@ -285,13 +264,11 @@ mod tests {
             for tol in [0.0, 1e-3] {
                 let ab = canonical::<Persp>(&ray, &a, &b, tol);
                 let ba = canonical::<Persp>(&ray, &b, &a, tol);
-                // Bitwise, except that a trusted-zero value may be 0 or -0.
-                assert!(ab.v == -ba.v && (ab.v == 0.0 || ab.v.to_bits() == (-ba.v).to_bits()));
-                assert_eq!(ab.sign, -ba.sign);
+                // Bitwise (0 and -0 only for an edge through the eye).
+                assert!(ab == -ba && (ab == 0.0 || ab.to_bits() == (-ba).to_bits()));
                 let ab = canonical::<Ortho>(&ray, &a, &b, tol);
                 let ba = canonical::<Ortho>(&ray, &b, &a, tol);
-                assert!(ab.v == -ba.v && (ab.v == 0.0 || ab.v.to_bits() == (-ba.v).to_bits()));
-                assert_eq!(ab.sign, -ba.sign);
+                assert!(ab == -ba && (ab == 0.0 || ab.to_bits() == (-ba).to_bits()));
             }
         }
     }
@@ -325,11 +302,11 @@ mod tests {
         let spq = side::<Ortho>(&ray, 0, &p, 1, &q, tol);
         let sqr = side::<Ortho>(&ray, 1, &q, 2, &r, tol);
         let srp = side::<Ortho>(&ray, 2, &r, 0, &p, tol);
-        assert!(spq.sign == sqr.sign && sqr.sign == srp.sign);
-        let (z, s) = if spq.sign > 0 {
-            hit(&p, &q, &r, spq.v, sqr.v, srp.v)
+        assert!(spq.signum() == sqr.signum() && sqr.signum() == srp.signum());
+        let (z, s) = if spq > 0.0 {
+            hit(&p, &q, &r, spq, sqr, srp)
         } else {
-            hit(&p, &r, &q, -srp.v, -sqr.v, -spq.v)
+            hit(&p, &r, &q, -srp, -sqr, -spq)
         };
         // Barycentrics (0.5, 0.25, 0.25).
         assert!((z - (0.5 + 0.5 + 0.75)).abs() < 1e-12);
