@@ -196,15 +196,21 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
         max_height: h,
         ..RenderOptions::default()
     };
+    let adaptive = args.reconstruct == "adaptive";
     let reconstruct = match args.reconstruct.as_str() {
-        "nearest" => Reconstruct::Nearest,
+        "nearest" | "adaptive" => Reconstruct::Nearest,
         "bilinear" => Reconstruct::Bilinear,
-        o => bail!("--reconstruct {o:?}: use nearest or bilinear"),
+        o => bail!("--reconstruct {o:?}: use nearest, bilinear or adaptive"),
     };
     let mut r =
         Renderer::new(&loaded.mesh, opts).with_context(|| format!("preparing {}", loaded.name))?;
     let stats = match (args.block, args.deadline_ms) {
         (Some(_), Some(_)) => bail!("--block and --deadline-ms are alternatives; give one"),
+        (Some(p), None) if adaptive => {
+            let a = tetcast_core::render::adaptive::render_adaptive(&mut r, &scene, w, h, p, background)?;
+            a.frame
+        }
+        (None, _) if adaptive => bail!("--reconstruct adaptive needs --block P (2..=9): the ray budget"),
         (Some(p), None) => r.render_mode(&scene, w, h, Mode::Block { p, reconstruct })?,
         (None, Some(ms)) => {
             if !(ms.is_finite() && ms >= 0.0) {

@@ -288,7 +288,8 @@ impl Grid {
                     while e != EMPTY {
                         let id = self.ids[e as usize];
                         let q = centres[id as usize];
-                        let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+                        let d2 =
+                            (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
                         if d2 < self.r2 {
                             let better = match best {
                                 None => true,
@@ -377,7 +378,9 @@ mod tests {
             s ^= s << 17;
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
-        let pts: Vec<[f64; 3]> = (0..3000).map(|_| [2.0 * f(), 1.5 * f(), 2.0 * f()]).collect();
+        let pts: Vec<[f64; 3]> = (0..3000)
+            .map(|_| [2.0 * f(), 1.5 * f(), 2.0 * f()])
+            .collect();
         for frac in [0.75, 0.5, 0.25, 0.1] {
             let target = (pts.len() as f64 * frac).round() as usize;
             let (r, s) = find_radius(&pts, target, 3.0);

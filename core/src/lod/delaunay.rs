@@ -235,12 +235,14 @@ impl Delaunay {
             if !self.alive[t] {
                 continue;
             }
-            for k in 0..4 {
-                let m = n[k];
+            for (k, &m) in n.iter().enumerate() {
                 if m == NONE || !self.alive[m as usize] {
                     return Err(format!("cell {t} has a dead or missing neighbour {k}"));
                 }
-                let back = self.tn[m as usize].iter().filter(|&&x| x == t as u32).count();
+                let back = self.tn[m as usize]
+                    .iter()
+                    .filter(|&&x| x == t as u32)
+                    .count();
                 if back != 1 {
                     return Err(format!("cell {t}: neighbour {m} does not point back once"));
                 }
@@ -255,14 +257,14 @@ impl Delaunay {
             if orient(p[0], p[1], p[2], p[3]) <= 0.0 {
                 return Err(format!("cell {t} {v:?} is not positively oriented"));
             }
-            for k in 0..4 {
-                let m = n[k] as usize;
-                let w = self.tv[m];
+            for &m in n {
+                let w = self.tv[m as usize];
                 if w.contains(&INFINITE) {
                     continue;
                 }
                 for &x in &w {
-                    if !v.contains(&x) && insphere(p[0], p[1], p[2], p[3], self.pts[x as usize]) > 0.0
+                    if !v.contains(&x)
+                        && insphere(p[0], p[1], p[2], p[3], self.pts[x as usize]) > 0.0
                     {
                         return Err(format!(
                             "cell {t} {v:?}: vertex {x} of neighbour {m} is inside its circumsphere"
@@ -271,8 +273,8 @@ impl Delaunay {
                 }
             }
         }
-        for i in 0..self.pts.len() {
-            if self.map[i] as usize == i && !used[i] {
+        for (i, &u) in used.iter().enumerate() {
+            if self.map[i] as usize == i && !u {
                 return Err(format!("point {i} is in no cell"));
             }
         }
@@ -471,7 +473,10 @@ impl Delaunay {
         let p = self.pts[pi as usize];
         let start = self.locate(p);
         let sv = self.tv[start as usize];
-        if let Some(&dup) = sv.iter().find(|&&x| x != INFINITE && self.pts[x as usize] == p) {
+        if let Some(&dup) = sv
+            .iter()
+            .find(|&&x| x != INFINITE && self.pts[x as usize] == p)
+        {
             self.map[pi as usize] = dup;
             self.duplicates += 1;
             return;
@@ -524,7 +529,10 @@ impl Delaunay {
             #[cfg(debug_assertions)]
             if !v.contains(&INFINITE) {
                 let q = v.map(|x| self.pts[x as usize]);
-                debug_assert!(orient(q[0], q[1], q[2], q[3]) > 0.0, "flat or inverted cell");
+                debug_assert!(
+                    orient(q[0], q[1], q[2], q[3]) > 0.0,
+                    "flat or inverted cell"
+                );
             }
             self.tn[nt as usize][k as usize] = m;
             if let Some(s) = self.tn[m as usize].iter().position(|&x| x == t) {
@@ -542,7 +550,11 @@ impl Delaunay {
                         n += 1;
                     }
                 }
-                let (lo, hi) = if e[0] < e[1] { (e[0], e[1]) } else { (e[1], e[0]) };
+                let (lo, hi) = if e[0] < e[1] {
+                    (e[0], e[1])
+                } else {
+                    (e[1], e[0])
+                };
                 edges.push((((lo as u64) << 32) | hi as u64, nt, j));
             }
         }
@@ -640,6 +652,49 @@ fn morton(c: [u64; 3]) -> u64 {
     spread(c[0]) | spread(c[1]) << 1 | spread(c[2]) << 2
 }
 
+/// Sort cells along a Morton curve of their centroids (ties by vertex ids).
+pub fn sort_spatially(points: &[[f64; 3]], cells: &mut [[u32; 4]]) {
+    let cent: Vec<[f64; 3]> = cells
+        .iter()
+        .map(|t| {
+            std::array::from_fn(|a| t.iter().map(|&v| points[v as usize][a]).sum::<f64>() * 0.25)
+        })
+        .collect();
+    let order = brio_free_morton(&cent);
+    let sorted: Vec<[u32; 4]> = order.iter().map(|&i| cells[i as usize]).collect();
+    cells.copy_from_slice(&sorted);
+}
+
+/// Indices of `points` in Morton order (ties by index).
+fn brio_free_morton(points: &[[f64; 3]]) -> Vec<u32> {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in points {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    let scale: [f64; 3] = std::array::from_fn(|a| {
+        let e = hi[a] - lo[a];
+        if e > 0.0 {
+            ((1u64 << 21) - 1) as f64 / e
+        } else {
+            0.0
+        }
+    });
+    let mut keys: Vec<(u64, u32)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let c: [u64; 3] = std::array::from_fn(|a| ((p[a] - lo[a]) * scale[a]) as u64);
+            (morton(c), i as u32)
+        })
+        .collect();
+    keys.sort_unstable();
+    keys.into_iter().map(|k| k.1).collect()
+}
+
 /// Volume of the convex hull from its facets: the sum of the cones from the
 /// first hull vertex (independent of the cells).
 pub fn hull_volume(points: &[[f64; 3]], faces: &[[u32; 3]]) -> f64 {
@@ -694,7 +749,10 @@ mod tests {
         d.check().unwrap();
         let hv = hull_volume(pts, &d.hull_faces());
         let cv = cells_volume(pts, d.tets());
-        assert!((hv - cv).abs() <= 1e-9 * hv.abs().max(1.0), "hull {hv} cells {cv}");
+        assert!(
+            (hv - cv).abs() <= 1e-9 * hv.abs().max(1.0),
+            "hull {hv} cells {cv}"
+        );
         if let Some(v) = hull_vol {
             assert!((cv - v).abs() <= 1e-9 * v, "cells {cv} expected {v}");
         }
@@ -759,14 +817,21 @@ mod tests {
             let b = d.vertex_of(i + n);
             assert_eq!(a, b);
         }
-        assert!(d.tets().all(|t| t.iter().all(|&v| d.vertex_of(v as usize) == v)));
+        assert!(d
+            .tets()
+            .all(|t| t.iter().all(|&v| d.vertex_of(v as usize) == v)));
     }
 
     #[test]
     fn cospherical_points() {
         // Points exactly on the unit sphere (coordinates with exact squares).
         let mut pts = Vec::new();
-        for &(a, b, c) in &[(1.0, 0.0, 0.0), (0.6, 0.8, 0.0), (0.0, 0.6, 0.8), (0.8, 0.0, 0.6)] {
+        for &(a, b, c) in &[
+            (1.0, 0.0, 0.0),
+            (0.6, 0.8, 0.0),
+            (0.0, 0.6, 0.8),
+            (0.8, 0.0, 0.6),
+        ] {
             for s in 0..8 {
                 let sx = if s & 1 == 0 { 1.0 } else { -1.0 };
                 let sy = if s & 2 == 0 { 1.0 } else { -1.0 };
@@ -785,8 +850,16 @@ mod tests {
 
     #[test]
     fn coplanar_input_is_an_error() {
-        let pts = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]];
-        assert!(matches!(Delaunay::new(&pts), Err(DelaunayError::Coplanar(_))));
+        let pts = vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [1.0, 1.0, 0.0],
+        ];
+        assert!(matches!(
+            Delaunay::new(&pts),
+            Err(DelaunayError::Coplanar(_))
+        ));
         assert!(matches!(
             Delaunay::new(&pts[..1]),
             Err(DelaunayError::TooFew(_))
@@ -809,28 +882,5 @@ mod tests {
             let b = p.iter().any(|&c| c == 0.0 || c == 4.0);
             assert_eq!(o, b, "{p:?}");
         }
-    }
-}
-#[cfg(test)]
-mod timing {
-    #[test]
-    #[ignore]
-    fn time_100k() {
-        let mut s = 7u64;
-        let mut f = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let pts: Vec<[f64; 3]> = (0..100_000).map(|_| [f(), f(), f()]).collect();
-        let t = std::time::Instant::now();
-        let d = super::Delaunay::new(&pts).unwrap();
-        eprintln!("100k random: {:?} {} tets", t.elapsed(), d.tets().count());
-        let mut g = Vec::new();
-        for i in 0..47 { for j in 0..46 { for k in 0..46 { g.push([i as f64, j as f64, k as f64]); } } }
-        let t = std::time::Instant::now();
-        let d = super::Delaunay::new(&g).unwrap();
-        eprintln!("{} grid: {:?} {} tets", g.len(), t.elapsed(), d.tets().count());
     }
 }

@@ -47,7 +47,8 @@ impl Inside {
         let vol = ext[0] * ext[1] * ext[2];
         let cells = (tets.len().max(1) as f64).min(4.0e6);
         let h = (vol / cells).cbrt();
-        let dims: [usize; 3] = std::array::from_fn(|a| ((ext[a] / h).ceil() as usize).clamp(1, 512));
+        let dims: [usize; 3] =
+            std::array::from_fn(|a| ((ext[a] / h).ceil() as usize).clamp(1, 512));
         let inv: [f64; 3] = std::array::from_fn(|a| dims[a] as f64 / ext[a]);
         let mut g = Inside {
             pts,
@@ -107,7 +108,8 @@ impl Inside {
                 lo = lo.min(x);
                 hi = hi.max(x);
             }
-            let f = |x: f64| (((x - self.lo[a]) * self.inv[a]).max(0.0) as usize).min(self.dims[a] - 1);
+            let f =
+                |x: f64| (((x - self.lo[a]) * self.inv[a]).max(0.0) as usize).min(self.dims[a] - 1);
             [f(lo), f(hi)]
         })
     }

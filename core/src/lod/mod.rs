@@ -318,9 +318,7 @@ pub fn content_key(mesh: &Mesh, opts: &LodOptions) -> u64 {
 pub fn check_options(opts: &LodOptions) -> Result<(), LodError> {
     for &l in &opts.levels {
         if !(l > 0.0 && l < 100.0) {
-            return Err(LodError::Options(format!(
-                "level {l}% is not in (0, 100)"
-            )));
+            return Err(LodError::Options(format!("level {l}% is not in (0, 100)")));
         }
     }
     if !(opts.ghost_offset > 0.0 && opts.ghost_offset.is_finite()) {
@@ -589,7 +587,12 @@ impl<'a> Context<'a> {
         let int_fields: Vec<Vec<f32>> = mesh
             .fields()
             .iter()
-            .map(|f| self.interior.iter().map(|&v| f.values[v as usize]).collect())
+            .map(|f| {
+                self.interior
+                    .iter()
+                    .map(|&v| f.values[v as usize])
+                    .collect()
+            })
             .collect();
         let field_refs: Vec<&[f32]> = int_fields.iter().map(|f| f.as_slice()).collect();
         let clusters = if n_int == 0 {
@@ -660,6 +663,10 @@ impl<'a> Context<'a> {
         if kept.is_empty() {
             return Err(LodError::EmptyLevel { percent });
         }
+        // Cells in the builder's slot order are scattered in memory; sort
+        // them along a Morton curve of their centroids so that the walk's
+        // neighbours are close (deterministic: ties by vertex ids).
+        delaunay::sort_spatially(&all, &mut kept);
         // Compact the used vertices, in point order.
         let mut new_id = vec![u32::MAX; real];
         for t in &kept {
@@ -730,7 +737,10 @@ impl<'a> Context<'a> {
         };
         st.build_seconds = start.elapsed().as_secs_f64();
         stage(Stage::Done);
-        Ok(Level { stats: st, mesh: level })
+        Ok(Level {
+            stats: st,
+            mesh: level,
+        })
     }
 }
 
@@ -757,7 +767,10 @@ mod tests {
             assert!(s.coverage > 0.9 && s.coverage <= 1.0 + 1e-9, "{s:?}");
             assert_eq!(l.mesh.report().zero_volume, 0);
             assert_eq!(l.mesh.field_names(), m.field_names());
-            assert_eq!(l.mesh.active_field().map(|f| &f.name), m.active_field().map(|f| &f.name));
+            assert_eq!(
+                l.mesh.active_field().map(|f| &f.name),
+                m.active_field().map(|f| &f.name)
+            );
         }
         // The cache round-trips bit for bit.
         let bytes = cache::encode(&p);

@@ -143,7 +143,13 @@ pub fn simplify(mesh: &Mesh, percent: f64) -> Result<Surface, String> {
     }
     let faces = out
         .chunks_exact(3)
-        .map(|t| [local[t[0] as usize], local[t[1] as usize], local[t[2] as usize]])
+        .map(|t| {
+            [
+                local[t[0] as usize],
+                local[t[1] as usize],
+                local[t[2] as usize],
+            ]
+        })
         .collect();
     Ok(Surface { vertices, faces })
 }

@@ -35,6 +35,7 @@
 //! - Output is tile-major, so tiles are disjoint `&mut` chunks for rayon and
 //!   the image is bit-identical whatever the thread count.
 
+pub mod adaptive;
 pub mod camera;
 pub mod metrics;
 pub mod optics;
@@ -120,6 +121,10 @@ pub enum Mode {
         /// Reconstruction of the levels not yet complete.
         reconstruct: Reconstruct,
     },
+    /// Trace only the pixels marked in the sample mask ([`Renderer::mask_mut`]),
+    /// and leave reconstruction to the caller ([`Renderer::samples_at`]):
+    /// the building block of adaptive sampling.
+    Masked,
     /// An anytime frame: trace the progressive hierarchy in order until the
     /// deadline, then reconstruct from the finest complete level. Continues a
     /// refinement unless `restart`. The coarsest level (`p = 8`) always
@@ -408,6 +413,8 @@ pub struct Renderer {
     // Output: samples tile-major, the reconstructed image row-major.
     image: Vec<[f32; 4]>,
     display: Vec<[f32; 4]>,
+    /// Pixels to trace in [`Mode::Masked`] frames, row-major.
+    mask: Vec<u8>,
     /// Per tile, the progressive levels already traced (bit per level).
     tile_done: Vec<std::sync::atomic::AtomicU8>,
     tiles_x: u32,
@@ -508,6 +515,7 @@ impl Renderer {
             opts,
             image: vec![[0.0; 4]; ntiles * TILE_PX],
             display: vec![[0.0; 4]; (opts.max_width * opts.max_height) as usize],
+            mask: vec![0; (opts.max_width * opts.max_height) as usize],
             tile_done: (0..ntiles)
                 .map(|_| std::sync::atomic::AtomicU8::new(0))
                 .collect(),
@@ -562,6 +570,28 @@ impl Renderer {
         out[..n].copy_from_slice(&img[..n]);
     }
 
+    /// The sample mask for [`Mode::Masked`] frames: `width * height` bytes,
+    /// row-major for the size of the next frame; non-zero marks a pixel to
+    /// trace.
+    pub fn mask_mut(&mut self, width: u32, height: u32) -> &mut [u8] {
+        let n = (width.min(self.opts.max_width) * height.min(self.opts.max_height)) as usize;
+        &mut self.mask[..n]
+    }
+
+    /// The traced sample at pixel `(i, j)` of the last frame (meaningful
+    /// only where that frame traced it).
+    pub fn samples_at(&self, i: u32, j: u32) -> [f32; 4] {
+        self.sample(i, j)
+    }
+
+    /// Write a reconstructed pixel of the last frame's image.
+    pub fn set_pixel(&mut self, i: u32, j: u32, v: [f32; 4]) {
+        let idx = (j * self.width + i) as usize;
+        if let Some(p) = self.display.get_mut(idx) {
+            *p = v;
+        }
+    }
+
     /// The traced sample at pixel `(i, j)` (tile-major store).
     #[inline]
     fn sample(&self, i: u32, j: u32) -> [f32; 4] {
@@ -604,7 +634,7 @@ impl Renderer {
         }
         let resized = (width, height) != (self.width, self.height);
         let restart = match mode {
-            Mode::Exact | Mode::Block { .. } => true,
+            Mode::Exact | Mode::Block { .. } | Mode::Masked => true,
             Mode::Refine { restart, .. } | Mode::Anytime { restart, .. } => restart || resized,
         };
         if restart {
@@ -703,6 +733,7 @@ impl Renderer {
         // The levels this frame may trace, and when to stop.
         let (levels, deadline, recon): (&[(u32, u32)], Option<Instant>, Reconstruct) = match mode {
             Mode::Exact => (&[(1, 0)], None, Reconstruct::Nearest),
+            Mode::Masked => (&[(0, 0)], None, Reconstruct::Nearest),
             Mode::Block { p, reconstruct } => (
                 std::slice::from_ref(&BLOCK_STEPS[p as usize]),
                 None,
@@ -809,7 +840,9 @@ impl Renderer {
             levels[0].0
         };
         stats.step = step;
-        if step > 0 {
+        if matches!(mode, Mode::Masked) {
+            // The caller reconstructs from the traced samples.
+        } else if step > 0 {
             self.reconstruct(step, recon);
         } else {
             // Not even the coarsest level finished: a blank frame, counted.
@@ -1304,8 +1337,17 @@ impl TileCtx<'_> {
         let mut counted = 0u64;
         // The traced pixels: on the `step` grid and, for a refinement level,
         // not on the coarser `skip` grid already traced.
+        // Step 0 means: the pixels marked in the sample mask.
+        let masked = step == 0;
+        let step = step.max(1);
         let first = |lo: u32| lo.div_ceil(step) * step;
-        let traced = |i: u32, j: u32| skip == 0 || i % skip != 0 || j % skip != 0;
+        let traced = |i: u32, j: u32| {
+            if masked {
+                r.mask[(j * w + i) as usize] != 0
+            } else {
+                skip == 0 || i % skip != 0 || j % skip != 0
+            }
+        };
         // 1. Entry fragments of every (face, pixel) pair in the tile.
         sc.frags.clear();
         let cap = sc.frags.capacity();
