@@ -1,0 +1,245 @@
+//! Deterministic controller tests: mock clock, simulated costs (the `sim`
+//! harness), fixed seeds.
+
+use tetcast_scheduler::sim::{Motion, Scenario, Trace};
+use tetcast_scheduler::{
+    Clock, Config, ConfigSet, ControllerParams, Decision, ErrorModel, ErrorTable, FrameKind,
+    FrameRecord, LevelInfo, MockClock, Outcome, SchedError, Scheduler, Summary, Ticks,
+};
+
+fn scheduler(sc: &Scenario, params: ControllerParams) -> Scheduler {
+    Scheduler::new(sc.set.clone(), sc.errors.clone(), params).unwrap()
+}
+
+fn run(sc: &Scenario, s: &mut Scheduler, trace: &Trace) -> Vec<FrameRecord> {
+    let mut recs = Vec::new();
+    sc.run(s, trace, |r| recs.push(*r));
+    recs
+}
+
+fn utilisation(sc: &Scenario, r: &FrameRecord, load: f64) -> f64 {
+    let i = sc.set.index_of(r.config.level, r.config.block).unwrap();
+    sc.true_secs(i, load) / sc.budget.as_secs_f64()
+}
+
+#[test]
+fn cold_start_converges_to_the_budget_within_a_few_frames() {
+    for sc in [
+        Scenario::paper_like().unwrap(),
+        Scenario::rays_linear().unwrap(),
+    ] {
+        let mut s = scheduler(&sc, ControllerParams::new(sc.budget));
+        let recs = run(&sc, &mut s, &Trace::steady(300));
+        assert!(recs.iter().all(FrameRecord::hit), "a cold start missed");
+        // From the coarsest configuration to one that uses most of the
+        // budget in at most 8 frames, without a miss.
+        assert_eq!(recs[0].config, Config::new(4, 9));
+        let settled = recs
+            .iter()
+            .position(|r| utilisation(&sc, r, 1.0) >= 0.65)
+            .unwrap();
+        assert!(settled <= 8, "settled at frame {settled}");
+        for r in &recs[settled..] {
+            assert!(utilisation(&sc, r, 1.0) >= 0.65, "{r:?}");
+        }
+    }
+}
+
+#[test]
+fn a_step_to_twice_the_load_is_absorbed_and_misses_stay_bounded() {
+    let sc = Scenario::paper_like().unwrap();
+    let at = 600;
+    let trace = Trace::step(1800, at, 2.0).with_noise(0.05, 3);
+    let mut s = scheduler(&sc, ControllerParams::new(sc.budget));
+    let recs = run(&sc, &mut s, &trace);
+    let misses = |from: usize, to: usize| recs[from..to].iter().filter(|r| r.missed()).count();
+    // Before the step: within the 1 % target (the margin lets a frame at
+    // 95 % of the budget miss on a noisy draw now and then).
+    assert!(misses(0, at as usize) <= at as usize / 100);
+    // The step itself costs at most a few frames...
+    let absorbed = at as usize + 15;
+    assert!(
+        misses(at as usize, absorbed) <= 3,
+        "{} misses",
+        misses(at as usize, absorbed)
+    );
+    // ...after which frames fit the slower machine and still use it.
+    assert!(misses(absorbed, recs.len()) <= (recs.len() - absorbed) / 100);
+    for r in recs[absorbed..].iter().filter(|r| !r.probe) {
+        let u = utilisation(&sc, r, 2.0);
+        assert!(
+            (0.5..=1.0).contains(&u),
+            "frame {} at {u:.2} of budget",
+            r.frame
+        );
+    }
+    let summary = Summary::from_records(&recs);
+    assert!(summary.miss_rate <= 0.01, "{summary:?}");
+    assert!(summary.longest_miss_run <= 3);
+    // The shared load factor learnt the step: unmeasured configurations
+    // moved with it.
+    assert!(
+        (s.cost().load() - 2.0).abs() < 0.5,
+        "load {}",
+        s.cost().load()
+    );
+}
+
+#[test]
+fn no_flicker_under_ten_percent_noise() {
+    for sc in [
+        Scenario::paper_like().unwrap(),
+        Scenario::rays_linear().unwrap(),
+    ] {
+        for seed in 1..=3 {
+            let mut s = scheduler(&sc, ControllerParams::new(sc.budget));
+            let recs = run(&sc, &mut s, &Trace::noisy(2000, 0.1, seed));
+            let late = Summary::from_records(&recs[300..]);
+            assert!(
+                late.switches <= 2,
+                "seed {seed}: {} switches",
+                late.switches
+            );
+            assert!(late.miss_rate <= 0.01, "seed {seed}: {late:?}");
+        }
+    }
+}
+
+#[test]
+fn margin_holds_misses_near_the_target_on_heavy_noise() {
+    let sc = Scenario::rays_linear().unwrap();
+    let mut s = scheduler(&sc, ControllerParams::new(sc.budget));
+    let recs = run(&sc, &mut s, &Trace::noisy(4000, 0.3, 5));
+    let summary = Summary::from_records(&recs);
+    assert!(summary.miss_rate <= 0.02, "{summary:?}");
+    assert!(s.margin() > 1.1, "margin {}", s.margin());
+}
+
+#[test]
+fn refinement_reaches_exact_on_a_still_camera_and_drops_back_at_once() {
+    let sc = Scenario::paper_like().unwrap();
+    let trace = Trace::noisy(600, 0.05, 9).with_motion(Motion::Cycle {
+        moving: 100,
+        still: 100,
+    });
+    let mut s = scheduler(&sc, ControllerParams::new(sc.budget));
+    let recs = run(&sc, &mut s, &trace);
+    for cycle in 0..3usize {
+        let stop = cycle * 200 + 100;
+        let before = recs[stop - 1];
+        // Refinement steps, never over budget, until the exact image...
+        let exact = recs[stop..stop + 100]
+            .iter()
+            .position(|r| r.time_to_exact.is_some())
+            .unwrap_or_else(|| panic!("cycle {cycle}: exact never reached"));
+        let t = recs[stop + exact].time_to_exact.unwrap();
+        assert!(t <= Ticks::from_millis(700), "cycle {cycle}: {t:?}");
+        assert!(recs[stop + exact].config.is_exact());
+        assert_eq!(recs[stop + exact].error, 0.0);
+        for r in &recs[stop..stop + exact] {
+            assert_eq!(r.kind, FrameKind::Refine);
+            assert!(r.hit(), "{r:?}");
+        }
+        // ...then nothing to do.
+        assert!(recs[stop + exact + 1..stop + 100]
+            .iter()
+            .all(|r| r.kind == FrameKind::Idle));
+        // Moving again: back at once to the configuration it had.
+        if stop + 100 < recs.len() {
+            let again = recs[stop + 100];
+            assert_eq!(again.kind, FrameKind::Render);
+            assert_eq!(again.config, before.config, "cycle {cycle}");
+        }
+    }
+    assert!(s.last_time_to_exact().is_some());
+}
+
+#[test]
+fn anytime_frames_cut_instead_of_missing_and_teach_the_model() {
+    let sc = Scenario::paper_like().unwrap();
+    let mut p = ControllerParams::new(sc.budget);
+    p.anytime = true;
+    let mut s = scheduler(&sc, p);
+    // Three times slower from frame 300: the prediction is badly wrong once.
+    let recs = run(&sc, &mut s, &Trace::step(600, 300, 3.0));
+    assert!(recs.iter().all(FrameRecord::hit), "an anytime frame missed");
+    let cut = recs.iter().find(|r| r.cut).unwrap();
+    assert!(cut.frame >= 300);
+    assert_eq!(cut.actual, sc.budget);
+    let planned = cut.config.rays(sc.set.width(), sc.set.height());
+    assert!(cut.rays < planned);
+    assert!(
+        cut.error
+            > sc.errors
+                .error(sc.set.index_of(cut.config.level, cut.config.block).unwrap())
+                .unwrap()
+    );
+    // It learnt from the cut: the next frames are not cut again and again.
+    let cuts = recs.iter().filter(|r| r.cut).count();
+    assert!(cuts <= 3, "{cuts} cuts");
+    assert!(s.cost().load() > 2.0);
+    // Every frame told the host its deadline.
+    let d = s.begin_frame(Ticks::from_secs_f64(100.0), true);
+    assert_eq!(d.deadline(), Some(sc.budget));
+}
+
+#[test]
+fn measured_errors_steer_the_choice() {
+    // Two levels, one block each, same cost: the table decides.
+    let levels = [LevelInfo::new(1000), LevelInfo::new(1000)];
+    let set = ConfigSet::new(64, 64, &levels, [Config::new(0, 2), Config::new(1, 2)]).unwrap();
+    let table = ErrorTable::parse("0 2 5.0\n1 2 1.0\n").unwrap();
+    let errors = ErrorModel::from_table(&set, &table).unwrap();
+    let mut s = Scheduler::new(set, errors, ControllerParams::new(Ticks::from_millis(20))).unwrap();
+    let clock = MockClock::new();
+    let mut last = None;
+    for _ in 0..20 {
+        let d = s.begin(&clock, true);
+        clock.advance(Ticks::from_millis(5));
+        last = Some(s.end(&clock, Outcome::complete(d.rays())).unwrap());
+        clock.advance(Ticks::from_millis(15));
+    }
+    assert_eq!(last.unwrap().config, Config::new(1, 2));
+}
+
+#[test]
+fn api_errors_and_budget_changes() {
+    let sc = Scenario::paper_like().unwrap();
+    let mut s = scheduler(&sc, ControllerParams::new(sc.budget));
+    assert_eq!(
+        s.end_frame(Ticks::ZERO, Outcome::default()).err(),
+        Some(SchedError::NoFrameInProgress)
+    );
+    let mut bad = ControllerParams::new(sc.budget);
+    bad.target_miss_rate = 0.0;
+    assert_eq!(
+        Scheduler::new(sc.set.clone(), sc.errors.clone(), bad).err(),
+        Some(SchedError::InvalidParameter {
+            name: "target_miss_rate"
+        })
+    );
+    assert!(s.set_budget(Ticks::ZERO).is_err());
+    // Half the budget: after a while the frames fit the new one.
+    let _ = run(&sc, &mut s, &Trace::steady(100));
+    s.set_budget(Ticks::from_secs_f64(sc.budget.as_secs_f64() / 2.0))
+        .unwrap();
+    let clock = MockClock::new();
+    let mut last = None;
+    for frame in 0..50 {
+        let start = clock.now();
+        let d = s.begin(&clock, true);
+        let (secs, rays, cut) = sc.execute(&d, 1.0, 1.0, 1.0);
+        clock.advance(Ticks::from_secs_f64(secs));
+        let rec = s.end(&clock, Outcome { rays, cut }).unwrap();
+        assert_eq!(rec.start, start);
+        assert_eq!(rec.frame, 100 + frame);
+        last = Some(rec);
+        clock.advance(Ticks::from_millis(20));
+    }
+    let last = last.unwrap();
+    assert!(last.hit() && last.budget == s.budget(), "{last:?}");
+    assert!(matches!(
+        s.begin_frame(clock.now(), true),
+        Decision::Render(_)
+    ));
+}

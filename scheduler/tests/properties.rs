@@ -1,0 +1,192 @@
+//! Property tests over random cost surfaces.
+//!
+//! The selection property, stated precisely: on every frame that is not a
+//! probe, let m be the margin and P(i) the prediction (seconds) of
+//! configuration i that the decision used. If the chosen configuration c
+//! has P(c)·m > budget, then P(c) = min_i P(i): the controller exceeds the
+//! budget by prediction only when nothing is predicted cheaper. With
+//! probing off, this holds on every frame.
+
+use proptest::prelude::*;
+use tetcast_scheduler::sim::{CostSurface, Scenario, SplitMix64, Trace};
+use tetcast_scheduler::{
+    ConfigSet, ControllerParams, Decision, ErrorModel, FrameRecord, History, LevelInfo, Outcome,
+    Scheduler, Summary, Ticks,
+};
+
+fn random_scenario(seed: u64, budget_ms: f64, beta: f64) -> Scenario {
+    let mut rng = SplitMix64::new(seed);
+    let n = 2 + (rng.next_u64() % 4) as usize;
+    let mut cells = 1_000_000u64;
+    let mut levels = Vec::new();
+    let mut costs = Vec::new();
+    for _ in 0..n {
+        levels.push(LevelInfo::new(cells));
+        let fixed = rng.uniform(0.0, 0.02) * (cells as f64 / 1e6);
+        let rays = rng.uniform(0.02, 0.3) * (cells as f64 / 1e6).cbrt();
+        costs.push((fixed, rays));
+        cells = (cells as f64 * rng.uniform(0.2, 0.9)) as u64 + 1;
+    }
+    let blocks: Vec<u8> = (1..=9).filter(|_| rng.next_f64() < 0.7).collect();
+    let blocks = if blocks.is_empty() {
+        vec![1, 4]
+    } else {
+        blocks
+    };
+    let set = ConfigSet::grid(256, 192, &levels, &blocks).unwrap();
+    let surface = CostSurface::new(&costs, 256 * 192, beta).unwrap();
+    let errors = ErrorModel::default_for(&set);
+    Scenario::new(set, errors, surface, Ticks::from_secs_f64(budget_ms / 1e3)).unwrap()
+}
+
+/// Drive `s` through `frames` frames of random load and check the
+/// selection property on each non-probe frame; returns how many frames
+/// were chosen over budget (so the property had something to check) and
+/// how many were probes.
+fn check_selection(
+    sc: &Scenario,
+    s: &mut Scheduler,
+    frames: u64,
+    seed: u64,
+    noise: f64,
+) -> (usize, usize) {
+    let (mut over, mut probes) = (0, 0);
+    let mut rng = SplitMix64::new(seed ^ 0xABCD);
+    let mut now = Ticks::ZERO;
+    let budget = sc.budget.as_secs_f64();
+    for f in 0..frames {
+        let load = if f > frames / 2 {
+            rng.uniform(1.0, 3.0)
+        } else {
+            1.0
+        };
+        let d = s.begin_frame(now, true);
+        let m = s.margin();
+        if let Decision::Render(r) = d {
+            probes += usize::from(r.probe);
+            if !r.probe {
+                if let Some(p) = s.predictions().get(r.index) {
+                    if p * m > budget {
+                        over += 1;
+                        let min = (0..sc.set.len())
+                            .filter_map(|i| s.predictions().get(i))
+                            .fold(f64::INFINITY, f64::min);
+                        assert_eq!(p, min, "frame {f}: over budget while cheaper exists");
+                    }
+                }
+            }
+        }
+        let k = 1.0 + noise * (2.0 * rng.next_f64() - 1.0);
+        let (secs, rays, cut) = sc.execute(&d, load, 1.0, k);
+        let end = now + Ticks::from_secs_f64(secs);
+        s.end_frame(end, Outcome { rays, cut }).unwrap();
+        now = end + sc.budget;
+    }
+    (over, probes)
+}
+
+#[test]
+fn the_property_is_exercised_when_nothing_fits() {
+    // A budget below the cheapest frame once the load triples.
+    let sc = random_scenario(7, 4.0, 0.7);
+    let mut s = Scheduler::new(
+        sc.set.clone(),
+        sc.errors.clone(),
+        ControllerParams::new(sc.budget),
+    )
+    .unwrap();
+    assert!(check_selection(&sc, &mut s, 400, 7, 0.1).0 > 0);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    #[test]
+    fn never_over_budget_while_a_cheaper_configuration_exists(
+        seed in any::<u64>(),
+        budget_ms in 5.0f64..80.0,
+        beta in 0.4f64..1.0,
+        noise in 0.0f64..0.3,
+        anytime in any::<bool>(),
+    ) {
+        let sc = random_scenario(seed, budget_ms, beta);
+        let mut p = ControllerParams::new(sc.budget);
+        p.anytime = anytime;
+        let mut s = Scheduler::new(sc.set.clone(), sc.errors.clone(), p).unwrap();
+        check_selection(&sc, &mut s, 400, seed, noise);
+    }
+
+    #[test]
+    fn with_probing_off_the_property_holds_on_every_frame(
+        seed in any::<u64>(),
+        budget_ms in 5.0f64..80.0,
+        noise in 0.0f64..0.3,
+    ) {
+        let sc = random_scenario(seed, budget_ms, 0.7);
+        let mut p = ControllerParams::new(sc.budget);
+        p.probe_share = 0.0;
+        let mut s = Scheduler::new(sc.set.clone(), sc.errors.clone(), p).unwrap();
+        let (_, probes) = check_selection(&sc, &mut s, 300, seed, noise);
+        prop_assert_eq!(probes, 0);
+    }
+
+    #[test]
+    fn predictions_are_positive_and_margin_within_bounds(
+        seed in any::<u64>(),
+        budget_ms in 5.0f64..80.0,
+        noise in 0.0f64..0.5,
+    ) {
+        let sc = random_scenario(seed, budget_ms, 0.8);
+        let p = ControllerParams::new(sc.budget);
+        let mut s = Scheduler::new(sc.set.clone(), sc.errors.clone(), p).unwrap();
+        let _ = sc.run(&mut s, &Trace::noisy(200, noise, seed), |_| {});
+        for i in 0..sc.set.len() {
+            let t = s.predict(i).unwrap();
+            prop_assert!(t.is_finite() && t > 0.0);
+        }
+        prop_assert!((p.margin_min..=p.margin_max).contains(&s.margin()));
+    }
+
+    #[test]
+    fn history_summary_matches_the_tail_of_all_records(seed in any::<u64>(), noise in 0.0f64..0.4) {
+        let sc = random_scenario(seed, 30.0, 0.8);
+        let mut s = Scheduler::new(sc.set.clone(), sc.errors.clone(), ControllerParams::new(sc.budget)).unwrap();
+        let mut all: Vec<FrameRecord> = Vec::new();
+        let mut hist: History<64> = History::new();
+        let _ = sc.run(&mut s, &Trace::noisy(300, noise, seed), |r| {
+            all.push(*r);
+            hist.push(*r);
+        });
+        prop_assert_eq!(hist.summary(), Summary::from_records(&all[all.len() - 64..]));
+    }
+}
+
+#[test]
+fn identical_traces_for_every_controller() {
+    // The trace's randomness does not depend on the controller: a fixed
+    // configuration sees the same frame times whichever controller ran
+    // before it, and two runs of the scheduler are bit-identical.
+    let sc = Scenario::paper_like().unwrap();
+    let trace = Trace::noisy(500, 0.2, 42).with_view(0.3, 100);
+    let mk = || {
+        Scheduler::new(
+            sc.set.clone(),
+            sc.errors.clone(),
+            ControllerParams::new(sc.budget),
+        )
+        .unwrap()
+    };
+    let mut a = Vec::new();
+    let mut b = Vec::new();
+    sc.run(&mut mk(), &trace, |r| a.push(*r));
+    sc.run(&mut mk(), &trace, |r| b.push(*r));
+    assert_eq!(a, b);
+    let mut f1 = Vec::new();
+    let mut f2 = Vec::new();
+    let fixed = tetcast_scheduler::sim::FixedConfig::new(&sc.set, 2, 3).unwrap();
+    sc.run(&mut fixed.clone(), &trace, |r| f1.push(r.actual));
+    let mut vtk = tetcast_scheduler::sim::VtkRule::new(&sc.set, 0, sc.budget).unwrap();
+    let _ = sc.run(&mut vtk, &trace, |_| {});
+    sc.run(&mut fixed.clone(), &trace, |r| f2.push(r.actual));
+    assert_eq!(f1, f2);
+}
