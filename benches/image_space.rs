@@ -76,13 +76,24 @@ fn main() {
         let mut r = Renderer::new(m, opts).expect("renderer");
         let (t_exact, st) = time_mode(&mut r, &sc, || Mode::Exact);
         let exact = r.image().to_vec();
-        println!("## {name}: exact {:.1} ms, {} segments, {} walk failures\n", t_exact * 1e3, st.segments, st.walk_failures);
+        println!(
+            "## {name}: exact {:.1} ms, {} segments, {} walk failures\n",
+            t_exact * 1e3,
+            st.segments,
+            st.walk_failures
+        );
         println!("| p | rays | nearest ms | x faster | nearest error (R, G, B %) | PSNR dB | bilinear ms | bilinear error (R, G, B %) | PSNR dB | fixed ms (projection + reconstruction) |");
         println!("|---|---|---|---|---|---|---|---|---|---|");
         for p in [1u32, 2, 3, 5, 7, 9] {
-            let (tn, sn) = time_mode(&mut r, &sc, || Mode::Block { p, reconstruct: Reconstruct::Nearest });
+            let (tn, sn) = time_mode(&mut r, &sc, || Mode::Block {
+                p,
+                reconstruct: Reconstruct::Nearest,
+            });
             let en = compare(&exact, r.image(), BG);
-            let (tb, _) = time_mode(&mut r, &sc, || Mode::Block { p, reconstruct: Reconstruct::Bilinear });
+            let (tb, _) = time_mode(&mut r, &sc, || Mode::Block {
+                p,
+                reconstruct: Reconstruct::Bilinear,
+            });
             let eb = compare(&exact, r.image(), BG);
             println!(
                 "| {p} | {} | {:.1} | {:.1} | {:.2}, {:.2}, {:.2} | {:.1} | {:.1} | {:.2}, {:.2}, {:.2} | {:.1} | {:.1} |",
@@ -115,7 +126,10 @@ fn main() {
                 "| {p} | {} | {:.1} | {:.2}, {:.2}, {:.2} | {:.1} | {:.1} |",
                 a.frame.samples,
                 median(times) * 1e3,
-                e.mae[0] * 100.0, e.mae[1] * 100.0, e.mae[2] * 100.0, e.psnr,
+                e.mae[0] * 100.0,
+                e.mae[1] * 100.0,
+                e.mae[2] * 100.0,
+                e.psnr,
                 a.t_reconstruct * 1e3
             );
         }
@@ -127,7 +141,15 @@ fn main() {
         for n in 0..4 {
             let t = Instant::now();
             let st = r
-                .render_mode(&sc, SIZE, SIZE, Mode::Refine { restart: n == 0, reconstruct: Reconstruct::Bilinear })
+                .render_mode(
+                    &sc,
+                    SIZE,
+                    SIZE,
+                    Mode::Refine {
+                        restart: n == 0,
+                        reconstruct: Reconstruct::Bilinear,
+                    },
+                )
                 .expect("refine");
             total_t += t.elapsed().as_secs_f64();
             rays += st.samples;
@@ -137,7 +159,10 @@ fn main() {
                 n + 1,
                 st.step,
                 total_t * 1e3,
-                e.mae[0] * 100.0, e.mae[1] * 100.0, e.mae[2] * 100.0, e.psnr
+                e.mae[0] * 100.0,
+                e.mae[1] * 100.0,
+                e.mae[2] * 100.0,
+                e.psnr
             );
         }
         // Anytime frames.
@@ -152,7 +177,16 @@ fn main() {
                 let t = Instant::now();
                 let deadline = t + Duration::from_secs_f64(d / 1e3);
                 st = r
-                    .render_mode(&sc, SIZE, SIZE, Mode::Anytime { deadline, restart: true, reconstruct: Reconstruct::Bilinear })
+                    .render_mode(
+                        &sc,
+                        SIZE,
+                        SIZE,
+                        Mode::Anytime {
+                            deadline,
+                            restart: true,
+                            reconstruct: Reconstruct::Bilinear,
+                        },
+                    )
                     .expect("anytime");
                 if i > 0 {
                     times.push(t.elapsed().as_secs_f64());
@@ -168,7 +202,10 @@ fn main() {
                 omax * 1e3,
                 st.samples,
                 st.step,
-                e.mae[0] * 100.0, e.mae[1] * 100.0, e.mae[2] * 100.0, e.psnr
+                e.mae[0] * 100.0,
+                e.mae[1] * 100.0,
+                e.mae[2] * 100.0,
+                e.psnr
             );
             if d >= t_exact * 1e3 * 1.5 {
                 break;

@@ -1,1 +1,33 @@
-//! x
+//! Test support for tetcast: independent truths to check the renderer
+//! against.
+//!
+//! - [`reference`]: a brute-force f64 ray caster of the image model (every
+//!   tetrahedron clipped against the ray, the integral by quadrature).
+//! - [`silhouette`]: the boundary and the image model's rule for which
+//!   pixels are too close to a silhouette edge to compare.
+//! - [`camera`]: the spec's camera and pixel rays, re-derived.
+//! - [`grid`]: synthetic structured grids whose chords are analytic.
+//! - [`compare`]: tolerances, the reference per pixel, and a tally.
+//!
+//! Nothing here calls the renderer's geometry or optics; the only shared
+//! inputs are the mesh's arrays, the transfer function's points and the
+//! camera's parameters.
+
+#![warn(missing_docs)]
+
+#[path = "support/camera.rs"]
+pub mod camera;
+#[path = "support/compare.rs"]
+pub mod compare;
+#[path = "support/grid.rs"]
+pub mod grid;
+#[path = "support/reference.rs"]
+pub mod reference;
+#[path = "support/silhouette.rs"]
+pub mod silhouette;
+#[path = "support/vec.rs"]
+pub mod vec;
+
+pub use compare::{Excluded, Reference, Tally, COLOR_TOL, SILHOUETTE_REL, THICKNESS_REL};
+pub use reference::{integrate, RefMesh, RefOptics, RefTf, Seg};
+pub use vec::{Rng, V3};

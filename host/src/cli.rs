@@ -18,9 +18,11 @@ pub enum Command {
     /// Convert a mesh to .vtu (with all fields) or .off (active field).
     Convert(ConvertArgs),
     /// Render one exact frame.
-    Render(RenderArgs),
+    Render(Box<RenderArgs>),
     /// The whole system on the embedded demo scene, writing into a folder.
     Demo(DemoArgs),
+    /// Build or inspect level-of-detail pyramids.
+    Lod(crate::lod::LodArgs),
 }
 
 #[derive(Args, Debug)]
@@ -44,6 +46,14 @@ pub struct MeshArgs {
     /// PLOT3D: the Q file (default: found beside the XYZ file).
     #[arg(long)]
     pub q: Option<PathBuf>,
+    /// Use level N of the mesh's level-of-detail pyramid (0: the mesh
+    /// itself). The pyramid is loaded from --lod-file, or from the cache
+    /// folder, and built there when missing or stale.
+    #[arg(long, default_value_t = 0)]
+    pub lod: usize,
+    /// The pyramid file for --lod (from `tetcast lod build --out`).
+    #[arg(long)]
+    pub lod_file: Option<PathBuf>,
 }
 
 #[derive(Args, Debug, Clone)]

@@ -23,6 +23,19 @@ pub fn load(args: &MeshArgs) -> anyhow::Result<Loaded> {
         let opts = io::LoadOptions { q: args.q.clone() };
         io::load(path, &opts)?
     };
+    if let Some(name) = &args.field {
+        if !mesh.select_field(name) {
+            let have = mesh.field_names().join(", ");
+            bail!(
+                "{}: no field named {name:?} (it has: {})",
+                args.mesh,
+                if have.is_empty() { "none" } else { &have }
+            );
+        }
+    }
+    if args.lod > 0 || args.lod_file.is_some() {
+        mesh = crate::lod::load_level(&mesh, &args.mesh, args.lod, args.lod_file.as_deref())?;
+    }
     let load_time = start.elapsed();
     if let Some(name) = &args.field {
         if !mesh.select_field(name) {

@@ -9,6 +9,7 @@
 mod cli;
 mod info;
 mod load;
+mod lod;
 mod render;
 
 use clap::Parser;
@@ -31,6 +32,7 @@ fn run(args: cli::Cli) -> anyhow::Result<()> {
         cli::Command::Convert(a) => info::convert(&a),
         cli::Command::Render(a) => render::render(&a),
         cli::Command::Demo(a) => demo(&a),
+        cli::Command::Lod(a) => lod::run(&a),
     }
 }
 
@@ -42,6 +44,8 @@ fn demo(a: &cli::DemoArgs) -> anyhow::Result<()> {
         mesh: "demo".into(),
         field: None,
         q: None,
+        lod: 0,
+        lod_file: None,
     };
     println!("== tetcast info demo");
     info::info(&cli::InfoArgs { mesh: mesh.clone() })?;

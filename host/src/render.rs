@@ -207,10 +207,14 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
     let stats = match (args.block, args.deadline_ms) {
         (Some(_), Some(_)) => bail!("--block and --deadline-ms are alternatives; give one"),
         (Some(p), None) if adaptive => {
-            let a = tetcast_core::render::adaptive::render_adaptive(&mut r, &scene, w, h, p, background)?;
+            let a = tetcast_core::render::adaptive::render_adaptive(
+                &mut r, &scene, w, h, p, background,
+            )?;
             a.frame
         }
-        (None, _) if adaptive => bail!("--reconstruct adaptive needs --block P (2..=9): the ray budget"),
+        (None, _) if adaptive => {
+            bail!("--reconstruct adaptive needs --block P (2..=9): the ray budget")
+        }
         (Some(p), None) => r.render_mode(&scene, w, h, Mode::Block { p, reconstruct })?,
         (None, Some(ms)) => {
             if !(ms.is_finite() && ms >= 0.0) {

@@ -1,1 +1,3 @@
-
+mod lod;
+mod readers;
+mod render;

@@ -88,12 +88,15 @@ pub fn render_adaptive(
     let mut cells: Vec<(f32, u32, u32)> = Vec::with_capacity((cx * cy) as usize);
     for j in 0..cy.saturating_sub(1) {
         for i in 0..cx.saturating_sub(1) {
-            let corners = [at(i, j), at(i + 1, j), at(i, j + 1), at(i + 1, j + 1)].map(|v| display(v, bg));
+            let corners =
+                [at(i, j), at(i + 1, j), at(i, j + 1), at(i + 1, j + 1)].map(|v| display(v, bg));
             let mut score = 0.0f32;
             for ch in 0..3 {
                 let (lo, hi) = corners
                     .iter()
-                    .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), v| (a.min(v[ch]), b.max(v[ch])));
+                    .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), v| {
+                        (a.min(v[ch]), b.max(v[ch]))
+                    });
                 score = score.max(hi - lo);
             }
             cells.push((score, i, j));

@@ -53,6 +53,12 @@ use std::sync::Mutex;
 use std::time::Instant;
 use tf::TransferFunction;
 
+/// Below this, a face's three sides are all untrusted (each carries only
+/// `f64::MIN_POSITIVE`): the ray lies in the face's plane.
+const DEGENERATE: f64 = 1e-290;
+/// Depth of the eye-plane clip of boundary faces, as a fraction of the
+/// bounding-box diagonal.
+const ZMIN: f64 = 1e-9;
 /// Tile edge in pixels.
 pub const TILE: u32 = 16;
 const TILE_PX: usize = (TILE * TILE) as usize;
@@ -293,6 +299,9 @@ pub struct FrameStats {
     pub step: u32,
     /// Whether an anytime frame was cut off by its deadline.
     pub cut: bool,
+    /// Whether the perspective eye lay exactly on a mesh edge or vertex and
+    /// was moved off it by 1e-9 of the diagonal.
+    pub eye_nudged: bool,
     /// Seconds past the deadline at which the last worker stopped (anytime
     /// frames; 0 otherwise, and 0 when the work ended before the deadline).
     pub overrun: f64,
@@ -421,7 +430,7 @@ pub struct Renderer {
     width: u32,
     height: u32,
     scratch: Vec<Mutex<Scratch>>,
-    pool: rayon::ThreadPool,
+    pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
 impl Renderer {
@@ -480,6 +489,7 @@ impl Renderer {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
+            .map(std::sync::Arc::new)
             .map_err(|e| RenderError::Threads(e.to_string()))?;
         let tiles_x = opts.max_width.div_ceil(TILE);
         let tiles_y = opts.max_height.div_ceil(TILE);
@@ -538,6 +548,18 @@ impl Renderer {
         // Cached records carry the scalar: invalidate them.
         self.epoch = self.epoch.wrapping_add(1);
         Ok(())
+    }
+
+    /// Run `f` on one of the renderer's own worker threads.
+    ///
+    /// A frame started from outside the pool hands rayon one job through its
+    /// global queue, and that queue allocates a block every 63 jobs. Frames
+    /// rendered inside a session start on a worker, whose own deque is reused,
+    /// so a warm session allocates nothing at all. Frame loops (replay, the
+    /// viewer) run their frames inside one session.
+    pub fn session<R: Send>(&mut self, f: impl FnOnce(&mut Renderer) -> R + Send) -> R {
+        let pool = std::sync::Arc::clone(&self.pool);
+        pool.install(|| f(self))
     }
 
     /// Number of worker threads.
@@ -691,6 +713,24 @@ impl Renderer {
                 t.store(0, Ordering::Relaxed);
             }
             self.epoch = 1;
+        }
+        // A perspective eye exactly on a mesh edge or vertex puts every edge
+        // through it on a line through the eye, where the walk's symbolic
+        // perturbation (of the ray direction, not the origin) cannot break
+        // the tie. Move the eye off it by 1e-9 of the diagonal along a fixed
+        // generic direction: far below the image model's tolerances, and
+        // counted in the statistics.
+        let mut view = view;
+        if P::PERSPECTIVE {
+            let diag = (self.hi - self.lo).length();
+            let dir = DVec3::new(0.5377, 0.2833, 0.7941).normalize();
+            for attempt in 1..=3 {
+                if !self.eye_on_skeleton(view.eye) {
+                    break;
+                }
+                view.eye += dir * (1e-9 * diag * attempt as f64);
+                stats.eye_nudged = true;
+            }
         }
         // Bound on camera coordinates: the farthest bounding-box corner.
         let mut m: f64 = 1.0;
@@ -1023,7 +1063,7 @@ impl Renderer {
     fn project<P: Proj, const LAZY: bool>(&mut self, k: &FrameK, c: &mut Counters) {
         let view = k.view;
         let (w, h) = (view.width, view.height);
-        let zmin = 1e-9 * (self.hi - self.lo).length().max(1e-30);
+        let zmin = ZMIN * (self.hi - self.lo).length().max(1e-30);
         let mut boxes = std::mem::take(&mut self.face_box);
         let this = &*self;
         let transformed: u64 = this.pool.install(|| {
@@ -1161,6 +1201,41 @@ impl Renderer {
     }
 }
 
+impl Renderer {
+    /// Whether `eye` lies exactly on an edge or a vertex of some cell (two or
+    /// more of the cell's face planes through it, by the exact predicate,
+    /// with the eye inside or on the cell).
+    fn eye_on_skeleton(&self, eye: DVec3) -> bool {
+        if eye.cmplt(self.lo).any() || eye.cmpgt(self.hi).any() {
+            return false;
+        }
+        let c = |v: DVec3| robust::Coord3D {
+            x: v.x,
+            y: v.y,
+            z: v.z,
+        };
+        self.cells.iter().any(|cell| {
+            let p = cell.v.map(|v| self.pos[v as usize]);
+            let lo = p.iter().fold(DVec3::INFINITY, |a, &b| a.min(b));
+            let hi = p.iter().fold(DVec3::NEG_INFINITY, |a, &b| a.max(b));
+            if eye.cmplt(lo).any() || eye.cmpgt(hi).any() {
+                return false;
+            }
+            let mut zeros = 0;
+            for (i, f) in LOCAL_FACES.iter().enumerate() {
+                let o = robust::orient3d(c(p[f[0]]), c(p[f[1]]), c(p[f[2]]), c(eye));
+                let opp = robust::orient3d(c(p[f[0]]), c(p[f[1]]), c(p[f[2]]), c(p[i]));
+                if o == 0.0 {
+                    zeros += 1;
+                } else if (o > 0.0) != (opp > 0.0) {
+                    return false;
+                }
+            }
+            zeros >= 2
+        })
+    }
+}
+
 /// Whether `e` lies in the closed tetrahedron `p` (with slack), in f64.
 fn contains_closed(p: &[DVec3; 4], e: DVec3, slack: f64) -> bool {
     for (i, f) in LOCAL_FACES.iter().enumerate() {
@@ -1227,8 +1302,14 @@ fn face_box<P: Proj>(view: &View, p: &[FVert; 3], zmin: f64, w: u32, h: u32) -> 
     };
     if P::PERSPECTIVE {
         let pts = [a, b, c];
-        if pts.iter().all(|q| q.z <= zmin) {
+        if pts.iter().all(|q| q.z <= 0.0) {
             return [1, 1, 0, 0];
+        }
+        if pts.iter().all(|q| q.z <= zmin) {
+            // In front of the eye but within `zmin` of its plane: its
+            // projection is unbounded, so every pixel is a candidate; the
+            // exact per-pixel test decides.
+            return [0, 0, (w - 1) as u16, (h - 1) as u16];
         }
         // Clip the polygon to z >= zmin (Sutherland-Hodgman, one plane).
         for i in 0..3 {
@@ -1311,7 +1392,10 @@ impl TileCtx<'_> {
         if s20 <= 0.0 {
             return None;
         }
-        let (z, _) = plucker::hit(&p[0], &p[1], &p[2], s01, s12, s20);
+        // The same depth, bit for bit, as `near_start` computes for this face
+        // from inside its cell, so a ray origin on the face is taken by
+        // exactly one of the two.
+        let (z, _) = hit_canonical(f.v, *p, [s01, s12, s20]);
         let t = z * ray.t_scale;
         (t > 0.0).then_some(t)
     }
@@ -1591,8 +1675,16 @@ impl TileCtx<'_> {
             } else {
                 return Outcome::Fail;
             }
-            let (z, s_out) = plucker::hit(&w.v[0], &w.v[1], &w.v[2], w.s[0], w.s[1], w.s[2]);
-            let t_out = z * ray.t_scale;
+            let (t_out, s_out) = if w.s[0] + w.s[1] + w.s[2] < DEGENERATE {
+                // All three sides too close to call: the ray lies in the
+                // exit face's plane, where any depth along the overlap is the
+                // crossing. Taking the entry depth keeps the ray's total length
+                // (the next cell gets it) and never runs past the true exit.
+                (w.t_in, w.s_in)
+            } else {
+                let (z, s_out) = plucker::hit(&w.v[0], &w.v[1], &w.v[2], w.s[0], w.s[1], w.s[2]);
+                (z * ray.t_scale, s_out)
+            };
             // Clip to the part in front of the ray origin.
             if t_out > 0.0 {
                 let (t0, s0) = if w.t_in < 0.0 {
@@ -1625,8 +1717,8 @@ impl TileCtx<'_> {
 
     /// The walk state of a ray whose origin lies inside the mesh, or `None`.
     ///
-    /// A cell holds the origin when the ray's line enters it at `t <= 0` and
-    /// leaves it at `t > 0`. Face depths are computed canonically (vertices
+    /// A cell holds the origin when the ray's line enters it at `t <= 0`
+    /// (or within the eye-plane clip depth after it) and leaves it at `t > 0`. Face depths are computed canonically (vertices
     /// in id order), so neighbouring cells agree on a shared face and exactly
     /// one cell takes a ray whose origin lies on it.
     fn near_start<P: Proj, const LAZY: bool>(
@@ -1667,7 +1759,15 @@ impl TileCtx<'_> {
                 }
             }
             if let (Some((k, s, t_in, s_in)), Some(t_out)) = (enter, exit_t) {
-                if t_in <= 0.0 && t_out > 0.0 {
+                // A cell also takes a ray whose entry lies in front of the
+                // origin by less than twice the eye-plane clip depth (in
+                // camera z): an eye on (or just off) a boundary face sees
+                // that face edge-on, and the projection bins only the part
+                // beyond the clip depth, so the entry lists cannot be relied
+                // on to hold it. If the entry
+                // list has the same face too, the walk skips it (it lies
+                // behind the exit depth).
+                if t_in <= 2.0 * ZMIN * self.k.diag * ray.t_scale && t_out > 0.0 {
                     let lf = LOCAL_FACES[k];
                     return Some(Walk {
                         cell: ci,

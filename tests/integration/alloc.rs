@@ -1,0 +1,227 @@
+//! A warm renderer allocates nothing per frame.
+//!
+//! This binary installs a counting global allocator (it has its own test
+//! binary so that no other test's allocations can interfere). Allocations
+//! are counted from every thread, the rayon workers included, while the
+//! global `ARMED` flag is set, and each is recorded with its backtrace, so a
+//! failure says what allocated. The tests take `LOCK`, so they never
+//! overlap.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+use tetcast_core::demo::{demo_mesh_sized, DemoSize};
+use tetcast_core::render::camera::{Camera, Projection};
+use tetcast_core::render::tf::TransferFunction;
+use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
+
+struct Counting;
+
+static ARMED: AtomicBool = AtomicBool::new(false);
+/// Armed allocations: size and backtrace.
+static RECORDS: Mutex<Vec<(usize, String)>> = Mutex::new(Vec::new());
+static LOCK: Mutex<()> = Mutex::new(());
+
+thread_local! {
+    // Set while this thread records an allocation (which allocates).
+    static BUSY: Cell<bool> = const { Cell::new(false) };
+}
+
+impl Counting {
+    fn note(&self, size: usize) {
+        if !ARMED.load(Ordering::SeqCst) {
+            return;
+        }
+        // `try_with`: the thread-local may be gone while a thread exits.
+        let reentrant = BUSY.try_with(|b| b.replace(true)).unwrap_or(true);
+        if reentrant {
+            return;
+        }
+        let bt = std::backtrace::Backtrace::force_capture().to_string();
+        let name = std::thread::current().name().map(str::to_owned);
+        let mut r = RECORDS.lock().unwrap_or_else(|p| p.into_inner());
+        r.push((size, format!("{size} bytes on thread {name:?}:\n{bt}")));
+        drop(r);
+        let _ = BUSY.try_with(|b| b.set(false));
+    }
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        self.note(layout.size());
+        System.alloc(layout)
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        self.note(layout.size());
+        System.alloc_zeroed(layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        self.note(new_size);
+        System.realloc(ptr, layout, new_size)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn cam(eye: [f64; 3], target: [f64; 3], projection: Projection) -> Camera {
+    Camera {
+        eye,
+        target,
+        up: [0.0, 0.0, 1.0],
+        projection,
+    }
+}
+
+/// What one measurement found.
+struct Measured {
+    frames: usize,
+    /// Every armed allocation: size and backtrace.
+    allocs: Vec<(usize, String)>,
+}
+
+/// Build a renderer for the Small demo, render every view once to warm it,
+/// then render the views again, four rounds in varying order, with the
+/// counter armed.
+fn measure(lazy: bool) -> Measured {
+    let mesh = demo_mesh_sized(DemoSize::Small).unwrap();
+    let (lo, hi) = mesh.bounds();
+    let (lo, hi) = (
+        [lo.x as f64, lo.y as f64, lo.z as f64],
+        [hi.x as f64, hi.y as f64, hi.z as f64],
+    );
+    let (slo, shi) = mesh.active_field().and_then(|f| f.range()).unwrap();
+    let tf = TransferFunction::auto(slo as f64, shi as f64, mesh.diagonal() as f64);
+    let persp = |fov| Projection::Perspective { fov_y_deg: fov };
+    let ortho = |h| Projection::Orthographic { height: h };
+    use OpticsKind as O;
+    use Quantity as Q;
+    // Different cameras, projections, sizes, optics and quantities, eyes
+    // inside the mesh, and early termination.
+    #[rustfmt::skip]
+    let views: Vec<(Camera, u32, u32, OpticsKind, Quantity, Option<f64>)> = vec![
+        (Camera::auto(lo, hi), 64, 64, O::EmissionAbsorption, Q::Color, None),
+        (cam([0.0, -4.0, 1.0], [0.0, 0.0, 0.0], ortho(2.5)), 48, 40, O::Absorption, Q::Color, Some(0.01)),
+        (cam([-3.0, 2.0, 2.0], [0.0, 0.0, 0.0], persp(40.0)), 32, 64, O::Emission, Q::Color, None),
+        (cam([3.0, 0.0, 0.3], [0.0, 0.0, 0.0], ortho(2.2)), 64, 17, O::MaxIntensity, Q::Color, None),
+        (cam([2.0, 3.0, -1.5], [0.0, 0.0, 0.0], persp(35.0)), 50, 50, O::EmissionAbsorption, Q::Thickness, None),
+        (cam([0.5, 0.6, 0.0], [0.0, 0.6, 0.1], persp(100.0)), 40, 40, O::EmissionAbsorption, Q::Crossings, None),
+        (cam([0.5, 0.6, 0.0], [1.5, -0.2, 0.1], ortho(1.0)), 33, 31, O::EmissionAbsorption, Q::Color, Some(0.05)),
+    ];
+    let mut r = Renderer::new(
+        &mesh,
+        RenderOptions {
+            lazy,
+            threads: 2,
+            max_width: 64,
+            max_height: 64,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let scenes: Vec<(Scene, u32, u32)> = views
+        .iter()
+        .map(|&(camera, w, h, optics, quantity, eps)| {
+            let s = Scene {
+                camera,
+                tf: tf.clone(),
+                optics,
+                quantity,
+                eps,
+            };
+            (s, w, h)
+        })
+        .collect();
+    // Warm up inside a session too, so the workers' own deques have grown.
+    r.session(|r| {
+        for (s, w, h) in &scenes {
+            r.render(s, *w, *h).unwrap();
+        }
+    });
+    let rounds = 4;
+    let mut stats = Vec::with_capacity(rounds * scenes.len());
+    RECORDS.lock().unwrap().reserve(64);
+    // Frame loops run inside one session (`Renderer::session`): frames then
+    // start on a worker thread and never touch rayon's global job queue.
+    r.session(|r| {
+        ARMED.store(true, Ordering::SeqCst);
+        for round in 0..rounds {
+            for k in 0..scenes.len() {
+                let (s, w, h) = &scenes[(k * (round + 1) + round) % scenes.len()];
+                let st = r.render(s, *w, *h);
+                stats.push(st.map(|st| (st.grows, st.walk_failures)).map_err(|_| ()));
+            }
+        }
+        ARMED.store(false, Ordering::SeqCst);
+    });
+    let allocs = std::mem::take(&mut *RECORDS.lock().unwrap());
+    for st in &stats {
+        let (grows, failures) = st.expect("render");
+        assert_eq!(failures, 0);
+        assert_eq!(grows, 0, "a warm frame grew a buffer");
+    }
+    Measured {
+        frames: stats.len(),
+        allocs,
+    }
+}
+
+/// Rayon's global job queue (crossbeam's `Injector`) allocates a block of
+/// 63 slots whenever one fills: one allocation per 63 `ThreadPool::install`
+/// calls from outside the pool, whatever the renderer does.
+fn is_queue_block(backtrace: &str) -> bool {
+    backtrace.contains("crossbeam_deque::deque::Injector")
+}
+
+fn report(m: &Measured, what: &str) -> String {
+    let bytes: usize = m.allocs.iter().map(|a| a.0).sum();
+    format!(
+        "{what}: {} allocations ({bytes} bytes) in {} warm frames; the first:\n{}",
+        m.allocs.len(),
+        m.frames,
+        m.allocs.first().map(|a| a.1.as_str()).unwrap_or("")
+    )
+}
+
+#[test]
+fn warm_frames_allocate_nothing() {
+    let _guard = LOCK.lock().unwrap_or_else(|p| p.into_inner());
+    for lazy in [true, false] {
+        let m = measure(lazy);
+        assert!(
+            m.allocs.is_empty(),
+            "{}",
+            report(&m, &format!("lazy = {lazy}"))
+        );
+    }
+}
+
+#[test]
+fn warm_frames_allocate_nothing_outside_the_job_queue() {
+    // The same frames, allowing only the job queue's blocks (see
+    // `warm_frames_allocate_nothing`): nothing the renderer itself does may
+    // allocate.
+    let _guard = LOCK.lock().unwrap_or_else(|p| p.into_inner());
+    for lazy in [true, false] {
+        let mut m = measure(lazy);
+        let queue = m.allocs.iter().filter(|a| is_queue_block(&a.1)).count();
+        m.allocs.retain(|a| !is_queue_block(&a.1));
+        assert!(
+            m.allocs.is_empty(),
+            "{}",
+            report(
+                &m,
+                &format!("lazy = {lazy}, besides {queue} job-queue blocks")
+            )
+        );
+        // At most one queue block per 63 installs (three per frame at most).
+        assert!(
+            queue <= (3 * m.frames).div_ceil(63),
+            "{queue} job-queue blocks"
+        );
+    }
+}
