@@ -8,31 +8,15 @@
 //! ratios against the exact frame of the same run are what to quote.
 
 use std::time::{Duration, Instant};
-use tetcast_benches::load_dataset;
+use tetcast_benches::{load_dataset, scene_for};
 use tetcast_core::render::adaptive::render_adaptive;
-use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::compare;
-use tetcast_core::render::tf::TransferFunction;
-use tetcast_core::render::{
-    FrameStats, Mode, OpticsKind, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
-};
+use tetcast_core::render::{FrameStats, Mode, Reconstruct, RenderOptions, Renderer, Scene};
 use tetcast_core::Mesh;
 
 const FRAMES: usize = 5;
 const SIZE: u32 = 512;
 const BG: [f32; 3] = [0.0; 3];
-
-fn scene_for(m: &Mesh) -> Scene {
-    let (lo, hi) = m.bounds();
-    let values = m.scalars().unwrap_or(&[]);
-    Scene {
-        camera: Camera::auto(lo.as_dvec3().to_array(), hi.as_dvec3().to_array()),
-        tf: TransferFunction::auto_from_values(values, m.diagonal() as f64),
-        optics: OpticsKind::EmissionAbsorption,
-        quantity: Quantity::Color,
-        eps: None,
-    }
-}
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);

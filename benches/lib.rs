@@ -2,6 +2,9 @@
 //! load it. Benches measure speed and memory; tests never do.
 
 use std::path::PathBuf;
+use tetcast_core::render::camera::Camera;
+use tetcast_core::render::tf::TransferFunction;
+use tetcast_core::render::{OpticsKind, Quantity, Scene};
 use tetcast_core::{io, Mesh};
 
 /// The real-data folder from `TETCAST_DATA`, if set.
@@ -39,10 +42,14 @@ pub fn load_dataset(name: &str) -> Option<Mesh> {
     Some(m)
 }
 
-/// Peak resident set size of this process so far, in MiB (Linux), or `None`.
-pub fn peak_rss_mib() -> Option<f64> {
-    let s = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb / 1024.0)
+/// The scene every bench renders: `--camera auto` and `--tf auto` for the
+/// mesh's active field, emission-absorption, no early termination.
+pub fn scene_for(m: &Mesh) -> Scene {
+    Scene {
+        camera: Camera::framing(m),
+        tf: TransferFunction::auto_from_values(m.scalars().unwrap_or(&[]), m.diagonal() as f64),
+        optics: OpticsKind::EmissionAbsorption,
+        quantity: Quantity::Color,
+        eps: None,
+    }
 }

@@ -13,12 +13,11 @@
 //!    interior-only.
 
 use std::time::Instant;
-use tetcast_benches::load_dataset;
+use tetcast_benches::{load_dataset, scene_for};
 use tetcast_core::lod::delaunay::Delaunay;
 use tetcast_core::lod::{self, LodOptions};
-use tetcast_core::render::camera::Camera;
-use tetcast_core::render::tf::TransferFunction;
-use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
+use tetcast_core::render::metrics::compare;
+use tetcast_core::render::{RenderOptions, Renderer, Scene};
 use tetcast_core::Mesh;
 
 const SIZE: u32 = 512;
@@ -62,49 +61,9 @@ fn delaunay_timing() {
     }
 }
 
-/// The 8-bit display value of a premultiplied pixel over black.
-fn display(p: [f32; 4]) -> [u8; 3] {
-    [0, 1, 2].map(|c| (p[c].clamp(0.0, 1.0) * 255.0).round() as u8)
-}
-
-/// Image error of `b` against `a` (8-bit over black): mean absolute error
-/// per channel in % of 255, RMSE (of 255), PSNR in dB, largest error.
-struct ImageError {
-    mae: [f64; 3],
-    rmse: f64,
-    psnr: f64,
-    max: u8,
-}
-
-fn image_error(a: &[[u8; 3]], b: &[[u8; 3]]) -> ImageError {
-    let n = a.len().max(1) as f64;
-    let mut sum = [0.0f64; 3];
-    let mut sq = 0.0f64;
-    let mut max = 0u8;
-    for (x, y) in a.iter().zip(b) {
-        for c in 0..3 {
-            let d = x[c].abs_diff(y[c]);
-            sum[c] += d as f64;
-            sq += (d as f64) * (d as f64);
-            max = max.max(d);
-        }
-    }
-    let mse = sq / (3.0 * n);
-    ImageError {
-        mae: sum.map(|s| 100.0 * s / n / 255.0),
-        rmse: mse.sqrt(),
-        psnr: if mse > 0.0 {
-            10.0 * (255.0f64 * 255.0 / mse).log10()
-        } else {
-            f64::INFINITY
-        },
-        max,
-    }
-}
-
 /// Render `m` with `scene` at SIZE², returning the warm frame time and the
 /// display image.
-fn render(m: &Mesh, scene: &Scene) -> Option<(f64, Vec<[u8; 3]>, u64)> {
+fn render(m: &Mesh, scene: &Scene) -> Option<(f64, Vec<[f32; 4]>, u64)> {
     let mut r = Renderer::new(
         m,
         RenderOptions {
@@ -123,30 +82,17 @@ fn render(m: &Mesh, scene: &Scene) -> Option<(f64, Vec<[u8; 3]>, u64)> {
         best = best.min(t.elapsed().as_secs_f64());
         failures = st.walk_failures;
     }
-    let mut img = Vec::with_capacity((SIZE * SIZE) as usize);
-    for j in 0..SIZE {
-        for i in 0..SIZE {
-            img.push(display(r.pixel(i, j)));
-        }
-    }
-    Some((best, img, failures))
+    Some((best, r.image().to_vec(), failures))
 }
 
 fn accuracy(name: &str) {
     let Some(m) = load_dataset(name) else {
         return;
     };
-    let (lo, hi) = m.bounds();
-    let Some(values) = m.active_field().map(|f| f.values.clone()) else {
+    if m.active_field().is_none() {
         return;
-    };
-    let scene = Scene {
-        camera: Camera::auto(lo.as_dvec3().to_array(), hi.as_dvec3().to_array()),
-        tf: TransferFunction::auto_from_values(&values, m.diagonal() as f64),
-        optics: OpticsKind::EmissionAbsorption,
-        quantity: Quantity::Color,
-        eps: None,
-    };
+    }
+    let scene = scene_for(&m);
     let Some((t0, ref_img, f0)) = render(&m, &scene) else {
         eprintln!("{name}: level 0 does not render");
         return;
@@ -200,7 +146,7 @@ fn accuracy(name: &str) {
                 eprintln!("{name} {}%: does not render", s.percent);
                 continue;
             };
-            let e = image_error(&ref_img, &img);
+            let e = compare(&ref_img, &img, [0.0; 3]);
             println!(
                 "{:<9} {:>4}% {:>8} {:>9} {:>7.2} {:>8.3}% {:>9.1} {:>24} {:>7.2} {:>7.2} {:>4} {:>5}",
                 if simplify_boundary { "simpl." } else { "kept" },
@@ -210,10 +156,10 @@ fn accuracy(name: &str) {
                 s.build_seconds,
                 100.0 * s.coverage,
                 t * 1e3,
-                format!("{:.2}, {:.2}, {:.2}", e.mae[0], e.mae[1], e.mae[2]),
-                e.rmse,
+                format!("{:.2}, {:.2}, {:.2}", e.mae[0] * 100.0, e.mae[1] * 100.0, e.mae[2] * 100.0),
+                e.rmse * 255.0,
                 e.psnr,
-                e.max,
+                (e.max * 255.0).round() as u8,
                 fails
             );
         }

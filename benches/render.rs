@@ -5,26 +5,8 @@
 //! runs without data; the real sets need `TETCAST_DATA`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use tetcast_benches::load_dataset;
-use tetcast_core::render::camera::Camera;
-use tetcast_core::render::tf::TransferFunction;
-use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
-use tetcast_core::Mesh;
-
-fn scene_for(m: &Mesh) -> Scene {
-    let (lo, hi) = m.bounds();
-    let (a, b) = m
-        .active_field()
-        .and_then(|f| f.range())
-        .unwrap_or((0.0, 1.0));
-    Scene {
-        camera: Camera::auto(lo.as_dvec3().to_array(), hi.as_dvec3().to_array()),
-        tf: TransferFunction::auto(a as f64, b as f64, m.diagonal() as f64),
-        optics: OpticsKind::EmissionAbsorption,
-        quantity: Quantity::Color,
-        eps: None,
-    }
-}
+use tetcast_benches::{load_dataset, scene_for};
+use tetcast_core::render::{RenderOptions, Renderer};
 
 fn bench(c: &mut Criterion) {
     let mut meshes = Vec::new();
@@ -39,7 +21,10 @@ fn bench(c: &mut Criterion) {
     for (name, m) in &meshes {
         let scene = scene_for(m);
         let mut g = c.benchmark_group(format!("render/{name}"));
-        g.sample_size(10);
+        // 64 configurations: keep each short; the noise is the machine's.
+        g.sample_size(10)
+            .warm_up_time(std::time::Duration::from_millis(500))
+            .measurement_time(std::time::Duration::from_secs(2));
         for size in [128u32, 256, 512, 1024] {
             for threads in [1usize, 2] {
                 for lazy in [true, false] {

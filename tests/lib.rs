@@ -15,6 +15,15 @@
 
 #![warn(missing_docs)]
 
+/// The real-data folder named by `TETCAST_DATA` (an empty value counts as
+/// unset). Tests skip, saying so, when it is `None`; when it is set, a
+/// missing file is a failure.
+pub fn data_dir() -> Option<std::path::PathBuf> {
+    std::env::var_os("TETCAST_DATA")
+        .filter(|v| !v.is_empty())
+        .map(std::path::PathBuf::from)
+}
+
 #[path = "support/camera.rs"]
 pub mod camera;
 #[path = "support/compare.rs"]

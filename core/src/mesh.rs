@@ -36,6 +36,10 @@ use std::fmt;
 /// `(v1 - v0) x (v2 - v0)` point out of the tetrahedron.
 pub const LOCAL_FACES: [[usize; 3]; 4] = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
 
+/// The largest tetrahedron count a mesh may have: face slots `4 t + i` must
+/// fit a `u32`, and the renderer packs cell ids into 30 bits.
+pub const MAX_TETS: usize = 1 << 30;
+
 /// One named point field: one `f32` per vertex.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Field {
@@ -81,8 +85,8 @@ pub enum MeshError {
     /// The mesh has no tetrahedra (after dropping degenerate ones).
     #[error("the mesh has no tetrahedra")]
     Empty,
-    /// More vertices or tetrahedra than `u32` ids can name.
-    #[error("too many {what}: {count} (at most {} fit a u32 id)", u32::MAX - 1)]
+    /// More vertices or tetrahedra than the `u32` tables can name.
+    #[error("too many {what}: {count} (the limit is {} tetrahedra and {} vertices)", MAX_TETS - 1, u32::MAX - 1)]
     TooLarge {
         /// "vertices" or "tetrahedra".
         what: &'static str,
@@ -259,7 +263,8 @@ impl Mesh {
                 count: nv,
             });
         }
-        if tets.len() >= u32::MAX as usize {
+        // Face slots are numbered 4 t + i in a u32 while the topology is built.
+        if tets.len() >= MAX_TETS {
             return Err(MeshError::TooLarge {
                 what: "tetrahedra",
                 count: tets.len(),

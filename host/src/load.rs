@@ -33,20 +33,15 @@ pub fn load(args: &MeshArgs) -> anyhow::Result<Loaded> {
             );
         }
     }
-    if args.lod > 0 || args.lod_file.is_some() {
+    if args.lod_file.is_some() && args.lod == 0 {
+        bail!("--lod-file names a pyramid: give the level too, --lod N with N >= 1");
+    }
+    if args.lod > 0 {
+        // Levels keep the active field of the mesh they were built from.
         mesh = crate::lod::load_level(&mesh, &args.mesh, args.lod, args.lod_file.as_deref())?;
     }
+    // With --lod this includes building or loading the pyramid.
     let load_time = start.elapsed();
-    if let Some(name) = &args.field {
-        if !mesh.select_field(name) {
-            let have = mesh.field_names().join(", ");
-            bail!(
-                "{}: no field named {name:?} (it has: {})",
-                args.mesh,
-                if have.is_empty() { "none" } else { &have }
-            );
-        }
-    }
     for w in &mesh.report().warnings {
         eprintln!("tetcast: warning: {}: {w}", args.mesh);
     }

@@ -259,6 +259,13 @@ pub fn load_level(
         }
         None => {
             let opts = LodOptions::default();
+            // Check the level before building anything.
+            if level > opts.levels.len() {
+                bail!(
+                    "--lod {level}: the default pyramid has levels 0..={}",
+                    opts.levels.len()
+                );
+            }
             let path = default_path(mesh, name, &opts)?;
             build_or_load(mesh, name, &opts, &path)?
         }

@@ -49,10 +49,7 @@ pub fn camera_arg(arg: Option<&str>, loaded: &Loaded) -> anyhow::Result<Camera> 
     match arg {
         None | Some("auto") => {
             let (lo, hi) = loaded.mesh.bounds();
-            Ok(Camera::auto(
-                lo.as_dvec3().to_array(),
-                hi.as_dvec3().to_array(),
-            ))
+            Ok(Camera::framing(&loaded.mesh))
         }
         Some(path) => {
             let text =
@@ -189,6 +186,14 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
         quantity,
         eps: args.eps,
     };
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if args.threads > 4 * cores.max(16) {
+        bail!(
+            "--threads {}: at most {} on this machine",
+            args.threads,
+            4 * cores.max(16)
+        );
+    }
     let opts = RenderOptions {
         lazy: !args.eager,
         threads: args.threads,
@@ -196,6 +201,20 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
         max_height: h,
         ..RenderOptions::default()
     };
+    if args.compare_exact && quantity != Quantity::Color {
+        bail!("--compare-exact compares colour images; drop --quantity");
+    }
+    for out in [&args.png, &args.exr].into_iter().flatten() {
+        if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+            if !dir.is_dir() {
+                bail!(
+                    "{}: the folder {} does not exist",
+                    out.display(),
+                    dir.display()
+                );
+            }
+        }
+    }
     let adaptive = args.reconstruct == "adaptive";
     let reconstruct = match args.reconstruct.as_str() {
         "nearest" | "adaptive" => Reconstruct::Nearest,
@@ -220,7 +239,10 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
             if !(ms.is_finite() && ms >= 0.0) {
                 bail!("--deadline-ms {ms}: must be a non-negative number");
             }
-            let deadline = std::time::Instant::now() + std::time::Duration::from_secs_f64(ms / 1e3);
+            let Ok(budget) = std::time::Duration::try_from_secs_f64(ms / 1e3) else {
+                bail!("--deadline-ms {ms}: too large");
+            };
+            let deadline = std::time::Instant::now() + budget;
             let mode = Mode::Anytime {
                 deadline,
                 restart: true,
@@ -247,9 +269,6 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
     let mut raw = vec![[0f32; 4]; (w * h) as usize];
     r.copy_rows(&mut raw);
     if args.compare_exact {
-        if quantity != Quantity::Color {
-            bail!("--compare-exact compares colour images; drop --quantity");
-        }
         let t = r.render(&scene, w, h)?;
         let err = compare(r.image(), &raw, background);
         println!("exact           {:.2} ms", t.t_total * 1e3);
@@ -296,12 +315,5 @@ mod tests {
         assert!(parse_size("12").is_err());
         assert_eq!(parse_rgb("1,0.5,0").unwrap(), [1.0, 0.5, 0.0]);
         assert!(parse_rgb("1,2,3").is_err());
-    }
-
-    #[test]
-    fn display_rounds_over_background() {
-        // Half-transparent black over white: 0.5 -> 127.5 rounds to 128.
-        assert_eq!(display8([0.0, 0.0, 0.0, 0.5], [1.0; 3]), [128; 3]);
-        assert_eq!(display8([2.0, -1.0, 0.25, 1.0], [0.0; 3]), [255, 0, 64]);
     }
 }

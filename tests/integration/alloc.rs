@@ -14,7 +14,9 @@ use std::sync::Mutex;
 use tetcast_core::demo::{demo_mesh_sized, DemoSize};
 use tetcast_core::render::camera::{Camera, Projection};
 use tetcast_core::render::tf::TransferFunction;
-use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
+use tetcast_core::render::{
+    Mode, OpticsKind, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
+};
 
 struct Counting;
 
@@ -74,6 +76,36 @@ fn cam(eye: [f64; 3], target: [f64; 3], projection: Projection) -> Camera {
         target,
         up: [0.0, 0.0, 1.0],
         projection,
+    }
+}
+
+/// How many frame modes the measurement cycles through.
+const MODES: usize = 5;
+
+/// The `i`-th frame mode: exact, block, a refinement step, an anytime
+/// frame with an ample deadline, and one with a deadline already past.
+fn mode(i: usize) -> Mode {
+    let now = std::time::Instant::now();
+    match i % MODES {
+        0 => Mode::Exact,
+        1 => Mode::Block {
+            p: 3,
+            reconstruct: Reconstruct::Bilinear,
+        },
+        2 => Mode::Refine {
+            restart: i % 2 == 0,
+            reconstruct: Reconstruct::Nearest,
+        },
+        3 => Mode::Anytime {
+            deadline: now + std::time::Duration::from_secs(60),
+            restart: true,
+            reconstruct: Reconstruct::Bilinear,
+        },
+        _ => Mode::Anytime {
+            deadline: now,
+            restart: true,
+            reconstruct: Reconstruct::Nearest,
+        },
     }
 }
 
@@ -138,8 +170,10 @@ fn measure(lazy: bool) -> Measured {
         .collect();
     // Warm up inside a session too, so the workers' own deques have grown.
     r.session(|r| {
-        for (s, w, h) in &scenes {
-            r.render(s, *w, *h).unwrap();
+        for (k, (s, w, h)) in scenes.iter().enumerate() {
+            for m in 0..MODES {
+                r.render_mode(s, *w, *h, mode(k + m)).unwrap();
+            }
         }
     });
     let rounds = 4;
@@ -152,7 +186,7 @@ fn measure(lazy: bool) -> Measured {
         for round in 0..rounds {
             for k in 0..scenes.len() {
                 let (s, w, h) = &scenes[(k * (round + 1) + round) % scenes.len()];
-                let st = r.render(s, *w, *h);
+                let st = r.render_mode(s, *w, *h, mode(k + round));
                 stats.push(st.map(|st| (st.grows, st.walk_failures)).map_err(|_| ()));
             }
         }
@@ -170,13 +204,6 @@ fn measure(lazy: bool) -> Measured {
     }
 }
 
-/// Rayon's global job queue (crossbeam's `Injector`) allocates a block of
-/// 63 slots whenever one fills: one allocation per 63 `ThreadPool::install`
-/// calls from outside the pool, whatever the renderer does.
-fn is_queue_block(backtrace: &str) -> bool {
-    backtrace.contains("crossbeam_deque::deque::Injector")
-}
-
 fn report(m: &Measured, what: &str) -> String {
     let bytes: usize = m.allocs.iter().map(|a| a.0).sum();
     format!(
@@ -189,39 +216,22 @@ fn report(m: &Measured, what: &str) -> String {
 
 #[test]
 fn warm_frames_allocate_nothing() {
+    // One test in this binary: the harness starting another test's thread
+    // allocates (its name), and that must not land in an armed window.
     let _guard = LOCK.lock().unwrap_or_else(|p| p.into_inner());
+    // The check means something only if an armed allocation is seen.
+    ARMED.store(true, Ordering::SeqCst);
+    let v: Vec<u64> = std::hint::black_box(Vec::with_capacity(1000));
+    ARMED.store(false, Ordering::SeqCst);
+    drop(v);
+    let probe = std::mem::take(&mut *RECORDS.lock().unwrap()).len();
+    assert!(probe >= 1, "an armed allocation was not counted");
     for lazy in [true, false] {
         let m = measure(lazy);
         assert!(
             m.allocs.is_empty(),
             "{}",
             report(&m, &format!("lazy = {lazy}"))
-        );
-    }
-}
-
-#[test]
-fn warm_frames_allocate_nothing_outside_the_job_queue() {
-    // The same frames, allowing only the job queue's blocks (see
-    // `warm_frames_allocate_nothing`): nothing the renderer itself does may
-    // allocate.
-    let _guard = LOCK.lock().unwrap_or_else(|p| p.into_inner());
-    for lazy in [true, false] {
-        let mut m = measure(lazy);
-        let queue = m.allocs.iter().filter(|a| is_queue_block(&a.1)).count();
-        m.allocs.retain(|a| !is_queue_block(&a.1));
-        assert!(
-            m.allocs.is_empty(),
-            "{}",
-            report(
-                &m,
-                &format!("lazy = {lazy}, besides {queue} job-queue blocks")
-            )
-        );
-        // At most one queue block per 63 installs (three per frame at most).
-        assert!(
-            queue <= (3 * m.frames).div_ceil(63),
-            "{queue} job-queue blocks"
         );
     }
 }

@@ -79,20 +79,12 @@ fn volume(pts: &[[f64; 3]], tets: &[[u32; 4]]) -> f64 {
     lod::delaunay::cells_volume(pts, tets.iter().copied())
 }
 
-struct Rng(u64);
-impl Rng {
-    fn f(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+use tetcast_tests::vec::Rng;
 
 #[test]
 fn delaunay_random_points_fill_their_box_hull() {
     let mut r = Rng(2024);
-    let mut pts: Vec<[f64; 3]> = (0..2000).map(|_| [r.f(), r.f(), r.f()]).collect();
+    let mut pts: Vec<[f64; 3]> = (0..2000).map(|_| [r.f64(), r.f64(), r.f64()]).collect();
     // The eight corners make the hull the unit box.
     for c in 0..8 {
         pts.push([(c & 1) as f64, ((c >> 1) & 1) as f64, ((c >> 2) & 1) as f64]);
@@ -348,7 +340,7 @@ fn cache_round_trips_and_rejects_corruption() {
 
 #[test]
 fn real_data_levels_render() {
-    let Some(dir) = std::env::var_os("TETCAST_DATA").map(std::path::PathBuf::from) else {
+    let Some(dir) = tetcast_tests::data_dir() else {
         eprintln!("skipped: TETCAST_DATA not set");
         return;
     };
@@ -360,7 +352,17 @@ fn real_data_levels_render() {
         let l = lod::build_level(&m, 75.0, &LodOptions::default())
             .unwrap_or_else(|e| panic!("{file}: {e}"));
         eprintln!("{file}: {:?}", l.stats);
-        assert!(l.stats.within_tolerance || l.stats.interior_reached > 0);
+        // Within 1% of the target, or (regular grids, where the count jumps
+        // with R) the closest count the radius search found, which must still
+        // be within 5%.
+        let (got, want) = (
+            l.stats.interior_reached as f64,
+            l.stats.interior_target as f64,
+        );
+        assert!(
+            l.stats.within_tolerance || (got - want).abs() <= 0.05 * want,
+            "{file}: {got} interior vertices for a target of {want}"
+        );
         assert!(l.stats.coverage > 0.95, "{file}: {:?}", l.stats);
         render_ok(&l.mesh, 64, file);
     }

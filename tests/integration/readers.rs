@@ -18,9 +18,7 @@ use tetcast_core::{Mesh, MeshParts};
 
 /// The real data folder from `TETCAST_DATA`, or `None` (tests then skip).
 fn data_dir() -> Option<PathBuf> {
-    std::env::var_os("TETCAST_DATA")
-        .filter(|v| !v.is_empty())
-        .map(PathBuf::from)
+    tetcast_tests::data_dir()
 }
 
 fn corpus(name: &str) -> Vec<u8> {

@@ -376,11 +376,10 @@ fn demo_default_few_pixels_match_reference() {
 // ------------------------------------------------------ (a) real data sets
 
 fn real_data(name: &str, files: &[&str], field: Option<&str>) {
-    let Some(dir) = std::env::var_os("TETCAST_DATA") else {
+    let Some(dir) = tetcast_tests::data_dir() else {
         eprintln!("skipped: TETCAST_DATA not set");
         return;
     };
-    let dir = std::path::PathBuf::from(dir);
     for f in files {
         let p = dir.join(f);
         assert!(
@@ -1420,8 +1419,10 @@ fn eye_inside_case(g: &Grid, eye: [f64; 3], target: [f64; 3]) {
 #[test]
 fn eye_exactly_on_an_interior_vertex() {
     // Grid 5 x 3 x 2 cells of 0.25, eye on the grid point (1, 2, 1).
-    // Every ray starts inside the mesh, so every ray must hit; the renderer
-    // returns thickness 0 everywhere (rays_hit 0, no walk failure).
+    // Every ray starts inside the mesh, so every ray must hit. (Regression:
+    // the renderer once returned thickness 0 everywhere here, because every
+    // edge through the eye has a zero Plücker product; it now moves the eye
+    // off the mesh's edges and vertices by 1e-9 of the diagonal.)
     let g = Grid::new(
         [6, 4, 3],
         V3::ZERO,
@@ -1457,9 +1458,9 @@ fn eye_on_or_just_outside_a_boundary_face() {
     // One cell [0, 0.125]^3; the eye at x = -gap on (or just outside) the
     // face x = 0, looking along the face (f.x = 0) or tilted into it by 0.02,
     // field of view 117 degrees. Every ray with d.x > 0 enters the cell
-    // within ~gap of the eye and has the analytic chord; the renderer gives
-    // thickness 0 to some of them. Found: gap 0 (tilt 0 and 0.02) and every
-    // gap up to 1e-9 of the diagonal with tilt 0; 2e-9 and beyond are right.
+    // within ~gap of the eye and has the analytic chord. (Regression: the
+    // renderer once gave thickness 0 to some of them, for gap 0 and every gap
+    // up to the eye-plane clip depth, 1e-9 of the diagonal.)
     let g = Grid::new(
         [2, 2, 2],
         V3::ZERO,
@@ -1476,8 +1477,9 @@ fn eye_on_or_just_outside_a_boundary_face() {
             let eye = [-gap * diag, 0.11041385102670533, 0.053940999631063746];
             let target = [eye[0] + tilt, -0.6580741593928291, 0.6938051866593937];
             let cam = persp(eye, target, [0.0, 0.0, 1.0], 117.1982264188092);
-            if let Err(e) = check_grid_view(&g, &mesh, &reference, cam, 24, Cross::No) {
-                failures.push(format!("gap {gap:e} diag, tilt {tilt}: {e}"));
+            match check_grid_view(&g, &mesh, &reference, cam, 24, Cross::No) {
+                Err(e) => failures.push(format!("gap {gap:e} diag, tilt {tilt}: {e}")),
+                Ok(tot) => assert!(tot.hit > 0, "gap {gap:e}, tilt {tilt}: no ray hit"),
             }
         }
     }
@@ -1510,10 +1512,10 @@ fn ray_in_the_plane_of_an_interior_face() {
     // (0.75, 1.5, 0.375)} (between the centre and a corner tetrahedron of
     // cell (1, 2, 2)), so pixel (24, 7)'s ray runs inside that face, from the
     // diagonal of the boundary quad x = 0.75 to the diagonal of the top quad.
-    // All three sides of the face are within the error bound, so
-    // `plucker::hit` falls back to the centroid, whose depth lies beyond the
-    // ray's exit: the first cell gets 0.303 and the next a negative length,
-    // clamped to 0. Thickness and colour are wrong; crossings reads 1.
+    // All three sides of the face are within the error bound. (Regression:
+    // the crossing depth once fell back to the face's centroid, beyond the
+    // ray's exit, so the first cell got 0.303 instead of the analytic 0.182;
+    // the walk now takes the entry depth for such in-plane crossings.)
     let g = Grid::new(
         [3, 5, 4],
         V3::ZERO,
@@ -1538,8 +1540,9 @@ fn ray_in_the_plane_of_an_interior_face() {
     let want = g.chord(o, d);
     assert!((want - 0.18206806716174828).abs() < 1e-12);
     assert!((reference.mesh.trace(o, d).thickness - want).abs() < 1e-12);
-    check_grid_view(&g, &mesh, &reference, cam, w, Cross::Generic)
+    let tot = check_grid_view(&g, &mesh, &reference, cam, w, Cross::Generic)
         .unwrap_or_else(|e| panic!("{e}"));
+    assert!(tot.hit > 0);
 }
 
 #[test]

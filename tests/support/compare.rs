@@ -255,6 +255,7 @@ impl Tally {
             "{}: {} compared, {} near silhouettes, {} in folds, worst colour error {:.2e}, worst thickness error {:.2e}",
             self.label, self.compared, self.silhouette, self.folds, self.worst_color, self.worst_thickness
         );
+        assert!(self.compared > 0, "{}: nothing was compared", self.label);
         assert!(
             self.failed == 0,
             "{}: {} of {} comparisons failed:\n{}",

@@ -88,7 +88,7 @@ pub enum LodError {
     #[error("the mesh has no field")]
     NoField,
     /// The tetrahedralization failed (too few or coplanar points).
-    #[error("tetrahedralization: {0}")]
+    #[error("tetrahedralization")]
     Delaunay(#[from] DelaunayError),
     /// The level is not a valid mesh.
     #[error("the simplified mesh is invalid: {0}")]

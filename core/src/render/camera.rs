@@ -141,6 +141,12 @@ impl Camera {
         })
     }
 
+    /// [`Self::auto`] for a mesh's bounding box: the `--camera auto` view.
+    pub fn framing(mesh: &crate::Mesh) -> Camera {
+        let (lo, hi) = mesh.bounds();
+        Camera::auto(lo.as_dvec3().to_array(), hi.as_dvec3().to_array())
+    }
+
     /// A three-quarter view framing a bounding box: perspective, 30 degrees,
     /// from above and to the side, far enough that the whole box is in view.
     pub fn auto(lo: [f64; 3], hi: [f64; 3]) -> Camera {

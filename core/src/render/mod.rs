@@ -1614,7 +1614,7 @@ impl TileCtx<'_> {
     }
 
     /// Walk from `w` until the ray leaves the mesh.
-    #[inline(always)]
+    #[inline(never)]
     fn walk<P: Proj, O: Optics, const LAZY: bool>(
         &self,
         ray: &Ray,
@@ -1626,11 +1626,13 @@ impl TileCtx<'_> {
     ) -> Outcome {
         let r = self.r;
         let tol = self.k.tol;
+        // Segments are counted here and added once on return.
         let mut steps = 0u32;
-        loop {
+        let out = loop {
             steps += 1;
             if steps > self.k.step_limit {
-                return Outcome::Fail;
+                steps -= 1;
+                break Outcome::Fail;
             }
             let cell = r.cells[w.cell as usize];
             if LAZY {
@@ -1673,16 +1675,19 @@ impl TileCtx<'_> {
                 w.id[2] = vid;
                 w.v[2] = v;
             } else {
-                return Outcome::Fail;
+                steps -= 1;
+                break Outcome::Fail;
             }
-            let (t_out, s_out) = if w.s[0] + w.s[1] + w.s[2] < DEGENERATE {
+            let sum = w.s[0] + w.s[1] + w.s[2];
+            let (t_out, s_out) = if sum < DEGENERATE {
                 // All three sides too close to call: the ray lies in the
                 // exit face's plane, where any depth along the overlap is the
                 // crossing. Taking the entry depth keeps the ray's total length
                 // (the next cell gets it) and never runs past the true exit.
                 (w.t_in, w.s_in)
             } else {
-                let (z, s_out) = plucker::hit(&w.v[0], &w.v[1], &w.v[2], w.s[0], w.s[1], w.s[2]);
+                let (z, s_out) =
+                    plucker::hit_sum(&w.v[0], &w.v[1], &w.v[2], w.s[0], w.s[1], w.s[2], sum);
                 (z * ray.t_scale, s_out)
             };
             // Clip to the part in front of the ray origin.
@@ -1695,9 +1700,8 @@ impl TileCtx<'_> {
                 };
                 optics.segment(acc, self.tf, s0, s_out, (t_out - t0).max(0.0));
             }
-            c.segments += 1;
             if optics.done(acc) {
-                return Outcome::Done;
+                break Outcome::Done;
             }
             // The cell slot of the vertex opposite the exit face.
             let jslot = (cell.v[1] == opp) as usize
@@ -1706,13 +1710,15 @@ impl TileCtx<'_> {
             let nb = cell.n[jslot];
             let t_next = t_out.max(w.t_in);
             if nb == NO_CELL {
-                return Outcome::Exit(t_next);
+                break Outcome::Exit(t_next);
             }
             w.cell = nb & ID_MASK;
             w.slot = (nb >> BACK_SHIFT) as usize;
             w.t_in = t_next;
             w.s_in = s_out;
-        }
+        };
+        c.segments += steps as u64;
+        out
     }
 
     /// The walk state of a ray whose origin lies inside the mesh, or `None`.

@@ -21,7 +21,9 @@
 //! `j_series`), accurate to 3e-8 while the piece's steepest optical slope
 //! `m = l max(tau0, tau1)` is at most 1. Thicker pieces are cut into
 //! `ceil(m)` sub-pieces; once the optical depth passes 50 the rest is below
-//! `exp(-50)` and is skipped. Each piece is exact to better than 1e-7, inside
+//! `exp(-50)` and is skipped. The common thin case `m <= 1/16` takes the
+//! same series through fewer terms, written out as polynomials in `a` and
+//! `b` with no `sqrt` (`ea_thin_small`, within 3e-8). Each piece is exact to better than 1e-7, inside
 //! the 1e-5 the issue asks; the unit tests check it against quadrature.
 
 use super::tf::TransferFunction;
@@ -65,6 +67,36 @@ impl Default for PieceCache {
     }
 }
 
+/// The ends of a segment in the transfer function: `(k, c, tau)` at `s0`
+/// (from `cache` when it matches) and at `s1` (looked up in `s0`'s piece
+/// first: neighbouring values mostly share one), with the end stored into
+/// `cache`.
+type End = (usize, [f64; 3], f64);
+
+#[inline(always)]
+fn ends_cached(tf: &TransferFunction, cache: &mut PieceCache, s0: f64, s1: f64) -> (End, End) {
+    let (k0, c0, t0) = if s0 == cache.s {
+        (cache.k, cache.c, cache.tau)
+    } else {
+        let k = tf.piece(s0);
+        let (c, t) = tf.piece_rec(k).eval(s0);
+        (k, c, t)
+    };
+    let k1 = if tf.piece_rec(k0).holds(s1) {
+        k0
+    } else {
+        tf.piece(s1)
+    };
+    let (c1, t1) = tf.piece_rec(k1).eval(s1);
+    *cache = PieceCache {
+        s: s1,
+        k: k1,
+        c: c1,
+        tau: t1,
+    };
+    ((k0, c0, t0), (k1, c1, t1))
+}
+
 /// [`for_each_piece`] with the start of the segment taken from `cache` when
 /// it matches, and the end stored into it.
 #[inline(always)]
@@ -76,26 +108,12 @@ pub fn for_each_piece_cached(
     len: f64,
     mut f: impl FnMut(f64, f64, [f64; 3], [f64; 3], f64),
 ) {
-    let (k0, c0, t0) = if s0 == cache.s {
-        (cache.k, cache.c, cache.tau)
-    } else {
-        let k = tf.piece(s0);
-        let (c, t) = tf.eval_in(k, s0);
-        (k, c, t)
-    };
-    let k1 = tf.piece(s1);
-    let (c1, t1) = tf.eval_in(k1, s1);
-    *cache = PieceCache {
-        s: s1,
-        k: k1,
-        c: c1,
-        tau: t1,
-    };
-    if k0 == k1 {
-        f(t0, t1, c0, c1, len);
+    let (e0, e1) = ends_cached(tf, cache, s0, s1);
+    if e0.0 == e1.0 {
+        f(e0.2, e1.2, e0.1, e1.1, len);
         return;
     }
-    split_pieces(tf, s0, s1, len, (k0, c0, t0), (k1, c1, t1), &mut f);
+    split_pieces(tf, s0, s1, len, e0, e1, &mut f);
 }
 
 /// The pieces of a segment that crosses breakpoints.
@@ -223,10 +241,15 @@ fn exp_neg_unit(x: f64) -> f64 {
 /// Emission-absorption of one linear piece: returns `(C, T)`.
 #[inline(always)]
 pub fn ea_piece(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64) -> ([f64; 3], f64) {
+    let m = l * tau0.max(tau1);
+    // Extinctions are non-negative, so `m > 0` means a non-empty piece with
+    // some extinction: the common case, tested first.
+    if m > 0.0 && m <= 0.0625 {
+        return ea_thin_small(tau0, tau1, c0, c1, l);
+    }
     if l <= 0.0 || (tau0 == 0.0 && tau1 == 0.0) {
         return ([0.0; 3], 1.0);
     }
-    let m = l * tau0.max(tau1);
     if m <= 1.0 {
         ea_thin(tau0, tau1, c0, c1, l, m)
     } else {
@@ -241,6 +264,36 @@ fn ea_thin(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64, m: f64) -> 
     // a + b = l (tau0 + tau1) / 2 <= m <= 1.
     let t = exp_neg_unit(a + b);
     let j = j_series(a, b, m, t);
+    let c = [
+        c0[0] - c1[0] * t + (c1[0] - c0[0]) * j,
+        c0[1] - c1[1] * t + (c1[1] - c0[1]) * j,
+        c0[2] - c1[2] * t + (c1[2] - c0[2]) * j,
+    ];
+    (c, t)
+}
+
+/// [`ea_thin`] for the common `m <= 1/16`, in closed polynomials.
+///
+/// With `D = a + b <= m` the piece's optical depth, `T = exp(-D)` by its
+/// Taylor polynomial of degree 5 (error below `D^6 / 720 < 1e-10`). `J` is
+/// the midpoint series of [`j_series`] through `e[4]`, written out in
+/// `g = a + b = D` and `b`:
+/// `K = 1 + g^2/24 - b/12 + g^4/1920 - b g^2/160 + b^2/160` (truncation below
+/// 2e-8), times the midpoint factor `exp(-h)`, `h = a/2 + b/4 <= m/2 <= 1/32`,
+/// by its polynomial of degree 4 (relative error below 3e-10).
+#[inline(always)]
+fn ea_thin_small(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64) -> ([f64; 3], f64) {
+    let a = tau0 * l;
+    let b = (tau1 - tau0) * l * 0.5;
+    let d = a + b;
+    let t = 1.0 + d * (-1.0 + d * (0.5 + d * (-1.0 / 6.0 + d * (1.0 / 24.0 + d * (-1.0 / 120.0)))));
+    let g2 = d * d;
+    let k = 1.0
+        + g2 * (1.0 / 24.0 + g2 * (1.0 / 1920.0) - b * (1.0 / 160.0))
+        + b * (b * (1.0 / 160.0) - 1.0 / 12.0);
+    let h = 0.5 * a + 0.25 * b;
+    let e = 1.0 + h * (-1.0 + h * (0.5 + h * (-1.0 / 6.0 + h * (1.0 / 24.0))));
+    let j = e * k;
     let c = [
         c0[0] - c1[0] * t + (c1[0] - c0[0]) * j,
         c0[1] - c1[1] * t + (c1[1] - c0[1]) * j,
@@ -286,6 +339,24 @@ fn ea_thick(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64, m: f64) ->
     (acc, trans)
 }
 
+/// Composite one piece behind the colour `col` and transmittance `tr` so far.
+#[inline(always)]
+fn composite(
+    col: &mut [f64; 3],
+    tr: &mut f64,
+    t0: f64,
+    t1: f64,
+    c0: [f64; 3],
+    c1: [f64; 3],
+    l: f64,
+) {
+    let (c, t) = ea_piece(t0, t1, c0, c1, l);
+    for (a, c) in col.iter_mut().zip(c) {
+        *a += *tr * c;
+    }
+    *tr *= t;
+}
+
 /// Emission and absorption, the image model's optics.
 #[derive(Clone, Copy, Debug)]
 pub struct EmissionAbsorption {
@@ -314,18 +385,20 @@ impl Optics for EmissionAbsorption {
             cache: PieceCache::default(),
         }
     }
-    #[inline]
+    #[inline(always)]
     fn segment(&self, acc: &mut EaAcc, tf: &TransferFunction, s0: f64, s1: f64, len: f64) {
         if len <= 0.0 {
             return;
         }
+        let (e0, e1) = ends_cached(tf, &mut acc.cache, s0, s1);
+        if e0.0 == e1.0 {
+            // The common case, inline: one piece.
+            composite(&mut acc.c, &mut acc.t, e0.2, e1.2, e0.1, e1.1, len);
+            return;
+        }
         let (mut col, mut tr) = (acc.c, acc.t);
-        for_each_piece_cached(tf, &mut acc.cache, s0, s1, len, |t0, t1, c0, c1, l| {
-            let (c, t) = ea_piece(t0, t1, c0, c1, l);
-            for (a, c) in col.iter_mut().zip(c) {
-                *a += tr * c;
-            }
-            tr *= t;
+        split_pieces(tf, s0, s1, len, e0, e1, &mut |t0, t1, c0, c1, l| {
+            composite(&mut col, &mut tr, t0, t1, c0, c1, l)
         });
         acc.c = col;
         acc.t = tr;
@@ -522,6 +595,42 @@ mod tests {
             );
             assert!((t - bt).abs() < 2e-6, "T {t} vs {bt}");
         }
+    }
+
+    #[test]
+    fn small_thin_pieces_match_quadrature_tightly() {
+        // m = l max(tau0, tau1) <= 1/16 over a grid of shapes, both signs of
+        // the slope, against the fine-quadrature J and the library exp.
+        let j_ref = |a: f64, b: f64| {
+            let n = 20_000;
+            (0..n)
+                .map(|i| {
+                    let u = (i as f64 + 0.5) / n as f64;
+                    (-(a * u + b * u * u)).exp()
+                })
+                .sum::<f64>()
+                / n as f64
+        };
+        let mut worst = 0.0f64;
+        for i in 0..=16 {
+            for j in 0..=16 {
+                let (t0, t1) = (i as f64 / 256.0, j as f64 / 256.0);
+                if t0 == 0.0 && t1 == 0.0 {
+                    continue;
+                }
+                let l = 1.0;
+                let (a, b) = (t0 * l, (t1 - t0) * l * 0.5);
+                let (c0, c1) = ([1.0, 0.0, 0.3], [0.0, 1.0, 0.9]);
+                let (c, t) = ea_piece(t0, t1, c0, c1, l);
+                let (tw, jw) = ((-(a + b)).exp(), j_ref(a, b));
+                assert!((t - tw).abs() < 1e-10, "T {t} vs {tw} at {t0} {t1}");
+                for ch in 0..3 {
+                    let want = c0[ch] - c1[ch] * tw + (c1[ch] - c0[ch]) * jw;
+                    worst = worst.max((c[ch] - want).abs());
+                }
+            }
+        }
+        assert!(worst < 3e-8, "C off by {worst}");
     }
 
     #[test]

@@ -178,8 +178,22 @@ pub fn tolerance(m: f64, xy: f64) -> f64 {
 /// side of the edge opposite it.
 #[inline(always)]
 pub fn hit(p: &FVert, q: &FVert, r: &FVert, spq: f64, sqr: f64, srp: f64) -> (f64, f64) {
+    hit_sum(p, q, r, spq, sqr, srp, sqr + srp + spq)
+}
+
+/// [`hit`] with the sum of the three sides given (in any order), for a
+/// caller that has it already.
+#[inline(always)]
+pub fn hit_sum(
+    p: &FVert,
+    q: &FVert,
+    r: &FVert,
+    spq: f64,
+    sqr: f64,
+    srp: f64,
+    sum: f64,
+) -> (f64, f64) {
     let (wp, wq, wr) = (sqr, srp, spq);
-    let sum = wp + wq + wr;
     // Sides of a crossed face are all positive (see [`Side`]), so the sum is.
     debug_assert!(sum > 0.0);
     let inv = 1.0 / sum;

@@ -50,9 +50,58 @@ pub struct TransferFunction {
     /// Extinction per world unit at each breakpoint (after any opacity
     /// conversion).
     pub tau: Vec<f64>,
-    /// `1 / (s[k] - s[k-1])` for `k >= 1` (0 at `k = 0`): lerp without a
-    /// division.
-    inv_width: Vec<f64>,
+    /// One record per piece `k` in `0..=len()` (see [`Self::piece`]), so a
+    /// lookup and an evaluation are one bounds-checked load.
+    rec: Vec<PieceRec>,
+}
+
+/// Piece `k` of a transfer function: the scalars `lo <= s < hi` it holds
+/// (`s[k-1]`, `s[k]`, infinite at the ends) and its linear colour and
+/// extinction `c0 + dc w`, `tau0 + dtau w` with `w = (s - lo) inv_width`.
+/// The two end pieces are constant (`inv_width = 0`); `w` is clamped at 0
+/// there, which also maps a non-finite scalar to the first point's value, as
+/// the scan of [`TransferFunction::piece`] does.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PieceRec {
+    /// Lowest scalar of the piece.
+    pub lo: f64,
+    /// First scalar above the piece.
+    pub hi: f64,
+    /// `1 / (hi - lo)`, 0 on the end pieces.
+    pub inv_width: f64,
+    /// Colour at `lo`.
+    pub c0: [f64; 3],
+    /// Colour change over the piece.
+    pub dc: [f64; 3],
+    /// Extinction at `lo`.
+    pub tau0: f64,
+    /// Extinction change over the piece.
+    pub dtau: f64,
+}
+
+impl PieceRec {
+    /// Colour and extinction at `s` in this piece.
+    #[inline(always)]
+    pub fn eval(&self, s: f64) -> ([f64; 3], f64) {
+        // Also takes NaN (an infinite `s` on an end piece) to 0; written as
+        // a select so it is one `maxsd`.
+        let w = (s - self.lo) * self.inv_width;
+        let w = if w > 0.0 { w } else { 0.0 };
+        (
+            [
+                self.c0[0] + self.dc[0] * w,
+                self.c0[1] + self.dc[1] * w,
+                self.c0[2] + self.dc[2] * w,
+            ],
+            self.tau0 + self.dtau * w,
+        )
+    }
+
+    /// Whether `s` lies in this piece.
+    #[inline(always)]
+    pub fn holds(&self, s: f64) -> bool {
+        s >= self.lo && s < self.hi
+    }
 }
 
 impl TransferFunction {
@@ -116,15 +165,33 @@ impl TransferFunction {
 
     fn build(points: &[[f64; 5]]) -> Self {
         let s: Vec<f64> = points.iter().map(|p| p[0]).collect();
-        let inv_width = (0..s.len())
-            .map(|k| if k == 0 { 0.0 } else { 1.0 / (s[k] - s[k - 1]) })
+        let rgb: Vec<[f64; 3]> = points.iter().map(|p| [p[1], p[2], p[3]]).collect();
+        let tau: Vec<f64> = points.iter().map(|p| p[4]).collect();
+        let n = s.len();
+        let rec = (0..=n)
+            .map(|k| {
+                let (a, b) = (k.saturating_sub(1), k.min(n - 1));
+                let inner = k > 0 && k < n;
+                PieceRec {
+                    lo: if k == 0 { f64::NEG_INFINITY } else { s[k - 1] },
+                    hi: if k == n { f64::INFINITY } else { s[k] },
+                    inv_width: if inner { 1.0 / (s[k] - s[k - 1]) } else { 0.0 },
+                    c0: rgb[a],
+                    dc: if inner {
+                        [
+                            rgb[b][0] - rgb[a][0],
+                            rgb[b][1] - rgb[a][1],
+                            rgb[b][2] - rgb[a][2],
+                        ]
+                    } else {
+                        [0.0; 3]
+                    },
+                    tau0: tau[a],
+                    dtau: if inner { tau[b] - tau[a] } else { 0.0 },
+                }
+            })
             .collect();
-        TransferFunction {
-            s,
-            rgb: points.iter().map(|p| [p[1], p[2], p[3]]).collect(),
-            tau: points.iter().map(|p| p[4]).collect(),
-            inv_width,
-        }
+        TransferFunction { s, rgb, tau, rec }
     }
 
     /// A default for a field with range `[lo, hi]` on a mesh of bounding-box
@@ -196,24 +263,13 @@ impl TransferFunction {
     /// Colour and extinction at `s`, which lies in piece `k` ([`Self::piece`]).
     #[inline(always)]
     pub fn eval_in(&self, k: usize, s: f64) -> ([f64; 3], f64) {
-        let n = self.s.len();
-        if k == 0 {
-            return (self.rgb[0], self.tau[0]);
-        }
-        if k >= n {
-            return (self.rgb[n - 1], self.tau[n - 1]);
-        }
-        let w = (s - self.s[k - 1]) * self.inv_width[k];
-        let c0 = self.rgb[k - 1];
-        let c1 = self.rgb[k];
-        (
-            [
-                c0[0] + (c1[0] - c0[0]) * w,
-                c0[1] + (c1[1] - c0[1]) * w,
-                c0[2] + (c1[2] - c0[2]) * w,
-            ],
-            self.tau[k - 1] + (self.tau[k] - self.tau[k - 1]) * w,
-        )
+        self.rec[k.min(self.s.len())].eval(s)
+    }
+
+    /// The record of piece `k` ([`Self::piece`]), `k <= len()`.
+    #[inline(always)]
+    pub fn piece_rec(&self, k: usize) -> &PieceRec {
+        &self.rec[k]
     }
 
     /// Colour and extinction at `s`.
@@ -241,6 +297,41 @@ mod tests {
         assert_eq!(t, 1.0);
         assert_eq!(tf.eval(-3.0).1, 0.0);
         assert_eq!(tf.eval(7.0).1, 2.0);
+    }
+
+    #[test]
+    fn piece_records_match_the_points() {
+        let tf = TransferFunction::auto(-1.0, 3.0, 2.0);
+        let naive = |s: f64| -> ([f64; 3], f64) {
+            let n = tf.len();
+            let k = tf.piece(s);
+            if k == 0 || s.is_nan() {
+                return (tf.rgb[0], tf.tau[0]);
+            }
+            if k >= n {
+                return (tf.rgb[n - 1], tf.tau[n - 1]);
+            }
+            let w = (s - tf.s[k - 1]) / (tf.s[k] - tf.s[k - 1]);
+            let (c0, c1) = (tf.rgb[k - 1], tf.rgb[k]);
+            (
+                [0, 1, 2].map(|i| c0[i] + (c1[i] - c0[i]) * w),
+                tf.tau[k - 1] + (tf.tau[k] - tf.tau[k - 1]) * w,
+            )
+        };
+        let mut ss: Vec<f64> = (0..=200).map(|i| -2.0 + i as f64 * 0.03).collect();
+        ss.extend(tf.s.iter().copied());
+        ss.extend([f64::NEG_INFINITY, f64::INFINITY, f64::NAN, -1e300, 1e300]);
+        for s in ss {
+            let (c, t) = tf.eval(s);
+            let (wc, wt) = naive(s);
+            assert!((t - wt).abs() < 1e-12, "{s}: {t} vs {wt}");
+            for i in 0..3 {
+                assert!((c[i] - wc[i]).abs() < 1e-12, "{s}: {c:?} vs {wc:?}");
+            }
+            let k = tf.piece(s);
+            // `holds` may only miss (a lookup follows); it misses NaN and +inf.
+            assert_eq!(tf.piece_rec(k).holds(s), s.is_finite() || s < 0.0);
+        }
     }
 
     #[test]
