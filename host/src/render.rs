@@ -48,7 +48,6 @@ pub fn parse_rgb(s: &str) -> anyhow::Result<[f32; 3]> {
 pub fn camera_arg(arg: Option<&str>, loaded: &Loaded) -> anyhow::Result<Camera> {
     match arg {
         None | Some("auto") => {
-            let (lo, hi) = loaded.mesh.bounds();
             Ok(Camera::framing(&loaded.mesh))
         }
         Some(path) => {
