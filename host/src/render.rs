@@ -47,9 +47,7 @@ pub fn parse_rgb(s: &str) -> anyhow::Result<[f32; 3]> {
 /// The camera a user named: `auto` or a JSON file.
 pub fn camera_arg(arg: Option<&str>, loaded: &Loaded) -> anyhow::Result<Camera> {
     match arg {
-        None | Some("auto") => {
-            Ok(Camera::framing(&loaded.mesh))
-        }
+        None | Some("auto") => Ok(Camera::framing(&loaded.mesh)),
         Some(path) => {
             let text =
                 std::fs::read_to_string(path).with_context(|| format!("reading camera {path}"))?;
@@ -77,7 +75,7 @@ pub fn tf_arg(arg: Option<&str>, loaded: &Loaded) -> anyhow::Result<TransferFunc
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("reading transfer function {path}"))?;
-            TransferFunction::from_json(&text).with_context(|| format!("transfer function {path}"))
+            TransferFunction::from_json(&text).with_context(|| path.to_string())
         }
     }
 }

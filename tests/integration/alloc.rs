@@ -93,7 +93,7 @@ fn mode(i: usize) -> Mode {
             reconstruct: Reconstruct::Bilinear,
         },
         2 => Mode::Refine {
-            restart: i % 2 == 0,
+            restart: i.is_multiple_of(2),
             reconstruct: Reconstruct::Nearest,
         },
         3 => Mode::Anytime {

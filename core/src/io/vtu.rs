@@ -597,7 +597,7 @@ fn payload<'a>(src: &mut Src<'a>, f: Framing) -> Result<Cow<'a, [u8]>, Problem> 
         let before = out.len();
         // Reserve what a plausible ratio needs; read_to_end grows past it
         // only if the data really inflates that far.
-        out.reserve((expect as usize).min((c as usize).saturating_mul(8).saturating_add(4096)));
+        out.reserve((expect as usize).min(c.saturating_mul(8).saturating_add(4096)));
         let mut d = flate2::read::ZlibDecoder::new(&raw[..]).take(expect.saturating_add(1));
         d.read_to_end(&mut out)
             .map_err(|e| Problem::Value(format!("compressed block {k}: {e}")))?;

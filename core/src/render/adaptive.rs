@@ -57,8 +57,10 @@ pub fn render_adaptive(
     bg: [f32; 3],
 ) -> Result<AdaptiveStats, RenderError> {
     if !(2..=9).contains(&p) {
-        return Err(RenderError::Block(p));
+        return Err(RenderError::AdaptiveBlock(p));
     }
+    // The mask is indexed by the frame's size: check it fits first.
+    r.check_size(width, height)?;
     let t0 = Instant::now();
     let budget = (width.div_ceil(p) * height.div_ceil(p)) as usize;
     let c = 2 * p;

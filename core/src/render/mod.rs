@@ -260,6 +260,9 @@ pub enum RenderError {
     /// A block size outside 1..=9.
     #[error("block size {0} is outside 1..=9")]
     Block(u32),
+    /// An adaptive ray budget given as a block size outside 2..=9.
+    #[error("adaptive sampling needs a block size in 2..=9 for its ray budget, not {0}")]
+    AdaptiveBlock(u32),
 }
 
 /// What one frame did and where its time went.
@@ -575,7 +578,11 @@ impl Renderer {
     /// Raw value `(C, A)` (or the quantity in R) of pixel `(i, j)` of the last
     /// frame, after reconstruction.
     #[inline]
+    /// Outside the frame it is transparent black.
     pub fn pixel(&self, i: u32, j: u32) -> [f32; 4] {
+        if i >= self.width || j >= self.height {
+            return [0.0; 4];
+        }
         self.display[(j * self.width + i) as usize]
     }
 
@@ -603,7 +610,24 @@ impl Renderer {
     /// The traced sample at pixel `(i, j)` of the last frame (meaningful
     /// only where that frame traced it).
     pub fn samples_at(&self, i: u32, j: u32) -> [f32; 4] {
+        if i >= self.width || j >= self.height {
+            return [0.0; 4];
+        }
         self.sample(i, j)
+    }
+
+    /// Check that a `width x height` frame fits the renderer's capacity.
+    pub fn check_size(&self, width: u32, height: u32) -> Result<(), RenderError> {
+        if width == 0 || height == 0 || width > self.opts.max_width || height > self.opts.max_height
+        {
+            return Err(RenderError::ImageTooLarge {
+                w: width,
+                h: height,
+                max_w: self.opts.max_width,
+                max_h: self.opts.max_height,
+            });
+        }
+        Ok(())
     }
 
     /// Write a reconstructed pixel of the last frame's image.

@@ -385,7 +385,7 @@ impl Optics for EmissionAbsorption {
             cache: PieceCache::default(),
         }
     }
-    #[inline]
+    #[inline(always)]
     fn segment(&self, acc: &mut EaAcc, tf: &TransferFunction, s0: f64, s1: f64, len: f64) {
         if len <= 0.0 {
             return;

@@ -23,6 +23,9 @@ pub enum TfError {
         /// Its scalar.
         s: f64,
     },
+    /// `opacity_unit_distance` is not a positive number.
+    #[error("opacity_unit_distance must be a positive number, got {0}")]
+    UnitDistance(f64),
     /// A value out of range.
     #[error("transfer function point {index}: {what}")]
     Value {
@@ -111,10 +114,7 @@ impl TransferFunction {
         let j: TfJson = serde_json::from_str(text).map_err(|e| TfError::Json(e.to_string()))?;
         if let Some(d) = j.opacity_unit_distance {
             if !(d > 0.0 && d.is_finite()) {
-                return Err(TfError::Value {
-                    index: 0,
-                    what: format!("opacity_unit_distance must be positive, got {d}"),
-                });
+                return Err(TfError::UnitDistance(d));
             }
             let mut pts = j.points.clone();
             for (i, p) in pts.iter_mut().enumerate() {
