@@ -102,9 +102,11 @@ pub struct RenderArgs {
     /// Early ray termination at opacity 1 - eps (default: none).
     #[arg(long)]
     pub eps: Option<f64>,
-    /// Transform every vertex up front instead of lazily.
+    /// Transform vertices lazily, only when a ray reaches them, and count
+    /// the vertices and cells reached (the paper's Table 3). The default,
+    /// transforming every vertex up front, is faster here.
     #[arg(long)]
-    pub eager: bool,
+    pub lazy: bool,
     /// Worker threads (0: all cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,

@@ -66,7 +66,7 @@ fn demo(a: &cli::DemoArgs) -> anyhow::Result<()> {
         optics: "emission-absorption".into(),
         background: None,
         eps: None,
-        eager: false,
+        lazy: false,
         threads: 0,
         block: None,
         reconstruct: "nearest".into(),

@@ -192,7 +192,7 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
         );
     }
     let opts = RenderOptions {
-        lazy: !args.eager,
+        lazy: args.lazy,
         threads: args.threads,
         max_width: w,
         max_height: h,

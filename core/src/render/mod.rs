@@ -219,9 +219,14 @@ pub struct RenderOptions {
 }
 
 impl Default for RenderOptions {
+    /// Eager transformation by default: on every data set here, transforming
+    /// all vertices up front (about a millisecond, in parallel) cost less
+    /// than the per-step tag checks of the lazy mode (20 to 30% of the frame;
+    /// `benches/figures/render.md`). Lazy mode stays for the paper's
+    /// per-frame counts of vertices and cells reached.
     fn default() -> Self {
         RenderOptions {
-            lazy: true,
+            lazy: false,
             threads: 0,
             max_width: 1024,
             max_height: 1024,

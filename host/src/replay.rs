@@ -1,0 +1,772 @@
+//! `tetcast replay`: play a camera path at a target frame rate under a frame
+//! controller, and account every frame against its budget.
+//!
+//! Frame `i` shows the path at time `start + i / hz`. Each frame is decided
+//! by the controller, rendered, and its real duration measured with the
+//! monotonic clock; the controller is told that duration. The timeline the
+//! controller (and the records) see is that of a display paced at the target
+//! rate: frame `i` begins at `i / hz` and ends its measured duration later,
+//! so times from a stop to the exact image are what a paced viewer would
+//! show. (A real viewer would also slip after an overrun; that is not
+//! modelled.)
+//!
+//! The knob is the block size p in 1..=9 on the mesh as loaded (level of
+//! detail 0 of the controller's set; `--lod N` replays that level instead).
+//! Levels of detail are not yet in the loop. Scheduler decisions map to
+//! frames as follows:
+//!
+//! * `Render(config)`: a block frame, `Mode::Block { p, Bilinear }`
+//!   (p = 1: the exact image);
+//! * `Refine(step)`: the step's target configuration rendered in full (the
+//!   renderer's progressive hierarchy, 8/4/2/1, does not nest with the
+//!   scheduler's blocks 1..=9, so no samples are reused; a step costs a
+//!   whole frame of its target);
+//! * `Idle`: nothing rendered; the last image stays on screen.
+//!
+//! Anytime deadlines are off in the controller (its default), so no frame is
+//! cut.
+
+use crate::cli::MeshArgs;
+use crate::load::load;
+use crate::path::{self, CameraPath, GenParams, PathKind};
+use crate::render::{parse_size, tf_arg, write_png};
+use anyhow::{bail, Context};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use tetcast_core::io::write_atomic;
+use tetcast_core::render::camera::Camera;
+use tetcast_core::render::metrics::{compare, display8, ImageError};
+use tetcast_core::render::{
+    Mode, OpticsKind, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
+};
+use tetcast_scheduler::record::ShownTracker;
+use tetcast_scheduler::sim::{FixedConfig, FrameController, VtkRule};
+use tetcast_scheduler::{
+    Clock, ConfigSet, ControllerParams, Decision, ErrorModel, FrameKind, FrameRecord, LevelInfo,
+    MonotonicClock, Outcome, Scheduler, Summary, Ticks,
+};
+
+/// Block sizes the controllers choose from.
+pub const BLOCKS: [u8; 9] = [1, 2, 3, 4, 5, 6, 7, 8, 9];
+
+/// `tetcast replay`: arguments.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ReplayArgs {
+    #[command(flatten)]
+    pub mesh: MeshArgs,
+    /// A camera path file (from `tetcast path`), or orbit, zoom or
+    /// stop-and-go to generate one.
+    #[arg(long, default_value = "orbit")]
+    pub path: String,
+    /// Target frame rate; the budget per frame is 1 / hz.
+    #[arg(long, default_value_t = 30.0)]
+    pub hz: f64,
+    /// Image size WxH (default: the path file's size, or 512x512).
+    #[arg(long)]
+    pub size: Option<String>,
+    /// tetcast (the scheduler), vtk-rule (VTK's image sample distance rule)
+    /// or fixed:P (always block P in 1..=9).
+    #[arg(long, default_value = "tetcast")]
+    pub controller: String,
+    /// Write each frame shown as DIR/frame_NNNNN.png.
+    #[arg(long)]
+    pub frames_out: Option<PathBuf>,
+    /// Write the summary and per-frame records as JSON.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Write the per-frame records as CSV.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Also render each frame exactly (outside the timed loop) and report
+    /// the real error of the frame shown.
+    #[arg(long)]
+    pub check_exact: bool,
+    /// Transfer function JSON, or `auto`.
+    #[arg(long)]
+    pub tf: Option<String>,
+    /// Generated paths: rotation speed in degrees per second.
+    #[arg(long, default_value_t = 45.0)]
+    pub deg_per_s: f64,
+    /// Generated paths: eye elevation in degrees.
+    #[arg(long, default_value_t = 25.0)]
+    pub elevation: f64,
+    /// Generated paths: length in seconds (default 4; stop-and-go 3).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// Worker threads (0: all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+}
+
+/// Which controller drives the replay.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControllerKind {
+    /// The tetcast scheduler.
+    Tetcast,
+    /// VTK's image sample distance rule.
+    VtkRule,
+    /// Always the same block size.
+    Fixed(u8),
+}
+
+impl ControllerKind {
+    /// Parse `tetcast`, `vtk-rule` or `fixed:P` (P in 1..=9).
+    pub fn parse(s: &str) -> anyhow::Result<ControllerKind> {
+        match s {
+            "tetcast" => Ok(ControllerKind::Tetcast),
+            "vtk-rule" | "vtk" => Ok(ControllerKind::VtkRule),
+            _ => {
+                let Some(p) = s.strip_prefix("fixed:") else {
+                    bail!("--controller {s:?}: use tetcast, vtk-rule or fixed:P (P in 1..=9)");
+                };
+                match p.trim().parse::<u8>() {
+                    Ok(p) if (1..=9).contains(&p) => Ok(ControllerKind::Fixed(p)),
+                    _ => bail!("--controller {s:?}: the block P of fixed:P must be in 1..=9"),
+                }
+            }
+        }
+    }
+
+    /// The name as given on the command line.
+    pub fn name(self) -> String {
+        match self {
+            ControllerKind::Tetcast => "tetcast".into(),
+            ControllerKind::VtkRule => "vtk-rule".into(),
+            ControllerKind::Fixed(p) => format!("fixed:{p}"),
+        }
+    }
+
+    /// Build the controller over `set` for `budget`.
+    pub fn build(
+        self,
+        set: &ConfigSet,
+        errors: &ErrorModel,
+        budget: Ticks,
+    ) -> anyhow::Result<Box<dyn FrameController + Send>> {
+        Ok(match self {
+            ControllerKind::Tetcast => Box::new(
+                Scheduler::new(set.clone(), errors.clone(), ControllerParams::new(budget))
+                    .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?,
+            ),
+            ControllerKind::VtkRule => Box::new(
+                VtkRule::new(set, 0, budget).map_err(|e| anyhow::anyhow!("vtk-rule: {e}"))?,
+            ),
+            ControllerKind::Fixed(p) => Box::new(
+                FixedConfig::new(set, 0, p).map_err(|e| anyhow::anyhow!("fixed:{p}: {e}"))?,
+            ),
+        })
+    }
+}
+
+/// One frame's account, as written to the report and the CSV.
+#[derive(Clone, Debug, Serialize)]
+pub struct FrameRow {
+    /// Frame number.
+    pub frame: u64,
+    /// Path time shown, seconds.
+    pub t: f64,
+    /// The camera differs from the previous frame's.
+    pub moving: bool,
+    /// render, refine or idle.
+    pub kind: &'static str,
+    /// Level of detail (always 0 for now).
+    pub level: u8,
+    /// Block size p (for idle frames: the one on screen).
+    pub block: u8,
+    /// Predicted time, ms (none on a cold start and for the baselines).
+    pub predicted_ms: Option<f64>,
+    /// Measured time, ms.
+    pub actual_ms: f64,
+    /// Budget, ms.
+    pub budget_ms: f64,
+    /// Within budget.
+    pub hit: bool,
+    /// Rays traced.
+    pub rays: u64,
+    /// Cut at a deadline.
+    pub cut: bool,
+    /// A scheduler probe frame.
+    pub probe: bool,
+    /// The error model's estimate for the image on screen.
+    pub error_estimate: f64,
+    /// On the frame that put the exact image up after a stop: ms since the
+    /// stop.
+    pub time_to_exact_ms: Option<f64>,
+    /// With --check-exact: mean absolute RGB error of the frame shown
+    /// (fraction of full scale, mean of the three channels).
+    pub real_mae: Option<f64>,
+    /// With --check-exact: PSNR in dB (none when identical to the exact
+    /// image).
+    pub real_psnr: Option<f64>,
+}
+
+impl FrameRow {
+    fn new(r: &FrameRecord, t: f64, moving: bool, real: Option<&ImageError>) -> FrameRow {
+        FrameRow {
+            frame: r.frame,
+            t,
+            moving,
+            kind: match r.kind {
+                FrameKind::Render => "render",
+                FrameKind::Refine => "refine",
+                FrameKind::Idle => "idle",
+            },
+            level: r.config.level,
+            block: r.config.block,
+            predicted_ms: r.predicted.map(Ticks::as_millis_f64),
+            actual_ms: r.actual.as_millis_f64(),
+            budget_ms: r.budget.as_millis_f64(),
+            hit: r.hit(),
+            rays: r.rays,
+            cut: r.cut,
+            probe: r.probe,
+            error_estimate: r.error,
+            time_to_exact_ms: r.time_to_exact.map(Ticks::as_millis_f64),
+            real_mae: real.map(|e| e.mae.iter().sum::<f64>() / 3.0),
+            real_psnr: real.map(|e| e.psnr).filter(|p| p.is_finite()),
+        }
+    }
+
+    const CSV_HEADER: &'static str = "frame,t,moving,kind,level,block,predicted_ms,actual_ms,budget_ms,hit,rays,cut,probe,error_estimate,time_to_exact_ms,real_mae,real_psnr";
+
+    fn csv_line(&self) -> String {
+        let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
+        format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            self.frame,
+            self.t,
+            self.moving,
+            self.kind,
+            self.level,
+            self.block,
+            opt(self.predicted_ms),
+            self.actual_ms,
+            self.budget_ms,
+            self.hit,
+            self.rays,
+            self.cut,
+            self.probe,
+            self.error_estimate,
+            opt(self.time_to_exact_ms),
+            opt(self.real_mae),
+            opt(self.real_psnr),
+        )
+    }
+}
+
+/// A stop of the camera and how long the exact image took after it.
+#[derive(Clone, Debug, Serialize)]
+pub struct StopRow {
+    /// Path time of the first still frame, seconds.
+    pub at: f64,
+    /// Time from the stop to the exact image, ms (none: not reached before
+    /// the camera moved again or the path ended).
+    pub exact_after_ms: Option<f64>,
+}
+
+/// The replay's summary.
+#[derive(Clone, Debug, Serialize)]
+pub struct ReplaySummary {
+    /// Frames replayed.
+    pub frames: u64,
+    /// Frames over budget.
+    pub misses: u64,
+    /// misses / frames.
+    pub miss_rate: f64,
+    /// Median frame time, ms.
+    pub p50_ms: f64,
+    /// 95th percentile frame time, ms.
+    pub p95_ms: f64,
+    /// 99th percentile frame time, ms.
+    pub p99_ms: f64,
+    /// Longest frame, ms.
+    pub max_ms: f64,
+    /// Longest run of consecutive misses.
+    pub longest_miss_run: u64,
+    /// Configuration switches.
+    pub switches: u64,
+    /// Mean expected error of the images shown (the error model's).
+    pub mean_error_estimate: f64,
+    /// Share of frames per configuration: "render p=3", "refine p=1", "idle".
+    pub configs: BTreeMap<String, f64>,
+    /// Each stop of the camera.
+    pub stops: Vec<StopRow>,
+    /// With --check-exact: mean of the frames' mean absolute RGB error.
+    pub real_mae_mean: Option<f64>,
+    /// With --check-exact: the worst frame's mean absolute RGB error.
+    pub real_mae_worst: Option<f64>,
+    /// With --check-exact: mean PSNR over frames not identical to the exact
+    /// image, dB.
+    pub real_psnr_mean: Option<f64>,
+    /// With --check-exact: the worst (lowest) PSNR, dB.
+    pub real_psnr_worst: Option<f64>,
+}
+
+/// The JSON report.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    /// The mesh replayed.
+    pub mesh: String,
+    /// The path (file name or generator).
+    pub path: String,
+    /// The controller.
+    pub controller: String,
+    /// Target frame rate.
+    pub hz: f64,
+    /// Image size.
+    pub size: [u32; 2],
+    /// Cells of the mesh rendered.
+    pub cells: u64,
+    /// Scope note: levels of detail are not in the loop.
+    pub note: &'static str,
+    /// The summary.
+    pub summary: ReplaySummary,
+    /// Every frame.
+    pub frames: Vec<FrameRow>,
+}
+
+const NOTE: &str = "block size p in 1..=9 on one level of detail; LOD levels are not yet in the loop; refinement steps render their target block in full";
+
+/// Nearest-rank percentile of sorted values.
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    let rank = (q * sorted.len() as f64).ceil() as usize;
+    sorted[rank.clamp(1, sorted.len()) - 1]
+}
+
+/// Summarize the rows (with the scheduler crate's [`Summary`] for misses,
+/// runs and switches).
+pub fn summarize(records: &[FrameRecord], rows: &[FrameRow]) -> ReplaySummary {
+    let s = Summary::from_records(records);
+    let mut times: Vec<f64> = rows.iter().map(|r| r.actual_ms).collect();
+    times.sort_by(f64::total_cmp);
+    let mut configs = BTreeMap::new();
+    for r in rows {
+        let key = match r.kind {
+            "idle" => "idle".to_string(),
+            k => format!("{k} p={}", r.block),
+        };
+        *configs.entry(key).or_insert(0.0) += 1.0 / rows.len().max(1) as f64;
+    }
+    let mut stops = Vec::new();
+    let mut prev_moving = true;
+    for r in rows {
+        if !r.moving && prev_moving && r.frame > 0 {
+            stops.push(StopRow {
+                at: r.t,
+                exact_after_ms: None,
+            });
+        }
+        if let (Some(ms), Some(stop)) = (r.time_to_exact_ms, stops.last_mut()) {
+            stop.exact_after_ms.get_or_insert(ms);
+        }
+        prev_moving = r.moving;
+    }
+    let maes: Vec<f64> = rows.iter().filter_map(|r| r.real_mae).collect();
+    let psnrs: Vec<f64> = rows.iter().filter_map(|r| r.real_psnr).collect();
+    let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+    ReplaySummary {
+        frames: s.frames,
+        misses: s.misses,
+        miss_rate: s.miss_rate,
+        p50_ms: percentile(&times, 0.50),
+        p95_ms: percentile(&times, 0.95),
+        p99_ms: percentile(&times, 0.99),
+        max_ms: times.last().copied().unwrap_or(0.0),
+        longest_miss_run: s.longest_miss_run,
+        switches: s.switches,
+        mean_error_estimate: s.mean_error,
+        configs,
+        stops,
+        real_mae_mean: mean(&maes),
+        real_mae_worst: maes.iter().copied().reduce(f64::max),
+        real_psnr_mean: mean(&psnrs),
+        real_psnr_worst: psnrs.iter().copied().reduce(f64::min),
+    }
+}
+
+fn print_summary(s: &ReplaySummary) {
+    println!("frames          {}", s.frames);
+    println!(
+        "misses          {} ({:.1}%), longest run {}",
+        s.misses,
+        s.miss_rate * 100.0,
+        s.longest_miss_run
+    );
+    println!(
+        "frame time      p50 {:.2} ms, p95 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
+        s.p50_ms, s.p95_ms, s.p99_ms, s.max_ms
+    );
+    let mut used: Vec<_> = s.configs.iter().collect();
+    used.sort_by(|a, b| b.1.total_cmp(a.1));
+    let used: Vec<String> = used
+        .iter()
+        .map(|(k, v)| format!("{k} {:.1}%", *v * 100.0))
+        .collect();
+    println!(
+        "configurations  {} ({} switches)",
+        used.join(", "),
+        s.switches
+    );
+    println!(
+        "error estimate  {:.4} mean (error model)",
+        s.mean_error_estimate
+    );
+    for stop in &s.stops {
+        match stop.exact_after_ms {
+            Some(ms) => println!("stop at {:6.2} s exact image after {ms:.1} ms", stop.at),
+            None => println!("stop at {:6.2} s exact image not reached", stop.at),
+        }
+    }
+    if let (Some(m), Some(w)) = (s.real_mae_mean, s.real_mae_worst) {
+        let psnr = |p: Option<f64>| p.map_or("inf".into(), |p| format!("{p:.1} dB"));
+        println!(
+            "real error      mean abs RGB {:.2}% mean, {:.2}% worst; PSNR {} mean, {} worst",
+            m * 100.0,
+            w * 100.0,
+            psnr(s.real_psnr_mean),
+            psnr(s.real_psnr_worst)
+        );
+    }
+}
+
+fn check_parent(p: &Path) -> anyhow::Result<()> {
+    if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if !dir.is_dir() {
+            bail!(
+                "{}: the folder {} does not exist",
+                p.display(),
+                dir.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Frames of a path of `span` seconds at `hz`: one per tick, both ends
+/// included.
+pub fn frame_count(span: f64, hz: f64) -> u64 {
+    (span * hz + 1e-9).floor() as u64 + 1
+}
+
+/// Run `tetcast replay`.
+pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
+    if !(a.hz.is_finite() && a.hz > 0.0 && a.hz <= 1000.0) {
+        bail!("--hz {}: must be in (0, 1000]", a.hz);
+    }
+    let kind = ControllerKind::parse(&a.controller)?;
+    for p in [&a.report, &a.csv].into_iter().flatten() {
+        check_parent(p)?;
+    }
+    let loaded = load(&a.mesh)?;
+    let size_arg = a.size.as_deref().map(parse_size).transpose()?;
+    let (path, path_name) = match PathKind::parse(&a.path) {
+        Some(pk) => {
+            let (w, h) = size_arg.unwrap_or((512, 512));
+            let params = GenParams {
+                deg_per_s: a.deg_per_s,
+                elevation_deg: a.elevation,
+                seconds: a.seconds.unwrap_or(pk.default_seconds()),
+                size: [w, h],
+            };
+            let p = path::generate(pk, &Camera::framing(&loaded.mesh), &params)?;
+            (p, format!("{} ({:.2} s)", a.path, params.seconds))
+        }
+        None => (CameraPath::read(Path::new(&a.path))?, a.path.clone()),
+    };
+    let (w, h) = size_arg.unwrap_or((path.size[0], path.size[1]));
+    let tf = tf_arg(a.tf.as_deref(), &loaded)?;
+    let background = [0.0f32; 3];
+    let mut scene = Scene {
+        camera: path.camera_at(path.start()),
+        tf,
+        optics: OpticsKind::EmissionAbsorption,
+        quantity: Quantity::Color,
+        eps: None,
+    };
+    if let Some(dir) = &a.frames_out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let cells = loaded.mesh.tets().len() as u64;
+    let set = ConfigSet::grid(w, h, &[LevelInfo::new(cells.max(1))], &BLOCKS)
+        .map_err(|e| anyhow::anyhow!("configurations for {w}x{h}: {e}"))?;
+    let errors = ErrorModel::default_for(&set);
+    let budget = Ticks::from_secs_f64(1.0 / a.hz);
+    let mut ctl = kind.build(&set, &errors, budget)?;
+    let opts = RenderOptions {
+        lazy: true,
+        threads: a.threads,
+        max_width: w,
+        max_height: h,
+        ..RenderOptions::default()
+    };
+    let mut r =
+        Renderer::new(&loaded.mesh, opts).with_context(|| format!("preparing {}", loaded.name))?;
+    let n = frame_count(path.end() - path.start(), a.hz);
+    println!(
+        "replay          {}, path {path_name}, {n} frames at {} Hz (budget {:.2} ms), {w}x{h}, controller {}",
+        loaded.name,
+        a.hz,
+        budget.as_millis_f64(),
+        kind.name()
+    );
+    println!(
+        "                block size 1..=9 on one level (levels of detail are not yet in the loop)"
+    );
+    let bar = if std::io::stdout().is_terminal() && std::io::stderr().is_terminal() {
+        let b = indicatif::ProgressBar::new(n);
+        if let Ok(style) =
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames {msg}")
+        {
+            b.set_style(style);
+        }
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+
+    let mut records: Vec<FrameRecord> = Vec::with_capacity(n as usize);
+    let mut rows: Vec<FrameRow> = Vec::with_capacity(n as usize);
+    let mut tracker = ShownTracker::new(&errors);
+    let mut shown = vec![[0f32; 4]; (w * h) as usize];
+    let keep_image = a.check_exact || a.frames_out.is_some();
+    let clock = MonotonicClock::new();
+    let result: anyhow::Result<()> = r.session(|r| {
+        let mut prev: Option<Camera> = None;
+        let mut last_real: Option<ImageError> = None;
+        let mut misses = 0u64;
+        for i in 0..n {
+            let t = path.start() + i as f64 / a.hz;
+            let cam = path.camera_at(t);
+            let moving = prev != Some(cam);
+            prev = Some(cam);
+            scene.camera = cam;
+            // The paced timeline: frame i begins at i / hz.
+            let vstart = Ticks(budget.0.saturating_mul(i));
+            let t0 = clock.now();
+            let decision = ctl.begin_frame(vstart, moving);
+            let block = match decision {
+                Decision::Render(f) => Some(f.config.block),
+                Decision::Refine(s) => Some(s.target.block),
+                Decision::Idle => None,
+            };
+            let outcome = match block {
+                Some(p) => {
+                    let mode = if p <= 1 {
+                        Mode::Exact
+                    } else {
+                        Mode::Block {
+                            p: u32::from(p),
+                            reconstruct: Reconstruct::Bilinear,
+                        }
+                    };
+                    let st = r
+                        .render_mode(&scene, w, h, mode)
+                        .with_context(|| format!("frame {i} (t = {t:.3} s, block {p})"))?;
+                    Outcome::complete(st.samples)
+                }
+                None => Outcome::complete(0),
+            };
+            let dt = clock.now() - t0;
+            // Everything below is outside the timed frame.
+            let vend = vstart + dt;
+            ctl.end_frame(vend, &outcome);
+            let rec = tracker.record(
+                &set, &errors, i, vstart, vend, budget, moving, &decision, &outcome,
+            );
+            if block.is_some() && keep_image {
+                r.copy_rows(&mut shown);
+            }
+            let real = if !a.check_exact {
+                None
+            } else if block.is_none() {
+                // Idle: the same image of the same view as the last frame.
+                last_real
+            } else if block == Some(1) {
+                Some(compare(&shown, &shown, background))
+            } else {
+                r.render(&scene, w, h)
+                    .with_context(|| format!("exact frame {i} (t = {t:.3} s)"))?;
+                Some(compare(r.image(), &shown, background))
+            };
+            last_real = real;
+            if let Some(dir) = &a.frames_out {
+                let rgb: Vec<u8> = shown
+                    .iter()
+                    .flat_map(|&p| display8(p, background))
+                    .collect();
+                write_png(&dir.join(format!("frame_{i:05}.png")), w, h, rgb)?;
+            }
+            misses += u64::from(rec.missed());
+            rows.push(FrameRow::new(&rec, t, moving, real.as_ref()));
+            records.push(rec);
+            bar.inc(1);
+            bar.set_message(format!(
+                "miss rate {:.1}%",
+                100.0 * misses as f64 / (i + 1) as f64
+            ));
+        }
+        Ok(())
+    });
+    bar.finish_and_clear();
+    result?;
+
+    let summary = summarize(&records, &rows);
+    print_summary(&summary);
+    if let Some(csv) = &a.csv {
+        let mut text = String::from(FrameRow::CSV_HEADER);
+        text.push('\n');
+        for row in &rows {
+            text.push_str(&row.csv_line());
+            text.push('\n');
+        }
+        write_atomic(csv, text.as_bytes()).with_context(|| format!("writing {}", csv.display()))?;
+        println!("wrote           {}", csv.display());
+    }
+    if let Some(out) = &a.report {
+        let report = Report {
+            mesh: loaded.name.clone(),
+            path: path_name,
+            controller: kind.name(),
+            hz: a.hz,
+            size: [w, h],
+            cells,
+            note: NOTE,
+            summary,
+            frames: rows,
+        };
+        let json = serde_json::to_string_pretty(&report).context("encoding the report")?;
+        write_atomic(out, json.as_bytes()).with_context(|| format!("writing {}", out.display()))?;
+        println!("wrote           {}", out.display());
+    }
+    if let Some(dir) = &a.frames_out {
+        println!("wrote           {n} frames to {}", dir.display());
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(extra: &[&str]) -> ReplayArgs {
+        use clap::Parser;
+        #[derive(clap::Parser)]
+        struct T {
+            #[command(flatten)]
+            a: ReplayArgs,
+        }
+        let mut v = vec!["t", "demo"];
+        v.extend_from_slice(extra);
+        T::try_parse_from(v).unwrap().a
+    }
+
+    #[test]
+    fn controllers_parse() {
+        assert_eq!(
+            ControllerKind::parse("tetcast").unwrap(),
+            ControllerKind::Tetcast
+        );
+        assert_eq!(
+            ControllerKind::parse("vtk-rule").unwrap(),
+            ControllerKind::VtkRule
+        );
+        assert_eq!(
+            ControllerKind::parse("fixed:4").unwrap(),
+            ControllerKind::Fixed(4)
+        );
+        for bad in ["fixed:0", "fixed:10", "fixed:x", "fixed", "best"] {
+            let e = ControllerKind::parse(bad).unwrap_err().to_string();
+            assert!(e.contains("--controller"), "{e}");
+        }
+    }
+
+    #[test]
+    fn frame_counts_and_percentiles() {
+        assert_eq!(frame_count(4.0, 30.0), 121);
+        assert_eq!(frame_count(0.0, 30.0), 1);
+        let v = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(percentile(&v, 0.5), 2.0);
+        assert_eq!(percentile(&v, 0.99), 4.0);
+        assert_eq!(percentile(&[], 0.5), 0.0);
+    }
+
+    #[test]
+    fn bad_flags_are_refused_before_rendering() {
+        assert!(run(&args(&["--hz", "0"]))
+            .unwrap_err()
+            .to_string()
+            .contains("--hz"));
+        let e = format!(
+            "{:#}",
+            run(&args(&["--path", "/nonexistent/p.json"])).unwrap_err()
+        );
+        assert!(e.contains("/nonexistent/p.json"), "{e}");
+        let e = format!(
+            "{:#}",
+            run(&args(&["--report", "/nonexistent/r.json"])).unwrap_err()
+        );
+        assert!(e.contains("does not exist"), "{e}");
+    }
+
+    #[test]
+    fn replays_each_controller_and_writes_records() {
+        let dir = std::env::temp_dir().join(format!("tetcast-replay-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let report = dir.join("r.json");
+        let csv = dir.join("f.csv");
+        let frames = dir.join("frames");
+        let (rs, cs, fs) = (
+            report.to_str().unwrap(),
+            csv.to_str().unwrap(),
+            frames.to_str().unwrap(),
+        );
+        for ctl in ["tetcast", "vtk-rule", "fixed:3"] {
+            let a = args(&[
+                "--path",
+                "stop-and-go",
+                "--seconds",
+                "2.5",
+                "--hz",
+                "8",
+                "--size",
+                "48x40",
+                "--controller",
+                ctl,
+                "--report",
+                rs,
+                "--csv",
+                cs,
+                "--frames-out",
+                fs,
+                "--check-exact",
+            ]);
+            run(&a).unwrap();
+            let v: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+            assert_eq!(v["summary"]["frames"], 21, "{ctl}");
+            assert_eq!(v["frames"].as_array().unwrap().len(), 21);
+            let stops = v["summary"]["stops"].as_array().unwrap();
+            assert_eq!(stops.len(), 1, "{ctl}: {stops:?}");
+            assert!(v["summary"]["real_mae_mean"].is_number());
+            let lines = std::fs::read_to_string(&csv).unwrap();
+            assert_eq!(lines.lines().count(), 22);
+            assert!(lines.starts_with("frame,t,moving,kind"));
+            assert!(frames.join("frame_00020.png").is_file());
+            if ctl == "fixed:3" {
+                // Every frame renders block 3 and so differs from the exact
+                // image.
+                assert!(v["frames"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .all(|f| f["block"] == 3 && f["real_mae"].as_f64().unwrap() > 0.0));
+            }
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
