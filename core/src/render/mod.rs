@@ -434,6 +434,9 @@ pub struct Renderer {
     mask: Vec<u8>,
     /// Per tile, the progressive levels already traced (bit per level).
     tile_done: Vec<std::sync::atomic::AtomicU8>,
+    /// Whether `tile_done` describes the samples in `image` (false after any
+    /// frame that is not part of a refinement).
+    refining: bool,
     tiles_x: u32,
     width: u32,
     height: u32,
@@ -534,6 +537,7 @@ impl Renderer {
             image: vec![[0.0; 4]; ntiles * TILE_PX],
             display: vec![[0.0; 4]; (opts.max_width * opts.max_height) as usize],
             mask: vec![0; (opts.max_width * opts.max_height) as usize],
+            refining: false,
             tile_done: (0..ntiles)
                 .map(|_| std::sync::atomic::AtomicU8::new(0))
                 .collect(),
@@ -684,13 +688,18 @@ impl Renderer {
             }
         }
         let resized = (width, height) != (self.width, self.height);
-        let restart = match mode {
-            Mode::Exact | Mode::Block { .. } | Mode::Masked => true,
-            Mode::Refine { restart, .. } | Mode::Anytime { restart, .. } => restart || resized,
-        };
-        if restart {
-            for t in &self.tile_done {
-                t.store(0, Ordering::Relaxed);
+        match mode {
+            // These frames overwrite the samples a refinement relies on.
+            Mode::Exact | Mode::Block { .. } | Mode::Masked => self.refining = false,
+            Mode::Refine { restart, .. } | Mode::Anytime { restart, .. } => {
+                if restart || resized || !self.refining {
+                    // Only the tiles of this frame are read.
+                    let ntiles = (width.div_ceil(TILE) * height.div_ceil(TILE)) as usize;
+                    for t in &self.tile_done[..ntiles] {
+                        t.store(0, Ordering::Relaxed);
+                    }
+                    self.refining = true;
+                }
             }
         }
         let eps = scene.eps.unwrap_or(0.0);
@@ -1968,18 +1977,23 @@ mod tests {
         r.image().iter().map(|p| p.map(f32::to_bits)).collect()
     }
 
-    #[test]
-    fn block_one_is_exact_bit_for_bit() {
-        let m = grid(5);
+    /// A renderer for a 5^3 grid at `w x h`, its scene, and the exact frame's bits.
+    fn with_exact(w: u32, h: u32) -> (Renderer, Scene, Vec<[u32; 4]>) {
         let opts = RenderOptions {
-            max_width: 61,
-            max_height: 47,
+            max_width: w,
+            max_height: h,
             ..Default::default()
         };
-        let mut r = Renderer::new(&m, opts).unwrap();
+        let mut r = Renderer::new(&grid(5), opts).unwrap();
         let sc = ea_scene(persp());
-        r.render(&sc, 61, 47).unwrap();
+        r.render(&sc, w, h).unwrap();
         let exact = bits(&r);
+        (r, sc, exact)
+    }
+
+    #[test]
+    fn block_one_is_exact_bit_for_bit() {
+        let (mut r, sc, exact) = with_exact(61, 47);
         for recon in [Reconstruct::Nearest, Reconstruct::Bilinear] {
             let st = r
                 .render_mode(
@@ -2023,16 +2037,7 @@ mod tests {
 
     #[test]
     fn progressive_refinement_ends_exact_tracing_each_pixel_once() {
-        let m = grid(5);
-        let opts = RenderOptions {
-            max_width: 70,
-            max_height: 45,
-            ..Default::default()
-        };
-        let mut r = Renderer::new(&m, opts).unwrap();
-        let sc = ea_scene(persp());
-        r.render(&sc, 70, 45).unwrap();
-        let exact = bits(&r);
+        let (mut r, sc, exact) = with_exact(70, 45);
         let mut total = 0;
         let mut steps = Vec::new();
         for n in 0..6 {
@@ -2057,16 +2062,7 @@ mod tests {
 
     #[test]
     fn anytime_frames_are_full_images() {
-        let m = grid(5);
-        let opts = RenderOptions {
-            max_width: 64,
-            max_height: 64,
-            ..Default::default()
-        };
-        let mut r = Renderer::new(&m, opts).unwrap();
-        let sc = ea_scene(persp());
-        r.render(&sc, 64, 64).unwrap();
-        let exact = bits(&r);
+        let (mut r, sc, exact) = with_exact(64, 64);
         // A deadline already past: the floor level only, reconstructed.
         let st = r
             .render_mode(
