@@ -23,6 +23,10 @@ pub enum Command {
     Demo(DemoArgs),
     /// Build or inspect level-of-detail pyramids.
     Lod(crate::lod::LodArgs),
+    /// Write a camera path (orbit, zoom or stop-and-go) as JSON.
+    Path(crate::path::PathArgs),
+    /// Replay a camera path at a target frame rate under a frame controller.
+    Replay(Box<crate::replay::ReplayArgs>),
 }
 
 #[derive(Args, Debug)]

@@ -10,7 +10,9 @@ mod cli;
 mod info;
 mod load;
 mod lod;
+mod path;
 mod render;
+mod replay;
 
 use clap::Parser;
 
@@ -33,6 +35,8 @@ fn run(args: cli::Cli) -> anyhow::Result<()> {
         cli::Command::Render(a) => render::render(&a),
         cli::Command::Demo(a) => demo(&a),
         cli::Command::Lod(a) => lod::run(&a),
+        cli::Command::Path(a) => path::run(&a),
+        cli::Command::Replay(a) => replay::run(&a),
     }
 }
 

@@ -57,7 +57,8 @@ pub struct ReplayArgs {
     #[command(flatten)]
     pub mesh: MeshArgs,
     /// A camera path file (from `tetcast path`), or orbit, zoom or
-    /// stop-and-go to generate one.
+    /// stop-and-go to generate one (a file with one of those names: give
+    /// it as ./orbit).
     #[arg(long, default_value = "orbit")]
     pub path: String,
     /// Target frame rate; the budget per frame is 1 / hz.
@@ -95,6 +96,10 @@ pub struct ReplayArgs {
     /// Generated paths: length in seconds (default 4; stop-and-go 3).
     #[arg(long)]
     pub seconds: Option<f64>,
+    /// Transform vertices lazily, only when a ray reaches them (the
+    /// default, every vertex up front, is faster here).
+    #[arg(long)]
+    pub lazy: bool,
     /// Worker threads (0: all cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -498,7 +503,7 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
     let budget = Ticks::from_secs_f64(1.0 / a.hz);
     let mut ctl = kind.build(&set, &errors, budget)?;
     let opts = RenderOptions {
-        lazy: true,
+        lazy: a.lazy,
         threads: a.threads,
         max_width: w,
         max_height: h,
