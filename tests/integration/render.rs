@@ -729,53 +729,23 @@ fn check_grid_view(
     let view = SpecView::new(&cam, w, h);
     let mut r = Renderer::new(mesh, opts(w, h)).map_err(|e| e.to_string())?;
     let tf = white_tf();
-    let st = r
-        .render(
-            &scene(
-                cam,
-                &tf,
-                OpticsKind::EmissionAbsorption,
-                Quantity::Thickness,
-            ),
-            w,
-            h,
-        )
-        .map_err(|e| e.to_string())?;
-    if st.walk_failures != 0 {
-        return Err(format!(
-            "thickness frame: {} walk failures",
-            st.walk_failures
-        ));
-    }
-    let thick: Vec<f32> = all_pixels(w, h)
-        .iter()
-        .map(|&(i, j)| r.pixel(i, j)[0])
-        .collect();
-    let crossings: Vec<f32> = if cross == Cross::No {
-        vec![]
-    } else {
-        let st = r
-            .render(
-                &scene(
-                    cam,
-                    &tf,
-                    OpticsKind::EmissionAbsorption,
-                    Quantity::Crossings,
-                ),
-                w,
-                h,
-            )
-            .map_err(|e| e.to_string())?;
+    // One quantity frame, walk failures being an error, as a pixel array.
+    let mut frame = |q: Quantity, what: &str| -> Result<Vec<f32>, String> {
+        let sc = scene(cam, &tf, OpticsKind::EmissionAbsorption, q);
+        let st = r.render(&sc, w, h).map_err(|e| e.to_string())?;
         if st.walk_failures != 0 {
-            return Err(format!(
-                "crossings frame: {} walk failures",
-                st.walk_failures
-            ));
+            return Err(format!("{what} frame: {} walk failures", st.walk_failures));
         }
-        all_pixels(w, h)
+        Ok(all_pixels(w, h)
             .iter()
             .map(|&(i, j)| r.pixel(i, j)[0])
-            .collect()
+            .collect())
+    };
+    let thick = frame(Quantity::Thickness, "thickness")?;
+    let crossings = if cross == Cross::No {
+        vec![]
+    } else {
+        frame(Quantity::Crossings, "crossings")?
     };
     let mut tot = ViewTotals::default();
     let mut errs = Vec::new();
