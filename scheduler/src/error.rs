@@ -1,4 +1,9 @@
 //! The crate's one error type.
+//!
+//! Written out by hand rather than with `thiserror` (the workspace's rule for
+//! library errors) because the crate is `no_std` and has no other
+//! dependency but `heapless`: `Display` and `core::error::Error` are a few
+//! lines each here.
 
 use core::fmt;
 

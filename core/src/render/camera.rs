@@ -93,6 +93,9 @@ impl Camera {
             return Err(CameraError::Parameter("non-finite coordinate"));
         }
         let f = DVec3::from(self.target) - DVec3::from(self.eye);
+        if !f.length().is_finite() || !DVec3::from(self.up).length().is_finite() {
+            return Err(CameraError::Parameter("coordinates too large"));
+        }
         if f.length() == 0.0 {
             return Err(CameraError::Degenerate("eye equals target"));
         }
@@ -225,6 +228,12 @@ mod tests {
         assert!(Camera::from_json(r#"{"eye": [0,0,0], "target": [0,0,0], "up": [0,1,0], "projection": "orthographic", "height": 1}"#).is_err());
         assert!(Camera::from_json(r#"{"eye": [0,0,1], "target": [0,0,0], "up": [0,0,1], "projection": "orthographic", "height": 1}"#).is_err());
         assert!(Camera::from_json(r#"{"eye": [0,0,1], "target": [0,0,0], "up": [0,1,0], "projection": "perspective", "fov_y_deg": 190}"#).is_err());
+        assert_eq!(
+            Camera::from_json(
+                r#"{"eye": [1e308,0,0], "target": [-1e308,0,0], "up": [0,0,1], "projection": "perspective", "fov_y_deg": 30}"#
+            ),
+            Err(CameraError::Parameter("coordinates too large"))
+        );
     }
 
     #[test]
