@@ -87,21 +87,26 @@ fn must_fail(kind: Kind, name: &str, bytes: &[u8], expect: &[&str]) {
 // Small valid files
 // ---------------------------------------------------------------------------
 
+/// An `i32` in the chosen byte order.
+fn i32b(v: i32, big: bool) -> [u8; 4] {
+    if big {
+        v.to_be_bytes()
+    } else {
+        v.to_le_bytes()
+    }
+}
+
+/// An `f32` in the chosen byte order.
+fn f32b(v: f32, big: bool) -> [u8; 4] {
+    if big {
+        v.to_be_bytes()
+    } else {
+        v.to_le_bytes()
+    }
+}
+
 fn p3d_xyz(dims: [usize; 3], big: bool, iblank: bool) -> Vec<u8> {
-    let i32b = |v: i32| {
-        if big {
-            v.to_be_bytes()
-        } else {
-            v.to_le_bytes()
-        }
-    };
-    let f32b = |v: f32| {
-        if big {
-            v.to_be_bytes()
-        } else {
-            v.to_le_bytes()
-        }
-    };
+    let (i32b, f32b) = (|v| i32b(v, big), |v| f32b(v, big));
     let mut b = Vec::new();
     for d in dims {
         b.extend(i32b(d as i32));
@@ -126,20 +131,7 @@ fn p3d_xyz(dims: [usize; 3], big: bool, iblank: bool) -> Vec<u8> {
 }
 
 fn p3d_q(dims: [usize; 3], big: bool) -> Vec<u8> {
-    let i32b = |v: i32| {
-        if big {
-            v.to_be_bytes()
-        } else {
-            v.to_le_bytes()
-        }
-    };
-    let f32b = |v: f32| {
-        if big {
-            v.to_be_bytes()
-        } else {
-            v.to_le_bytes()
-        }
-    };
+    let (i32b, f32b) = (|v| i32b(v, big), |v| f32b(v, big));
     let mut b = Vec::new();
     for d in dims {
         b.extend(i32b(d as i32));

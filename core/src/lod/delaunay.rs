@@ -601,22 +601,7 @@ fn collinear(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> bool {
 /// `r = min(trailing_zeros(random), R)` (round `R` is the first, with about
 /// `n / 2^R` points), and each round is sorted along a Morton curve.
 fn brio_order(points: &[[f64; 3]]) -> Vec<u32> {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in points {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    let scale: [f64; 3] = std::array::from_fn(|a| {
-        let e = hi[a] - lo[a];
-        if e > 0.0 {
-            ((1u64 << 21) - 1) as f64 / e
-        } else {
-            0.0
-        }
-    });
+    let key = morton_keys(points);
     let rounds = ((points.len().max(2) as f64).log2() / 3.0).ceil().max(1.0) as u32;
     let mut rng = 0x2545_F491_4F6C_DD1Du64;
     let mut keys: Vec<(u32, u64, u32)> = points
@@ -630,8 +615,7 @@ fn brio_order(points: &[[f64; 3]]) -> Vec<u32> {
             // trailing zero bits per round each round is ~8x the previous.
             let tz = (rng.trailing_zeros() / 3).min(rounds);
             let round = rounds - tz;
-            let c: [u64; 3] = std::array::from_fn(|a| ((p[a] - lo[a]) * scale[a]) as u64);
-            (round, morton(c), i as u32)
+            (round, key(p), i as u32)
         })
         .collect();
     keys.sort_unstable();
@@ -652,21 +636,8 @@ fn morton(c: [u64; 3]) -> u64 {
     spread(c[0]) | spread(c[1]) << 1 | spread(c[2]) << 2
 }
 
-/// Sort cells along a Morton curve of their centroids (ties by vertex ids).
-pub fn sort_spatially(points: &[[f64; 3]], cells: &mut [[u32; 4]]) {
-    let cent: Vec<[f64; 3]> = cells
-        .iter()
-        .map(|t| {
-            std::array::from_fn(|a| t.iter().map(|&v| points[v as usize][a]).sum::<f64>() * 0.25)
-        })
-        .collect();
-    let order = brio_free_morton(&cent);
-    let sorted: Vec<[u32; 4]> = order.iter().map(|&i| cells[i as usize]).collect();
-    cells.copy_from_slice(&sorted);
-}
-
-/// Indices of `points` in Morton order (ties by index).
-fn brio_free_morton(points: &[[f64; 3]]) -> Vec<u32> {
+/// The Morton key of a point on a 21-bit grid over `points`' bounding box.
+fn morton_keys(points: &[[f64; 3]]) -> impl Fn(&[f64; 3]) -> u64 {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     for p in points {
@@ -683,13 +654,29 @@ fn brio_free_morton(points: &[[f64; 3]]) -> Vec<u32> {
             0.0
         }
     });
+    move |p| morton(std::array::from_fn(|a| ((p[a] - lo[a]) * scale[a]) as u64))
+}
+
+/// Sort cells along a Morton curve of their centroids (ties by vertex ids).
+pub fn sort_spatially(points: &[[f64; 3]], cells: &mut [[u32; 4]]) {
+    let cent: Vec<[f64; 3]> = cells
+        .iter()
+        .map(|t| {
+            std::array::from_fn(|a| t.iter().map(|&v| points[v as usize][a]).sum::<f64>() * 0.25)
+        })
+        .collect();
+    let order = brio_free_morton(&cent);
+    let sorted: Vec<[u32; 4]> = order.iter().map(|&i| cells[i as usize]).collect();
+    cells.copy_from_slice(&sorted);
+}
+
+/// Indices of `points` in Morton order (ties by index).
+fn brio_free_morton(points: &[[f64; 3]]) -> Vec<u32> {
+    let key = morton_keys(points);
     let mut keys: Vec<(u64, u32)> = points
         .iter()
         .enumerate()
-        .map(|(i, p)| {
-            let c: [u64; 3] = std::array::from_fn(|a| ((p[a] - lo[a]) * scale[a]) as u64);
-            (morton(c), i as u32)
-        })
+        .map(|(i, p)| (key(p), i as u32))
         .collect();
     keys.sort_unstable();
     keys.into_iter().map(|k| k.1).collect()

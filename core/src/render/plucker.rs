@@ -211,15 +211,18 @@ mod tests {
         FVert { x, y, z, s: 0.0 }
     }
 
+    /// Uniform in `[-r, r)` from a 64-bit LCG.
+    fn uniform(seed: &mut u64, r: f64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 * r - r
+    }
+
     #[test]
     fn exact_sign_matches_determinant_off_degenerate() {
         let mut seed = 12345u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut rnd = || uniform(&mut seed, 1.0);
         for _ in 0..2000 {
             let (x, y) = (rnd(), rnd());
             let a = [rnd(), rnd(), rnd() + 2.0];
@@ -261,12 +264,7 @@ mod tests {
     #[test]
     fn evaluation_is_bitwise_antisymmetric() {
         let mut seed = 99u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 4.0 - 2.0
-        };
+        let mut rnd = || uniform(&mut seed, 2.0);
         for _ in 0..20_000 {
             let ray = Ray {
                 x: rnd(),
