@@ -231,21 +231,12 @@ fn print_table(p: &Pyramid) {
     }
 }
 
-/// Level `level` of `mesh` (already loaded as `name`, its field selected):
-/// level 0 is `mesh` itself. With `file`, the pyramid is read from that file
-/// (it must have been built from this mesh and field); otherwise the default
-/// options are used and the pyramid is loaded from, or built into, the cache
-/// folder.
-pub fn load_level(
-    mesh: &Mesh,
-    name: &str,
-    level: usize,
-    file: Option<&Path>,
-) -> anyhow::Result<Mesh> {
-    if level == 0 {
-        return Ok(mesh.clone());
-    }
-    let p = match file {
+/// The pyramid of `mesh` (already loaded as `name`, its field selected).
+/// With `file`, it is read from that file (which must have been built from
+/// this mesh and field); otherwise the default options are used and the
+/// pyramid is loaded from, or built into, the cache folder.
+pub fn load_pyramid(mesh: &Mesh, name: &str, file: Option<&Path>) -> anyhow::Result<Pyramid> {
+    match file {
         Some(f) => {
             let bytes = std::fs::read(f).with_context(|| format!("reading {}", f.display()))?;
             let p = cache::decode(&bytes).with_context(|| format!("{}", f.display()))?;
@@ -255,21 +246,33 @@ pub fn load_level(
                     f.display()
                 );
             }
-            p
+            Ok(p)
         }
         None => {
             let opts = LodOptions::default();
-            // Check the level before building anything.
-            if level > opts.levels.len() {
-                bail!(
-                    "--lod {level}: the default pyramid has levels 0..={}",
-                    opts.levels.len()
-                );
-            }
             let path = default_path(mesh, name, &opts)?;
-            build_or_load(mesh, name, &opts, &path)?
+            build_or_load(mesh, name, &opts, &path)
         }
-    };
+    }
+}
+
+/// Level `level` of `mesh` (already loaded as `name`, its field selected):
+/// level 0 is `mesh` itself; other levels come from [`load_pyramid`].
+pub fn load_level(
+    mesh: &Mesh,
+    name: &str,
+    level: usize,
+    file: Option<&Path>,
+) -> anyhow::Result<Mesh> {
+    if level == 0 {
+        return Ok(mesh.clone());
+    }
+    // Check the level against the default pyramid before building anything.
+    let defaults = LodOptions::default().levels.len();
+    if file.is_none() && level > defaults {
+        bail!("--lod {level}: the default pyramid has levels 0..={defaults}");
+    }
+    let p = load_pyramid(mesh, name, file)?;
     if level >= p.len() {
         bail!(
             "--lod {level}: the pyramid has levels 0..={} ({}% ...)",
