@@ -156,6 +156,8 @@ fn main() {
     println!(
         "switch: configuration changes; exact: mean time from camera stop to exact image (ms)."
     );
+    println!("tetcast: fitting rule (least error predicted to fit with the adaptive margin); tetcast+anytime: frames cut at the deadline,");
+    println!("         expected-error rule (least error expected over the noise, cut frames counted as the coarser image they make).");
     println!("vtk rule: distance *= sqrt(t_last/t_budget), clamped to [1,10], p = round, level 0 (no LOD).");
     println!("fixed-80%: least-error config fitting 80% of the budget at load 1; fixed-best: least-error config with <= 1% misses on the trace (hindsight oracle).");
     println!("traces: steady = load 1; step = load 2 from mid-run; noisy = +-20% per-frame noise;");

@@ -51,6 +51,10 @@ pub struct ControllerParams {
     /// `budget × deadline_fraction` and is cut there, as the last line of
     /// defence against a wrong prediction.
     pub anytime: bool,
+    /// With anytime frames: choose the least *expected* error, counting the
+    /// frames the noise will cut at the deadline, instead of the least error
+    /// predicted to fit with the margin.
+    pub expected_error: bool,
     /// Deadline of anytime frames and refinement steps, as a share of the
     /// budget (0, 1].
     pub deadline_fraction: f64,
@@ -92,6 +96,7 @@ impl ControllerParams {
             spread_slow: 0.005,
             spread_excess: 1.5,
             anytime: false,
+            expected_error: true,
             deadline_fraction: 1.0,
             probe_share: 0.5,
             probe_slack: 0.25,
@@ -641,7 +646,11 @@ impl Scheduler {
     fn decide_render(&mut self) -> Decision {
         self.cost.predict_all(&self.set, &mut self.preds);
         let (choice, probe) = if self.preds.any() {
-            self.select()
+            if self.params.anytime && self.params.expected_error {
+                self.select_expected()
+            } else {
+                self.select()
+            }
         } else {
             (self.cold_start, false)
         };
@@ -711,7 +720,12 @@ impl Scheduler {
                     }
                 } else {
                     self.pending = 0;
-                    if let Some(p) = self.probe_candidate(cur, m) {
+                    if let Some(p) = self.probe_candidate(
+                        self.err(cur),
+                        m,
+                        self.params.probe_share * self.params.target_miss_rate,
+                        self.budget_secs() * (1.0 + self.params.probe_slack),
+                    ) {
                         self.probe_credit -= 1.0;
                         return (p, true);
                     }
@@ -730,6 +744,113 @@ impl Scheduler {
         (choice, false)
     }
 
+    /// Expected error of the image a frame of configuration `i` puts on
+    /// screen, if it is cut at the anytime deadline: the mean over the
+    /// eight equiprobable quantiles of a log-normal time around the
+    /// prediction, with σ from the cost model's noise level (mean |ln
+    /// residual| = σ·√(2/π) for a normal) widened by the margin's
+    /// feed-forward part. A quantile over the deadline is a cut frame: it
+    /// traces the share (D − F)/(t − F) of its rays (F the level's fixed
+    /// time) and looks as the error model says a cut frame looks.
+    fn expected_error(&self, i: usize, sigma: f64) -> f64 {
+        /// Midpoints (in probability) of eight equal bins of N(0, 1).
+        const Z: [f64; 8] = [-1.534, -0.887, -0.489, -0.157, 0.157, 0.489, 0.887, 1.534];
+        let (Some(pred), Some(c), Some(planned)) =
+            (self.preds.get(i), self.set.config(i), self.set.rays(i))
+        else {
+            return f64::INFINITY;
+        };
+        let own = self.err(i);
+        let d = self.deadline().as_secs_f64();
+        let fixed = self
+            .preds
+            .level(c.level)
+            .filter(|f| f.identified)
+            .map_or(0.0, |f| f.fixed);
+        let mut sum = 0.0;
+        for z in Z {
+            let t = pred * (sigma * z).exp();
+            sum += if t <= d {
+                own
+            } else {
+                let share = if t > fixed {
+                    ((d - fixed) / (t - fixed)).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let traced = (planned as f64 * share) as u64;
+                self.errors.cut_error(&self.set, i, traced, planned)
+            };
+        }
+        sum / Z.len() as f64
+    }
+
+    /// The selection rule of anytime frames
+    /// ([`ControllerParams::expected_error`]): no frame can miss (it is cut
+    /// at the deadline), so the choice is the least *expected* error,
+    /// counting the cuts the noise will cause. The current configuration is
+    /// kept unless another is better by the hysteresis band, so noise does
+    /// not make the choice flicker.
+    fn select_expected(&mut self) -> (usize, bool) {
+        let (ff, _) = self.margin_parts();
+        // σ from the mean absolute log-residual; the feed-forward part
+        // widens it after a surprise (z·excess is in log units).
+        let sigma = self.cost.noise() * core::f64::consts::FRAC_PI_2.sqrt() + ff;
+        // Least expected error; on a tie, the shorter frame (fewer cuts).
+        let pred = |i: usize| self.preds.get(i).unwrap_or(f64::INFINITY);
+        let mut best: Option<(usize, f64)> = None;
+        for i in 0..self.set.len() {
+            let e = self.expected_error(i, sigma);
+            let better = |(b, eb): (usize, f64)| e < eb || (e == eb && pred(i) < pred(b));
+            if e.is_finite() && best.is_none_or(better) {
+                best = Some((i, e));
+            }
+        }
+        let Some((b, eb)) = best else {
+            return (self.cold_start, false);
+        };
+        let choice = match self.current {
+            Some(cur) if cur != b => {
+                let ec = self.expected_error(cur, sigma);
+                // The expected error already averages over the noise: only
+                // the smallest band, against ties flickering.
+                let h = self.params.hysteresis_min;
+                let tie_cheaper = eb <= ec && pred(b) < pred(cur) * (1.0 - h);
+                if eb < ec * (1.0 - h) || tie_cheaper {
+                    self.pending += 1;
+                    if self.pending >= self.params.dwell || ec == f64::INFINITY {
+                        self.pending = 0;
+                        b
+                    } else {
+                        cur
+                    }
+                } else {
+                    self.pending = 0;
+                    cur
+                }
+            }
+            _ => {
+                self.pending = 0;
+                b
+            }
+        };
+        // Exploration as in the fitting rule, against the expected error
+        // of the choice. A probe cannot miss here (it is cut), so it costs
+        // at most one frame's error, whatever its prediction: the credit
+        // is not drawn from the miss budget but grows by `probe_share` ×
+        // 10 % per frame (one probe per 20 frames by default) while
+        // under-sampled configurations with less error remain.
+        if self.current == Some(choice) {
+            let ec = self.expected_error(choice, sigma);
+            let rate = 0.1 * self.params.probe_share;
+            if let Some(p) = self.probe_candidate(ec, 1.0, rate, f64::INFINITY) {
+                self.probe_credit -= 1.0;
+                return (p, true);
+            }
+        }
+        (choice, false)
+    }
+
     /// Exploration, for a current configuration that fits and has no
     /// better neighbour fitting with headroom: the least-error configuration
     /// with less error, unmeasured or measured fewer than `warmup` times
@@ -739,15 +860,13 @@ impl Scheduler {
     /// `probe_share × target_miss_rate` per frame, so probes, the only
     /// frames chosen over budget while something cheaper fits, spend at
     /// most that share of the miss budget.
-    fn probe_candidate(&mut self, cur: usize, m: f64) -> Option<usize> {
+    fn probe_candidate(&mut self, cur_err: f64, m: f64, rate: f64, limit: f64) -> Option<usize> {
         let p = &self.params;
-        self.probe_credit = (self.probe_credit + p.probe_share * p.target_miss_rate).min(1.0);
+        self.probe_credit = (self.probe_credit + rate).min(1.0);
         if self.probe_credit < 1.0 {
             return None;
         }
-        let limit = self.budget_secs() * (1.0 + p.probe_slack);
         let warmup = p.cost.warmup.max(1);
-        let cur_err = self.err(cur);
         self.by_error
             .iter()
             .map(|&i| usize::from(i))

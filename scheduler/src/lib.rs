@@ -131,10 +131,23 @@
 //! skipped: it would only delay the exact image. Records give the time from
 //! stop to exact.
 //!
-//! **Anytime frames as the last line of defence** (optional,
-//! [`ControllerParams::anytime`]): every frame carries a deadline and is cut
-//! there; the model learns from the cut frame (the rays traced in the time
-//! taken), and the cut counts as an exceedance for the margin.
+//! **Anytime frames** (optional, [`ControllerParams::anytime`]): every frame
+//! carries a deadline and is cut there; the model learns from the cut frame
+//! (the rays traced in the time taken), and the cut counts as an exceedance
+//! for the margin. With [`ControllerParams::expected_error`] (the default
+//! when anytime is on) the deadline is more than a last line of defence:
+//! since no frame can miss, the choice is the least *expected* error over
+//! the noise, a cut frame counting as the coarser image its traced rays
+//! make ([`ErrorModel::cut_error`]). A configuration whose mean time is a
+//! little over budget, cut on most frames after 95 % of its rays, then
+//! beats every configuration that fits: the discrete set of (ℓ, p) becomes
+//! a continuum, and no budget is left unused for safety. This is what beats
+//! both VTK's rule and the best fixed configuration at once in the
+//! simulation bench. It needs a renderer that can cut a block frame with its
+//! traced rays spread over the image (the cut error model assumes it);
+//! exploration is by probes as in the fitting rule, paid in error (a probe
+//! cannot miss), one per 20 frames while less-error configurations are
+//! under-sampled.
 //!
 //! **No allocation after construction.** Every table is a fixed-capacity
 //! `heapless::Vec` (at most [`MAX_CONFIGS`] configurations, [`MAX_LEVELS`]

@@ -1,7 +1,7 @@
 //! Deterministic controller tests: mock clock, simulated costs (the `sim`
 //! harness), fixed seeds.
 
-use tetcast_scheduler::sim::{Motion, Scenario, Trace};
+use tetcast_scheduler::sim::{FixedConfig, Motion, Scenario, Trace, VtkRule};
 use tetcast_scheduler::{
     Clock, Config, ConfigSet, ControllerParams, Decision, ErrorModel, ErrorTable, FrameKind,
     FrameRecord, LevelInfo, MockClock, Outcome, SchedError, Scheduler, Summary, Ticks,
@@ -159,6 +159,8 @@ fn anytime_frames_cut_instead_of_missing_and_teach_the_model() {
     let sc = Scenario::paper_like().unwrap();
     let mut p = ControllerParams::new(sc.budget);
     p.anytime = true;
+    // The deadline as the last line of defence only: choose as without it.
+    p.expected_error = false;
     let mut s = scheduler(&sc, p);
     // Three times slower from frame 300: the prediction is badly wrong once.
     let recs = run(&sc, &mut s, &Trace::step(600, 300, 3.0));
@@ -181,6 +183,132 @@ fn anytime_frames_cut_instead_of_missing_and_teach_the_model() {
     // Every frame told the host its deadline.
     let d = s.begin_frame(Ticks::from_secs_f64(100.0), true);
     assert_eq!(d.deadline(), Some(sc.budget));
+}
+
+/// The hindsight oracle among fixed configurations: the least mean error
+/// with at most `max_miss_rate` misses on `trace`, found by running them all.
+fn best_fixed(sc: &Scenario, trace: &Trace, max_miss_rate: f64) -> Summary {
+    let mut best: Option<Summary> = None;
+    for i in 0..sc.set.len() {
+        let s = sc.run(&mut FixedConfig::at_index(&sc.set, i), trace, |_| {});
+        if s.miss_rate <= max_miss_rate && best.is_none_or(|b| s.mean_error < b.mean_error) {
+            best = Some(s);
+        }
+    }
+    best.unwrap()
+}
+
+#[test]
+fn expected_error_anytime_beats_the_vtk_rule_and_every_fixed_configuration() {
+    // The comparison: on the same traces, fewer (or as few) misses
+    // and less error than VTK's rule and than the best fixed configuration
+    // that keeps misses within 1 % (chosen in hindsight, per trace).
+    for sc in [
+        Scenario::paper_like().unwrap(),
+        Scenario::rays_linear().unwrap(),
+    ] {
+        for trace in [
+            Trace::steady(1200),
+            Trace::step(1200, 600, 2.0),
+            Trace::noisy(1200, 0.2, 7),
+        ] {
+            let mut p = ControllerParams::new(sc.budget);
+            p.anytime = true;
+            let ours = sc.run(&mut scheduler(&sc, p), &trace, |_| {});
+            let vtk = sc.run(
+                &mut VtkRule::new(&sc.set, 0, sc.budget).unwrap(),
+                &trace,
+                |_| {},
+            );
+            let fixed = best_fixed(&sc, &trace, 0.01);
+            assert_eq!(ours.misses, 0, "{trace:?}");
+            assert!(ours.misses < vtk.misses, "{trace:?}");
+            assert!(ours.mean_error < vtk.mean_error, "{trace:?}");
+            assert!(ours.misses <= fixed.misses, "{trace:?}");
+            assert!(
+                ours.mean_error < fixed.mean_error,
+                "{trace:?}: {} vs {}",
+                ours.mean_error,
+                fixed.mean_error
+            );
+        }
+    }
+}
+
+#[test]
+fn expected_error_selection_does_not_flicker_under_noise() {
+    for sc in [
+        Scenario::paper_like().unwrap(),
+        Scenario::rays_linear().unwrap(),
+    ] {
+        for seed in 1..=3 {
+            let mut p = ControllerParams::new(sc.budget);
+            p.anytime = true;
+            let recs = run(&sc, &mut scheduler(&sc, p), &Trace::noisy(2000, 0.1, seed));
+            // Flicker is a configuration that holds for a few frames only:
+            // after the warm-up, every run but the last lasts 20 frames
+            // (two thirds of a second) or more; probes, single exploratory
+            // frames, aside.
+            let mut runs: Vec<(Config, usize)> = Vec::new();
+            for r in recs[300..].iter().filter(|r| !r.probe) {
+                match runs.last_mut() {
+                    Some((c, n)) if c.same_knobs(&r.config) => *n += 1,
+                    _ => runs.push((r.config, 1)),
+                }
+            }
+            let short = runs[..runs.len() - 1]
+                .iter()
+                .filter(|(_, n)| *n < 20)
+                .count();
+            assert_eq!(short, 0, "seed {seed}: runs {runs:?}");
+            // Every frame ends by its deadline, cut or not.
+            assert!(recs.iter().all(|r| r.actual <= sc.budget));
+        }
+    }
+}
+
+#[test]
+fn expected_error_takes_the_cut_into_account() {
+    // One level, blocks 1 and 2 (default errors 0 and 1), budget 20 ms;
+    // block 2 costs 10 ms. If block 1 costs 40 ms, a frame of it cut at
+    // the deadline traces half its rays and looks like block √2 (error
+    // 0.41 < 1): the rule takes block 1 and lets every frame be cut. If
+    // block 1 costs 100 ms, the cut keeps a fifth of the rays, coarser
+    // than block 2: the rule takes block 2, which is never cut.
+    let levels = [LevelInfo::new(1000)];
+    let set = ConfigSet::grid(64, 64, &levels, &[1, 2]).unwrap();
+    let budget = Ticks::from_millis(20);
+    let pick = |block1_ms: u64| {
+        let mut p = ControllerParams::new(budget);
+        p.anytime = true;
+        let mut s = Scheduler::new(set.clone(), ErrorModel::default_for(&set), p).unwrap();
+        let clock = MockClock::new();
+        let mut last = None;
+        for _ in 0..40 {
+            let d = s.begin(&clock, true);
+            let Decision::Render(f) = d else {
+                panic!("{d:?}")
+            };
+            let full = Ticks::from_millis(if f.config.block == 1 { block1_ms } else { 10 });
+            let (spent, outcome) = if full > budget {
+                let share = budget.as_secs_f64() / full.as_secs_f64();
+                (budget, Outcome::cut((f.rays as f64 * share) as u64))
+            } else {
+                (full, Outcome::complete(f.rays))
+            };
+            clock.advance(spent);
+            last = Some(s.end(&clock, outcome).unwrap());
+            clock.advance(budget - spent);
+        }
+        last.unwrap()
+    };
+    let r = pick(40);
+    assert_eq!(r.config.block, 1, "{r:?}");
+    assert!(r.cut && r.hit());
+    assert!((r.error - (2f64.sqrt() - 1.0)).abs() < 0.01, "{r:?}");
+    let r = pick(100);
+    assert_eq!(r.config.block, 2, "{r:?}");
+    assert!(!r.cut && r.hit());
 }
 
 #[test]

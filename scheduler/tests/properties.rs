@@ -112,8 +112,46 @@ proptest! {
         let sc = random_scenario(seed, budget_ms, beta);
         let mut p = ControllerParams::new(sc.budget);
         p.anytime = anytime;
+        // The property is that of the fitting rule; the expected-error rule
+        // chooses frames over budget on purpose (they are cut) and has its
+        // own property below.
+        p.expected_error = false;
         let mut s = Scheduler::new(sc.set.clone(), sc.errors.clone(), p).unwrap();
         check_selection(&sc, &mut s, 400, seed, noise);
+    }
+
+    #[test]
+    fn expected_error_frames_end_by_the_deadline(
+        seed in any::<u64>(),
+        budget_ms in 5.0f64..80.0,
+        beta in 0.4f64..1.0,
+        noise in 0.0f64..0.3,
+        step in any::<bool>(),
+    ) {
+        // The rule chooses frames over budget on purpose, so the guarantee
+        // is the deadline: no frame, probe or not, ends after it, whatever
+        // the surface, noise or load. (Its error is compared with the
+        // fitting rule's in the named scenarios of the controller tests
+        // and the simulation bench; on random surfaces it is not always
+        // lower: the cut model assumes rays proportional to time within a
+        // frame.)
+        let sc = random_scenario(seed, budget_ms, beta);
+        let mut trace = Trace::noisy(400, noise, seed);
+        if step {
+            trace = Trace::step(400, 200, 2.5).with_noise(noise, seed);
+        }
+        let mut p = ControllerParams::new(sc.budget);
+        p.anytime = true;
+        let mut recs = Vec::new();
+        sc.run(
+            &mut Scheduler::new(sc.set.clone(), sc.errors.clone(), p).unwrap(),
+            &trace,
+            |r| recs.push(*r),
+        );
+        for r in &recs {
+            prop_assert!(r.actual <= sc.budget, "{r:?}");
+        }
+        prop_assert!(recs.iter().all(|r| r.hit()));
     }
 
     #[test]
