@@ -802,7 +802,7 @@ impl Scheduler {
         for i in 0..self.set.len() {
             let e = self.expected_error(i, sigma);
             let better = |(b, eb): (usize, f64)| e < eb || (e == eb && pred(i) < pred(b));
-            if e.is_finite() && best.is_none_or(better) {
+            if e.is_finite() && best.map_or(true, better) {
                 best = Some((i, e));
             }
         }

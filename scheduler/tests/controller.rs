@@ -191,7 +191,9 @@ fn best_fixed(sc: &Scenario, trace: &Trace, max_miss_rate: f64) -> Summary {
     let mut best: Option<Summary> = None;
     for i in 0..sc.set.len() {
         let s = sc.run(&mut FixedConfig::at_index(&sc.set, i), trace, |_| {});
-        if s.miss_rate <= max_miss_rate && best.is_none_or(|b| s.mean_error < b.mean_error) {
+        if s.miss_rate <= max_miss_rate
+            && best.as_ref().map_or(true, |b| s.mean_error < b.mean_error)
+        {
             best = Some(s);
         }
     }
