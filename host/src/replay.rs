@@ -10,10 +10,14 @@
 //! show. (A real viewer would also slip after an overrun; that is not
 //! modelled.)
 //!
-//! The knob is the block size p in 1..=9 on the mesh as loaded (level of
-//! detail 0 of the controller's set; `--lod N` replays that level instead).
-//! Levels of detail are not yet in the loop. Scheduler decisions map to
-//! frames as follows:
+//! The knobs are the block size p in 1..=9 and, with `--levels`, the level
+//! of detail: level 0 is the mesh as loaded, the others come from its
+//! pyramid, one renderer each (all built before the loop). The error model
+//! is the `--errors` table from `tetcast tradeoff`, else the default
+//! ordering. Frames of level 0 run inside its renderer's session; frames of
+//! other levels enter their own renderer's pool from outside, which costs
+//! rayon an allocation every 63 of them. Scheduler decisions map to frames
+//! as follows:
 //!
 //! * `Render(config)`: a block frame, `Mode::Block { p, Bilinear }`
 //!   (p = 1: the exact image);
@@ -24,7 +28,9 @@
 //! * `Idle`: nothing rendered; the last image stays on screen.
 //!
 //! Anytime deadlines are off in the controller (its default), so no frame is
-//! cut.
+//! cut: the renderer's anytime mode refines the 8/4/2/1 hierarchy, not a
+//! block frame of the scheduler's set, so the scheduler's expected-error
+//! rule for cut frames (which wins in simulation) is not used here yet.
 
 use crate::cli::MeshArgs;
 use crate::load::load;
@@ -44,8 +50,8 @@ use tetcast_core::render::{
 use tetcast_scheduler::record::ShownTracker;
 use tetcast_scheduler::sim::{FixedConfig, FrameController, VtkRule};
 use tetcast_scheduler::{
-    Clock, ConfigSet, ControllerParams, Decision, ErrorModel, FrameKind, FrameRecord, LevelInfo,
-    MonotonicClock, Outcome, Scheduler, Summary, Ticks,
+    Clock, ConfigSet, ControllerParams, Decision, ErrorModel, ErrorTable, FrameKind, FrameRecord,
+    LevelInfo, MonotonicClock, Outcome, Scheduler, Summary, Ticks,
 };
 
 /// Block sizes the controllers choose from.
@@ -103,6 +109,16 @@ pub struct ReplayArgs {
     /// Worker threads (0: all cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// Put the levels of detail in the loop: every level of the mesh's
+    /// pyramid (from --lod-file, else the cache folder, built there when
+    /// missing), with block sizes 1..=9 on each.
+    #[arg(long)]
+    pub levels: bool,
+    /// The error model: a `level block error` table (from `tetcast
+    /// tradeoff`); entries for levels or blocks not replayed are ignored.
+    /// Default: the monotone default ordering.
+    #[arg(long)]
+    pub errors: Option<PathBuf>,
 }
 
 /// Which controller drives the replay.
@@ -112,22 +128,30 @@ pub enum ControllerKind {
     Tetcast,
     /// VTK's image sample distance rule.
     VtkRule,
-    /// Always the same block size.
-    Fixed(u8),
+    /// Always the same (level, block size).
+    Fixed(u8, u8),
 }
 
 impl ControllerKind {
-    /// Parse `tetcast`, `vtk-rule` or `fixed:P` (P in 1..=9).
+    /// Parse `tetcast`, `vtk-rule`, `fixed:P` (P in 1..=9, level 0) or
+    /// `fixed:L,P` (level L of detail).
     pub fn parse(s: &str) -> anyhow::Result<ControllerKind> {
         match s {
             "tetcast" => Ok(ControllerKind::Tetcast),
             "vtk-rule" | "vtk" => Ok(ControllerKind::VtkRule),
             _ => {
-                let Some(p) = s.strip_prefix("fixed:") else {
-                    bail!("--controller {s:?}: use tetcast, vtk-rule or fixed:P (P in 1..=9)");
+                let Some(spec) = s.strip_prefix("fixed:") else {
+                    bail!("--controller {s:?}: use tetcast, vtk-rule, fixed:P or fixed:L,P (P in 1..=9)");
                 };
-                match p.trim().parse::<u8>() {
-                    Ok(p) if (1..=9).contains(&p) => Ok(ControllerKind::Fixed(p)),
+                let (l, p) = match spec.split_once(',') {
+                    Some((l, p)) => (l.trim(), p.trim()),
+                    None => ("0", spec.trim()),
+                };
+                let Ok(level) = l.parse::<u8>() else {
+                    bail!("--controller {s:?}: the level L of fixed:L,P must be a small integer");
+                };
+                match p.parse::<u8>() {
+                    Ok(p) if (1..=9).contains(&p) => Ok(ControllerKind::Fixed(level, p)),
                     _ => bail!("--controller {s:?}: the block P of fixed:P must be in 1..=9"),
                 }
             }
@@ -139,7 +163,8 @@ impl ControllerKind {
         match self {
             ControllerKind::Tetcast => "tetcast".into(),
             ControllerKind::VtkRule => "vtk-rule".into(),
-            ControllerKind::Fixed(p) => format!("fixed:{p}"),
+            ControllerKind::Fixed(0, p) => format!("fixed:{p}"),
+            ControllerKind::Fixed(l, p) => format!("fixed:{l},{p}"),
         }
     }
 
@@ -158,9 +183,18 @@ impl ControllerKind {
             ControllerKind::VtkRule => Box::new(
                 VtkRule::new(set, 0, budget).map_err(|e| anyhow::anyhow!("vtk-rule: {e}"))?,
             ),
-            ControllerKind::Fixed(p) => Box::new(
-                FixedConfig::new(set, 0, p).map_err(|e| anyhow::anyhow!("fixed:{p}: {e}"))?,
-            ),
+            ControllerKind::Fixed(l, p) => {
+                if usize::from(l) >= set.levels().len() {
+                    bail!(
+                        "--controller fixed:{l},{p}: level {l} is not replayed (levels 0..={}; --levels puts the pyramid in the loop)",
+                        set.levels().len() - 1
+                    );
+                }
+                Box::new(
+                    FixedConfig::new(set, l, p)
+                        .map_err(|e| anyhow::anyhow!("fixed:{l},{p}: {e}"))?,
+                )
+            }
         })
     }
 }
@@ -322,9 +356,9 @@ pub struct Report {
     pub hz: f64,
     /// Image size.
     pub size: [u32; 2],
-    /// Cells of the mesh rendered.
-    pub cells: u64,
-    /// Scope note: levels of detail are not in the loop.
+    /// Cells of each level of detail replayed (level 0 first).
+    pub cells: Vec<u64>,
+    /// Scope note: what the controller turns.
     pub note: &'static str,
     /// The summary.
     pub summary: ReplaySummary,
@@ -332,7 +366,7 @@ pub struct Report {
     pub frames: Vec<FrameRow>,
 }
 
-const NOTE: &str = "block size p in 1..=9 on one level of detail; LOD levels are not yet in the loop; refinement steps render their target block in full";
+const NOTE: &str = "block size p in 1..=9 on each level of detail replayed (one unless --levels); refinement steps render their target configuration in full; frames are never cut (anytime deadlines off)";
 
 /// Nearest-rank percentile of sorted values.
 fn percentile(sorted: &[f64], q: f64) -> f64 {
@@ -353,7 +387,8 @@ pub fn summarize(records: &[FrameRecord], rows: &[FrameRow]) -> ReplaySummary {
     for r in rows {
         let key = match r.kind {
             "idle" => "idle".to_string(),
-            k => format!("{k} p={}", r.block),
+            k if r.level == 0 => format!("{k} p={}", r.block),
+            k => format!("{k} L{} p={}", r.level, r.block),
         };
         *configs.entry(key).or_insert(0.0) += 1.0 / rows.len().max(1) as f64;
     }
@@ -452,6 +487,31 @@ fn check_parent(p: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The error model for `set` from the `level block error` table in `file`
+/// (from `tetcast tradeoff`): entries for configurations not in `set` are
+/// left out, and every configuration of `set` must have one.
+pub fn error_model(file: &Path, set: &ConfigSet) -> anyhow::Result<ErrorModel> {
+    let text =
+        std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
+    let table = ErrorTable::parse(&text).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+    let mut kept = ErrorTable::new();
+    for e in &table.entries {
+        if set.index_of(e.level, e.block).is_some() {
+            kept.push(e.level, e.block, e.error)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+        }
+    }
+    ErrorModel::from_table(set, &kept).map_err(|e| {
+        anyhow::anyhow!(
+            "{}: {e} (the table must cover levels 0..={} and blocks 1..=9 at {}x{})",
+            file.display(),
+            set.levels().len() - 1,
+            set.width(),
+            set.height()
+        )
+    })
+}
+
 /// Frames of a path of `span` seconds at `hz`: one per tick, both ends
 /// included.
 pub fn frame_count(span: f64, hz: f64) -> u64 {
@@ -467,7 +527,18 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
     for p in [&a.report, &a.csv].into_iter().flatten() {
         check_parent(p)?;
     }
-    let loaded = load(&a.mesh)?;
+    let mut mesh_args = a.mesh.clone();
+    if a.levels {
+        if a.mesh.lod != 0 {
+            bail!(
+                "--levels replays every level of detail: leave out --lod {}",
+                a.mesh.lod
+            );
+        }
+        // --lod-file names the pyramid of the levels, not one level.
+        mesh_args.lod_file = None;
+    }
+    let loaded = load(&mesh_args)?;
     let size_arg = a.size.as_deref().map(parse_size).transpose()?;
     let (path, path_name) = match PathKind::parse(&a.path) {
         Some(pk) => {
@@ -496,10 +567,26 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
     if let Some(dir) = &a.frames_out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let cells = loaded.mesh.tets().len() as u64;
-    let set = ConfigSet::grid(w, h, &[LevelInfo::new(cells.max(1))], &BLOCKS)
+    // Level 0 is the mesh as loaded; with --levels, the pyramid's levels
+    // follow it.
+    let pyramid = if a.levels {
+        let p = crate::lod::load_pyramid(&loaded.mesh, &loaded.name, a.mesh.lod_file.as_deref())?;
+        p.levels.into_iter().map(|l| l.mesh).collect()
+    } else {
+        Vec::new()
+    };
+    let meshes: Vec<&tetcast_core::Mesh> = std::iter::once(&loaded.mesh).chain(&pyramid).collect();
+    let infos: Vec<LevelInfo> = meshes
+        .iter()
+        .map(|m| LevelInfo::new((m.tets().len() as u64).max(1)))
+        .collect();
+    let cells: Vec<u64> = infos.iter().map(|l| l.cells).collect();
+    let set = ConfigSet::grid(w, h, &infos, &BLOCKS)
         .map_err(|e| anyhow::anyhow!("configurations for {w}x{h}: {e}"))?;
-    let errors = ErrorModel::default_for(&set);
+    let errors = match &a.errors {
+        Some(f) => error_model(f, &set)?,
+        None => ErrorModel::default_for(&set),
+    };
     let budget = Ticks::from_secs_f64(1.0 / a.hz);
     let mut ctl = kind.build(&set, &errors, budget)?;
     let opts = RenderOptions {
@@ -509,8 +596,17 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
         max_height: h,
         ..RenderOptions::default()
     };
-    let mut r =
-        Renderer::new(&loaded.mesh, opts).with_context(|| format!("preparing {}", loaded.name))?;
+    let mut renderers = Vec::with_capacity(meshes.len());
+    for (l, m) in meshes.iter().enumerate() {
+        renderers.push(
+            Renderer::new(m, opts)
+                .with_context(|| format!("preparing level {l} of {}", loaded.name))?,
+        );
+    }
+    let (first, coarser) = renderers.split_at_mut(1);
+    let Some(r) = first.first_mut() else {
+        bail!("no mesh to replay");
+    };
     let n = frame_count(path.end() - path.start(), a.hz);
     println!(
         "replay          {}, path {path_name}, {n} frames at {} Hz (budget {:.2} ms), {w}x{h}, controller {}",
@@ -519,9 +615,16 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
         budget.as_millis_f64(),
         kind.name()
     );
-    println!(
-        "                block size 1..=9 on one level (levels of detail are not yet in the loop)"
-    );
+    if cells.len() > 1 {
+        let list: Vec<String> = cells.iter().map(|c| c.to_string()).collect();
+        println!(
+            "                block size 1..=9 on {} levels of detail ({} cells)",
+            cells.len(),
+            list.join(", ")
+        );
+    } else {
+        println!("                block size 1..=9 on one level (--levels puts levels of detail in the loop)");
+    }
     let bar = if std::io::stdout().is_terminal() && std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(n);
         if let Ok(style) =
@@ -554,10 +657,17 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
             let vstart = Ticks(budget.0.saturating_mul(i));
             let t0 = clock.now();
             let decision = ctl.begin_frame(vstart, moving);
-            let block = match decision {
-                Decision::Render(f) => Some(f.config.block),
-                Decision::Refine(s) => Some(s.target.block),
-                Decision::Idle => None,
+            let (level, block) = match decision {
+                Decision::Render(f) => (usize::from(f.config.level), Some(f.config.block)),
+                Decision::Refine(s) => (usize::from(s.target.level), Some(s.target.block)),
+                Decision::Idle => (0, None),
+            };
+            let rl: &mut Renderer = match level {
+                0 => &mut *r,
+                l => match coarser.get_mut(l - 1) {
+                    Some(c) => c,
+                    None => bail!("frame {i}: the controller chose level {l}, which is not loaded"),
+                },
             };
             let outcome = match block {
                 Some(p) => {
@@ -569,9 +679,9 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
                             reconstruct: Reconstruct::Bilinear,
                         }
                     };
-                    let st = r
-                        .render_mode(&scene, w, h, mode)
-                        .with_context(|| format!("frame {i} (t = {t:.3} s, block {p})"))?;
+                    let st = rl.render_mode(&scene, w, h, mode).with_context(|| {
+                        format!("frame {i} (t = {t:.3} s, level {level}, block {p})")
+                    })?;
                     Outcome::complete(st.samples)
                 }
                 None => Outcome::complete(0),
@@ -584,14 +694,14 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
                 &set, &errors, i, vstart, vend, budget, moving, &decision, &outcome,
             );
             if block.is_some() && keep_image {
-                r.copy_rows(&mut shown);
+                rl.copy_rows(&mut shown);
             }
             let real = if !a.check_exact {
                 None
             } else if block.is_none() {
                 // Idle: the same image of the same view as the last frame.
                 last_real
-            } else if block == Some(1) {
+            } else if block == Some(1) && level == 0 {
                 Some(compare(&shown, &shown, background))
             } else {
                 r.render(&scene, w, h)
@@ -682,8 +792,14 @@ mod tests {
         );
         assert_eq!(
             ControllerKind::parse("fixed:4").unwrap(),
-            ControllerKind::Fixed(4)
+            ControllerKind::Fixed(0, 4)
         );
+        assert_eq!(
+            ControllerKind::parse("fixed:2,5").unwrap(),
+            ControllerKind::Fixed(2, 5)
+        );
+        assert_eq!(ControllerKind::Fixed(2, 5).name(), "fixed:2,5");
+        assert_eq!(ControllerKind::Fixed(0, 5).name(), "fixed:5");
         for bad in ["fixed:0", "fixed:10", "fixed:x", "fixed", "best"] {
             let e = ControllerKind::parse(bad).unwrap_err().to_string();
             assert!(e.contains("--controller"), "{e}");
