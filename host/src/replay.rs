@@ -781,6 +781,37 @@ mod tests {
     }
 
     #[test]
+    fn error_tables_load_for_the_replayed_set_only() {
+        let dir = std::env::temp_dir().join(format!("tetcast-errors-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let set = ConfigSet::grid(64, 64, &[LevelInfo::new(1000), LevelInfo::new(500)], &BLOCKS)
+            .unwrap();
+        // Two levels x nine blocks, plus a level the replay does not have.
+        let mut text = String::from("# level block error\n");
+        for l in 0..3u8 {
+            for p in BLOCKS {
+                text.push_str(&format!("{l} {p} {}\n", f64::from(l) * 10.0 + f64::from(p)));
+            }
+        }
+        let f = dir.join("errors.txt");
+        std::fs::write(&f, &text).unwrap();
+        let m = error_model(&f, &set).unwrap();
+        for i in 0..set.len() {
+            let c = set.config(i).unwrap();
+            let want = f64::from(c.level) * 10.0 + f64::from(c.block);
+            assert_eq!(m.error(i), Some(want), "{c:?}");
+        }
+        // A table that misses a configuration: the error names the file.
+        std::fs::write(&f, "0 1 0.0\n").unwrap();
+        let e = format!("{:#}", error_model(&f, &set).unwrap_err());
+        assert!(e.contains("errors.txt") && e.contains("must cover"), "{e}");
+        std::fs::write(&f, "0 1 zero\n").unwrap();
+        let e = format!("{:#}", error_model(&f, &set).unwrap_err());
+        assert!(e.contains("errors.txt"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
     fn controllers_parse() {
         assert_eq!(
             ControllerKind::parse("tetcast").unwrap(),
