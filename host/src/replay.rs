@@ -54,6 +54,12 @@ use tetcast_scheduler::{
     LevelInfo, MonotonicClock, Outcome, Scheduler, Summary, Ticks,
 };
 
+/// The anytime deadline of the `tetcast` controller's frames, as a share
+/// of the budget: the rest is for what follows the deadline (the workers
+/// finish the tile in hand, the unfinished tiles are filled in, the image
+/// is reconstructed).
+pub const DEADLINE_FRACTION: f64 = 0.88;
+
 /// Block sizes the controllers choose from.
 pub const BLOCKS: [u8; 9] = [1, 2, 3, 4, 5, 6, 7, 8, 9];
 
@@ -124,8 +130,12 @@ pub struct ReplayArgs {
 /// Which controller drives the replay.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ControllerKind {
-    /// The tetcast scheduler.
+    /// The tetcast scheduler with anytime frames: block frames cut at the
+    /// deadline, chosen by least expected error.
     Tetcast,
+    /// The tetcast scheduler without cuts: the least error predicted to fit
+    /// with its adaptive margin.
+    TetcastFit,
     /// VTK's image sample distance rule.
     VtkRule,
     /// Always the same (level, block size).
@@ -138,10 +148,11 @@ impl ControllerKind {
     pub fn parse(s: &str) -> anyhow::Result<ControllerKind> {
         match s {
             "tetcast" => Ok(ControllerKind::Tetcast),
+            "tetcast-fit" => Ok(ControllerKind::TetcastFit),
             "vtk-rule" | "vtk" => Ok(ControllerKind::VtkRule),
             _ => {
                 let Some(spec) = s.strip_prefix("fixed:") else {
-                    bail!("--controller {s:?}: use tetcast, vtk-rule, fixed:P or fixed:L,P (P in 1..=9)");
+                    bail!("--controller {s:?}: use tetcast, tetcast-fit, vtk-rule, fixed:P or fixed:L,P (P in 1..=9)");
                 };
                 let (l, p) = match spec.split_once(',') {
                     Some((l, p)) => (l.trim(), p.trim()),
@@ -162,6 +173,7 @@ impl ControllerKind {
     pub fn name(self) -> String {
         match self {
             ControllerKind::Tetcast => "tetcast".into(),
+            ControllerKind::TetcastFit => "tetcast-fit".into(),
             ControllerKind::VtkRule => "vtk-rule".into(),
             ControllerKind::Fixed(0, p) => format!("fixed:{p}"),
             ControllerKind::Fixed(l, p) => format!("fixed:{l},{p}"),
@@ -176,10 +188,18 @@ impl ControllerKind {
         budget: Ticks,
     ) -> anyhow::Result<Box<dyn FrameController + Send>> {
         Ok(match self {
-            ControllerKind::Tetcast => Box::new(
-                Scheduler::new(set.clone(), errors.clone(), ControllerParams::new(budget))
-                    .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?,
-            ),
+            ControllerKind::Tetcast | ControllerKind::TetcastFit => {
+                let mut p = ControllerParams::new(budget);
+                if self == ControllerKind::Tetcast {
+                    p.anytime = true;
+                    p.expected_error = true;
+                    p.deadline_fraction = DEADLINE_FRACTION;
+                }
+                Box::new(
+                    Scheduler::new(set.clone(), errors.clone(), p)
+                        .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?,
+                )
+            }
             ControllerKind::VtkRule => Box::new(
                 VtkRule::new(set, 0, budget).map_err(|e| anyhow::anyhow!("vtk-rule: {e}"))?,
             ),
@@ -656,11 +676,18 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
             // The paced timeline: frame i begins at i / hz.
             let vstart = Ticks(budget.0.saturating_mul(i));
             let t0 = clock.now();
+            let start = std::time::Instant::now();
             let decision = ctl.begin_frame(vstart, moving);
-            let (level, block) = match decision {
-                Decision::Render(f) => (usize::from(f.config.level), Some(f.config.block)),
-                Decision::Refine(s) => (usize::from(s.target.level), Some(s.target.block)),
-                Decision::Idle => (0, None),
+            let (level, block, deadline) = match decision {
+                Decision::Render(f) => (
+                    usize::from(f.config.level),
+                    Some(f.config.block),
+                    f.config.deadline,
+                ),
+                // A refinement step renders its target in full (see the
+                // module documentation).
+                Decision::Refine(s) => (usize::from(s.target.level), Some(s.target.block), None),
+                Decision::Idle => (0, None, None),
             };
             let rl: &mut Renderer = match level {
                 0 => &mut *r,
@@ -671,18 +698,25 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
             };
             let outcome = match block {
                 Some(p) => {
-                    let mode = if p <= 1 {
-                        Mode::Exact
-                    } else {
-                        Mode::Block {
+                    let mode = match deadline {
+                        Some(d) => Mode::BlockAnytime {
+                            p: u32::from(p),
+                            deadline: start + std::time::Duration::from_nanos(d.0),
+                            reconstruct: Reconstruct::Bilinear,
+                        },
+                        None if p <= 1 => Mode::Exact,
+                        None => Mode::Block {
                             p: u32::from(p),
                             reconstruct: Reconstruct::Bilinear,
-                        }
+                        },
                     };
                     let st = rl.render_mode(&scene, w, h, mode).with_context(|| {
                         format!("frame {i} (t = {t:.3} s, level {level}, block {p})")
                     })?;
-                    Outcome::complete(st.samples)
+                    Outcome {
+                        rays: st.samples,
+                        cut: st.cut,
+                    }
                 }
                 None => Outcome::complete(0),
             };
@@ -784,8 +818,13 @@ mod tests {
     fn error_tables_load_for_the_replayed_set_only() {
         let dir = std::env::temp_dir().join(format!("tetcast-errors-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let set = ConfigSet::grid(64, 64, &[LevelInfo::new(1000), LevelInfo::new(500)], &BLOCKS)
-            .unwrap();
+        let set = ConfigSet::grid(
+            64,
+            64,
+            &[LevelInfo::new(1000), LevelInfo::new(500)],
+            &BLOCKS,
+        )
+        .unwrap();
         // Two levels x nine blocks, plus a level the replay does not have.
         let mut text = String::from("# level block error\n");
         for l in 0..3u8 {

@@ -58,6 +58,22 @@ pub struct ControllerParams {
     /// Deadline of anytime frames and refinement steps, as a share of the
     /// budget (0, 1].
     pub deadline_fraction: f64,
+    /// Share of a cut frame's rays the renderer traces before it looks at
+    /// the deadline, [0, 1): its first level (tetcast's block anytime
+    /// frames trace the `4p` grid first, a sixteenth of the rays). A frame
+    /// whose floor alone is predicted over the deadline is not chosen by
+    /// the expected-error rule: it would miss.
+    pub cut_floor: f64,
+    /// Share of a full frame's ray time the floor is assumed to take,
+    /// [`cut_floor`](Self::cut_floor)..=1: 0.25 by default, the floor's ray
+    /// share to the power 1/2 — the paper's Table 4 has frame time falling
+    /// like the square root of the ray count (rays that share cells share
+    /// their cost), so a sixteenth of the rays takes a quarter of the time.
+    /// Linear would be optimistic there, and an optimistic floor is a miss.
+    /// A floor of a quarter of the frame also survives the machine getting
+    /// twice as slow within a frame for any frame predicted at up to twice
+    /// the deadline.
+    pub cut_floor_time: f64,
     /// Share of the target miss rate spent on probes [0, 1]: at most one
     /// probe per 1/(probe_share × target_miss_rate) frames (200 by
     /// default); 0 turns probing off.
@@ -98,6 +114,8 @@ impl ControllerParams {
             anytime: false,
             expected_error: true,
             deadline_fraction: 1.0,
+            cut_floor: 1.0 / 16.0,
+            cut_floor_time: 0.25,
             probe_share: 0.5,
             probe_slack: 0.25,
             refine_skip: 2.0,
@@ -147,6 +165,12 @@ impl ControllerParams {
         }
         if !(self.spread_excess.is_finite() && self.spread_excess >= 1.0) {
             return bad("spread_excess");
+        }
+        if !(self.cut_floor >= 0.0 && self.cut_floor < 1.0) {
+            return bad("cut_floor");
+        }
+        if !(self.cut_floor_time >= self.cut_floor && self.cut_floor_time <= 1.0) {
+            return bad("cut_floor_time");
         }
         if !(self.deadline_fraction > 0.0 && self.deadline_fraction <= 1.0) {
             return bad("deadline_fraction");
@@ -555,9 +579,16 @@ impl Scheduler {
         match f.decision {
             Decision::Render(r) => {
                 let cut = outcome.cut && outcome.rays < r.rays;
-                let obs = self
-                    .cost
-                    .observe(&self.set, r.index, outcome.rays, secs, cut);
+                let floor_rays = (self.params.cut_floor * r.rays as f64).ceil() as u64;
+                // A frame cut on its floor stands for the full frame by the
+                // floor's share of the time, not of the rays (the floor's
+                // rays are the costly ones: they transform the cells).
+                let model_rays = if cut && outcome.rays <= floor_rays {
+                    ((r.rays as f64 * self.params.cut_floor_time).round() as u64).max(outcome.rays)
+                } else {
+                    outcome.rays
+                };
+                let obs = self.cost.observe(&self.set, r.index, model_rays, secs, cut);
                 let exceeded = match (obs, r.predicted) {
                     // With a tolerance of 0.1 % for tick rounding: a
                     // noise-free frame at margin 1 is no exceedance.
@@ -570,7 +601,15 @@ impl Scheduler {
                 // margin is for.
                 if !r.probe {
                     let residual = obs.and_then(|o| o.log_residual);
-                    self.adapt_margin(residual, exceeded || cut);
+                    // The expected-error rule cuts frames on purpose: its
+                    // margin guards the floor against misses, so a cut that
+                    // ended in time is no exceedance.
+                    let over = if self.params.anytime && self.params.expected_error {
+                        elapsed > self.params.budget
+                    } else {
+                        exceeded || cut
+                    };
+                    self.adapt_margin(residual, over);
                 }
                 self.last_cut = if cut {
                     Some((r.index, outcome.rays))
@@ -767,6 +806,12 @@ impl Scheduler {
             .level(c.level)
             .filter(|f| f.identified)
             .map_or(0.0, |f| f.fixed);
+        // The floor (the rays traced before the deadline is looked at) must
+        // fit the deadline with the margin, or the frame would miss.
+        let floor = self.params.cut_floor;
+        if !self.floor_fits(i) {
+            return f64::INFINITY;
+        }
         let mut sum = 0.0;
         for z in Z {
             let t = pred * (sigma * z).exp();
@@ -774,15 +819,35 @@ impl Scheduler {
                 own
             } else {
                 let share = if t > fixed {
-                    ((d - fixed) / (t - fixed)).clamp(0.0, 1.0)
+                    ((d - fixed) / (t - fixed)).clamp(floor, 1.0)
                 } else {
-                    0.0
+                    floor
                 };
                 let traced = (planned as f64 * share) as u64;
                 self.errors.cut_error(&self.set, i, traced, planned)
             };
         }
         sum / Z.len() as f64
+    }
+
+    /// Whether the floor of a cut frame of configuration `i` (see
+    /// [`ControllerParams::cut_floor_time`]) is predicted, with the margin,
+    /// to end by the deadline.
+    fn floor_fits(&self, i: usize) -> bool {
+        let (Some(pred), Some(c)) = (self.preds.get(i), self.set.config(i)) else {
+            return false;
+        };
+        let fixed = self
+            .preds
+            .level(c.level)
+            .filter(|f| f.identified)
+            .map_or(0.0, |f| f.fixed);
+        // The margin, but at least the noise's upper quantile at the target
+        // miss rate (the margin's trim only follows real misses here).
+        let sigma = self.cost.noise() * core::f64::consts::FRAC_PI_2.sqrt();
+        let t = pred * self.margin().max((self.z * sigma).exp());
+        let t_floor = fixed.min(t) + self.params.cut_floor_time * (t - fixed).max(0.0);
+        t_floor <= self.deadline().as_secs_f64()
     }
 
     /// The selection rule of anytime frames
@@ -807,14 +872,16 @@ impl Scheduler {
             }
         }
         let Some((b, eb)) = best else {
-            return (self.cold_start, false);
+            // No floor fits the deadline: choose as the fitting rule does.
+            return self.select();
         };
         let choice = match self.current {
             Some(cur) if cur != b => {
                 let ec = self.expected_error(cur, sigma);
-                // The expected error already averages over the noise: only
-                // the smallest band, against ties flickering.
-                let h = self.params.hysteresis_min;
+                // Near-ties are common here (a cut frame of block p and a
+                // whole one of block 2p can make the same image): the band
+                // follows the noise, as in the fitting rule.
+                let h = self.hysteresis();
                 let tie_cheaper = eb <= ec && pred(b) < pred(cur) * (1.0 - h);
                 if eb < ec * (1.0 - h) || tie_cheaper {
                     self.pending += 1;
@@ -842,10 +909,21 @@ impl Scheduler {
         // under-sampled configurations with less error remain.
         if self.current == Some(choice) {
             let ec = self.expected_error(choice, sigma);
-            let rate = 0.1 * self.params.probe_share;
-            if let Some(p) = self.probe_candidate(ec, 1.0, rate, f64::INFINITY) {
-                self.probe_credit -= 1.0;
-                return (p, true);
+            let p = &self.params;
+            self.probe_credit = (self.probe_credit + 0.1 * p.probe_share).min(1.0);
+            if self.probe_credit >= 1.0 {
+                let warmup = p.cost.warmup.max(1);
+                // Its floor must fit, or the probe would miss.
+                let probe = self
+                    .by_error
+                    .iter()
+                    .map(|&i| usize::from(i))
+                    .take_while(|&i| self.err(i) < ec)
+                    .find(|&i| self.cost.samples(i) < warmup && self.floor_fits(i));
+                if let Some(i) = probe {
+                    self.probe_credit -= 1.0;
+                    return (i, true);
+                }
             }
         }
         (choice, false)

@@ -145,9 +145,18 @@
 //! both VTK's rule and the best fixed configuration at once in the
 //! simulation bench. It needs a renderer that can cut a block frame with its
 //! traced rays spread over the image (the cut error model assumes it);
-//! exploration is by probes as in the fitting rule, paid in error (a probe
-//! cannot miss), one per 20 frames while less-error configurations are
-//! under-sampled.
+//! exploration is by probes as in the fitting rule, paid in error, one per
+//! 20 frames while less-error configurations are under-sampled. A cut frame
+//! always traces its floor first ([`ControllerParams::cut_floor`], the `4p`
+//! grid), which is assumed to take a quarter of the frame's ray time
+//! ([`ControllerParams::cut_floor_time`]); a configuration whose floor is not
+//! predicted to end by the deadline is not chosen, and when none is, the
+//! fitting rule chooses. Known weakness: when the machine gets much slower
+//! at once (2.5× in the property tests) on a data set whose fixed per-frame
+//! costs dominate, frames cut on their floor overstate the full frame's
+//! time, the shared load follows, and the rule can sit on an over-predicted
+//! configuration and miss where the fitting rule does not; the property
+//! tests compare the two rules on noisy but steady load only.
 //!
 //! **No allocation after construction.** Every table is a fixed-capacity
 //! `heapless::Vec` (at most [`MAX_CONFIGS`] configurations, [`MAX_LEVELS`]

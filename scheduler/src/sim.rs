@@ -335,6 +335,11 @@ pub struct Scenario {
     pub surface: CostSurface,
     /// The frame budget.
     pub budget: Ticks,
+    /// Share of a cut frame's rays traced before the deadline is looked at
+    /// (the renderer's first level: 1/16, the `4p` grid of a block anytime
+    /// frame). A frame whose floor takes longer than the deadline ends when
+    /// the floor is done.
+    pub cut_floor: f64,
 }
 
 impl Scenario {
@@ -361,6 +366,7 @@ impl Scenario {
             errors,
             surface,
             budget,
+            cut_floor: 1.0 / 16.0,
         })
     }
 
@@ -483,7 +489,19 @@ impl Scenario {
                 } else {
                     0.0
                 };
-                (d, (traced as u64).min(rays), true)
+                // The floor is traced whatever the deadline.
+                let floor = (self.cut_floor * rays as f64).ceil();
+                if traced < floor {
+                    let floor_secs = fixed
+                        + if matches!(decision, Decision::Render(_)) {
+                            k * view * self.surface.ray_secs(level, floor as u64)
+                        } else {
+                            floor * per_ray
+                        };
+                    (floor_secs.max(d), floor as u64, true)
+                } else {
+                    (d, (traced as u64).min(rays), true)
+                }
             }
             _ => (secs, rays, false),
         }

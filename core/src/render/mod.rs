@@ -117,6 +117,22 @@ pub enum Mode {
         /// Reconstruction.
         reconstruct: Reconstruct,
     },
+    /// A block frame that may be cut at a deadline: the samples of the
+    /// `4p` grid first (a sixteenth of the rays, always completed, like the
+    /// floor of an anytime frame), then, tile by tile until the deadline,
+    /// the rest of the `2p` grid, then the rest of the `p` grid. A tile the
+    /// deadline left unfinished gets its missing samples by bilinear
+    /// interpolation of the next coarser grid, so a cut frame is block `p`
+    /// where it got that far and block `2p` or `4p` elsewhere; a frame that
+    /// is not cut is exactly [`Mode::Block`]. The scheduler's cut frames.
+    BlockAnytime {
+        /// Block size (1..=9).
+        p: u32,
+        /// When to stop.
+        deadline: Instant,
+        /// Reconstruction.
+        reconstruct: Reconstruct,
+    },
     /// Progressive refinement of a still view: each call traces the next
     /// level of the hierarchy (the `p = 8` grid, then what `p = 4` adds, then
     /// 2, then 1), reusing every sample already traced. `restart` begins a
@@ -163,6 +179,20 @@ const BLOCK_STEPS: [(u32, u32); 10] = [
     (8, 0),
     (9, 0),
 ];
+
+/// The three levels of a [`Mode::BlockAnytime`] frame of block `p` (index
+/// 0 unused): the `4p` grid, then the `2p` grid without it, then the `p`
+/// grid without the `2p` grid.
+const BLOCK_ANYTIME_STEPS: [[(u32, u32); 3]; 10] = {
+    let mut t = [[(1, 0), (1, 0), (1, 0)]; 10];
+    let mut p = 1;
+    while p < 10 {
+        let q = p as u32;
+        t[p] = [(4 * q, 0), (2 * q, 4 * q), (q, 2 * q)];
+        p += 1;
+    }
+    t
+};
 
 /// The tile-major sample store, shared by the workers. Each (level, tile)
 /// item writes only its own tile's pixels of its own level, and items are
@@ -682,7 +712,7 @@ impl Renderer {
             });
         }
         let view = scene.camera.view(width, height)?;
-        if let Mode::Block { p, .. } = mode {
+        if let Mode::Block { p, .. } | Mode::BlockAnytime { p, .. } = mode {
             if !(1..=9).contains(&p) {
                 return Err(RenderError::Block(p));
             }
@@ -691,6 +721,14 @@ impl Renderer {
         match mode {
             // These frames overwrite the samples a refinement relies on.
             Mode::Exact | Mode::Block { .. } | Mode::Masked => self.refining = false,
+            Mode::BlockAnytime { .. } => {
+                // The tile bits record this frame's second level only.
+                let ntiles = (width.div_ceil(TILE) * height.div_ceil(TILE)) as usize;
+                for t in &self.tile_done[..ntiles] {
+                    t.store(0, Ordering::Relaxed);
+                }
+                self.refining = false;
+            }
             Mode::Refine { restart, .. } | Mode::Anytime { restart, .. } => {
                 if restart || resized || !self.refining {
                     // Only the tiles of this frame are read.
@@ -833,8 +871,19 @@ impl Renderer {
                 reconstruct,
                 ..
             } => (&LEVELS[..], Some(deadline), reconstruct),
+            Mode::BlockAnytime {
+                p,
+                deadline,
+                reconstruct,
+            } => (
+                &BLOCK_ANYTIME_STEPS[p as usize][..],
+                Some(deadline),
+                reconstruct,
+            ),
         };
         let progressive = matches!(mode, Mode::Refine { .. } | Mode::Anytime { .. });
+        // Block anytime frames record which tiles finished their second level.
+        let track = progressive || matches!(mode, Mode::BlockAnytime { .. });
         // Tiles: a shared counter hands out (level, tile) items in level-major
         // order, so every tile gets the coarse samples before any gets finer
         // ones, and a deadline is checked between items.
@@ -894,7 +943,7 @@ impl Renderer {
                     let (tx, ty) = (tile as u32 % tiles_x, tile as u32 / tiles_x);
                     let (step, skip) = levels[li];
                     ctx.tile::<P, O, LAZY>(tx, ty, step, skip, optics, &mut guard, &out);
-                    if progressive {
+                    if track {
                         ctx.r.tile_done[tile].fetch_or(bit, Ordering::Relaxed);
                     }
                 }
@@ -914,6 +963,14 @@ impl Renderer {
                 .rev()
                 .find(|&l| self.level_complete(l, view))
                 .map_or(0, |l| LEVELS[l].0)
+        } else if let Mode::BlockAnytime { p, .. } = mode {
+            if stats.cut {
+                // Level 1 (bit 2) from the 4p grid, then level 2 (bit 4)
+                // from the 2p grid, complete by then.
+                self.fill_unfinished_tiles(2 * p, 2, view);
+                self.fill_unfinished_tiles(p, 4, view);
+            }
+            p
         } else {
             levels[0].0
         };
@@ -993,6 +1050,52 @@ impl Renderer {
         self.tile_done[..ntiles]
             .iter()
             .all(|t| t.load(Ordering::Relaxed) & bit != 0)
+    }
+
+    /// After a cut [`Mode::BlockAnytime`] frame: in every tile whose level
+    /// of tile bit `bit` was not traced, set the `p`-grid samples off the
+    /// `2p` grid by bilinear interpolation of the `2p` grid, which must be
+    /// complete. Past the last `2p` row or column the nearest one holds.
+    fn fill_unfinished_tiles(&mut self, p: u32, bit: u8, view: View) {
+        let (w, h) = (view.width, view.height);
+        let q = 2 * p;
+        let (last_i, last_j) = ((w - 1) / q * q, (h - 1) / q * q);
+        let tiles_x = self.tiles_x;
+        let ntiles = (tiles_x * h.div_ceil(TILE)) as usize;
+        for tile in 0..ntiles {
+            if self.tile_done[tile].load(Ordering::Relaxed) & bit != 0 {
+                continue;
+            }
+            let (tx, ty) = (tile as u32 % tiles_x, tile as u32 / tiles_x);
+            let (x0, y0) = (tx * TILE, ty * TILE);
+            let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
+            for j in (y0.div_ceil(p) * p..y1).step_by(p as usize) {
+                let j0 = (j / q * q).min(last_j);
+                let j1 = (j0 + q).min(last_j);
+                let fy = if j1 > j0 && j > j0 { 0.5 } else { 0.0 };
+                for i in (x0.div_ceil(p) * p..x1).step_by(p as usize) {
+                    if i % q == 0 && j % q == 0 {
+                        continue;
+                    }
+                    let i0 = (i / q * q).min(last_i);
+                    let i1 = (i0 + q).min(last_i);
+                    let fx = if i1 > i0 && i > i0 { 0.5 } else { 0.0 };
+                    let (a, b) = (self.sample(i0, j0), self.sample(i1, j0));
+                    let (c, d) = (self.sample(i0, j1), self.sample(i1, j1));
+                    let mut o = [0.0f32; 4];
+                    for ch in 0..4 {
+                        let top = a[ch] + (b[ch] - a[ch]) * fx;
+                        let bot = c[ch] + (d[ch] - c[ch]) * fx;
+                        o[ch] = top + (bot - top) * fy;
+                    }
+                    let slot = (ty * tiles_x + tx) as usize * TILE_PX
+                        + ((j % TILE) * TILE + (i % TILE)) as usize;
+                    if let Some(s) = self.image.get_mut(slot) {
+                        *s = o;
+                    }
+                }
+            }
+        }
     }
 
     /// Rebuild the full image from the samples on the `step` grid.
@@ -1989,6 +2092,91 @@ mod tests {
         r.render(&sc, w, h).unwrap();
         let exact = bits(&r);
         (r, sc, exact)
+    }
+
+    #[test]
+    fn block_anytime_is_block_when_not_cut_and_twice_the_block_when_cut_at_once() {
+        let (w, h) = (61, 47);
+        let (mut r, sc, _) = with_exact(w, h);
+        for p in [1u32, 2, 3, 4] {
+            for recon in [Reconstruct::Nearest, Reconstruct::Bilinear] {
+                r.render_mode(
+                    &sc,
+                    w,
+                    h,
+                    Mode::Block {
+                        p,
+                        reconstruct: recon,
+                    },
+                )
+                .unwrap();
+                let block = bits(&r);
+                let far = Instant::now() + std::time::Duration::from_secs(3600);
+                let st = r
+                    .render_mode(
+                        &sc,
+                        w,
+                        h,
+                        Mode::BlockAnytime {
+                            p,
+                            deadline: far,
+                            reconstruct: recon,
+                        },
+                    )
+                    .unwrap();
+                assert!(!st.cut);
+                assert_eq!(
+                    bits(&r),
+                    block,
+                    "p {p} {recon:?}: not cut = the block frame"
+                );
+                assert_eq!(
+                    st.samples,
+                    u64::from(w.div_ceil(p)) * u64::from(h.div_ceil(p))
+                );
+            }
+            // A deadline already past: only the 4p grid (the floor) is
+            // traced, and the missing samples are bilinear in it, so with
+            // bilinear reconstruction the frame is block 4p's (a bilinear
+            // function is bilinear on every sub-cell). Block 4p itself is
+            // the bilinear reconstruction of the 4p grid.
+            r.render_mode(
+                &sc,
+                w,
+                h,
+                Mode::Block {
+                    p: 1,
+                    reconstruct: Reconstruct::Bilinear,
+                },
+            )
+            .unwrap();
+            r.reconstruct(4 * p, Reconstruct::Bilinear);
+            let coarse = r.image().to_vec();
+            let st = r
+                .render_mode(
+                    &sc,
+                    w,
+                    h,
+                    Mode::BlockAnytime {
+                        p,
+                        deadline: Instant::now(),
+                        reconstruct: Reconstruct::Bilinear,
+                    },
+                )
+                .unwrap();
+            assert!(st.cut, "p {p}");
+            assert_eq!(
+                st.samples,
+                u64::from(w.div_ceil(4 * p)) * u64::from(h.div_ceil(4 * p))
+            );
+            let worst = r
+                .image()
+                .iter()
+                .zip(&coarse)
+                .flat_map(|(a, b)| (0..4).map(move |c| (a[c] - b[c]).abs()))
+                .fold(0.0f32, f32::max);
+            assert!(worst < 1e-5, "p {p}: {worst}");
+        }
     }
 
     #[test]

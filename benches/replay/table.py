@@ -1,0 +1,42 @@
+"""Tabulate the replay reports of benches/replay/run.sh as Markdown."""
+import glob
+import json
+import os
+import platform
+import sys
+
+out = sys.argv[1]
+rows = []
+for f in sorted(glob.glob(os.path.join(out, "*.json"))):
+    r = json.load(open(f))
+    s = r["summary"]
+    top = sorted(s["configs"].items(), key=lambda kv: -kv[1])[:3]
+    rows.append((
+        os.path.basename(r["mesh"]).replace("xyz.bin", ""),
+        r["size"][0],
+        r["controller"],
+        len(r["cells"]),
+        s["frames"],
+        100 * s["miss_rate"],
+        s["longest_miss_run"],
+        s["p50_ms"],
+        s["p95_ms"],
+        100 * (s.get("real_mae_mean") or 0),
+        s.get("real_psnr_mean"),
+        ", ".join(f"{k} {100*v:.0f}%" for k, v in top),
+    ))
+order = {"tetcast": 0, "vtk-rule": 1, "fixed:5": 2, "fixed:4,9": 3}
+rows.sort(key=lambda r: (r[0], r[1], order.get(r[2], 9)))
+print("# Replay benchmark (`benches/replay/run.sh`)")
+print()
+print(f"Orbit at 30 Hz (budget 33.3 ms), 45°/s; machine: {os.cpu_count()} vCPUs, {platform.machine()}, shared and noisy.")
+print("`tetcast` and `fixed:4,9` replay with `--levels` (the default pyramid: 0/25/50/75/90 % simplified);")
+print("`vtk-rule` and `fixed:5` use level 0 only. Error: mean absolute RGB difference of the frame shown")
+print("against the exact frame of the same camera (`--check-exact`), mean of frames; PSNR mean over")
+print("frames that differ.")
+print()
+print("| data | size | controller | levels | frames | misses | longest run | p50 ms | p95 ms | mean abs RGB error | PSNR dB | most used |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+for r in rows:
+    psnr = "-" if r[10] is None else f"{r[10]:.1f}"
+    print(f"| {r[0]} | {r[1]}² | {r[2]} | {r[3]} | {r[4]} | {r[5]:.1f}% | {r[6]} | {r[7]:.1f} | {r[8]:.1f} | {r[9]:.2f}% | {psnr} | {r[11]} |")
