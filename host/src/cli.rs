@@ -27,6 +27,9 @@ pub enum Command {
     Path(crate::path::PathArgs),
     /// Replay a camera path at a target frame rate under a frame controller.
     Replay(Box<crate::replay::ReplayArgs>),
+    /// Render a replay's JSON report as one self-contained HTML page (and
+    /// its charts as SVG).
+    Report(crate::report::ReportArgs),
 }
 
 #[derive(Args, Debug)]
