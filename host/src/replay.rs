@@ -92,6 +92,11 @@ pub struct ReplayArgs {
     /// Write the per-frame records as CSV.
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// Write the report as one HTML page (frame-time chart, configuration
+    /// timeline, thumbnails from --frames-out), and its charts as an SVG
+    /// beside it.
+    #[arg(long)]
+    pub html: Option<PathBuf>,
     /// Also render each frame exactly (outside the timed loop) and report
     /// the real error of the frame shown.
     #[arg(long)]
@@ -544,7 +549,7 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
         bail!("--hz {}: must be in (0, 1000]", a.hz);
     }
     let kind = ControllerKind::parse(&a.controller)?;
-    for p in [&a.report, &a.csv].into_iter().flatten() {
+    for p in [&a.report, &a.csv, &a.html].into_iter().flatten() {
         check_parent(p)?;
     }
     let mut mesh_args = a.mesh.clone();
@@ -776,7 +781,7 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
         write_atomic(csv, text.as_bytes()).with_context(|| format!("writing {}", csv.display()))?;
         println!("wrote           {}", csv.display());
     }
-    if let Some(out) = &a.report {
+    if a.report.is_some() || a.html.is_some() {
         let report = Report {
             mesh: loaded.name.clone(),
             path: path_name,
@@ -788,9 +793,17 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
             summary,
             frames: rows,
         };
-        let json = serde_json::to_string_pretty(&report).context("encoding the report")?;
-        write_atomic(out, json.as_bytes()).with_context(|| format!("writing {}", out.display()))?;
-        println!("wrote           {}", out.display());
+        if let Some(out) = &a.report {
+            let json = serde_json::to_string_pretty(&report).context("encoding the report")?;
+            write_atomic(out, json.as_bytes())
+                .with_context(|| format!("writing {}", out.display()))?;
+            println!("wrote           {}", out.display());
+        }
+        if let Some(out) = &a.html {
+            let value = serde_json::to_value(&report).context("encoding the report")?;
+            crate::report::write_html(&value, a.frames_out.as_deref(), out)?;
+            println!("wrote           {}", out.display());
+        }
     }
     if let Some(dir) = &a.frames_out {
         println!("wrote           {n} frames to {}", dir.display());

@@ -157,14 +157,30 @@ pub struct ReportIn {
     pub hz: f64,
     /// Image size.
     pub size: [u32; 2],
-    /// Cells rendered.
-    pub cells: u64,
+    /// Cells of each level of detail replayed (level 0 first; older
+    /// reports give one number).
+    #[serde(deserialize_with = "one_or_many")]
+    pub cells: Vec<u64>,
     /// Scope note.
     pub note: String,
     /// The summary (recomputed from the frames when absent).
     pub summary: Option<SummaryIn>,
     /// Every frame.
     pub frames: Vec<FrameIn>,
+}
+
+/// A number or a list of numbers, as a list.
+fn one_or_many<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<u64>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum OneOrMany {
+        One(u64),
+        Many(Vec<u64>),
+    }
+    Ok(match OneOrMany::deserialize(d)? {
+        OneOrMany::One(c) => vec![c],
+        OneOrMany::Many(v) => v,
+    })
 }
 
 /// Nearest-rank percentile of sorted values.
@@ -910,7 +926,11 @@ fn page(r: &ReportIn, thumbs: &[(usize, BTreeSet<&'static str>, Thumb)]) -> Stri
         r.hz,
         r.size[0],
         r.size[1],
-        r.cells,
+        r.cells
+            .iter()
+            .map(|c| c.to_string())
+            .collect::<Vec<_>>()
+            .join(" / "),
         esc(&r.note)
     );
     h.push_str(&frame_time_svg(r));
@@ -1066,8 +1086,7 @@ fn write_report(
 /// value) to `out`, with thumbnails from the `frames` folder when given, and
 /// the charts as a standalone SVG beside it (`out` with `.svg`).
 ///
-/// For `tetcast replay --html` (not wired yet, hence the allow).
-#[allow(dead_code)]
+/// For `tetcast replay --html`.
 pub fn write_html(
     report: &serde_json::Value,
     frames: Option<&Path>,
