@@ -27,6 +27,9 @@ pub enum Command {
     Path(crate::path::PathArgs),
     /// Replay a camera path at a target frame rate under a frame controller.
     Replay(Box<crate::replay::ReplayArgs>),
+    /// Measure every configuration's time and error: table, Pareto chart,
+    /// montage and the scheduler's error table.
+    Tradeoff(Box<crate::tradeoff::TradeoffArgs>),
 }
 
 #[derive(Args, Debug)]
