@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Replay an orbit on the demo and the real data sets at 30 Hz, at 512² and
-# 1024², under the three controllers, with the real error of every frame
+# 1024², under tetcast's controllers, VTK's rule and fixed settings with the real error of every frame
 # (--check-exact, outside the timed loop); then tabulate into
 # benches/figures/replay.md.
 #
@@ -23,10 +23,12 @@ fi
 for m in "${sets[@]}"; do
   name=$(basename "$m" | sed 's/xyz.bin//')
   for s in $sizes; do
-    for c in tetcast vtk-rule fixed:5 fixed:4,9; do
+    ctls="tetcast vtk-rule fixed:5"
+    [[ $s == 512 ]] && ctls="tetcast tetcast-fit vtk-rule fixed:5 fixed:4,9"
+    for c in $ctls; do
       tag="$name-$s-${c//[:,]/_}"
       extra=()
-      [[ $c == tetcast || $c == fixed:4,9 ]] && extra+=(--levels)
+      [[ $c == tetcast* || $c == fixed:4,9 ]] && extra+=(--levels)
       echo "== $tag (load $(cut -d' ' -f1-3 /proc/loadavg))" >&2
       "$bin" replay "$m" --size "${s}x${s}" --hz 30 --seconds "$secs" \
         --controller "$c" "${extra[@]}" --check-exact \

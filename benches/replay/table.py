@@ -25,12 +25,13 @@ for f in sorted(glob.glob(os.path.join(out, "*.json"))):
         s.get("real_psnr_mean"),
         ", ".join(f"{k} {100*v:.0f}%" for k, v in top),
     ))
-order = {"tetcast": 0, "vtk-rule": 1, "fixed:5": 2, "fixed:4,9": 3}
+order = {"tetcast": 0, "tetcast-fit": 1, "vtk-rule": 2, "fixed:5": 3, "fixed:4,9": 4}
 rows.sort(key=lambda r: (r[0], r[1], order.get(r[2], 9)))
 print("# Replay benchmark (`benches/replay/run.sh`)")
 print()
 print(f"Orbit at 30 Hz (budget 33.3 ms), 45°/s; machine: {os.cpu_count()} vCPUs, {platform.machine()}, shared and noisy.")
-print("`tetcast` and `fixed:4,9` replay with `--levels` (the default pyramid: 0/25/50/75/90 % simplified);")
+print("`tetcast` (cut block frames, expected-error rule), `tetcast-fit` (no cuts, fitting rule) and `fixed:4,9`")
+print("(level 4 = 90 % simplified, 9 x 9 blocks: the paper's fastest setting) replay with `--levels`;")
 print("`vtk-rule` and `fixed:5` use level 0 only. Error: mean absolute RGB difference of the frame shown")
 print("against the exact frame of the same camera (`--check-exact`), mean of frames; PSNR mean over")
 print("frames that differ.")

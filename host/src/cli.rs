@@ -30,6 +30,9 @@ pub enum Command {
     /// Render a replay's JSON report as one self-contained HTML page (and
     /// its charts as SVG).
     Report(crate::report::ReportArgs),
+    /// Measure every configuration's time and error: table, Pareto chart,
+    /// montage and the scheduler's error table.
+    Tradeoff(Box<crate::tradeoff::TradeoffArgs>),
 }
 
 #[derive(Args, Debug)]

@@ -14,6 +14,7 @@ mod path;
 mod render;
 mod replay;
 mod report;
+mod tradeoff;
 
 use clap::Parser;
 
@@ -39,6 +40,7 @@ fn run(args: cli::Cli) -> anyhow::Result<()> {
         cli::Command::Path(a) => path::run(&a),
         cli::Command::Replay(a) => replay::run(&a),
         cli::Command::Report(a) => report::run(&a),
+        cli::Command::Tradeoff(a) => tradeoff::run(&a),
     }
 }
 

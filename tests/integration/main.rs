@@ -2,3 +2,4 @@ mod lod;
 mod readers;
 mod render;
 mod report;
+mod tradeoff;
