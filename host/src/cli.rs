@@ -27,6 +27,9 @@ pub enum Command {
     Path(crate::path::PathArgs),
     /// Replay a camera path at a target frame rate under a frame controller.
     Replay(Box<crate::replay::ReplayArgs>),
+    /// An interactive window: orbit, zoom, fields and transfer functions,
+    /// under the frame scheduler.
+    View(Box<crate::view::ViewArgs>),
 }
 
 #[derive(Args, Debug)]

@@ -13,6 +13,7 @@ mod lod;
 mod path;
 mod render;
 mod replay;
+mod view;
 
 use clap::Parser;
 
@@ -37,6 +38,7 @@ fn run(args: cli::Cli) -> anyhow::Result<()> {
         cli::Command::Lod(a) => lod::run(&a),
         cli::Command::Path(a) => path::run(&a),
         cli::Command::Replay(a) => replay::run(&a),
+        cli::Command::View(a) => view::run(&a),
     }
 }
 

@@ -1,3 +1,4 @@
 mod lod;
 mod readers;
 mod render;
+mod view;

@@ -1,0 +1,955 @@
+//! `tetcast view`: an interactive window on a mesh, driven by the frame
+//! scheduler, as the GUI of Farias et al. was.
+//!
+//! Drag with the left button to orbit, turn the wheel to zoom, `f` to cycle
+//! the mesh's fields, `t` the transfer-function presets, `+`/`-` or `1`..`9`
+//! (10 to 90 Hz) to change the target rate, `r` to reset the view, `h` for
+//! help, `q` or Esc to quit. The window title shows the frame rate, the block
+//! size p on screen, and the frames over budget so far.
+//!
+//! Each frame asks the scheduler (`tetcast_scheduler::Scheduler`, blocks
+//! 1..=9 on the mesh as loaded) what to draw, given whether anything changed
+//! since the last frame:
+//!
+//! * `Render(config)`: a block frame `Mode::Block { p, Bilinear }` (p = 1:
+//!   the exact image). The scheduler picks p to hold the rate while the view
+//!   moves.
+//! * `Refine(step)`: the camera is still; the step's target block is
+//!   rendered in full (the renderer's progressive levels do not nest with
+//!   blocks 1..=9, as in `tetcast replay`), coarse to exact over a few
+//!   frames.
+//! * `Idle`: the exact image is up; nothing is rendered and the image stays.
+//!
+//! The scheduler is told the render time only; input, the blit and pacing
+//! to the target rate are outside it. Frames render inside one
+//! `Renderer::session`, so rendering allocates nothing per frame; the window
+//! lives on that session's worker thread because minifb's window may not
+//! cross threads. Key presses arrive through minifb's key callback (a tap
+//! between two frames is not lost), pointer and wheel are polled; neither
+//! allocates. The title (a C string for X) is rebuilt four times a second.
+//!
+//! `--record` writes the session as a camera path (`tetcast replay --path`):
+//! a keyframe on every frame whose camera changed, plus one at the end of
+//! each still period, so holds replay as holds. Interactive sessions stamp
+//! keyframes with the wall clock; scripted ones (`--script`) with the paced
+//! timeline, frame i at i / hz, so the same script records the same path.
+//!
+//! `--script`, `--frames`, `--screenshot`, `--camera-out` and `--tf-out`
+//! exist for tests and demonstrations: a scripted session can be checked
+//! against `tetcast render` of the final camera and transfer function. The
+//! screenshot is read back from the X server (`view::grab`), falling back to
+//! the framebuffer (with a warning) where that fails.
+
+mod grab;
+mod orbit;
+mod script;
+
+use crate::cli::MeshArgs;
+use crate::load::{load, Loaded};
+use crate::path::{CameraPath, Keyframe};
+use crate::render::{camera_arg, parse_size, tf_arg, write_png};
+use anyhow::{bail, Context};
+use minifb::{Key, MouseButton, MouseMode, Window, WindowOptions};
+use orbit::Orbit;
+use script::{Player, Script};
+use std::cell::Cell;
+use std::path::{Path, PathBuf};
+use std::rc::Rc;
+use std::time::{Duration, Instant};
+use tetcast_core::io::write_atomic;
+use tetcast_core::render::camera::Camera;
+use tetcast_core::render::metrics::display8;
+use tetcast_core::render::tf::TransferFunction;
+use tetcast_core::render::{
+    Mode, OpticsKind, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
+};
+use tetcast_scheduler::{
+    ConfigSet, ControllerParams, Decision, ErrorModel, LevelInfo, MonotonicClock, Outcome,
+    Scheduler, Ticks,
+};
+
+/// Block sizes the scheduler chooses from.
+const BLOCKS: [u8; 9] = [1, 2, 3, 4, 5, 6, 7, 8, 9];
+
+/// Target rates the `+` and `-` keys step through, Hz.
+const RATES: [f64; 12] = [
+    5.0, 10.0, 15.0, 20.0, 24.0, 30.0, 40.0, 50.0, 60.0, 75.0, 90.0, 120.0,
+];
+
+/// Largest window side.
+const MAX_SIDE: u32 = 4096;
+
+/// `tetcast view`: arguments.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ViewArgs {
+    #[command(flatten)]
+    pub mesh: MeshArgs,
+    /// Transfer function JSON, or `auto`: the first preset; `t` cycles it
+    /// with the built-in ones.
+    #[arg(long)]
+    pub tf: Option<String>,
+    /// Initial camera JSON, or `auto`; the view orbits about its target.
+    #[arg(long)]
+    pub camera: Option<String>,
+    /// Window (and image) size WxH.
+    #[arg(long, default_value = "512x512")]
+    pub size: String,
+    /// Target frame rate; the scheduler's budget per frame is 1 / hz.
+    #[arg(long, default_value_t = 30.0)]
+    pub hz: f64,
+    /// Save the session as a camera path for `tetcast replay --path`.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// Drive the view from a script file (or `builtin`) instead of the
+    /// mouse and keyboard.
+    #[arg(long)]
+    pub script: Option<String>,
+    /// Stop after N frames.
+    #[arg(long)]
+    pub frames: Option<u64>,
+    /// At the end, save the window's contents as PNG (or binary PPM, for a
+    /// name ending in .ppm), read back from the X server.
+    #[arg(long)]
+    pub screenshot: Option<PathBuf>,
+    /// At the end, save the camera as JSON (for `tetcast render --camera`).
+    #[arg(long)]
+    pub camera_out: Option<PathBuf>,
+    /// At the end, save the transfer function as JSON (for `--tf`).
+    #[arg(long)]
+    pub tf_out: Option<PathBuf>,
+    /// Worker threads (0: all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+}
+
+/// What a key does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Action {
+    /// Make the next field active.
+    NextField,
+    /// Switch to the next transfer-function preset.
+    NextTf,
+    /// Next higher target rate.
+    RateUp,
+    /// Next lower target rate.
+    RateDown,
+    /// Target rate 10 k Hz for digit k.
+    Rate(u8),
+    /// Back to the initial camera.
+    Reset,
+    /// Print the keys.
+    Help,
+    /// End the session.
+    Quit,
+}
+
+impl Action {
+    /// The action of a key name in scripts.
+    pub fn from_name(s: &str) -> Option<Action> {
+        Some(match s {
+            "f" => Action::NextField,
+            "t" => Action::NextTf,
+            "plus" | "+" => Action::RateUp,
+            "minus" | "-" => Action::RateDown,
+            "r" => Action::Reset,
+            "h" => Action::Help,
+            "q" | "esc" => Action::Quit,
+            d if d.len() == 1 && ("1"..="9").contains(&d) => Action::Rate(d.as_bytes()[0] - b'0'),
+            _ => return None,
+        })
+    }
+}
+
+/// Keys and what they do.
+const KEYS: [(Key, Action); 19] = [
+    (Key::F, Action::NextField),
+    (Key::T, Action::NextTf),
+    (Key::Equal, Action::RateUp),
+    (Key::NumPadPlus, Action::RateUp),
+    (Key::Minus, Action::RateDown),
+    (Key::NumPadMinus, Action::RateDown),
+    (Key::R, Action::Reset),
+    (Key::H, Action::Help),
+    (Key::Q, Action::Quit),
+    (Key::Escape, Action::Quit),
+    (Key::Key1, Action::Rate(1)),
+    (Key::Key2, Action::Rate(2)),
+    (Key::Key3, Action::Rate(3)),
+    (Key::Key4, Action::Rate(4)),
+    (Key::Key5, Action::Rate(5)),
+    (Key::Key6, Action::Rate(6)),
+    (Key::Key7, Action::Rate(7)),
+    (Key::Key8, Action::Rate(8)),
+    (Key::Key9, Action::Rate(9)),
+];
+
+// One bit per key in `KeyPresses`.
+const _: () = assert!(KEYS.len() <= 32);
+
+const HELP: &str = "keys: drag = orbit, wheel = zoom, f = next field, t = next transfer function, \
++/- or 1..9 = target rate (10..90 Hz), r = reset view, q/Esc = quit";
+
+/// Most actions kept per frame (more key presses in one frame are dropped).
+const MAX_ACTIONS: usize = 8;
+
+/// One frame's input, from the window or a script; fixed size, so polling
+/// allocates nothing.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrameInput {
+    /// Pointer position in pixels, if in the window.
+    pub pos: Option<(f64, f64)>,
+    /// Left button down.
+    pub down: bool,
+    /// Wheel notches this frame (positive: closer).
+    pub wheel: f64,
+    actions: [Option<Action>; MAX_ACTIONS],
+    n: usize,
+}
+
+impl FrameInput {
+    /// Add a key action (dropped past `MAX_ACTIONS`).
+    pub fn push(&mut self, a: Action) {
+        if self.n < MAX_ACTIONS {
+            self.actions[self.n] = Some(a);
+            self.n += 1;
+        }
+    }
+
+    /// The key actions of the frame, in order.
+    pub fn actions(&self) -> impl Iterator<Item = Action> + '_ {
+        self.actions[..self.n].iter().flatten().copied()
+    }
+
+    /// Read the window's pointer, button and wheel, and the key presses
+    /// `keys` collected since the last frame.
+    fn poll(window: &Window, keys: &KeyPresses) -> FrameInput {
+        let mut input = FrameInput {
+            pos: window
+                .get_mouse_pos(MouseMode::Discard)
+                .map(|(x, y)| (x as f64, y as f64)),
+            down: window.get_mouse_down(MouseButton::Left),
+            wheel: window.get_scroll_wheel().map_or(0.0, |(_, y)| y as f64),
+            ..FrameInput::default()
+        };
+        let pressed = keys.0.replace(0);
+        for (i, (_, action)) in KEYS.iter().enumerate() {
+            if pressed & (1 << i) != 0 {
+                input.push(*action);
+            }
+        }
+        input
+    }
+}
+
+/// Key presses since the last frame, one bit per entry of `KEYS`, set from
+/// minifb's key callback. Polling key levels once a frame would miss a tap
+/// pressed and released between two frames; the callback sees every press.
+#[derive(Clone, Default)]
+struct KeyPresses(Rc<Cell<u32>>);
+
+impl minifb::InputCallback for KeyPresses {
+    fn add_char(&mut self, _: u32) {}
+
+    fn set_key_state(&mut self, key: Key, down: bool) {
+        if down {
+            if let Some(i) = KEYS.iter().position(|(k, _)| *k == key) {
+                self.0.set(self.0.get() | 1 << i);
+            }
+        }
+    }
+}
+
+/// The transfer functions `t` cycles through, for the active field: the
+/// user's (`--tf`, or the automatic ramp), then the built-in presets made
+/// from the automatic ramp's range.
+struct Presets {
+    items: Vec<(String, TransferFunction)>,
+}
+
+impl Presets {
+    /// Presets for `loaded`'s active field; `user` is `--tf` (a file is
+    /// read once, at start, and kept).
+    fn new(loaded: &Loaded, user: Option<&(String, TransferFunction)>) -> anyhow::Result<Presets> {
+        let auto = tf_arg(None, loaded)?;
+        let scaled = |k: f64| {
+            let pts: Vec<[f64; 5]> = (0..auto.len())
+                .map(|i| {
+                    let c = auto.rgb[i];
+                    [auto.s[i], c[0], c[1], c[2], auto.tau[i] * k]
+                })
+                .collect();
+            TransferFunction::from_points(&pts)
+        };
+        // The ramp's 1st and 99th percentile and its top extinction.
+        let (lo, hi) = (auto.s[0], auto.s[auto.len() - 1]);
+        let top = auto.max_tau();
+        let at = |f: f64| lo + (hi - lo) * f;
+        let band = TransferFunction::from_points(&[
+            [at(0.55), 1.0, 0.55, 0.1, 0.0],
+            [at(0.7), 1.0, 0.75, 0.3, 3.0 * top],
+            [at(0.85), 1.0, 0.55, 0.1, 0.0],
+        ]);
+        let grey = TransferFunction::from_points(&[
+            [lo, 1.0, 1.0, 1.0, 0.0],
+            [hi, 1.0, 1.0, 1.0, 0.5 * top],
+        ]);
+        let mut items = Vec::new();
+        match user {
+            Some(u) => items.push(u.clone()),
+            None => items.push(("auto".to_string(), auto.clone())),
+        }
+        let built = [
+            ("glass", scaled(0.25)),
+            ("dense", scaled(3.0)),
+            ("band", band),
+            ("grey", grey),
+        ];
+        for (name, tf) in built {
+            let tf = tf.with_context(|| format!("building the {name} transfer function"))?;
+            items.push((name.to_string(), tf));
+        }
+        if user.is_some() {
+            items.insert(1, ("auto".to_string(), auto));
+        }
+        Ok(Presets { items })
+    }
+}
+
+/// The transfer function as the image model's JSON (`{"points": [[s, r, g,
+/// b, tau], ...]}`); `TransferFunction::from_json` reads it back exactly.
+fn tf_json(tf: &TransferFunction) -> String {
+    let points: Vec<[f64; 5]> = (0..tf.len())
+        .map(|i| {
+            let c = tf.rgb[i];
+            [tf.s[i], c[0], c[1], c[2], tf.tau[i]]
+        })
+        .collect();
+    serde_json::to_string_pretty(&serde_json::json!({ "points": points })).unwrap_or_default()
+}
+
+/// Builds the camera path of a session: a keyframe on every frame whose
+/// camera changed, and one at the last frame of each still period (a hold
+/// is two equal keyframes).
+struct Recorder {
+    keys: Vec<Keyframe>,
+    last: Option<(f64, Camera)>,
+}
+
+impl Recorder {
+    fn new() -> Recorder {
+        Recorder {
+            keys: Vec::with_capacity(4096),
+            last: None,
+        }
+    }
+
+    /// The frame shown at time `t` (increasing) had camera `cam`.
+    fn frame(&mut self, t: f64, cam: Camera) {
+        if let Some((lt, lc)) = self.last {
+            if lc == cam {
+                self.last = Some((lt.max(t), cam));
+                return;
+            }
+        }
+        self.close_hold();
+        match self.keys.last_mut() {
+            // Two frames at one time stamp: the later camera wins.
+            Some(k) if k.t >= t => k.camera = cam,
+            _ => self.keys.push(Keyframe { t, camera: cam }),
+        }
+        self.last = Some((t, cam));
+    }
+
+    /// End the still period up to the last frame with a keyframe there.
+    fn close_hold(&mut self) {
+        if let Some((lt, lc)) = self.last {
+            if self.keys.last().is_some_and(|k| k.t < lt) {
+                self.keys.push(Keyframe { t: lt, camera: lc });
+            }
+        }
+    }
+
+    /// The path, for a `w x h` view.
+    fn finish(mut self, w: u32, h: u32) -> CameraPath {
+        self.close_hold();
+        CameraPath {
+            size: [w, h],
+            keyframes: self.keys,
+        }
+    }
+}
+
+/// The block size a decision renders (`None`: keep the image).
+fn decision_block(d: &Decision) -> Option<u8> {
+    match d {
+        Decision::Render(f) => Some(f.config.block),
+        Decision::Refine(s) => Some(s.target.block),
+        Decision::Idle => None,
+    }
+}
+
+/// The renderer mode of block size `p`.
+fn block_mode(p: u8) -> Mode {
+    if p <= 1 {
+        Mode::Exact
+    } else {
+        Mode::Block {
+            p: u32::from(p),
+            reconstruct: Reconstruct::Bilinear,
+        }
+    }
+}
+
+/// The rate after `a` from `hz`.
+fn next_rate(hz: f64, a: Action) -> f64 {
+    match a {
+        Action::RateUp => RATES.iter().copied().find(|&r| r > hz).unwrap_or(hz),
+        Action::RateDown => RATES.iter().rev().copied().find(|&r| r < hz).unwrap_or(hz),
+        Action::Rate(k) => 10.0 * f64::from(k),
+        _ => hz,
+    }
+}
+
+fn check_parent(p: &Path) -> anyhow::Result<()> {
+    if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if !dir.is_dir() {
+            bail!(
+                "{}: the folder {} does not exist",
+                p.display(),
+                dir.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// What a session ends with.
+struct Finish {
+    frames: u64,
+    misses: u64,
+    camera: Camera,
+    field: Option<String>,
+    preset: String,
+    tf: TransferFunction,
+    /// Block size of the image on screen, and whether it is of the final
+    /// scene (false: the view changed after it was rendered).
+    shown: Option<(u8, bool)>,
+    screenshot: Option<(Vec<u8>, &'static str)>,
+    path: CameraPath,
+    hz: f64,
+}
+
+/// Open the window, with a clear error where there is no X display.
+fn open_window(title: &str, w: u32, h: u32) -> anyhow::Result<Window> {
+    let opts = WindowOptions {
+        resize: false,
+        ..WindowOptions::default()
+    };
+    let display = std::env::var("DISPLAY").unwrap_or_default();
+    Window::new(title, w as usize, h as usize, opts).map_err(|e| {
+        anyhow::anyhow!(
+            "cannot open a window on the X display {display:?}: {e}; tetcast view needs X11 \
+             (without a screen, run it under Xvfb)"
+        )
+    })
+}
+
+/// Run `tetcast view`.
+pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
+    if !(a.hz.is_finite() && a.hz > 0.0 && a.hz <= 1000.0) {
+        bail!("--hz {}: must be in (0, 1000]", a.hz);
+    }
+    let (w, h) = parse_size(&a.size)?;
+    if w > MAX_SIDE || h > MAX_SIDE {
+        bail!("--size {}: a window side is at most {MAX_SIDE}", a.size);
+    }
+    if a.frames == Some(0) {
+        bail!("--frames 0: give at least one frame");
+    }
+    for p in [&a.record, &a.screenshot, &a.camera_out, &a.tf_out]
+        .into_iter()
+        .flatten()
+    {
+        check_parent(p)?;
+    }
+    let script = a.script.as_deref().map(Script::load).transpose()?;
+    if std::env::var_os("DISPLAY")
+        .filter(|d| !d.is_empty())
+        .is_none()
+    {
+        bail!("no X display: DISPLAY is not set (tetcast view needs X11; without a screen, run it under Xvfb)");
+    }
+    let mut loaded = load(&a.mesh)?;
+    let camera = camera_arg(a.camera.as_deref(), &loaded)?;
+    camera
+        .view(w, h)
+        .with_context(|| format!("camera for a {w}x{h} view"))?;
+    let user_tf = match a.tf.as_deref() {
+        None | Some("auto") => None,
+        Some(p) => Some((p.to_string(), tf_arg(Some(p), &loaded)?)),
+    };
+    let mut presets = Presets::new(&loaded, user_tf.as_ref())?;
+    let fields: Vec<String> = loaded
+        .mesh
+        .field_names()
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let mut field_idx = loaded
+        .mesh
+        .active_field()
+        .and_then(|f| fields.iter().position(|n| *n == f.name))
+        .unwrap_or(0);
+
+    let cells = loaded.mesh.tets().len() as u64;
+    let set = ConfigSet::grid(w, h, &[LevelInfo::new(cells.max(1))], &BLOCKS)
+        .map_err(|e| anyhow::anyhow!("configurations for {w}x{h}: {e}"))?;
+    let errors = ErrorModel::default_for(&set);
+    let mut sched = Scheduler::new(
+        set,
+        errors,
+        ControllerParams::new(Ticks::from_secs_f64(1.0 / a.hz)),
+    )
+    .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?;
+    let opts = RenderOptions {
+        threads: a.threads,
+        max_width: w,
+        max_height: h,
+        ..RenderOptions::default()
+    };
+    let mut r =
+        Renderer::new(&loaded.mesh, opts).with_context(|| format!("preparing {}", loaded.name))?;
+    let background = [0.0f32; 3];
+    let mut preset_idx = 0usize;
+    let mut scene = Scene {
+        camera,
+        tf: presets.items[0].1.clone(),
+        optics: OpticsKind::EmissionAbsorption,
+        quantity: Quantity::Color,
+        eps: None,
+    };
+    let end_frame = match (&script, a.frames) {
+        (_, Some(n)) => Some(n),
+        (Some(s), None) => Some(s.end(a.hz)),
+        (None, None) => None,
+    };
+    let scripted = script.is_some();
+    let mut player = script.map(Player::new);
+    let name = loaded.name.clone();
+    println!(
+        "view            {name}, {w}x{h}, {} Hz, {}",
+        a.hz,
+        if scripted {
+            "scripted"
+        } else {
+            "drag = orbit, wheel = zoom, f/t = field/transfer function, +/- = rate, q = quit"
+        }
+    );
+
+    let mut fb = vec![0u32; (w * h) as usize];
+    let want_shot = a.screenshot.is_some();
+    let finish: anyhow::Result<Finish> = r.session(|r| {
+        let mut window = open_window(&format!("tetcast view: {name}"), w, h)?;
+        window.set_target_fps(0);
+        let keys = KeyPresses::default();
+        window.set_input_callback(Box::new(keys.clone()));
+        let xid = window.get_window_handle() as usize as u64;
+        let mut orbit = Orbit::new(&scene.camera);
+        let mut recorder = Recorder::new();
+        let clock = MonotonicClock::new();
+        let t0 = Instant::now();
+        let mut hz = a.hz;
+        let mut vt = 0.0f64; // the paced timeline of scripted sessions
+        let mut next = Instant::now();
+        let mut prev_cam: Option<Camera> = None;
+        let mut prev_down = false;
+        let mut prev_pos: Option<(f64, f64)> = None;
+        let mut shown: Option<(u8, bool)> = None;
+        let mut last_kind = "";
+        let (mut misses, mut frames) = (0u64, 0u64);
+        let (mut fps, mut fps_frames, mut fps_since) = (0.0f64, 0u64, Instant::now());
+        let mut title_at = Instant::now();
+        let mut changed_title = true;
+        loop {
+            if end_frame.is_some_and(|n| frames >= n) || !window.is_open() {
+                break;
+            }
+            let input = match player.as_mut() {
+                Some(p) => p.input(frames, w, h),
+                None => FrameInput::poll(&window, &keys),
+            };
+            // Input.
+            let mut scene_changed = false;
+            let mut quit = false;
+            if prev_down {
+                if let (Some(p0), Some(p1)) = (prev_pos, input.pos) {
+                    orbit.rotate(p1.0 - p0.0, p1.1 - p0.1, w, h);
+                }
+            }
+            orbit.zoom(input.wheel);
+            prev_down = input.down;
+            prev_pos = input.pos;
+            for act in input.actions() {
+                match act {
+                    Action::Quit => quit = true,
+                    Action::Reset => orbit.reset(),
+                    Action::Help => println!("{HELP}"),
+                    Action::NextTf => {
+                        preset_idx = (preset_idx + 1) % presets.items.len();
+                        scene.tf = presets.items[preset_idx].1.clone();
+                        scene_changed = true;
+                    }
+                    Action::NextField if fields.len() > 1 => {
+                        field_idx = (field_idx + 1) % fields.len();
+                        loaded.mesh.select_field(&fields[field_idx]);
+                        if let Some(f) = loaded.mesh.active_field() {
+                            r.set_scalars(&f.values)
+                                .with_context(|| format!("field {}", fields[field_idx]))?;
+                        }
+                        // The presets follow the field's range; a --tf
+                        // file stays as given.
+                        presets = Presets::new(&loaded, user_tf.as_ref())?;
+                        scene.tf = presets.items[preset_idx].1.clone();
+                        scene_changed = true;
+                    }
+                    Action::NextField => {}
+                    Action::RateUp | Action::RateDown | Action::Rate(_) => {
+                        let new = next_rate(hz, act);
+                        if new != hz {
+                            hz = new;
+                            sched
+                                .set_budget(Ticks::from_secs_f64(1.0 / hz))
+                                .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?;
+                        }
+                    }
+                }
+                changed_title = true;
+            }
+            if quit {
+                break;
+            }
+            scene.camera = orbit.camera();
+            let moving = scene_changed || prev_cam != Some(scene.camera);
+            prev_cam = Some(scene.camera);
+            if moving {
+                if let Some(s) = shown.as_mut() {
+                    s.1 = false;
+                }
+            }
+
+            // The frame, timed for the scheduler.
+            let decision = sched.begin(&clock, moving);
+            let block = decision_block(&decision);
+            let outcome = match block {
+                Some(p) => {
+                    let st = r
+                        .render_mode(&scene, w, h, block_mode(p))
+                        .with_context(|| format!("frame {frames} (block {p})"))?;
+                    Outcome::complete(st.samples)
+                }
+                None => Outcome::complete(0),
+            };
+            let rec = sched
+                .end(&clock, outcome)
+                .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?;
+            misses += u64::from(rec.missed());
+            if let Some(p) = block {
+                for (d, &px) in fb.iter_mut().zip(r.image()) {
+                    let [cr, cg, cb] = display8(px, background);
+                    *d = u32::from(cr) << 16 | u32::from(cg) << 8 | u32::from(cb);
+                }
+                shown = Some((p, true));
+            }
+            let kind = match decision {
+                Decision::Render(_) => "moving",
+                Decision::Refine(_) => "refining",
+                Decision::Idle => "exact",
+            };
+            changed_title |= kind != last_kind;
+            last_kind = kind;
+            window
+                .update_with_buffer(&fb, w as usize, h as usize)
+                .context("showing the frame")?;
+            let t = if scripted {
+                vt
+            } else {
+                t0.elapsed().as_secs_f64()
+            };
+            recorder.frame(t, scene.camera);
+            frames += 1;
+            vt += 1.0 / hz;
+
+            // The title: frame rate, p on screen, misses.
+            fps_frames += 1;
+            let since = fps_since.elapsed().as_secs_f64();
+            if since >= 0.5 {
+                fps = fps_frames as f64 / since;
+                fps_frames = 0;
+                fps_since = Instant::now();
+            }
+            if changed_title || title_at.elapsed() >= Duration::from_millis(250) {
+                let field = fields.get(field_idx).map_or("-", |s| s.as_str());
+                let p = shown.map_or(0, |s| s.0);
+                window.set_title(&format!(
+                    "tetcast view: {name} | {fps:.1} fps | p={p} {kind} | misses {misses}/{frames} | {hz} Hz | {field} | tf {}",
+                    presets.items[preset_idx].0
+                ));
+                title_at = Instant::now();
+                changed_title = false;
+            }
+
+            // Pace to the target rate.
+            next += Duration::from_secs_f64(1.0 / hz);
+            let now = Instant::now();
+            if next > now {
+                std::thread::sleep(next - now);
+            } else {
+                next = now;
+            }
+        }
+        let screenshot = if want_shot {
+            Some(screenshot(&mut window, xid, &fb, w, h))
+        } else {
+            None
+        };
+        Ok(Finish {
+            frames,
+            misses,
+            camera: scene.camera,
+            field: fields.get(field_idx).cloned(),
+            preset: presets.items[preset_idx].0.clone(),
+            tf: scene.tf.clone(),
+            shown,
+            screenshot,
+            path: recorder.finish(w, h),
+            hz,
+        })
+    });
+    let f = finish?;
+
+    println!(
+        "frames          {} ({} over budget, {:.1}%), target {} Hz at the end",
+        f.frames,
+        f.misses,
+        100.0 * f.misses as f64 / f.frames.max(1) as f64,
+        f.hz
+    );
+    println!("final field     {}", f.field.as_deref().unwrap_or("(none)"));
+    println!("final tf        {}", f.preset);
+    println!(
+        "final camera    {}",
+        serde_json::to_string(&f.camera).unwrap_or_default()
+    );
+    match f.shown {
+        Some((1, true)) => println!("final image     exact (p = 1)"),
+        Some((p, true)) => println!("final image     block p = {p} (not yet refined)"),
+        Some((p, false)) => println!("final image     block p = {p} of an earlier view"),
+        None => println!("final image     none"),
+    }
+    if let (Some(out), Some((rgb, source))) = (&a.screenshot, f.screenshot) {
+        if is_ppm(out) {
+            let mut bytes = format!("P6\n{w} {h}\n255\n").into_bytes();
+            bytes.extend_from_slice(&rgb);
+            write_atomic(out, &bytes).with_context(|| format!("writing {}", out.display()))?;
+        } else {
+            write_png(out, w, h, rgb)?;
+        }
+        println!("screenshot      {} (from the {source})", out.display());
+    }
+    if let Some(out) = &a.camera_out {
+        let json = serde_json::to_string_pretty(&f.camera).context("encoding the camera")?;
+        write_atomic(out, json.as_bytes()).with_context(|| format!("writing {}", out.display()))?;
+        println!("wrote           {}", out.display());
+    }
+    if let Some(out) = &a.tf_out {
+        write_atomic(out, tf_json(&f.tf).as_bytes())
+            .with_context(|| format!("writing {}", out.display()))?;
+        println!("wrote           {}", out.display());
+    }
+    if let Some(out) = &a.record {
+        f.path.validate().context("the recorded camera path")?;
+        write_atomic(out, f.path.to_json().as_bytes())
+            .with_context(|| format!("writing {}", out.display()))?;
+        println!(
+            "recorded        {} ({} keyframes, {:.2} s)",
+            out.display(),
+            f.path.keyframes.len(),
+            f.path.end() - f.path.start()
+        );
+    }
+    Ok(())
+}
+
+/// Whether a screenshot goes out as binary PPM (by its extension) rather
+/// than PNG: a format a test can read without an image library.
+fn is_ppm(p: &Path) -> bool {
+    p.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("ppm"))
+}
+
+/// The window's contents as RGB8: read back from the X server, retried
+/// until they match the framebuffer last shown (requests on two connections
+/// are not ordered), else the framebuffer itself, with a warning.
+fn screenshot(
+    window: &mut Window,
+    xid: u64,
+    fb: &[u32],
+    w: u32,
+    h: u32,
+) -> (Vec<u8>, &'static str) {
+    let from_fb: Vec<u8> = fb
+        .iter()
+        .flat_map(|&p| [(p >> 16) as u8, (p >> 8) as u8, p as u8])
+        .collect();
+    let mut last = None;
+    for attempt in 0..20 {
+        match grab::grab_window(xid, w, h) {
+            Ok(rgb) if rgb == from_fb => return (rgb, "X server"),
+            Ok(rgb) => last = Some(Ok(rgb)),
+            Err(e) => last = Some(Err(e)),
+        }
+        // Show the image again and give the server time.
+        let _ = window.update_with_buffer(fb, w as usize, h as usize);
+        std::thread::sleep(Duration::from_millis(10 * (attempt + 1)));
+    }
+    match last {
+        Some(Ok(rgb)) => {
+            eprintln!(
+                "tetcast: warning: the window read back from the X server differs from the image shown; saving the X server's"
+            );
+            (rgb, "X server, differing from the framebuffer")
+        }
+        Some(Err(e)) => {
+            eprintln!("tetcast: warning: {e:#}; saving the framebuffer instead");
+            (from_fb, "framebuffer")
+        }
+        None => (from_fb, "framebuffer"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cam(x: f64) -> Camera {
+        let mut c = Camera::auto([-1.0; 3], [1.0; 3]);
+        c.eye[0] += x;
+        c
+    }
+
+    #[test]
+    fn recorder_keeps_holds_and_moves() {
+        let mut r = Recorder::new();
+        // Still 0..=2, moving 3..=4, still 5..=7.
+        let cams = [0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0, 1.0];
+        for (i, &x) in cams.iter().enumerate() {
+            r.frame(i as f64 * 0.1, cam(x));
+        }
+        let p = r.finish(32, 24);
+        p.validate().unwrap();
+        let ts: Vec<f64> = p.keyframes.iter().map(|k| k.t).collect();
+        let want = [0.0, 0.2, 0.3, 0.4, 0.7];
+        assert_eq!(ts.len(), want.len(), "{ts:?}");
+        for (a, b) in ts.iter().zip(want) {
+            assert!((a - b).abs() < 1e-12, "{ts:?}");
+        }
+        // Every frame's camera is the path's camera at its time.
+        for (i, &x) in cams.iter().enumerate() {
+            assert_eq!(p.camera_at(i as f64 * 0.1), cam(x), "frame {i}");
+        }
+        // A still session is one keyframe held to its end.
+        let mut r = Recorder::new();
+        r.frame(0.0, cam(0.0));
+        r.frame(0.5, cam(0.0));
+        let p = r.finish(8, 8);
+        assert_eq!(p.keyframes.len(), 2);
+        assert_eq!(p.camera_at(0.25), cam(0.0));
+    }
+
+    #[test]
+    fn rates_step_and_digits_set() {
+        assert_eq!(next_rate(30.0, Action::RateUp), 40.0);
+        assert_eq!(next_rate(30.0, Action::RateDown), 24.0);
+        assert_eq!(next_rate(120.0, Action::RateUp), 120.0);
+        assert_eq!(next_rate(5.0, Action::RateDown), 5.0);
+        assert_eq!(next_rate(33.0, Action::RateDown), 30.0);
+        assert_eq!(next_rate(30.0, Action::Rate(6)), 60.0);
+        assert_eq!(Action::from_name("7"), Some(Action::Rate(7)));
+        assert_eq!(Action::from_name("0"), None);
+        assert_eq!(Action::from_name("esc"), Some(Action::Quit));
+    }
+
+    #[test]
+    fn decisions_map_to_blocks() {
+        assert_eq!(decision_block(&Decision::Idle), None);
+        assert_eq!(block_mode(1), Mode::Exact);
+        assert_eq!(
+            block_mode(4),
+            Mode::Block {
+                p: 4,
+                reconstruct: Reconstruct::Bilinear
+            }
+        );
+    }
+
+    #[test]
+    fn tf_json_round_trips_exactly() {
+        let tf = TransferFunction::auto(-0.3, 7.1, 2.9);
+        let back = TransferFunction::from_json(&tf_json(&tf)).unwrap();
+        assert_eq!(back, tf);
+    }
+
+    #[test]
+    fn presets_are_distinct_and_valid() {
+        let mesh = tetcast_core::demo::demo_mesh_sized(tetcast_core::demo::DemoSize::Small);
+        let Ok(mesh) = mesh else {
+            panic!("demo mesh");
+        };
+        let loaded = Loaded {
+            mesh,
+            name: "demo".into(),
+            load_time: Duration::ZERO,
+        };
+        let p = Presets::new(&loaded, None).unwrap();
+        assert_eq!(p.items[0].0, "auto");
+        assert_eq!(p.items[0].1, tf_arg(None, &loaded).unwrap());
+        for i in 0..p.items.len() {
+            for j in 0..i {
+                assert_ne!(
+                    p.items[i].1, p.items[j].1,
+                    "{} {}",
+                    p.items[i].0, p.items[j].0
+                );
+            }
+        }
+        let user = Some((
+            "mine.json".to_string(),
+            TransferFunction::auto(0.0, 1.0, 1.0),
+        ));
+        let p = Presets::new(&loaded, user.as_ref()).unwrap();
+        assert_eq!(p.items[0].0, "mine.json");
+        assert_eq!(p.items[1].0, "auto");
+    }
+
+    #[test]
+    fn refuses_bad_flags_without_a_window() {
+        use clap::Parser;
+        #[derive(clap::Parser)]
+        struct T {
+            #[command(flatten)]
+            a: ViewArgs,
+        }
+        let args = |extra: &[&str]| {
+            let mut v = vec!["t", "demo"];
+            v.extend_from_slice(extra);
+            T::try_parse_from(v).unwrap().a
+        };
+        let msg = |a: ViewArgs| format!("{:#}", run(&a).unwrap_err());
+        assert!(msg(args(&["--hz", "0"])).contains("--hz"));
+        assert!(msg(args(&["--size", "5000x10"])).contains("at most"));
+        assert!(msg(args(&["--frames", "0"])).contains("--frames"));
+        assert!(msg(args(&["--record", "/nonexistent/p.json"])).contains("does not exist"));
+        assert!(msg(args(&["--script", "/nonexistent/s.txt"])).contains("/nonexistent/s.txt"));
+    }
+}
