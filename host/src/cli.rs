@@ -33,6 +33,9 @@ pub enum Command {
     /// Measure every configuration's time and error: table, Pareto chart,
     /// montage and the scheduler's error table.
     Tradeoff(Box<crate::tradeoff::TradeoffArgs>),
+    /// An interactive window: orbit, zoom, fields and transfer functions,
+    /// under the frame scheduler.
+    View(Box<crate::view::ViewArgs>),
 }
 
 #[derive(Args, Debug)]

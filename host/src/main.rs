@@ -15,6 +15,7 @@ mod render;
 mod replay;
 mod report;
 mod tradeoff;
+mod view;
 
 use clap::Parser;
 
@@ -41,6 +42,7 @@ fn run(args: cli::Cli) -> anyhow::Result<()> {
         cli::Command::Replay(a) => replay::run(&a),
         cli::Command::Report(a) => report::run(&a),
         cli::Command::Tradeoff(a) => tradeoff::run(&a),
+        cli::Command::View(a) => view::run(&a),
     }
 }
 

@@ -3,3 +3,4 @@ mod readers;
 mod render;
 mod report;
 mod tradeoff;
+mod view;
