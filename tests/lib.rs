@@ -8,6 +8,7 @@
 //! - [`camera`]: the spec's camera and pixel rays, re-derived.
 //! - [`grid`]: synthetic structured grids whose chords are analytic.
 //! - [`compare`]: tolerances, the reference per pixel, and a tally.
+//! - [`bin`]: the `tetcast` binary, for tests that run the host.
 //!
 //! Nothing here calls the renderer's geometry or optics; the only shared
 //! inputs are the mesh's arrays, the transfer function's points and the
@@ -24,6 +25,8 @@ pub fn data_dir() -> Option<std::path::PathBuf> {
         .map(std::path::PathBuf::from)
 }
 
+#[path = "support/bin.rs"]
+pub mod bin;
 #[path = "support/camera.rs"]
 pub mod camera;
 #[path = "support/compare.rs"]

@@ -8,48 +8,12 @@
 //! CRC-32 of this file's own) of the size the page states, and no reference
 //! to anything outside the page.
 //!
-//! The tests run the `tetcast` binary. It is not a dependency of this crate
-//! (a binary cannot be), so it is built here with the same target folder and
-//! profile as this test (`TETCAST_BIN` names a prebuilt one instead).
+//! The tests run the `tetcast` binary ([`tetcast_tests::bin`]).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::OnceLock;
 
-/// The `tetcast` binary, built once per test run.
-fn tetcast() -> &'static Path {
-    static BIN: OnceLock<PathBuf> = OnceLock::new();
-    BIN.get_or_init(|| {
-        if let Some(p) = std::env::var_os("TETCAST_BIN").filter(|v| !v.is_empty()) {
-            return PathBuf::from(p);
-        }
-        // This test is <target>/<profile dir>/deps/integration-HASH.
-        let exe = std::env::current_exe().expect("test executable path");
-        let profile_dir = exe
-            .parent()
-            .and_then(Path::parent)
-            .expect("test executable under <target>/<profile>/deps");
-        let target = profile_dir.parent().expect("target folder");
-        let profile = match profile_dir.file_name().and_then(|n| n.to_str()) {
-            Some("release") => "release",
-            _ => "test",
-        };
-        let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-        let manifest = Path::new(env!("CARGO_MANIFEST_DIR")).join("../Cargo.toml");
-        let status = Command::new(cargo)
-            .args(["build", "--quiet", "-p", "tetcast", "--profile", profile])
-            .arg("--manifest-path")
-            .arg(&manifest)
-            .arg("--target-dir")
-            .arg(target)
-            .status()
-            .expect("running cargo build -p tetcast");
-        assert!(status.success(), "cargo build -p tetcast failed");
-        let bin = profile_dir.join(format!("tetcast{}", std::env::consts::EXE_SUFFIX));
-        assert!(bin.is_file(), "no binary at {}", bin.display());
-        bin
-    })
-}
+use tetcast_tests::bin::tetcast;
 
 /// Run tetcast with `args`; (success, stdout, stderr).
 fn run(args: &[&str]) -> (bool, String, String) {

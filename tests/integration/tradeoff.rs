@@ -9,7 +9,6 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::OnceLock;
 use tetcast_core::demo::demo_mesh;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::display8;
@@ -17,39 +16,7 @@ use tetcast_core::render::tf::TransferFunction;
 use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
 use tetcast_scheduler::{ConfigSet, ErrorModel, ErrorTable, LevelInfo};
 
-/// The `tetcast` binary, built once per test run with the profile of this
-/// test binary into the same target folder. (A bin of another package has
-/// no `CARGO_BIN_EXE_` variable here, and `cargo test` does not build it.)
-fn tetcast() -> &'static Path {
-    static BIN: OnceLock<PathBuf> = OnceLock::new();
-    BIN.get_or_init(|| {
-        let exe = std::env::current_exe().expect("test binary path");
-        // <target>/<profile dir>/deps/integration-HASH
-        let profile_dir = exe.parent().and_then(Path::parent).expect("profile folder");
-        let target = profile_dir.parent().expect("target folder");
-        let profile = match profile_dir.file_name().and_then(|s| s.to_str()) {
-            Some("debug") => "test",
-            Some("release") => "release",
-            Some(other) => panic!("unknown profile folder {other:?}"),
-            None => panic!("no profile folder"),
-        };
-        let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-        let root = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .parent()
-            .expect("workspace root");
-        let st = Command::new(cargo)
-            .current_dir(root)
-            .args(["build", "--quiet", "-p", "tetcast", "--bin", "tetcast"])
-            .args(["--profile", profile, "--target-dir"])
-            .arg(target)
-            .status()
-            .expect("running cargo build");
-        assert!(st.success(), "cargo build -p tetcast failed");
-        let bin = profile_dir.join(format!("tetcast{}", std::env::consts::EXE_SUFFIX));
-        assert!(bin.is_file(), "{} not built", bin.display());
-        bin
-    })
-}
+use tetcast_tests::bin::tetcast;
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("tetcast-it-{name}-{}", std::process::id()));

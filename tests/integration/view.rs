@@ -74,34 +74,6 @@ fn start_xvfb(xvfb: &Path) -> (Xvfb, String) {
     (guard, format!(":{n}"))
 }
 
-/// Build the `tetcast` binary with this test binary's profile, in its
-/// target folder, and return its path.
-fn tetcast_exe() -> PathBuf {
-    let exe = std::env::current_exe().expect("test binary path");
-    // <target>/<profile dir>/deps/integration-<hash>
-    let profile_dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("profile folder")
-        .to_path_buf();
-    let target = profile_dir.parent().expect("target folder");
-    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let mut cmd = Command::new(cargo);
-    cmd.args(["build", "--quiet", "-p", "tetcast", "--bin", "tetcast"])
-        .env("CARGO_TARGET_DIR", target)
-        .current_dir(env!("CARGO_MANIFEST_DIR"));
-    match profile_dir.file_name().and_then(|n| n.to_str()) {
-        Some("release") => cmd.arg("--release"),
-        // `cargo test` builds into debug/ with the test profile.
-        _ => cmd.args(["--profile", "test"]),
-    };
-    let st = cmd.status().expect("running cargo build");
-    assert!(st.success(), "cargo build -p tetcast failed");
-    let bin = profile_dir.join(format!("tetcast{}", std::env::consts::EXE_SUFFIX));
-    assert!(bin.is_file(), "{} was not built", bin.display());
-    bin
-}
-
 /// Read a binary PPM (P6, maxval 255) as (width, height, RGB8).
 fn read_ppm(path: &Path) -> (u32, u32, Vec<u8>) {
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -188,7 +160,7 @@ fn scripted_session_matches_an_exact_render_of_its_final_view() {
         println!("view: skipped (no Xvfb on PATH)");
         return;
     };
-    let bin = tetcast_exe();
+    let bin = tetcast_tests::bin::tetcast().to_path_buf();
     let (_x, display) = start_xvfb(&xvfb);
     let dir = std::env::temp_dir().join(format!("tetcast-view-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
