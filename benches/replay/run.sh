@@ -7,7 +7,7 @@
 #   benches/replay/run.sh [SECONDS] [SIZES]    (defaults: 2 "512 1024")
 #
 # Needs TETCAST_DATA for the real sets (skipped without it). The pyramids
-# for --levels are built into the cache on first use.
+# of the levels of detail are built into the cache on first use.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 secs=${1:-2}
@@ -34,7 +34,7 @@ for m in "${sets[@]}"; do
     for c in $ctls; do
       tag="$name-$s-${c//[:,]/_}"
       extra=()
-      [[ $c == tetcast* || $c == fixed:4,9 ]] && extra+=(--levels)
+      [[ $c == vtk-rule || $c == fixed:5 ]] && extra+=(--no-levels)
       [[ $c == tetcast* ]] && extra+=(--errors "$out/$name-tradeoff/errors.txt")
       echo "== $tag (load $(cut -d' ' -f1-3 /proc/loadavg))" >&2
       "$bin" replay "$m" --size "${s}x${s}" --hz 30 --seconds "$secs" \

@@ -10,8 +10,8 @@
 //! show. (A real viewer would also slip after an overrun; that is not
 //! modelled.)
 //!
-//! The knobs are the block size p in 1..=9 and, with `--levels`, the level
-//! of detail: level 0 is the mesh as loaded, the others come from its
+//! The knobs are the block size p in 1..=9 and (unless `--no-levels`) the
+//! level of detail: level 0 is the mesh as loaded, the others come from its
 //! pyramid, one renderer each (all built before the loop). The error model
 //! is the `--errors` table from `tetcast tradeoff`, else the default
 //! ordering. Frames of level 0 run inside its renderer's session; frames of
@@ -27,10 +27,11 @@
 //!   whole frame of its target);
 //! * `Idle`: nothing rendered; the last image stays on screen.
 //!
-//! Anytime deadlines are off in the controller (its default), so no frame is
-//! cut: the renderer's anytime mode refines the 8/4/2/1 hierarchy, not a
-//! block frame of the scheduler's set, so the scheduler's expected-error
-//! rule for cut frames (which wins in simulation) is not used here yet.
+//! The `tetcast` controller puts a deadline (88 % of the budget) on every
+//! frame it renders, `Mode::BlockAnytime`, and chooses by the scheduler's
+//! expected-error rule; `tetcast-fit` chooses by fit, without deadlines.
+//! Refinement steps never carry one (a cut step would be re-rendered from
+//! scratch, not resumed).
 
 use crate::cli::MeshArgs;
 use crate::load::load;
@@ -120,11 +121,12 @@ pub struct ReplayArgs {
     /// Worker threads (0: all cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
-    /// Put the levels of detail in the loop: every level of the mesh's
-    /// pyramid (from --lod-file, else the cache folder, built there when
-    /// missing), with block sizes 1..=9 on each.
+    /// Leave the levels of detail out of the loop: replay the mesh as
+    /// loaded (or its --lod N level) only. By default every level of the
+    /// mesh's pyramid (from --lod-file, else the cache folder, built there
+    /// when missing) is in the loop, with block sizes 1..=9 on each.
     #[arg(long)]
-    pub levels: bool,
+    pub no_levels: bool,
     /// The error model: a `level block error` table (from `tetcast
     /// tradeoff`); entries for levels or blocks not replayed are ignored.
     /// Default: the monotone default ordering.
@@ -211,7 +213,7 @@ impl ControllerKind {
             ControllerKind::Fixed(l, p) => {
                 if usize::from(l) >= set.levels().len() {
                     bail!(
-                        "--controller fixed:{l},{p}: level {l} is not replayed (levels 0..={}; --levels puts the pyramid in the loop)",
+                        "--controller fixed:{l},{p}: level {l} is not replayed (levels 0..={})",
                         set.levels().len() - 1
                     );
                 }
@@ -391,7 +393,7 @@ pub struct Report {
     pub frames: Vec<FrameRow>,
 }
 
-const NOTE: &str = "block size p in 1..=9 on each level of detail replayed (one unless --levels); refinement steps render their target configuration in full; frames are never cut (anytime deadlines off)";
+const NOTE: &str = "block size p in 1..=9 on each level of detail replayed; controller tetcast cuts block frames at its deadline, the others never cut; refinement steps render their target configuration in full";
 
 /// Nearest-rank percentile of sorted values.
 fn percentile(sorted: &[f64], q: f64) -> f64 {
@@ -553,13 +555,9 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
         check_parent(p)?;
     }
     let mut mesh_args = a.mesh.clone();
-    if a.levels {
-        if a.mesh.lod != 0 {
-            bail!(
-                "--levels replays every level of detail: leave out --lod {}",
-                a.mesh.lod
-            );
-        }
+    // --lod N replays that one level.
+    let levels = !a.no_levels && a.mesh.lod == 0;
+    if levels {
         // --lod-file names the pyramid of the levels, not one level.
         mesh_args.lod_file = None;
     }
@@ -592,9 +590,9 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
     if let Some(dir) = &a.frames_out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    // Level 0 is the mesh as loaded; with --levels, the pyramid's levels
+    // Level 0 is the mesh as loaded; unless --no-levels, the pyramid's levels
     // follow it.
-    let pyramid = if a.levels {
+    let pyramid = if levels {
         let p = crate::lod::load_pyramid(&loaded.mesh, &loaded.name, a.mesh.lod_file.as_deref())?;
         p.levels.into_iter().map(|l| l.mesh).collect()
     } else {
@@ -648,7 +646,7 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
             list.join(", ")
         );
     } else {
-        println!("                block size 1..=9 on one level (--levels puts levels of detail in the loop)");
+        println!("                block size 1..=9 on one level of detail");
     }
     let bar = if std::io::stdout().is_terminal() && std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(n);

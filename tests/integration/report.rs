@@ -17,7 +17,11 @@ use tetcast_tests::bin::tetcast;
 
 /// Run tetcast with `args`; (success, stdout, stderr).
 fn run(args: &[&str]) -> (bool, String, String) {
+    // Pyramids (replay has the levels of detail in its loop) go to a
+    // cache of the tests' own, not the user's.
+    let cache = std::env::temp_dir().join("tetcast-tests-cache");
     let out = Command::new(tetcast())
+        .env("TETCAST_CACHE", cache)
         .args(args)
         .output()
         .expect("running tetcast");
@@ -241,6 +245,19 @@ fn replay_report_renders_what_the_json_says() {
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let rows = report["frames"].as_array().expect("frames");
     assert_eq!(rows.len(), 46, "1.5 s at 30 Hz, both ends");
+    // The levels of detail were in the loop: the default pyramid's five,
+    // each coarser than the one before, and every frame's level among them.
+    let cells: Vec<u64> = report["cells"]
+        .as_array()
+        .expect("cells per level")
+        .iter()
+        .map(|c| c.as_u64().expect("a cell count"))
+        .collect();
+    assert_eq!(cells.len(), 5, "{cells:?}");
+    assert!(cells.windows(2).all(|w| w[1] < w[0]), "{cells:?}");
+    assert!(rows
+        .iter()
+        .all(|r| (r["level"].as_u64().expect("level") as usize) < cells.len()));
     let page = std::fs::read_to_string(&html).unwrap();
     let svg = std::fs::read_to_string(dir.join("r.svg")).unwrap();
     assert!(svg.starts_with("<svg xmlns=\"http://www.w3.org/2000/svg\""));

@@ -249,7 +249,15 @@ fn scripted_session_matches_an_exact_render_of_its_final_view() {
 
     // The recorded path replays: 60 frames at 30 Hz (1.97 s).
     let rep = Command::new(&bin)
-        .args(["replay", "demo", "--path", &p("rec.json"), "--size", &size])
+        .args([
+            "replay",
+            "demo",
+            "--no-levels",
+            "--path",
+            &p("rec.json"),
+            "--size",
+            &size,
+        ])
         .output()
         .expect("running tetcast replay");
     let rout = String::from_utf8_lossy(&rep.stdout).into_owned();
