@@ -22,20 +22,23 @@ if [[ -n "${TETCAST_DATA:-}" ]]; then
 fi
 for m in "${sets[@]}"; do
   name=$(basename "$m" | sed 's/xyz.bin//')
-  # The error model the scheduler loads: measured by tradeoff at 512² on 2
-  # views, all levels (used at 1024² too).
-  if [[ ! -f "$out/$name-tradeoff/errors.txt" ]]; then
-    "$bin" tradeoff "$m" --size 512x512 --views 2 --repeats 2 --out "$out/$name-tradeoff" \
-      >"$out/$name-tradeoff.txt" 2>&1 || echo "failed: tradeoff $name" >&2
-  fi
   for s in $sizes; do
+    # The error model the scheduler loads: measured by tradeoff at this
+    # size on 2 views, all levels (kept between runs).
+    tdir="$out/$name-$s-tradeoff"
+    if [[ ! -f "$tdir/errors.txt" ]]; then
+      "$bin" tradeoff "$m" --size "${s}x${s}" --views 2 --repeats 2 --out "$tdir" \
+        >"$tdir.txt" 2>&1 || echo "failed: tradeoff $name $s" >&2
+    fi
     ctls="tetcast vtk-rule fixed:5"
     [[ $s == 512 ]] && ctls="tetcast tetcast-fit vtk-rule fixed:5 fixed:4,9"
+    # CTLS="tetcast" reruns one controller only.
+    ctls=${CTLS:-$ctls}
     for c in $ctls; do
       tag="$name-$s-${c//[:,]/_}"
       extra=()
       [[ $c == vtk-rule || $c == fixed:5 ]] && extra+=(--no-levels)
-      [[ $c == tetcast* ]] && extra+=(--errors "$out/$name-tradeoff/errors.txt")
+      [[ $c == tetcast* ]] && extra+=(--errors "$tdir/errors.txt")
       echo "== $tag (load $(cut -d' ' -f1-3 /proc/loadavg))" >&2
       "$bin" replay "$m" --size "${s}x${s}" --hz 30 --seconds "$secs" \
         --controller "$c" "${extra[@]}" --check-exact \

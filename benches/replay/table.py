@@ -7,7 +7,7 @@ import sys
 
 out = sys.argv[1]
 rows = []
-for f in sorted(glob.glob(os.path.join(out, "*.json"))):
+for f in sorted(glob.glob(os.path.join(out, "*-*-*.json"))):
     r = json.load(open(f))
     s = r["summary"]
     top = sorted(s["configs"].items(), key=lambda kv: -kv[1])[:3]
@@ -29,10 +29,11 @@ order = {"tetcast": 0, "tetcast-fit": 1, "vtk-rule": 2, "fixed:5": 3, "fixed:4,9
 rows.sort(key=lambda r: (r[0], r[1], order.get(r[2], 9)))
 print("# Replay benchmark (`benches/replay/run.sh`)")
 print()
-print(f"Orbit at 30 Hz (budget 33.3 ms), 45°/s; machine: {os.cpu_count()} vCPUs, {platform.machine()}, shared and noisy.")
+print(f"Orbit of 2 s at 30 Hz (budget 33.3 ms), 45°/s, 61 frames; machine: {os.cpu_count()} vCPUs, {platform.machine()}, shared and noisy;")
+print("all rows from one run of the script, controllers one after another.")
 print("`tetcast` (cut block frames, expected-error rule), `tetcast-fit` (no cuts, fitting rule) and `fixed:4,9`")
 print("(level 4 = 90 % simplified, 9 x 9 blocks: the paper's fastest setting) replay all levels of detail;")
-print("The tetcast controllers load the error table `tetcast tradeoff` measured at 512² (2 views).")
+print("The tetcast controllers load the error table `tetcast tradeoff` measured at the same size (2 views).")
 print("`vtk-rule` and `fixed:5` use level 0 only (`--no-levels`). Error: mean absolute RGB difference of the frame shown")
 print("against the exact frame of the same camera (`--check-exact`), mean of frames; PSNR mean over")
 print("frames that differ.")
@@ -41,4 +42,4 @@ print("| data | size | controller | levels | frames | misses | longest run | p50
 print("|---|---|---|---|---|---|---|---|---|---|---|---|")
 for r in rows:
     psnr = "-" if r[10] is None else f"{r[10]:.1f}"
-    print(f"| {r[0]} | {r[1]}² | {r[2]} | {r[3]} | {r[4]} | {r[5]:.1f}% | {r[6]} | {r[7]:.1f} | {r[8]:.1f} | {r[9]:.2f}% | {psnr} | {r[11]} |")
+    print(f"| {r[0]} | {r[1]}² | {r[2]} | {r[3]} | {r[4]} | {r[5]:.1f}% | {r[6]} | {r[7]:.1f} | {r[8]:.1f} | {r[9]:.3f}% | {psnr} | {r[11]} |")

@@ -27,7 +27,8 @@
 //!   whole frame of its target);
 //! * `Idle`: nothing rendered; the last image stays on screen.
 //!
-//! The `tetcast` controller puts a deadline (88 % of the budget) on every
+//! The `tetcast` controller puts a deadline (92 % of the budget, less what
+//! cut frames were seen to take past it) on every
 //! frame it renders, `Mode::BlockAnytime`, and chooses by the scheduler's
 //! expected-error rule; `tetcast-fit` chooses by fit, without deadlines.
 //! Refinement steps never carry one (a cut step would be re-rendered from
@@ -59,7 +60,7 @@ use tetcast_scheduler::{
 /// of the budget: the rest is for what follows the deadline (the workers
 /// finish the tile in hand, the unfinished tiles are filled in, the image
 /// is reconstructed).
-pub const DEADLINE_FRACTION: f64 = 0.88;
+pub const DEADLINE_FRACTION: f64 = 0.92;
 
 /// Block sizes the controllers choose from.
 pub const BLOCKS: [u8; 9] = [1, 2, 3, 4, 5, 6, 7, 8, 9];

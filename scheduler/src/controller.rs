@@ -377,6 +377,9 @@ pub struct Scheduler {
     last_cut: Option<(usize, u64)>,
     tracker: ShownTracker,
     last_time_to_exact: Option<Ticks>,
+    /// Time cut frames take past their deadline (seconds, slowly decaying
+    /// maximum).
+    overrun: f64,
 }
 
 impl Scheduler {
@@ -439,6 +442,7 @@ impl Scheduler {
             last_cut: None,
             tracker,
             last_time_to_exact: None,
+            overrun: 0.0,
         })
     }
 
@@ -529,8 +533,14 @@ impl Scheduler {
         self.params.budget.as_secs_f64()
     }
 
+    /// The deadline of anytime frames: `budget × deadline_fraction`, less
+    /// the time cut frames were seen to take past their deadline (the
+    /// renderer finishes the work in hand and reconstructs the image after
+    /// it), but never below half the budget.
     fn deadline(&self) -> Ticks {
-        Ticks::from_secs_f64(self.budget_secs() * self.params.deadline_fraction)
+        let b = self.budget_secs();
+        let d = (b * self.params.deadline_fraction - self.overrun).max(0.5 * b);
+        Ticks::from_secs_f64(d)
     }
 
     /// Begin a frame at `now`; `moving` says whether the camera moved since
@@ -579,6 +589,14 @@ impl Scheduler {
         match f.decision {
             Decision::Render(r) => {
                 let cut = outcome.cut && outcome.rays < r.rays;
+                // What a cut frame took past its deadline: a running
+                // maximum that forgets slowly (1 % a frame), so the next
+                // deadlines leave room for it.
+                self.overrun *= 0.99;
+                if let (true, Some(d)) = (cut, r.config.deadline) {
+                    let past = (elapsed.as_secs_f64() - d.as_secs_f64()).max(0.0);
+                    self.overrun = self.overrun.max(past);
+                }
                 let floor_rays = (self.params.cut_floor * r.rays as f64).ceil() as u64;
                 // A frame cut on its floor stands for the full frame by the
                 // floor's share of the time, not of the rays (the floor's
