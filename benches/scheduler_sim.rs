@@ -130,19 +130,24 @@ fn table(title: &str, sc: &Scenario) {
 
 fn timing(sc: &Scenario) {
     let mut c = Criterion::default().configure_from_args();
-    let mut s = ours(sc, false);
-    // Warm the model up on a steady run.
-    let _ = sc.run(&mut s, &Trace::steady(200), |_| {});
-    let mut now = Ticks::from_secs_f64(100.0);
-    c.bench_function("scheduler/frame (decide + learn), 45 configs", |b| {
-        b.iter(|| {
-            let d = s.begin_frame(now, true);
-            now += Ticks::from_millis(30);
-            let r = s.end_frame(now, Outcome::complete(d.rays()));
-            now += Ticks::from_millis(3);
-            black_box(r.is_ok())
-        })
-    });
+    for (name, anytime) in [
+        ("scheduler/frame (decide + learn), 45 configs, fitting rule", false),
+        ("scheduler/frame (decide + learn), 45 configs, expected-error rule", true),
+    ] {
+        let mut s = ours(sc, anytime);
+        // Warm the model up on a steady run.
+        let _ = sc.run(&mut s, &Trace::steady(200), |_| {});
+        let mut now = Ticks::from_secs_f64(100.0);
+        c.bench_function(name, |b| {
+            b.iter(|| {
+                let d = s.begin_frame(now, true);
+                now += Ticks::from_millis(30);
+                let r = s.end_frame(now, Outcome::complete(d.rays()));
+                now += Ticks::from_millis(3);
+                black_box(r.is_ok())
+            })
+        });
+    }
     c.final_summary();
 }
 
