@@ -131,8 +131,14 @@ fn table(title: &str, sc: &Scenario) {
 fn timing(sc: &Scenario) {
     let mut c = Criterion::default().configure_from_args();
     for (name, anytime) in [
-        ("scheduler/frame (decide + learn), 45 configs, fitting rule", false),
-        ("scheduler/frame (decide + learn), 45 configs, expected-error rule", true),
+        (
+            "scheduler/frame (decide + learn), 45 configs, fitting rule",
+            false,
+        ),
+        (
+            "scheduler/frame (decide + learn), 45 configs, expected-error rule",
+            true,
+        ),
     ] {
         let mut s = ours(sc, anytime);
         // Warm the model up on a steady run.

@@ -11,9 +11,10 @@
 //! 1..=9 on the mesh as loaded) what to draw, given whether anything changed
 //! since the last frame:
 //!
-//! * `Render(config)`: a block frame `Mode::Block { p, Bilinear }` (p = 1:
-//!   the exact image). The scheduler picks p to hold the rate while the view
-//!   moves.
+//! * `Render(config)`: a block frame cut at its deadline,
+//!   `Mode::BlockAnytime { p, Bilinear }`, as under replay's `tetcast`
+//!   controller: the scheduler picks p by expected error to hold the rate
+//!   while the view moves (levels of detail are not in the viewer's loop).
 //! * `Refine(step)`: the camera is still; the step's target block is
 //!   rendered in full (the renderer's progressive levels do not nest with
 //!   blocks 1..=9, as in `tetcast replay`), coarse to exact over a few
@@ -505,12 +506,13 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
     let set = ConfigSet::grid(w, h, &[LevelInfo::new(cells.max(1))], &BLOCKS)
         .map_err(|e| anyhow::anyhow!("configurations for {w}x{h}: {e}"))?;
     let errors = ErrorModel::default_for(&set);
-    let mut sched = Scheduler::new(
-        set,
-        errors,
-        ControllerParams::new(Ticks::from_secs_f64(1.0 / a.hz)),
-    )
-    .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?;
+    // As replay's `tetcast` controller: block frames cut at the deadline,
+    // chosen by expected error.
+    let mut params = ControllerParams::new(Ticks::from_secs_f64(1.0 / a.hz));
+    params.anytime = true;
+    params.deadline_fraction = crate::replay::DEADLINE_FRACTION;
+    let mut sched =
+        Scheduler::new(set, errors, params).map_err(|e| anyhow::anyhow!("scheduler: {e}"))?;
     let opts = RenderOptions {
         threads: a.threads,
         max_width: w,
@@ -638,14 +640,30 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
             }
 
             // The frame, timed for the scheduler.
+            let start = std::time::Instant::now();
             let decision = sched.begin(&clock, moving);
             let block = decision_block(&decision);
+            let deadline = match decision {
+                Decision::Render(f) => f.config.deadline,
+                _ => None,
+            };
             let outcome = match block {
                 Some(p) => {
+                    let mode = match deadline {
+                        Some(d) => Mode::BlockAnytime {
+                            p: u32::from(p),
+                            deadline: start + std::time::Duration::from_nanos(d.0),
+                            reconstruct: Reconstruct::Bilinear,
+                        },
+                        None => block_mode(p),
+                    };
                     let st = r
-                        .render_mode(&scene, w, h, block_mode(p))
+                        .render_mode(&scene, w, h, mode)
                         .with_context(|| format!("frame {frames} (block {p})"))?;
-                    Outcome::complete(st.samples)
+                    Outcome {
+                        rays: st.samples,
+                        cut: st.cut,
+                    }
                 }
                 None => Outcome::complete(0),
             };
