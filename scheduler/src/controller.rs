@@ -777,12 +777,10 @@ impl Scheduler {
                     }
                 } else {
                     self.pending = 0;
-                    if let Some(p) = self.probe_candidate(
-                        self.err(cur),
-                        m,
-                        self.params.probe_share * self.params.target_miss_rate,
-                        self.budget_secs() * (1.0 + self.params.probe_slack),
-                    ) {
+                    let rate = self.params.probe_share * self.params.target_miss_rate;
+                    let limit = self.budget_secs() * (1.0 + self.params.probe_slack);
+                    let fits = |s: &Self, i: usize| s.preds.get(i).is_some_and(|t| t * m <= limit);
+                    if let Some(p) = self.probe_candidate(self.err(cur), rate, fits) {
                         self.probe_credit -= 1.0;
                         return (p, true);
                     }
@@ -927,21 +925,11 @@ impl Scheduler {
         // under-sampled configurations with less error remain.
         if self.current == Some(choice) {
             let ec = self.expected_error(choice, sigma);
-            let p = &self.params;
-            self.probe_credit = (self.probe_credit + 0.1 * p.probe_share).min(1.0);
-            if self.probe_credit >= 1.0 {
-                let warmup = p.cost.warmup.max(1);
-                // Its floor must fit, or the probe would miss.
-                let probe = self
-                    .by_error
-                    .iter()
-                    .map(|&i| usize::from(i))
-                    .take_while(|&i| self.err(i) < ec)
-                    .find(|&i| self.cost.samples(i) < warmup && self.floor_fits(i));
-                if let Some(i) = probe {
-                    self.probe_credit -= 1.0;
-                    return (i, true);
-                }
+            let rate = 0.1 * self.params.probe_share;
+            // Its floor must fit, or the probe would miss.
+            if let Some(i) = self.probe_candidate(ec, rate, |s, i| s.floor_fits(i)) {
+                self.probe_credit -= 1.0;
+                return (i, true);
             }
         }
         (choice, false)
@@ -956,20 +944,24 @@ impl Scheduler {
     /// `probe_share × target_miss_rate` per frame, so probes, the only
     /// frames chosen over budget while something cheaper fits, spend at
     /// most that share of the miss budget.
-    fn probe_candidate(&mut self, cur_err: f64, m: f64, rate: f64, limit: f64) -> Option<usize> {
-        let p = &self.params;
+    ///
+    /// The credit grows by `rate` per frame; `eligible` is the rule's own
+    /// condition on a candidate (the fitting rule: its prediction within
+    /// the slack; the expected-error rule: its floor fits).
+    fn probe_candidate<F>(&mut self, cur_err: f64, rate: f64, eligible: F) -> Option<usize>
+    where
+        F: Fn(&Self, usize) -> bool,
+    {
         self.probe_credit = (self.probe_credit + rate).min(1.0);
         if self.probe_credit < 1.0 {
             return None;
         }
-        let warmup = p.cost.warmup.max(1);
+        let warmup = self.params.cost.warmup.max(1);
         self.by_error
             .iter()
             .map(|&i| usize::from(i))
             .take_while(|&i| self.err(i) < cur_err)
-            .find(|&i| {
-                self.cost.samples(i) < warmup && self.preds.get(i).is_some_and(|t| t * m <= limit)
-            })
+            .find(|&i| self.cost.samples(i) < warmup && eligible(self, i))
     }
 
     fn decide_still(&mut self) -> Decision {
