@@ -43,6 +43,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 use tetcast_core::io::write_atomic;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::{compare, display8, ImageError};
@@ -61,6 +62,42 @@ use tetcast_scheduler::{
 /// finish the tile in hand, the unfinished tiles are filled in, the image
 /// is reconstructed).
 pub const DEADLINE_FRACTION: f64 = 0.92;
+
+/// The renderer mode of block size `p` without a deadline (p = 1: the
+/// exact image).
+pub fn block_mode(p: u8) -> Mode {
+    if p <= 1 {
+        Mode::Exact
+    } else {
+        Mode::Block {
+            p: u32::from(p),
+            reconstruct: Reconstruct::Bilinear,
+        }
+    }
+}
+
+/// What `decision` renders: its level of detail, block size and renderer
+/// mode, or `None` for `Idle` (the image stays). A frame with a deadline
+/// (counted from `start`, the frame's start) is a block anytime frame; a
+/// refinement step renders its target in full (see the module
+/// documentation).
+pub fn decision_frame(decision: &Decision, start: Instant) -> Option<(usize, u8, Mode)> {
+    let (config, deadline) = match decision {
+        Decision::Render(f) => (f.config, f.config.deadline),
+        Decision::Refine(s) => (s.target, None),
+        Decision::Idle => return None,
+    };
+    let p = config.block;
+    let mode = match deadline {
+        Some(d) => Mode::BlockAnytime {
+            p: u32::from(p),
+            deadline: start + Duration::from_nanos(d.0),
+            reconstruct: Reconstruct::Bilinear,
+        },
+        None => block_mode(p),
+    };
+    Some((usize::from(config.level), p, mode))
+}
 
 /// Block sizes the controllers choose from.
 pub const BLOCKS: [u8; 9] = [1, 2, 3, 4, 5, 6, 7, 8, 9];
@@ -680,19 +717,11 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
             // The paced timeline: frame i begins at i / hz.
             let vstart = Ticks(budget.0.saturating_mul(i));
             let t0 = clock.now();
-            let start = std::time::Instant::now();
+            let start = Instant::now();
             let decision = ctl.begin_frame(vstart, moving);
-            let (level, block, deadline) = match decision {
-                Decision::Render(f) => (
-                    usize::from(f.config.level),
-                    Some(f.config.block),
-                    f.config.deadline,
-                ),
-                // A refinement step renders its target in full (see the
-                // module documentation).
-                Decision::Refine(s) => (usize::from(s.target.level), Some(s.target.block), None),
-                Decision::Idle => (0, None, None),
-            };
+            let frame = decision_frame(&decision, start);
+            let level = frame.map_or(0, |f| f.0);
+            let block = frame.map(|f| f.1);
             let rl: &mut Renderer = match level {
                 0 => &mut *r,
                 l => match coarser.get_mut(l - 1) {
@@ -700,20 +729,8 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
                     None => bail!("frame {i}: the controller chose level {l}, which is not loaded"),
                 },
             };
-            let outcome = match block {
-                Some(p) => {
-                    let mode = match deadline {
-                        Some(d) => Mode::BlockAnytime {
-                            p: u32::from(p),
-                            deadline: start + std::time::Duration::from_nanos(d.0),
-                            reconstruct: Reconstruct::Bilinear,
-                        },
-                        None if p <= 1 => Mode::Exact,
-                        None => Mode::Block {
-                            p: u32::from(p),
-                            reconstruct: Reconstruct::Bilinear,
-                        },
-                    };
+            let outcome = match frame {
+                Some((_, p, mode)) => {
                     let st = rl.render_mode(&scene, w, h, mode).with_context(|| {
                         format!("frame {i} (t = {t:.3} s, level {level}, block {p})")
                     })?;
@@ -824,6 +841,19 @@ mod tests {
         let mut v = vec!["t", "demo"];
         v.extend_from_slice(extra);
         T::try_parse_from(v).unwrap().a
+    }
+
+    #[test]
+    fn decisions_map_to_frames() {
+        assert_eq!(decision_frame(&Decision::Idle, Instant::now()), None);
+        assert_eq!(block_mode(1), Mode::Exact);
+        assert_eq!(
+            block_mode(4),
+            Mode::Block {
+                p: 4,
+                reconstruct: Reconstruct::Bilinear
+            }
+        );
     }
 
     #[test]

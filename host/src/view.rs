@@ -19,6 +19,8 @@
 //!   rendered in full (the renderer's progressive levels do not nest with
 //!   blocks 1..=9, as in `tetcast replay`), coarse to exact over a few
 //!   frames.
+//!
+//! The mapping is replay's own (`replay::decision_frame`).
 //! * `Idle`: the exact image is up; nothing is rendered and the image stays.
 //!
 //! The scheduler is told the render time only; input, the blit and pacing
@@ -61,9 +63,7 @@ use tetcast_core::io::write_atomic;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::display8;
 use tetcast_core::render::tf::TransferFunction;
-use tetcast_core::render::{
-    Mode, OpticsKind, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
-};
+use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
 use tetcast_scheduler::{
     ConfigSet, ControllerParams, Decision, ErrorModel, LevelInfo, MonotonicClock, Outcome,
     Scheduler, Ticks,
@@ -380,27 +380,6 @@ impl Recorder {
     }
 }
 
-/// The block size a decision renders (`None`: keep the image).
-fn decision_block(d: &Decision) -> Option<u8> {
-    match d {
-        Decision::Render(f) => Some(f.config.block),
-        Decision::Refine(s) => Some(s.target.block),
-        Decision::Idle => None,
-    }
-}
-
-/// The renderer mode of block size `p`.
-fn block_mode(p: u8) -> Mode {
-    if p <= 1 {
-        Mode::Exact
-    } else {
-        Mode::Block {
-            p: u32::from(p),
-            reconstruct: Reconstruct::Bilinear,
-        }
-    }
-}
-
 /// The rate after `a` from `hz`.
 fn next_rate(hz: f64, a: Action) -> f64 {
     match a {
@@ -642,21 +621,10 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
             // The frame, timed for the scheduler.
             let start = std::time::Instant::now();
             let decision = sched.begin(&clock, moving);
-            let block = decision_block(&decision);
-            let deadline = match decision {
-                Decision::Render(f) => f.config.deadline,
-                _ => None,
-            };
-            let outcome = match block {
-                Some(p) => {
-                    let mode = match deadline {
-                        Some(d) => Mode::BlockAnytime {
-                            p: u32::from(p),
-                            deadline: start + std::time::Duration::from_nanos(d.0),
-                            reconstruct: Reconstruct::Bilinear,
-                        },
-                        None => block_mode(p),
-                    };
+            let frame = crate::replay::decision_frame(&decision, start);
+            let block = frame.map(|f| f.1);
+            let outcome = match frame {
+                Some((_, p, mode)) => {
                     let st = r
                         .render_mode(&scene, w, h, mode)
                         .with_context(|| format!("frame {frames} (block {p})"))?;
@@ -896,19 +864,6 @@ mod tests {
         assert_eq!(Action::from_name("7"), Some(Action::Rate(7)));
         assert_eq!(Action::from_name("0"), None);
         assert_eq!(Action::from_name("esc"), Some(Action::Quit));
-    }
-
-    #[test]
-    fn decisions_map_to_blocks() {
-        assert_eq!(decision_block(&Decision::Idle), None);
-        assert_eq!(block_mode(1), Mode::Exact);
-        assert_eq!(
-            block_mode(4),
-            Mode::Block {
-                p: 4,
-                reconstruct: Reconstruct::Bilinear
-            }
-        );
     }
 
     #[test]
