@@ -680,9 +680,30 @@ impl Renderer {
     /// The traced sample at pixel `(i, j)` (tile-major store).
     #[inline]
     fn sample(&self, i: u32, j: u32) -> [f32; 4] {
+        self.image[self.sample_index(i, j)]
+    }
+
+    /// Where pixel `(i, j)`'s sample lives in the tile-major store.
+    #[inline]
+    fn sample_index(&self, i: u32, j: u32) -> usize {
         let (tx, ty) = (i / TILE, j / TILE);
         let tile = (ty * self.tiles_x + tx) as usize;
-        self.image[tile * TILE_PX + ((j % TILE) * TILE + (i % TILE)) as usize]
+        tile * TILE_PX + ((j % TILE) * TILE + (i % TILE)) as usize
+    }
+
+    /// Bilinear blend of the samples at `(i0, j0)`, `(i1, j0)`, `(i0, j1)`
+    /// and `(i1, j1)` at fractions `fx`, `fy`, on premultiplied values.
+    #[inline]
+    fn bilinear(&self, (i0, i1): (u32, u32), (j0, j1): (u32, u32), fx: f32, fy: f32) -> [f32; 4] {
+        let (a, b) = (self.sample(i0, j0), self.sample(i1, j0));
+        let (c, d) = (self.sample(i0, j1), self.sample(i1, j1));
+        let mut o = [0.0f32; 4];
+        for ch in 0..4 {
+            let top = a[ch] + (b[ch] - a[ch]) * fx;
+            let bot = c[ch] + (d[ch] - c[ch]) * fx;
+            o[ch] = top + (bot - top) * fy;
+        }
+        o
     }
 
     /// Render one exact frame of `scene` at `width x height`.
@@ -1080,16 +1101,8 @@ impl Renderer {
                     let i0 = (i / q * q).min(last_i);
                     let i1 = (i0 + q).min(last_i);
                     let fx = if i1 > i0 && i > i0 { 0.5 } else { 0.0 };
-                    let (a, b) = (self.sample(i0, j0), self.sample(i1, j0));
-                    let (c, d) = (self.sample(i0, j1), self.sample(i1, j1));
-                    let mut o = [0.0f32; 4];
-                    for ch in 0..4 {
-                        let top = a[ch] + (b[ch] - a[ch]) * fx;
-                        let bot = c[ch] + (d[ch] - c[ch]) * fx;
-                        o[ch] = top + (bot - top) * fy;
-                    }
-                    let slot = (ty * tiles_x + tx) as usize * TILE_PX
-                        + ((j % TILE) * TILE + (i % TILE)) as usize;
+                    let o = self.bilinear((i0, i1), (j0, j1), fx, fy);
+                    let slot = self.sample_index(i, j);
                     if let Some(s) = self.image.get_mut(slot) {
                         *s = o;
                     }
@@ -1148,15 +1161,7 @@ impl Renderer {
                                 } else {
                                     0.0
                                 };
-                                let (a, b) = (this.sample(i0, j0), this.sample(i1, j0));
-                                let (c, d) = (this.sample(i0, j1), this.sample(i1, j1));
-                                let mut o = [0.0f32; 4];
-                                for ch in 0..4 {
-                                    let top = a[ch] + (b[ch] - a[ch]) * fx;
-                                    let bot = c[ch] + (d[ch] - c[ch]) * fx;
-                                    o[ch] = top + (bot - top) * fy;
-                                }
-                                *px = o;
+                                *px = this.bilinear((i0, i1), (j0, j1), fx, fy);
                             }
                         }
                     }
