@@ -817,11 +817,7 @@ impl Scheduler {
         };
         let own = self.err(i);
         let d = self.deadline().as_secs_f64();
-        let fixed = self
-            .preds
-            .level(c.level)
-            .filter(|f| f.identified)
-            .map_or(0.0, |f| f.fixed);
+        let fixed = self.identified_fixed(c.level);
         // The floor (the rays traced before the deadline is looked at) must
         // fit the deadline with the margin, or the frame would miss.
         let floor = self.params.cut_floor;
@@ -846,6 +842,15 @@ impl Scheduler {
         sum / Z.len() as f64
     }
 
+    /// The fixed per-frame time of `level` (seconds), if the cost model
+    /// has separated it from the ray time, else 0.
+    fn identified_fixed(&self, level: u8) -> f64 {
+        self.preds
+            .level(level)
+            .filter(|f| f.identified)
+            .map_or(0.0, |f| f.fixed)
+    }
+
     /// Whether the floor of a cut frame of configuration `i` (see
     /// [`ControllerParams::cut_floor_time`]) is predicted, with the margin,
     /// to end by the deadline.
@@ -853,11 +858,7 @@ impl Scheduler {
         let (Some(pred), Some(c)) = (self.preds.get(i), self.set.config(i)) else {
             return false;
         };
-        let fixed = self
-            .preds
-            .level(c.level)
-            .filter(|f| f.identified)
-            .map_or(0.0, |f| f.fixed);
+        let fixed = self.identified_fixed(c.level);
         // The margin, but at least the noise's upper quantile at the target
         // miss rate (the margin's trim only follows real misses here).
         let sigma = self.cost.noise() * core::f64::consts::FRAC_PI_2.sqrt();
