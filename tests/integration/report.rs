@@ -205,7 +205,9 @@ fn check_charts(svg: &str, frames: &[serde_json::Value]) {
             (num(m, "cx") - centre).abs() < 0.1,
             "miss of frame {i} not on its cell"
         );
-        assert!(num(m, "cy") < budget_y, "miss of frame {i} below budget");
+        // Both are printed to 0.1 px and rounding is monotone, so a frame
+        // just over the budget may print on the line, never below it.
+        assert!(num(m, "cy") <= budget_y, "miss of frame {i} below budget");
     }
 }
 
