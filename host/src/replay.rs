@@ -21,18 +21,23 @@
 //!
 //! * `Render(config)`: a block frame, `Mode::Block { p, Bilinear }`
 //!   (p = 1: the exact image);
-//! * `Refine(step)`: the step's target configuration rendered in full (the
-//!   renderer's progressive hierarchy, 8/4/2/1, does not nest with the
-//!   scheduler's blocks 1..=9, so no samples are reused; a step costs a
-//!   whole frame of its target);
+//! * `Refine(step)`: a run of block anytime frames of the step's target
+//!   (`resume`), each cut at the step's deadline, the next continuing
+//!   where it stopped without projecting again, until the run completes.
+//!   The image on screen stays until then, so a refinement never shows a
+//!   coarser image, and since even a run's floor may be cut, its frames
+//!   end at the deadline. A step that adds a finer block at the same level
+//!   traces its whole grid (blocks 1..=9 do not nest, so the base's samples
+//!   are not reused); a step that resumes the last moving frame, cut at its
+//!   deadline, continues that frame's run.
 //! * `Idle`: nothing rendered; the last image stays on screen.
 //!
 //! The `tetcast` controller puts a deadline (92 % of the budget, less what
 //! cut frames were seen to take past it) on every
 //! frame it renders, `Mode::BlockAnytime`, and chooses by the scheduler's
-//! expected-error rule; `tetcast-fit` chooses by fit, without deadlines.
-//! Refinement steps never carry one (a cut step would be re-rendered from
-//! scratch, not resumed).
+//! expected-error rule; `tetcast-fit` chooses by fit and renders moving
+//! frames without deadlines. Refinement steps carry the scheduler's
+//! deadline under both.
 
 use crate::cli::MeshArgs;
 use crate::load::load;
@@ -48,7 +53,7 @@ use tetcast_core::io::write_atomic;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::{compare, display8, ImageError};
 use tetcast_core::render::{
-    Mode, OpticsKind, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
+    FrameStats, Mode, OpticsKind, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
 };
 use tetcast_scheduler::record::ShownTracker;
 use tetcast_scheduler::sim::{FixedConfig, FrameController, VtkRule};
@@ -79,24 +84,75 @@ pub fn block_mode(p: u8) -> Mode {
 /// What `decision` renders: its level of detail, block size and renderer
 /// mode, or `None` for `Idle` (the image stays). A frame with a deadline
 /// (counted from `start`, the frame's start) is a block anytime frame; a
-/// refinement step renders its target in full (see the module
+/// refinement step is one of a run, which continues the renderer's last
+/// frame when that was of the same block and view (see the module
 /// documentation).
 pub fn decision_frame(decision: &Decision, start: Instant) -> Option<(usize, u8, Mode)> {
-    let (config, deadline) = match decision {
-        Decision::Render(f) => (f.config, f.config.deadline),
-        Decision::Refine(s) => (s.target, None),
+    let (config, resume) = match decision {
+        Decision::Render(f) => (f.config, false),
+        // Every step is a run, shown when complete (a resumed one
+        // continues the renderer's last run).
+        Decision::Refine(s) => (s.target, true),
         Decision::Idle => return None,
     };
     let p = config.block;
-    let mode = match deadline {
+    let mode = match config.deadline {
         Some(d) => Mode::BlockAnytime {
             p: u32::from(p),
             deadline: start + Duration::from_nanos(d.0),
             reconstruct: Reconstruct::Bilinear,
+            resume,
         },
         None => block_mode(p),
     };
     Some((usize::from(config.level), p, mode))
+}
+
+/// Samples of the block anytime run in progress still to trace (0 when
+/// the last frame was not a block anytime frame or finished its run).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RunProgress {
+    left: u64,
+}
+
+/// What a frame of `decision`, block `p` at `w x h`, that did `st` tells
+/// the scheduler, and whether its image goes on screen.
+///
+/// A moving frame is shown, cut or not. A refinement step is shown when it
+/// completes; a cut one is not, and reports its rays in the scheduler's
+/// count for the step (`step.rays` at the start), scaled by the share of
+/// the run's remaining samples it traced and kept below the step's count,
+/// so that the step completes when the renderer's run does, not before.
+pub fn frame_outcome(
+    decision: &Decision,
+    p: u8,
+    (w, h): (u32, u32),
+    st: &FrameStats,
+    run: &mut RunProgress,
+) -> (Outcome, bool) {
+    let p = u64::from(p.max(1));
+    let grid = u64::from(w).div_ceil(p) * u64::from(h).div_ceil(p);
+    let before = if st.resumed { run.left } else { grid };
+    run.left = before.saturating_sub(st.samples);
+    match decision {
+        Decision::Refine(s) if st.cut => {
+            let share = st.samples as f64 / before.max(1) as f64;
+            let rays = ((s.rays as f64 * share).round() as u64).min(s.rays.saturating_sub(1));
+            (Outcome::cut(rays), false)
+        }
+        _ => {
+            if !st.cut {
+                run.left = 0;
+            }
+            (
+                Outcome {
+                    rays: st.samples,
+                    cut: st.cut,
+                },
+                true,
+            )
+        }
+    }
 }
 
 /// Block sizes the controllers choose from.
@@ -431,7 +487,7 @@ pub struct Report {
     pub frames: Vec<FrameRow>,
 }
 
-const NOTE: &str = "block size p in 1..=9 on each level of detail replayed; controller tetcast cuts block frames at its deadline, the others never cut; refinement steps render their target configuration in full";
+const NOTE: &str = "block size p in 1..=9 on each level of detail replayed; controller tetcast cuts block frames at its deadline, the others never cut moving frames; refinement steps are cut at the deadline and resumed, the image on screen staying until a step completes";
 
 /// Nearest-rank percentile of sorted values.
 fn percentile(sorted: &[f64], q: f64) -> f64 {
@@ -664,6 +720,13 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
                 .with_context(|| format!("preparing level {l} of {}", loaded.name))?,
         );
     }
+    // The exact images of --check-exact come from a renderer of their own,
+    // so that the frames' renderers keep their runs' samples.
+    let mut exact_r = if a.check_exact {
+        Some(Renderer::new(&loaded.mesh, opts).context("preparing the exact renderer")?)
+    } else {
+        None
+    };
     let (first, coarser) = renderers.split_at_mut(1);
     let Some(r) = first.first_mut() else {
         bail!("no mesh to replay");
@@ -708,6 +771,7 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
         let mut prev: Option<Camera> = None;
         let mut last_real: Option<ImageError> = None;
         let mut misses = 0u64;
+        let mut runs = vec![RunProgress::default(); cells.len()];
         for i in 0..n {
             let t = path.start() + i as f64 / a.hz;
             let cam = path.camera_at(t);
@@ -729,17 +793,16 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
                     None => bail!("frame {i}: the controller chose level {l}, which is not loaded"),
                 },
             };
-            let outcome = match frame {
+            let (outcome, show) = match frame {
                 Some((_, p, mode)) => {
                     let st = rl.render_mode(&scene, w, h, mode).with_context(|| {
                         format!("frame {i} (t = {t:.3} s, level {level}, block {p})")
                     })?;
-                    Outcome {
-                        rays: st.samples,
-                        cut: st.cut,
-                    }
+                    // One run per renderer: the level's own.
+                    let run = runs.get_mut(level).context("a level without a renderer")?;
+                    frame_outcome(&decision, p, (w, h), &st, run)
                 }
-                None => Outcome::complete(0),
+                None => (Outcome::complete(0), false),
             };
             let dt = clock.now() - t0;
             // Everything below is outside the timed frame.
@@ -748,20 +811,22 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
             let rec = tracker.record(
                 &set, &errors, i, vstart, vend, budget, moving, &decision, &outcome,
             );
-            if block.is_some() && keep_image {
+            if show && keep_image {
                 rl.copy_rows(&mut shown);
             }
-            let real = if !a.check_exact {
-                None
-            } else if block.is_none() {
-                // Idle: the same image of the same view as the last frame.
-                last_real
-            } else if block == Some(1) && level == 0 {
-                Some(compare(&shown, &shown, background))
-            } else {
-                r.render(&scene, w, h)
-                    .with_context(|| format!("exact frame {i} (t = {t:.3} s)"))?;
-                Some(compare(r.image(), &shown, background))
+            let real = match exact_r.as_mut() {
+                None => None,
+                // Idle, or a refinement step not yet complete: the same
+                // image of the same view as the last frame.
+                Some(_) if !show => last_real,
+                Some(_) if block == Some(1) && level == 0 => {
+                    Some(compare(&shown, &shown, background))
+                }
+                Some(x) => {
+                    x.render(&scene, w, h)
+                        .with_context(|| format!("exact frame {i} (t = {t:.3} s)"))?;
+                    Some(compare(x.image(), &shown, background))
+                }
             };
             last_real = real;
             if let Some(dir) = &a.frames_out {
@@ -854,6 +919,105 @@ mod tests {
                 reconstruct: Reconstruct::Bilinear
             }
         );
+    }
+
+    #[test]
+    fn refinement_runs_report_their_share_and_show_when_complete() {
+        use tetcast_scheduler::{Config, RefineStep, RenderFrame};
+        let (w, h) = (40u32, 30u32);
+        let target = Config::new(0, 2).with_deadline(Ticks::from_millis(30));
+        // The step as the scheduler counts it: 300 rays of the 20x15 grid.
+        let step = |rays: u64, resume: bool| {
+            Decision::Refine(RefineStep {
+                target,
+                target_index: 1,
+                base: None,
+                rays,
+                resume,
+                predicted: None,
+            })
+        };
+        let st = |samples: u64, cut: bool, resumed: bool| FrameStats {
+            samples,
+            cut,
+            resumed,
+            ..FrameStats::default()
+        };
+        let mut run = RunProgress::default();
+        // A fresh run cut after 60 of its 300 samples: not shown, 60 rays.
+        let (o, show) = frame_outcome(&step(300, false), 2, (w, h), &st(60, true, false), &mut run);
+        assert_eq!((o, show), (Outcome::cut(60), false));
+        // Resumed: 120 of the 240 left, reported against the step's count.
+        let (o, show) = frame_outcome(&step(240, true), 2, (w, h), &st(120, true, true), &mut run);
+        assert_eq!((o, show), (Outcome::cut(120), false));
+        // A cut frame that traced all the scheduler thought was left (its
+        // count and the renderer's differ) still leaves the step open.
+        let (o, _) = frame_outcome(&step(50, true), 2, (w, h), &st(119, true, true), &mut run);
+        assert_eq!(o, Outcome::cut(49));
+        // Done: shown, complete.
+        let (o, show) = frame_outcome(&step(1, true), 2, (w, h), &st(1, false, true), &mut run);
+        assert_eq!((o, show), (Outcome::complete(1), true));
+        assert_eq!(run, RunProgress::default());
+        // A moving frame is shown, cut or not.
+        let moving = Decision::Render(RenderFrame {
+            config: target,
+            index: 1,
+            rays: 300,
+            predicted: None,
+            probe: false,
+        });
+        let (o, show) = frame_outcome(&moving, 2, (w, h), &st(100, true, false), &mut run);
+        assert_eq!((o, show), (Outcome::cut(100), true));
+        assert_eq!(run.left, 200);
+    }
+
+    #[test]
+    fn refinement_keeps_the_image_on_screen_until_each_step_completes() {
+        let dir = std::env::temp_dir().join(format!("tetcast-refine-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let report = dir.join("r.json");
+        // Stopped from 1 s to 1.3 s at a 2 ms budget: the steps of the
+        // refinement span several frames each.
+        run(&args(&[
+            "--path",
+            "stop-and-go",
+            "--seconds",
+            "1.3",
+            "--hz",
+            "500",
+            "--size",
+            "128x96",
+            "--threads",
+            "2",
+            "--report",
+            report.to_str().unwrap(),
+            "--check-exact",
+        ]))
+        .unwrap();
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        let frames = v["frames"].as_array().unwrap();
+        let mae = |f: &serde_json::Value| f["real_mae"].as_f64().unwrap();
+        let mut cut_steps = 0;
+        for w in frames.windows(2) {
+            if w[1]["kind"] == "refine" && w[1]["cut"] == true {
+                // Same view, same image: the same error, to the bit.
+                assert_eq!(mae(&w[1]), mae(&w[0]), "frame {}", w[1]["frame"]);
+                cut_steps += 1;
+            }
+        }
+        assert!(cut_steps > 0, "no refinement step was cut at a 2 ms budget");
+        // The exact image is reached, and then nothing is rendered.
+        let exact = frames
+            .iter()
+            .position(|f| f["time_to_exact_ms"].is_number())
+            .expect("the exact image is reached");
+        assert_eq!(mae(&frames[exact]), 0.0);
+        assert!(frames[exact + 1..]
+            .iter()
+            .take_while(|f| f["moving"] == false)
+            .all(|f| f["kind"] == "idle" && mae(f) == 0.0));
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

@@ -15,13 +15,13 @@
 //!   `Mode::BlockAnytime { p, Bilinear }`, as under replay's `tetcast`
 //!   controller: the scheduler picks p by expected error to hold the rate
 //!   while the view moves (levels of detail are not in the viewer's loop).
-//! * `Refine(step)`: the camera is still; the step's target block is
-//!   rendered in full (the renderer's progressive levels do not nest with
-//!   blocks 1..=9, as in `tetcast replay`), coarse to exact over a few
-//!   frames.
-//!
-//! The mapping is replay's own (`replay::decision_frame`).
+//! * `Refine(step)`: the camera is still; the step's target block is traced
+//!   as a block anytime run, cut at the deadline and resumed on the next
+//!   frames, and shown when complete, coarse to exact over a few frames.
 //! * `Idle`: the exact image is up; nothing is rendered and the image stays.
+//!
+//! The mapping is replay's own (`replay::decision_frame` and
+//! `replay::frame_outcome`).
 //!
 //! The scheduler is told the render time only; input, the blit and pacing
 //! to the target rate are outside it. Frames render inside one
@@ -543,6 +543,7 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
         let mut vt = 0.0f64; // the paced timeline of scripted sessions
         let mut next = Instant::now();
         let mut prev_cam: Option<Camera> = None;
+        let mut run = crate::replay::RunProgress::default();
         let mut prev_down = false;
         let mut prev_pos: Option<(f64, f64)> = None;
         let mut shown: Option<(u8, bool)> = None;
@@ -623,23 +624,20 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
             let decision = sched.begin(&clock, moving);
             let frame = crate::replay::decision_frame(&decision, start);
             let block = frame.map(|f| f.1);
-            let outcome = match frame {
+            let (outcome, show) = match frame {
                 Some((_, p, mode)) => {
                     let st = r
                         .render_mode(&scene, w, h, mode)
                         .with_context(|| format!("frame {frames} (block {p})"))?;
-                    Outcome {
-                        rays: st.samples,
-                        cut: st.cut,
-                    }
+                    crate::replay::frame_outcome(&decision, p, (w, h), &st, &mut run)
                 }
-                None => Outcome::complete(0),
+                None => (Outcome::complete(0), false),
             };
             let rec = sched
                 .end(&clock, outcome)
                 .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?;
             misses += u64::from(rec.missed());
-            if let Some(p) = block {
+            if let Some(p) = block.filter(|_| show) {
                 for (d, &px) in fb.iter_mut().zip(r.image()) {
                     let [cr, cg, cb] = display8(px, background);
                     *d = u32::from(cr) << 16 | u32::from(cg) << 8 | u32::from(cb);

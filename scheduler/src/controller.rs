@@ -82,9 +82,10 @@ pub struct ControllerParams {
     /// over the budget (≥ 0): extrapolations are pessimistic, so some that
     /// look over budget are not.
     pub probe_slack: f64,
-    /// On a still camera, a finer level is skipped in favour of a still
-    /// finer one whose step is predicted at most this many times as long
-    /// (≥ 1; 1 visits every level).
+    /// On a still camera, a refinement step (a finer block on the level on
+    /// screen, or a finer level) is skipped in favour of a step to a finer
+    /// level predicted at most this many times as long (≥ 1; 1 visits
+    /// every step).
     pub refine_skip: f64,
     /// Refine on still frames (else a still frame is treated as moving).
     pub refine: bool,
@@ -1033,17 +1034,35 @@ impl Scheduler {
         let progressive = self.pick_step(finer_blocks, |i| {
             per_ray.is_some_and(|r| extra(i) as f64 * r * m <= avail)
         });
-        if let Some(t) = progressive {
-            return Step {
+        let level_step = self.plan_level_step(shown, c.level, share, m);
+        let cost = |i: usize| self.preds.get(i).unwrap_or(f64::INFINITY);
+        match (progressive, level_step) {
+            // A finer level's step within `refine_skip` times the cost of
+            // the progressive one replaces it: the progressive image would
+            // soon be replaced by that level's.
+            (Some(t), Some(l))
+                if per_ray
+                    .is_some_and(|r| cost(l) <= self.params.refine_skip * extra(t) as f64 * r) =>
+            {
+                fresh(l)
+            }
+            (Some(t), _) => Step {
                 target: t,
                 base: Some(shown),
                 remaining: extra(t),
                 resume: false,
-            };
+            },
+            (None, Some(l)) => fresh(l),
+            (None, None) => fresh(final_idx),
         }
-        // A finer level, from scratch. At each finer level, the step
-        // target is picked among the blocks that improve on the image on
-        // screen (all of them if none does). Levels are skipped when a
+    }
+
+    /// The step to a finer level than `level` (of the image `shown`), from
+    /// scratch, or `None` at level 0 (or when no finer level has a
+    /// configuration).
+    fn plan_level_step(&self, shown: usize, level: u8, share: f64, m: f64) -> Option<usize> {
+        // At each finer level, the step target is picked among the blocks
+        // that improve on the image on screen (all of them if none does). Levels are skipped when a
         // finer one costs at most `refine_skip` times as much: rendering a
         // level that is soon replaced only delays the exact image.
         let shown_err = self.err(shown);
@@ -1059,29 +1078,24 @@ impl Scheduler {
             self.pick_step(candidates, |i| self.fits(i, share, m))
         };
         let mut finer: Vec<u8, { crate::MAX_LEVELS }> = Vec::new();
-        for l in 0..c.level {
+        for l in 0..level {
             if self.set.indices_at_level(l).next().is_some() {
                 // Cannot fail: fewer than MAX_LEVELS levels.
                 let _ = finer.push(l);
             }
         }
         // `finer` runs from the finest level to the next finer one.
-        let Some(&next) = finer.last() else {
-            return fresh(final_idx);
-        };
-        let Some(t_next) = target_at(next) else {
-            return fresh(final_idx);
-        };
+        let t_next = target_at(*finer.last()?)?;
         let cost = |i: usize| self.preds.get(i).unwrap_or(f64::INFINITY);
         let limit = cost(t_next) * self.params.refine_skip;
         for &l in &finer {
             if let Some(t) = target_at(l) {
                 if cost(t) <= limit {
-                    return fresh(t);
+                    return Some(t);
                 }
             }
         }
-        fresh(t_next)
+        Some(t_next)
     }
 
     fn refine_decision(&self, step: Step) -> Decision {

@@ -126,10 +126,11 @@
 //! [`Decision::Idle`]. Each step takes as much as fits in a frame and is
 //! cut at the deadline and resumed if it does not fit, so the camera can
 //! move again at any frame; when it does, the next frame drops back at once
-//! to the moving choice. A finer level whose step costs nearly as much as
-//! a still finer one's (within [`ControllerParams::refine_skip`] = 2×) is
-//! skipped: it would only delay the exact image. Records give the time from
-//! stop to exact.
+//! to the moving choice. A step (a finer block on the level on screen, or a
+//! finer level) that costs nearly as much as a step to a finer level
+//! (within [`ControllerParams::refine_skip`] = 2×) is skipped: its image
+//! would soon be replaced, so it would only delay the exact image. Records
+//! give the time from stop to exact.
 //!
 //! **Anytime frames** (optional, [`ControllerParams::anytime`]): every frame
 //! carries a deadline and is cut there; the model learns from the cut frame

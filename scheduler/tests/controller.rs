@@ -381,3 +381,36 @@ fn api_errors_and_budget_changes() {
         Decision::Render(_)
     ));
 }
+
+#[test]
+fn skipping_refinement_steps_brings_the_exact_image_sooner() {
+    // `refine_skip = 1` visits every step (each finer block on the level
+    // on screen, then each finer level); the default skips those a finer
+    // level's step would soon replace at most twice their cost. Skipping
+    // only removes steps, so on the same still periods the exact image is
+    // never later, and here it is sooner.
+    let sc = Scenario::paper_like().unwrap();
+    let trace = Trace::noisy(800, 0.05, 4).with_motion(Motion::Cycle {
+        moving: 100,
+        still: 100,
+    });
+    let time_to_exact = |skip: f64| -> Vec<Ticks> {
+        let mut p = ControllerParams::new(sc.budget);
+        p.anytime = true;
+        p.refine_skip = skip;
+        let recs = run(&sc, &mut scheduler(&sc, p), &trace);
+        assert!(recs.iter().all(FrameRecord::hit), "skip {skip}: a miss");
+        recs.iter().filter_map(|r| r.time_to_exact).collect()
+    };
+    let every = time_to_exact(1.0);
+    let skipping = time_to_exact(2.0);
+    assert_eq!(every.len(), 4, "{every:?}");
+    assert_eq!(skipping.len(), 4, "{skipping:?}");
+    for (a, b) in skipping.iter().zip(&every) {
+        assert!(a <= b, "{skipping:?} vs {every:?}");
+    }
+    assert!(
+        skipping.iter().zip(&every).any(|(a, b)| a < b),
+        "{skipping:?} vs {every:?}"
+    );
+}

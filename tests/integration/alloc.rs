@@ -80,10 +80,12 @@ fn cam(eye: [f64; 3], target: [f64; 3], projection: Projection) -> Camera {
 }
 
 /// How many frame modes the measurement cycles through.
-const MODES: usize = 5;
+const MODES: usize = 7;
 
 /// The `i`-th frame mode: exact, block, a refinement step, an anytime
-/// frame with an ample deadline, and one with a deadline already past.
+/// frame with an ample deadline, one with a deadline already past, a block
+/// anytime frame cut at once, and a frame of a block anytime run (which
+/// continues the one before it when that was of the same view).
 fn mode(i: usize) -> Mode {
     let now = std::time::Instant::now();
     match i % MODES {
@@ -101,10 +103,22 @@ fn mode(i: usize) -> Mode {
             restart: true,
             reconstruct: Reconstruct::Bilinear,
         },
-        _ => Mode::Anytime {
+        4 => Mode::Anytime {
             deadline: now,
             restart: true,
             reconstruct: Reconstruct::Nearest,
+        },
+        5 => Mode::BlockAnytime {
+            p: 2,
+            deadline: now,
+            reconstruct: Reconstruct::Bilinear,
+            resume: false,
+        },
+        _ => Mode::BlockAnytime {
+            p: 2,
+            deadline: now,
+            reconstruct: Reconstruct::Bilinear,
+            resume: true,
         },
     }
 }
@@ -177,7 +191,7 @@ fn measure(lazy: bool) -> Measured {
         }
     });
     let rounds = 4;
-    let mut stats = Vec::with_capacity(rounds * scenes.len());
+    let mut stats = Vec::with_capacity(rounds * scenes.len() + 3);
     RECORDS.lock().unwrap().reserve(64);
     // Frame loops run inside one session (`Renderer::session`): frames then
     // start on a worker thread and never touch rayon's global job queue.
@@ -189,6 +203,12 @@ fn measure(lazy: bool) -> Measured {
                 let st = r.render_mode(s, *w, *h, mode(k + round));
                 stats.push(st.map(|st| (st.grows, st.walk_failures)).map_err(|_| ()));
             }
+        }
+        // A block anytime run started and continued twice on one view.
+        let (s, w, h) = &scenes[0];
+        for m in [5, 6, 6] {
+            let st = r.render_mode(s, *w, *h, mode(m));
+            stats.push(st.map(|st| (st.grows, st.walk_failures)).map_err(|_| ()));
         }
         ARMED.store(false, Ordering::SeqCst);
     });

@@ -56,7 +56,7 @@ pub enum CameraError {
 }
 
 /// A camera resolved for one image size: orthonormal basis and pixel mapping.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct View {
     /// Eye position.
     pub eye: DVec3,

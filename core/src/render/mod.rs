@@ -125,6 +125,19 @@ pub enum Mode {
     /// interpolation of the next coarser grid, so a cut frame is block `p`
     /// where it got that far and block `2p` or `4p` elsewhere; a frame that
     /// is not cut is exactly [`Mode::Block`]. The scheduler's cut frames.
+    ///
+    /// With `resume`, the frame is one of a *run* on a still view, whose
+    /// image the caller shows when the run completes (a frame not cut). It
+    /// continues the previous frame if that was a block anytime frame of
+    /// the same `p` and camera view (the caller keeps the rest of the scene
+    /// the same), else it starts over; [`FrameStats::resumed`] says which.
+    /// A continuing frame reuses the previous frame's projection and traces
+    /// only the (level, tile) items the run has not. In a run even the floor
+    /// may be cut, but each worker traces one item before it looks at the
+    /// deadline, so a run always ends. A cut frame of a run leaves the image
+    /// as it was ([`FrameStats::step`] 0) and skips the fill, and the frame
+    /// that completes the run is [`Mode::Block`] bit for bit. The
+    /// scheduler's refinement steps on a still camera.
     BlockAnytime {
         /// Block size (1..=9).
         p: u32,
@@ -132,6 +145,8 @@ pub enum Mode {
         deadline: Instant,
         /// Reconstruction.
         reconstruct: Reconstruct,
+        /// Continue the previous block anytime frame of this `p` and view.
+        resume: bool,
     },
     /// Progressive refinement of a still view: each call traces the next
     /// level of the hierarchy (the `p = 8` grid, then what `p = 4` adds, then
@@ -337,6 +352,9 @@ pub struct FrameStats {
     pub step: u32,
     /// Whether an anytime frame was cut off by its deadline.
     pub cut: bool,
+    /// Whether a [`Mode::BlockAnytime`] frame with `resume` continued the
+    /// previous frame (false: it started over).
+    pub resumed: bool,
     /// Whether the perspective eye lay exactly on a mesh edge or vertex and
     /// was moved off it by 1e-9 of the diagonal.
     pub eye_nudged: bool,
@@ -467,6 +485,12 @@ pub struct Renderer {
     /// Whether `tile_done` describes the samples in `image` (false after any
     /// frame that is not part of a refinement).
     refining: bool,
+    /// Block size and view of the last frame if it was a block anytime
+    /// frame: `tile_done` and `image` then hold its samples.
+    block_run: Option<(u32, View)>,
+    /// The view the last frame projected (the eye possibly nudged off the
+    /// mesh skeleton) and whether it was nudged.
+    projected: Option<(View, bool)>,
     tiles_x: u32,
     width: u32,
     height: u32,
@@ -568,6 +592,8 @@ impl Renderer {
             display: vec![[0.0; 4]; (opts.max_width * opts.max_height) as usize],
             mask: vec![0; (opts.max_width * opts.max_height) as usize],
             refining: false,
+            block_run: None,
+            projected: None,
             tile_done: (0..ntiles)
                 .map(|_| std::sync::atomic::AtomicU8::new(0))
                 .collect(),
@@ -739,15 +765,21 @@ impl Renderer {
             }
         }
         let resized = (width, height) != (self.width, self.height);
+        let last_block_run = self.block_run.take();
+        let mut resumed = false;
         match mode {
             // These frames overwrite the samples a refinement relies on.
             Mode::Exact | Mode::Block { .. } | Mode::Masked => self.refining = false,
-            Mode::BlockAnytime { .. } => {
-                // The tile bits record this frame's second level only.
-                let ntiles = (width.div_ceil(TILE) * height.div_ceil(TILE)) as usize;
-                for t in &self.tile_done[..ntiles] {
-                    t.store(0, Ordering::Relaxed);
+            Mode::BlockAnytime { p, resume, .. } => {
+                // The tile bits record the levels of this frame's run.
+                resumed = resume && last_block_run == Some((p, view));
+                if !resumed {
+                    let ntiles = (width.div_ceil(TILE) * height.div_ceil(TILE)) as usize;
+                    for t in &self.tile_done[..ntiles] {
+                        t.store(0, Ordering::Relaxed);
+                    }
                 }
+                self.block_run = Some((p, view));
                 self.refining = false;
             }
             Mode::Refine { restart, .. } | Mode::Anytime { restart, .. } => {
@@ -766,14 +798,14 @@ impl Renderer {
         macro_rules! go {
             ($o:expr) => {
                 match (view.perspective, self.opts.lazy) {
-                    (true, true) => self.frame::<Persp, _, true>(view, tf, $o, mode),
-                    (true, false) => self.frame::<Persp, _, false>(view, tf, $o, mode),
-                    (false, true) => self.frame::<Ortho, _, true>(view, tf, $o, mode),
-                    (false, false) => self.frame::<Ortho, _, false>(view, tf, $o, mode),
+                    (true, true) => self.frame::<Persp, _, true>(view, tf, $o, mode, resumed),
+                    (true, false) => self.frame::<Persp, _, false>(view, tf, $o, mode, resumed),
+                    (false, true) => self.frame::<Ortho, _, true>(view, tf, $o, mode, resumed),
+                    (false, false) => self.frame::<Ortho, _, false>(view, tf, $o, mode, resumed),
                 }
             };
         }
-        let stats = match (scene.quantity, scene.optics) {
+        let mut stats = match (scene.quantity, scene.optics) {
             (Quantity::Thickness, _) => go!(optics::Thickness),
             (Quantity::Crossings, _) => go!(optics::Crossings),
             (Quantity::Color, OpticsKind::EmissionAbsorption) => {
@@ -783,6 +815,7 @@ impl Renderer {
             (Quantity::Color, OpticsKind::Emission) => go!(optics::EmissionOnly),
             (Quantity::Color, OpticsKind::MaxIntensity) => go!(optics::MaxIntensity),
         };
+        stats.resumed = resumed;
         Ok(stats)
     }
 
@@ -792,6 +825,7 @@ impl Renderer {
         tf: &TransferFunction,
         optics: O,
         mode: Mode,
+        resumed: bool,
     ) -> FrameStats {
         let t0 = Instant::now();
         let mut stats = FrameStats {
@@ -801,7 +835,13 @@ impl Renderer {
         };
         self.width = view.width;
         self.height = view.height;
-        self.epoch = self.epoch.wrapping_add(1);
+        // A resumed frame sees the view the previous frame projected: its
+        // transformed vertices (tagged with the same epoch), tile bins and
+        // near cells all still hold, so it goes straight to the tiles.
+        let reuse = resumed && self.projected.is_some();
+        if !reuse {
+            self.epoch = self.epoch.wrapping_add(1);
+        }
         if self.epoch >= (u32::MAX >> 1) - 1 {
             for t in &self.verts {
                 t.tag.store(0, Ordering::Relaxed);
@@ -818,7 +858,9 @@ impl Renderer {
         // generic direction: far below the image model's tolerances, and
         // counted in the statistics.
         let mut view = view;
-        if P::PERSPECTIVE {
+        if let (true, Some((v, nudged))) = (reuse, self.projected) {
+            (view, stats.eye_nudged) = (v, nudged);
+        } else if P::PERSPECTIVE {
             let diag = (self.hi - self.lo).length();
             let dir = DVec3::new(0.5377, 0.2833, 0.7941).normalize();
             for attempt in 1..=3 {
@@ -829,6 +871,7 @@ impl Renderer {
                 stats.eye_nudged = true;
             }
         }
+        self.projected = Some((view, stats.eye_nudged));
         // Bound on camera coordinates: the farthest bounding-box corner.
         let mut m: f64 = 1.0;
         for c in 0..8 {
@@ -847,7 +890,7 @@ impl Renderer {
             diag: (self.hi - self.lo).length(),
         };
         let mut proj_counters = Counters::default();
-        if !LAZY {
+        if !LAZY && !reuse {
             let verts = &self.verts;
             let pos = &self.pos;
             let scalar = &self.scalar;
@@ -861,8 +904,10 @@ impl Renderer {
             proj_counters.verts = self.verts.len() as u64;
             proj_counters.cells = self.cells.len() as u64;
         }
-        self.project::<P, LAZY>(&k, &mut proj_counters);
-        self.find_near::<P, LAZY>(&k, &mut proj_counters);
+        if !reuse {
+            self.project::<P, LAZY>(&k, &mut proj_counters);
+            self.find_near::<P, LAZY>(&k, &mut proj_counters);
+        }
         stats.near_cells = self.near.len() as u64;
         let t1 = Instant::now();
         stats.t_project = (t1 - t0).as_secs_f64();
@@ -896,6 +941,7 @@ impl Renderer {
                 p,
                 deadline,
                 reconstruct,
+                ..
             } => (
                 &BLOCK_ANYTIME_STEPS[p as usize][..],
                 Some(deadline),
@@ -903,8 +949,11 @@ impl Renderer {
             ),
         };
         let progressive = matches!(mode, Mode::Refine { .. } | Mode::Anytime { .. });
-        // Block anytime frames record which tiles finished their second level.
+        // Block anytime frames record which tiles finished which level.
         let track = progressive || matches!(mode, Mode::BlockAnytime { .. });
+        // A frame of a run is shown when the run completes, so even its
+        // floor may be cut.
+        let in_run = matches!(mode, Mode::BlockAnytime { resume: true, .. });
         // Tiles: a shared counter hands out (level, tile) items in level-major
         // order, so every tile gets the coarse samples before any gets finer
         // ones, and a deadline is checked between items.
@@ -943,24 +992,31 @@ impl Renderer {
                     Ok(g) => g,
                     Err(p) => p.into_inner(),
                 };
+                // In a run, a worker traces one item before it looks at the
+                // deadline, so the run ends.
+                let mut owed = in_run;
                 loop {
                     let item = next.fetch_add(1, Ordering::Relaxed);
                     if item >= total {
                         break;
                     }
                     let (li, tile) = (item / ntiles, item % ntiles);
+                    let bit = 1u8 << (first_level + li);
+                    // Items traced by an earlier frame of the refinement or
+                    // of the resumed run (the bits are clear otherwise).
+                    if track && ctx.r.tile_done[tile].load(Ordering::Relaxed) & bit != 0 {
+                        continue;
+                    }
                     // The coarsest level is the floor of an anytime frame:
-                    // it always completes, so every frame is a full image.
+                    // it always completes, so every frame is a full image
+                    // (but in a run).
                     if let Some(d) = deadline {
-                        if first_level + li > 0 && Instant::now() >= d {
+                        if (first_level + li > 0 || in_run) && !owed && Instant::now() >= d {
                             cut.store(true, Ordering::Relaxed);
                             break;
                         }
                     }
-                    let bit = 1u8 << (first_level + li);
-                    if progressive && ctx.r.tile_done[tile].load(Ordering::Relaxed) & bit != 0 {
-                        continue;
-                    }
+                    owed = false;
                     let (tx, ty) = (tile as u32 % tiles_x, tile as u32 / tiles_x);
                     let (step, skip) = levels[li];
                     ctx.tile::<P, O, LAZY>(tx, ty, step, skip, optics, &mut guard, &out);
@@ -985,13 +1041,18 @@ impl Renderer {
                 .find(|&l| self.level_complete(l, view))
                 .map_or(0, |l| LEVELS[l].0)
         } else if let Mode::BlockAnytime { p, .. } = mode {
-            if stats.cut {
+            if !stats.cut {
+                p
+            } else if in_run {
+                // Not shown: the image stays as it was.
+                0
+            } else {
                 // Level 1 (bit 2) from the 4p grid, then level 2 (bit 4)
                 // from the 2p grid, complete by then.
                 self.fill_unfinished_tiles(2 * p, 2, view);
                 self.fill_unfinished_tiles(p, 4, view);
+                p
             }
-            p
         } else {
             levels[0].0
         };
@@ -1000,7 +1061,7 @@ impl Renderer {
             // The caller reconstructs from the traced samples.
         } else if step > 0 {
             self.reconstruct(step, recon);
-        } else {
+        } else if !in_run {
             // Not even the coarsest level finished: a blank frame, counted.
             self.display.iter_mut().for_each(|p| *p = [0.0; 4]);
         }
@@ -2126,6 +2187,7 @@ mod tests {
                             p,
                             deadline: far,
                             reconstruct: recon,
+                            resume: false,
                         },
                     )
                     .unwrap();
@@ -2166,6 +2228,7 @@ mod tests {
                         p,
                         deadline: Instant::now(),
                         reconstruct: Reconstruct::Bilinear,
+                        resume: false,
                     },
                 )
                 .unwrap();
@@ -2182,6 +2245,114 @@ mod tests {
                 .fold(0.0f32, f32::max);
             assert!(worst < 1e-5, "p {p}: {worst}");
         }
+    }
+
+    #[test]
+    fn resumed_block_anytime_frames_trace_each_sample_once_and_end_as_the_block_frame() {
+        let (w, h) = (61, 47);
+        // Two workers: each frame of a run past its deadline traces at most
+        // two of the 36 (level, tile) items, so the run takes many frames.
+        let opts = RenderOptions {
+            max_width: w,
+            max_height: h,
+            threads: 2,
+            ..Default::default()
+        };
+        let mut r = Renderer::new(&grid(5), opts).unwrap();
+        let sc = ea_scene(persp());
+        let ntiles = (w.div_ceil(TILE) * h.div_ceil(TILE)) as usize;
+        let frame = |r: &mut Renderer, p: u32, resume: bool, sc: &Scene| {
+            r.render_mode(
+                sc,
+                w,
+                h,
+                Mode::BlockAnytime {
+                    p,
+                    deadline: Instant::now(),
+                    reconstruct: Reconstruct::Bilinear,
+                    resume,
+                },
+            )
+            .unwrap()
+        };
+        for p in [1u32, 2, 3] {
+            r.render_mode(
+                &sc,
+                w,
+                h,
+                Mode::Block {
+                    p,
+                    reconstruct: Reconstruct::Bilinear,
+                },
+            )
+            .unwrap();
+            let block = bits(&r);
+            // The image on screen when the run starts: a coarser block.
+            r.render_mode(
+                &sc,
+                w,
+                h,
+                Mode::Block {
+                    p: p + 2,
+                    reconstruct: Reconstruct::Bilinear,
+                },
+            )
+            .unwrap();
+            let before = bits(&r);
+            assert_ne!(before, block);
+            // Nothing to resume after a block frame: it starts over, and
+            // in a run even the floor (12 items) is cut; a cut frame of a
+            // run leaves the image on screen alone.
+            let first = frame(&mut r, p, true, &sc);
+            assert!(first.cut && !first.resumed && first.step == 0, "p {p}");
+            assert_eq!(bits(&r), before, "p {p}: the image stays");
+            let mut traced = first.samples;
+            let mut transformed = first.vertices_transformed;
+            let mut frames = 0;
+            let last = loop {
+                // Deadlines already past: each frame traces what it owes.
+                let st = frame(&mut r, p, true, &sc);
+                assert!(st.resumed, "p {p}");
+                if st.cut {
+                    assert_eq!(bits(&r), before, "p {p}: the image stays");
+                }
+                traced += st.samples;
+                transformed += st.vertices_transformed;
+                frames += 1;
+                assert!(frames <= 3 * ntiles, "p {p}: the run does not end");
+                if !st.cut {
+                    break st;
+                }
+            };
+            assert!(frames >= ntiles, "p {p}: {frames} resumed frames");
+            // Resumed frames reuse the projection and the transformed
+            // vertices: each is transformed at most once in the whole run.
+            assert!(
+                transformed <= r.verts.len() as u64,
+                "p {p}: {transformed} transforms of {} vertices",
+                r.verts.len()
+            );
+            assert!(!last.cut);
+            assert_eq!(
+                traced,
+                u64::from(w.div_ceil(p)) * u64::from(h.div_ceil(p)),
+                "p {p}: every sample of the p grid once"
+            );
+            assert_eq!(bits(&r), block, "p {p}: the finished run is block p");
+            // A finished run resumed traces nothing and stays block p.
+            let st = frame(&mut r, p, true, &sc);
+            assert!(st.resumed && !st.cut && st.samples == 0, "p {p}");
+            assert_eq!(bits(&r), block);
+        }
+        // Another block size or another view starts over.
+        frame(&mut r, 2, false, &sc);
+        assert!(!frame(&mut r, 3, true, &sc).resumed);
+        let mut moved = sc.clone();
+        moved.camera.eye[0] += 0.05;
+        assert!(!frame(&mut r, 3, true, &moved).resumed);
+        // So does any other kind of frame in between.
+        r.render(&moved, w, h).unwrap();
+        assert!(!frame(&mut r, 3, true, &moved).resumed);
     }
 
     #[test]
