@@ -27,9 +27,11 @@
 //!   The image on screen stays until then, so a refinement never shows a
 //!   coarser image, and since even a run's floor may be cut, its frames
 //!   end at the deadline. A step that adds a finer block at the same level
-//!   traces its whole grid (blocks 1..=9 do not nest, so the base's samples
-//!   are not reused); a step that resumes the last moving frame, cut at its
-//!   deadline, continues that frame's run.
+//!   starts from the base's samples when the renderer's run of the base is
+//!   finished and its block is twice or four times the step's (2 to 1, 4 to
+//!   2 or 1, 6 to 3, 8 to 4 or 2); other blocks do not nest, and the step
+//!   traces its whole grid. A step that resumes the last moving frame, cut
+//!   at its deadline, continues that frame's run.
 //! * `Idle`: nothing rendered; the last image stays on screen.
 //!
 //! The `tetcast` controller puts a deadline (92 % of the budget, less what
@@ -108,50 +110,29 @@ pub fn decision_frame(decision: &Decision, start: Instant) -> Option<(usize, u8,
     Some((usize::from(config.level), p, mode))
 }
 
-/// Samples of the block anytime run in progress still to trace (0 when
-/// the last frame was not a block anytime frame or finished its run).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct RunProgress {
-    left: u64,
-}
-
-/// What a frame of `decision`, block `p` at `w x h`, that did `st` tells
-/// the scheduler, and whether its image goes on screen.
+/// What a frame of `decision` that did `st` tells the scheduler, and
+/// whether its image goes on screen.
 ///
 /// A moving frame is shown, cut or not. A refinement step is shown when it
 /// completes; a cut one is not, and reports its rays in the scheduler's
 /// count for the step (`step.rays` at the start), scaled by the share of
-/// the run's remaining samples it traced and kept below the step's count,
-/// so that the step completes when the renderer's run does, not before.
-pub fn frame_outcome(
-    decision: &Decision,
-    p: u8,
-    (w, h): (u32, u32),
-    st: &FrameStats,
-    run: &mut RunProgress,
-) -> (Outcome, bool) {
-    let p = u64::from(p.max(1));
-    let grid = u64::from(w).div_ceil(p) * u64::from(h).div_ceil(p);
-    let before = if st.resumed { run.left } else { grid };
-    run.left = before.saturating_sub(st.samples);
+/// what its run had left that it traced ([`FrameStats::left`]), and kept
+/// below the step's count, so that the step completes when the renderer's
+/// run does, not before.
+pub fn frame_outcome(decision: &Decision, st: &FrameStats) -> (Outcome, bool) {
     match decision {
         Decision::Refine(s) if st.cut => {
-            let share = st.samples as f64 / before.max(1) as f64;
+            let share = st.samples as f64 / (st.samples + st.left).max(1) as f64;
             let rays = ((s.rays as f64 * share).round() as u64).min(s.rays.saturating_sub(1));
             (Outcome::cut(rays), false)
         }
-        _ => {
-            if !st.cut {
-                run.left = 0;
-            }
-            (
-                Outcome {
-                    rays: st.samples,
-                    cut: st.cut,
-                },
-                true,
-            )
-        }
+        _ => (
+            Outcome {
+                rays: st.samples,
+                cut: st.cut,
+            },
+            true,
+        ),
     }
 }
 
@@ -771,7 +752,6 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
         let mut prev: Option<Camera> = None;
         let mut last_real: Option<ImageError> = None;
         let mut misses = 0u64;
-        let mut runs = vec![RunProgress::default(); cells.len()];
         for i in 0..n {
             let t = path.start() + i as f64 / a.hz;
             let cam = path.camera_at(t);
@@ -798,9 +778,7 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
                     let st = rl.render_mode(&scene, w, h, mode).with_context(|| {
                         format!("frame {i} (t = {t:.3} s, level {level}, block {p})")
                     })?;
-                    // One run per renderer: the level's own.
-                    let run = runs.get_mut(level).context("a level without a renderer")?;
-                    frame_outcome(&decision, p, (w, h), &st, run)
+                    frame_outcome(&decision, &st)
                 }
                 None => (Outcome::complete(0), false),
             };
@@ -924,40 +902,37 @@ mod tests {
     #[test]
     fn refinement_runs_report_their_share_and_show_when_complete() {
         use tetcast_scheduler::{Config, RefineStep, RenderFrame};
-        let (w, h) = (40u32, 30u32);
         let target = Config::new(0, 2).with_deadline(Ticks::from_millis(30));
-        // The step as the scheduler counts it: 300 rays of the 20x15 grid.
-        let step = |rays: u64, resume: bool| {
+        let step = |rays: u64| {
             Decision::Refine(RefineStep {
                 target,
                 target_index: 1,
                 base: None,
                 rays,
-                resume,
+                resume: true,
                 predicted: None,
             })
         };
-        let st = |samples: u64, cut: bool, resumed: bool| FrameStats {
+        let st = |samples: u64, left: u64, cut: bool| FrameStats {
             samples,
+            left,
             cut,
-            resumed,
             ..FrameStats::default()
         };
-        let mut run = RunProgress::default();
-        // A fresh run cut after 60 of its 300 samples: not shown, 60 rays.
-        let (o, show) = frame_outcome(&step(300, false), 2, (w, h), &st(60, true, false), &mut run);
+        // A run cut after 60 of its 300 samples: not shown, 60 rays.
+        let (o, show) = frame_outcome(&step(300), &st(60, 240, true));
         assert_eq!((o, show), (Outcome::cut(60), false));
-        // Resumed: 120 of the 240 left, reported against the step's count.
-        let (o, show) = frame_outcome(&step(240, true), 2, (w, h), &st(120, true, true), &mut run);
-        assert_eq!((o, show), (Outcome::cut(120), false));
-        // A cut frame that traced all the scheduler thought was left (its
-        // count and the renderer's differ) still leaves the step open.
-        let (o, _) = frame_outcome(&step(50, true), 2, (w, h), &st(119, true, true), &mut run);
+        // The scheduler counts 300 where the run has 150 (a nested run):
+        // half the run is half the step.
+        let (o, _) = frame_outcome(&step(300), &st(75, 75, true));
+        assert_eq!(o, Outcome::cut(150));
+        // A cut frame that traced all the scheduler thought was left still
+        // leaves the step open.
+        let (o, _) = frame_outcome(&step(50), &st(119, 1, true));
         assert_eq!(o, Outcome::cut(49));
         // Done: shown, complete.
-        let (o, show) = frame_outcome(&step(1, true), 2, (w, h), &st(1, false, true), &mut run);
+        let (o, show) = frame_outcome(&step(1), &st(1, 0, false));
         assert_eq!((o, show), (Outcome::complete(1), true));
-        assert_eq!(run, RunProgress::default());
         // A moving frame is shown, cut or not.
         let moving = Decision::Render(RenderFrame {
             config: target,
@@ -966,9 +941,8 @@ mod tests {
             predicted: None,
             probe: false,
         });
-        let (o, show) = frame_outcome(&moving, 2, (w, h), &st(100, true, false), &mut run);
+        let (o, show) = frame_outcome(&moving, &st(100, 200, true));
         assert_eq!((o, show), (Outcome::cut(100), true));
-        assert_eq!(run.left, 200);
     }
 
     #[test]

@@ -543,7 +543,6 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
         let mut vt = 0.0f64; // the paced timeline of scripted sessions
         let mut next = Instant::now();
         let mut prev_cam: Option<Camera> = None;
-        let mut run = crate::replay::RunProgress::default();
         let mut prev_down = false;
         let mut prev_pos: Option<(f64, f64)> = None;
         let mut shown: Option<(u8, bool)> = None;
@@ -629,7 +628,7 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
                     let st = r
                         .render_mode(&scene, w, h, mode)
                         .with_context(|| format!("frame {frames} (block {p})"))?;
-                    crate::replay::frame_outcome(&decision, p, (w, h), &st, &mut run)
+                    crate::replay::frame_outcome(&decision, &st)
                 }
                 None => (Outcome::complete(0), false),
             };

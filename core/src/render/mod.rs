@@ -130,7 +130,10 @@ pub enum Mode {
     /// image the caller shows when the run completes (a frame not cut). It
     /// continues the previous frame if that was a block anytime frame of
     /// the same `p` and camera view (the caller keeps the rest of the scene
-    /// the same), else it starts over; [`FrameStats::resumed`] says which.
+    /// the same), or, when the previous run was of `2p` or `4p` on this view
+    /// and finished, starts from that run's samples (its grid is this one's
+    /// first levels); else it starts over. [`FrameStats::resumed`] says
+    /// which, and [`FrameStats::left`] what the run has still to trace.
     /// A continuing frame reuses the previous frame's projection and traces
     /// only the (level, tile) items the run has not. In a run even the floor
     /// may be cut, but each worker traces one item before it looks at the
@@ -353,8 +356,13 @@ pub struct FrameStats {
     /// Whether an anytime frame was cut off by its deadline.
     pub cut: bool,
     /// Whether a [`Mode::BlockAnytime`] frame with `resume` continued the
-    /// previous frame (false: it started over).
+    /// previous frame's run, or built on its finished one (a run of `p`
+    /// after a run of `2p` or `4p` on the same view, whose samples are this
+    /// run's first levels); false: it started over.
     pub resumed: bool,
+    /// After a [`Mode::BlockAnytime`] frame: samples of its run still to
+    /// trace (0 when it was not cut).
+    pub left: u64,
     /// Whether the perspective eye lay exactly on a mesh edge or vertex and
     /// was moved off it by 1e-9 of the diagonal.
     pub eye_nudged: bool,
@@ -488,6 +496,8 @@ pub struct Renderer {
     /// Block size and view of the last frame if it was a block anytime
     /// frame: `tile_done` and `image` then hold its samples.
     block_run: Option<(u32, View)>,
+    /// Samples the last block anytime run has still to trace.
+    run_left: u64,
     /// The view the last frame projected (the eye possibly nudged off the
     /// mesh skeleton) and whether it was nudged.
     projected: Option<(View, bool)>,
@@ -593,6 +603,7 @@ impl Renderer {
             mask: vec![0; (opts.max_width * opts.max_height) as usize],
             refining: false,
             block_run: None,
+            run_left: 0,
             projected: None,
             tile_done: (0..ntiles)
                 .map(|_| std::sync::atomic::AtomicU8::new(0))
@@ -772,13 +783,31 @@ impl Renderer {
             Mode::Exact | Mode::Block { .. } | Mode::Masked => self.refining = false,
             Mode::BlockAnytime { p, resume, .. } => {
                 // The tile bits record the levels of this frame's run.
+                let grid = |q: u32| u64::from(width.div_ceil(q)) * u64::from(height.div_ceil(q));
+                // A finished run of 2p or 4p on this view holds the samples
+                // of this run's first two levels or its first.
+                let nested = match last_block_run {
+                    Some((q, v)) if resume && v == view && self.run_left == 0 => {
+                        if q == 2 * p {
+                            Some((q, 0b011))
+                        } else if q == 4 * p {
+                            Some((q, 0b001))
+                        } else {
+                            None
+                        }
+                    }
+                    _ => None,
+                };
                 resumed = resume && last_block_run == Some((p, view));
                 if !resumed {
                     let ntiles = (width.div_ceil(TILE) * height.div_ceil(TILE)) as usize;
+                    let (bits, have) = nested.map_or((0, 0), |(q, b)| (b, grid(q)));
                     for t in &self.tile_done[..ntiles] {
-                        t.store(0, Ordering::Relaxed);
+                        t.store(bits, Ordering::Relaxed);
                     }
+                    self.run_left = grid(p) - have;
                 }
+                resumed |= nested.is_some();
                 self.block_run = Some((p, view));
                 self.refining = false;
             }
@@ -816,6 +845,14 @@ impl Renderer {
             (Quantity::Color, OpticsKind::MaxIntensity) => go!(optics::MaxIntensity),
         };
         stats.resumed = resumed;
+        if let Mode::BlockAnytime { .. } = mode {
+            self.run_left = if stats.cut {
+                self.run_left.saturating_sub(stats.samples)
+            } else {
+                0
+            };
+            stats.left = self.run_left;
+        }
         Ok(stats)
     }
 
@@ -2343,6 +2380,51 @@ mod tests {
             let st = frame(&mut r, p, true, &sc);
             assert!(st.resumed && !st.cut && st.samples == 0, "p {p}");
             assert_eq!(bits(&r), block);
+        }
+        // A run of p after a finished run of 2p or 4p on the same view
+        // starts from that run's samples: it traces only the rest of the p
+        // grid, and ends as block p.
+        let grid = |q: u32| u64::from(w.div_ceil(q)) * u64::from(h.div_ceil(q));
+        for (q, p) in [(2u32, 1u32), (4, 1), (6, 3), (3, 1)] {
+            r.render_mode(
+                &sc,
+                w,
+                h,
+                Mode::Block {
+                    p,
+                    reconstruct: Reconstruct::Bilinear,
+                },
+            )
+            .unwrap();
+            let block = bits(&r);
+            // Frames of a run until it ends: whether the first continued
+            // something, and what the run traced; after each frame, what is
+            // left is what the run has not traced of `total`.
+            let mut run = |p: u32, total: u64| {
+                let mut traced = 0;
+                let mut first = None;
+                loop {
+                    let st = frame(&mut r, p, true, &sc);
+                    first.get_or_insert(st.resumed);
+                    traced += st.samples;
+                    assert_eq!(st.left, total - traced, "run of {p}");
+                    if !st.cut {
+                        break (first == Some(true), traced);
+                    }
+                }
+            };
+            let (resumed, traced) = run(q, grid(q));
+            assert!(!resumed && traced == grid(q), "run of {q}");
+            if q % (2 * p) == 0 && q <= 4 * p {
+                let (resumed, traced) = run(p, grid(p) - grid(q));
+                assert!(resumed, "{q} then {p}");
+                assert_eq!(traced, grid(p) - grid(q), "{q} then {p}");
+            } else {
+                // Block 3 then 1: the grids of the runs do not nest.
+                let (resumed, traced) = run(p, grid(p));
+                assert!(!resumed && traced == grid(p), "{q} then {p}");
+            }
+            assert_eq!(bits(&r), block, "{q} then {p}: block {p}");
         }
         // Another block size or another view starts over.
         frame(&mut r, 2, false, &sc);
