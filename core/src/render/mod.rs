@@ -148,7 +148,8 @@ pub enum Mode {
         deadline: Instant,
         /// Reconstruction.
         reconstruct: Reconstruct,
-        /// Continue the previous block anytime frame of this `p` and view.
+        /// A frame of a run: continue the run of this `p` and view (or
+        /// start from a finished one of `2p` or `4p`), see above.
         resume: bool,
     },
     /// Progressive refinement of a still view: each call traces the next
