@@ -1062,9 +1062,10 @@ impl Scheduler {
     /// configuration).
     fn plan_level_step(&self, shown: usize, level: u8, share: f64, m: f64) -> Option<usize> {
         // At each finer level, the step target is picked among the blocks
-        // that improve on the image on screen (all of them if none does). Levels are skipped when a
-        // finer one costs at most `refine_skip` times as much: rendering a
-        // level that is soon replaced only delays the exact image.
+        // that improve on the image on screen (all of them if none does).
+        // Levels are skipped when a finer one costs at most `refine_skip`
+        // times as much: rendering a level that is soon replaced only
+        // delays the exact image.
         let shown_err = self.err(shown);
         let target_at = |level: u8| {
             let any_better = self
