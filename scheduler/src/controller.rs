@@ -695,6 +695,11 @@ impl Scheduler {
         self.errors.error(i).unwrap_or(f64::INFINITY)
     }
 
+    /// Predicted seconds of configuration `i` (infinite when unknown).
+    fn pred(&self, i: usize) -> f64 {
+        self.preds.get(i).unwrap_or(f64::INFINITY)
+    }
+
     fn fits(&self, i: usize, share: f64, margin: f64) -> bool {
         self.preds
             .get(i)
@@ -755,7 +760,7 @@ impl Scheduler {
         let choice = match self.current {
             Some(cur) if self.fits(cur, 1.0, m) => {
                 let cur_err = self.err(cur);
-                let cur_pred = self.preds.get(cur).unwrap_or(f64::INFINITY);
+                let cur_pred = self.pred(cur);
                 let dominated = best_fit.filter(|&b| {
                     self.err(b) < cur_err && self.preds.get(b).is_some_and(|p| p <= cur_pred)
                 });
@@ -880,11 +885,10 @@ impl Scheduler {
         // widens it after a surprise (z·excess is in log units).
         let sigma = self.cost.noise() * core::f64::consts::FRAC_PI_2.sqrt() + ff;
         // Least expected error; on a tie, the shorter frame (fewer cuts).
-        let pred = |i: usize| self.preds.get(i).unwrap_or(f64::INFINITY);
         let mut best: Option<(usize, f64)> = None;
         for i in 0..self.set.len() {
             let e = self.expected_error(i, sigma);
-            let better = |(b, eb): (usize, f64)| e < eb || (e == eb && pred(i) < pred(b));
+            let better = |(b, eb): (usize, f64)| e < eb || (e == eb && self.pred(i) < self.pred(b));
             if e.is_finite() && best.map_or(true, better) {
                 best = Some((i, e));
             }
@@ -900,7 +904,7 @@ impl Scheduler {
                 // whole one of block 2p can make the same image): the band
                 // follows the noise, as in the fitting rule.
                 let h = self.hysteresis();
-                let tie_cheaper = eb <= ec && pred(b) < pred(cur) * (1.0 - h);
+                let tie_cheaper = eb <= ec && self.pred(b) < self.pred(cur) * (1.0 - h);
                 if eb < ec * (1.0 - h) || tie_cheaper {
                     self.pending += 1;
                     if self.pending >= self.params.dwell || ec == f64::INFINITY {
@@ -1035,14 +1039,14 @@ impl Scheduler {
             per_ray.is_some_and(|r| extra(i) as f64 * r * m <= avail)
         });
         let level_step = self.plan_level_step(shown, c.level, share, m);
-        let cost = |i: usize| self.preds.get(i).unwrap_or(f64::INFINITY);
         match (progressive, level_step) {
             // A finer level's step within `refine_skip` times the cost of
             // the progressive one replaces it: the progressive image would
             // soon be replaced by that level's.
             (Some(t), Some(l))
-                if per_ray
-                    .is_some_and(|r| cost(l) <= self.params.refine_skip * extra(t) as f64 * r) =>
+                if per_ray.is_some_and(|r| {
+                    self.pred(l) <= self.params.refine_skip * extra(t) as f64 * r
+                }) =>
             {
                 fresh(l)
             }
@@ -1087,11 +1091,10 @@ impl Scheduler {
         }
         // `finer` runs from the finest level to the next finer one.
         let t_next = target_at(*finer.last()?)?;
-        let cost = |i: usize| self.preds.get(i).unwrap_or(f64::INFINITY);
-        let limit = cost(t_next) * self.params.refine_skip;
+        let limit = self.pred(t_next) * self.params.refine_skip;
         for &l in &finer {
             if let Some(t) = target_at(l) {
-                if cost(t) <= limit {
+                if self.pred(t) <= limit {
                     return Some(t);
                 }
             }

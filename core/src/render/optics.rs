@@ -597,20 +597,23 @@ mod tests {
         }
     }
 
+    /// Reference J(a, b) = ∫₀¹ exp(−(a u + b u²)) du by fine midpoint
+    /// quadrature.
+    fn j_ref(a: f64, b: f64) -> f64 {
+        let n = 20_000;
+        (0..n)
+            .map(|i| {
+                let u = (i as f64 + 0.5) / n as f64;
+                (-(a * u + b * u * u)).exp()
+            })
+            .sum::<f64>()
+            / n as f64
+    }
+
     #[test]
     fn small_thin_pieces_match_quadrature_tightly() {
         // m = l max(tau0, tau1) <= 1/16 over a grid of shapes, both signs of
         // the slope, against the fine-quadrature J and the library exp.
-        let j_ref = |a: f64, b: f64| {
-            let n = 20_000;
-            (0..n)
-                .map(|i| {
-                    let u = (i as f64 + 0.5) / n as f64;
-                    (-(a * u + b * u * u)).exp()
-                })
-                .sum::<f64>()
-                / n as f64
-        };
         let mut worst = 0.0f64;
         for i in 0..=16 {
             for j in 0..=16 {
@@ -644,17 +647,6 @@ mod tests {
 
     #[test]
     fn series_meets_its_error_bound_across_ranges() {
-        // Reference J by fine midpoint quadrature.
-        let j_ref = |a: f64, b: f64| {
-            let n = 20_000;
-            (0..n)
-                .map(|i| {
-                    let u = (i as f64 + 0.5) / n as f64;
-                    (-(a * u + b * u * u)).exp()
-                })
-                .sum::<f64>()
-                / n as f64
-        };
         for &(t0, t1) in &[
             (0.06, 0.0),
             (0.0, 0.06),
