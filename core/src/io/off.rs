@@ -24,7 +24,8 @@
 //! Numbers are written in Rust's shortest round-trip form, so reading the
 //! file back gives the same `f32`s.
 
-use super::{At, Problem, ReadError};
+use super::error::{At, Problem, ReadError};
+use super::file::{build_mesh, read_file, write_atomic};
 use crate::ids::VertId;
 use crate::mesh::{Field, Mesh, MeshParts};
 use glam::Vec3;
@@ -36,9 +37,9 @@ pub const FIELD: &str = "scalar";
 
 /// Read and validate a `.off` file.
 pub fn load(path: &Path) -> Result<Mesh, ReadError> {
-    let bytes = super::read_file(path)?;
+    let bytes = read_file(path)?;
     let parts = parse(path, &bytes)?;
-    Mesh::new(parts).map_err(|e| ReadError::new(path, At::File, Problem::Mesh(e)))
+    build_mesh(path, parts)
 }
 
 /// Lines with their numbers, comments stripped, blank lines skipped.
@@ -284,7 +285,7 @@ pub fn to_bytes(mesh: &Mesh) -> Vec<u8> {
 
 /// Write the mesh as OFF tetrahedral text, atomically.
 pub fn write(mesh: &Mesh, path: &Path) -> std::io::Result<()> {
-    super::write_atomic(path, &to_bytes(mesh))
+    write_atomic(path, &to_bytes(mesh))
 }
 
 #[cfg(test)]

@@ -32,7 +32,8 @@
 //! The grid is split with [`structured::split`], the split pinned by the
 //! image model.
 
-use super::{At, Problem, ReadError};
+use super::error::{At, Problem, ReadError};
+use super::file::{build_mesh, read_file};
 use crate::mesh::{Field, Mesh, MeshParts};
 use crate::structured;
 use glam::Vec3;
@@ -488,14 +489,14 @@ pub fn q_candidates(xyz: &Path) -> Vec<PathBuf> {
 /// that exists). Without a Q file the geometry is loaded alone, with a
 /// warning.
 pub fn load(path: &Path, q: Option<&Path>) -> Result<Mesh, ReadError> {
-    let xyz = super::read_file(path)?;
+    let xyz = read_file(path)?;
     let q_path = match q {
         Some(q) => Some(q.to_path_buf()),
         None => q_candidates(path).into_iter().find(|p| p.is_file()),
     };
     let parts = match &q_path {
         Some(qp) => {
-            let qb = super::read_file(qp)?;
+            let qb = read_file(qp)?;
             parse_with_q(path, &xyz, Some((qp, &qb)))?
         }
         None => {
@@ -516,7 +517,7 @@ pub fn load(path: &Path, q: Option<&Path>) -> Result<Mesh, ReadError> {
             parts
         }
     };
-    Mesh::new(parts).map_err(|e| ReadError::new(path, At::File, Problem::Mesh(e)))
+    build_mesh(path, parts)
 }
 
 #[cfg(test)]

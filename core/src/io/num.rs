@@ -1,0 +1,127 @@
+//! Numbers as the VTK formats store them: the element types of arrays,
+//! packed binary elements in either byte order, ASCII tokens, and tuples
+//! turned into a point field.
+
+use crate::mesh::Field;
+
+/// A numeric element type of an array.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Num {
+    I8,
+    U8,
+    I16,
+    U16,
+    I32,
+    U32,
+    I64,
+    U64,
+    F32,
+    F64,
+}
+
+impl Num {
+    /// Bytes per element.
+    pub(crate) fn size(self) -> usize {
+        match self {
+            Num::I8 | Num::U8 => 1,
+            Num::I16 | Num::U16 => 2,
+            Num::I32 | Num::U32 | Num::F32 => 4,
+            Num::I64 | Num::U64 | Num::F64 => 8,
+        }
+    }
+
+    /// Read one element from exactly `size()` bytes.
+    fn raw(self, b: &[u8], big: bool) -> Raw {
+        let mut a = [0u8; 8];
+        let n = self.size().min(b.len());
+        a[..n].copy_from_slice(&b[..n]);
+        if big {
+            a[..n].reverse();
+        }
+        match self {
+            Num::I8 => Raw::I(a[0] as i8 as i64),
+            Num::U8 => Raw::I(a[0] as i64),
+            Num::I16 => Raw::I(i16::from_le_bytes([a[0], a[1]]) as i64),
+            Num::U16 => Raw::I(u16::from_le_bytes([a[0], a[1]]) as i64),
+            Num::I32 => Raw::I(i32::from_le_bytes([a[0], a[1], a[2], a[3]]) as i64),
+            Num::U32 => Raw::I(u32::from_le_bytes([a[0], a[1], a[2], a[3]]) as i64),
+            Num::I64 => Raw::I(i64::from_le_bytes(a)),
+            Num::U64 => {
+                let v = u64::from_le_bytes(a);
+                i64::try_from(v).map_or(Raw::Big(v), Raw::I)
+            }
+            Num::F32 => Raw::F(f32::from_le_bytes([a[0], a[1], a[2], a[3]]) as f64),
+            Num::F64 => Raw::F(f64::from_le_bytes(a)),
+        }
+    }
+}
+
+/// One decoded element.
+enum Raw {
+    I(i64),
+    Big(u64),
+    F(f64),
+}
+
+/// Decode packed elements as floats.
+pub(crate) fn decode_f64(bytes: &[u8], num: Num, big: bool) -> Vec<f64> {
+    bytes
+        .chunks_exact(num.size())
+        .map(|c| match num.raw(c, big) {
+            Raw::I(v) => v as f64,
+            Raw::Big(v) => v as f64,
+            Raw::F(v) => v,
+        })
+        .collect()
+}
+
+/// Decode packed elements as integers; `Err(index)` names the first element
+/// that is not an integer in `i64` range.
+pub(crate) fn decode_i64(bytes: &[u8], num: Num, big: bool) -> Result<Vec<i64>, usize> {
+    let mut out = Vec::with_capacity(bytes.len() / num.size());
+    for (i, c) in bytes.chunks_exact(num.size()).enumerate() {
+        out.push(match num.raw(c, big) {
+            Raw::I(v) => v,
+            Raw::Big(_) => return Err(i),
+            Raw::F(v) => float_to_int(v).ok_or(i)?,
+        });
+    }
+    Ok(out)
+}
+
+/// An integral float as an integer.
+fn float_to_int(v: f64) -> Option<i64> {
+    if v.fract() == 0.0 && v.abs() < 9.0e18 {
+        Some(v as i64)
+    } else {
+        None
+    }
+}
+
+/// Parse an ASCII integer token (an integral float is accepted too).
+pub(crate) fn parse_int(tok: &[u8]) -> Option<i64> {
+    let s = std::str::from_utf8(tok).ok()?;
+    s.parse::<i64>()
+        .ok()
+        .or_else(|| s.parse::<f64>().ok().and_then(float_to_int))
+}
+
+/// Parse an ASCII float token.
+pub(crate) fn parse_float(tok: &[u8]) -> Option<f64> {
+    std::str::from_utf8(tok).ok()?.parse::<f64>().ok()
+}
+
+/// A field from `ncomp`-component tuples: the values themselves, or the
+/// Euclidean magnitude of each tuple.
+pub(crate) fn field_from(name: String, values: &[f64], ncomp: usize) -> Field {
+    if ncomp <= 1 {
+        return Field::new(name, values.iter().map(|&v| v as f32).collect());
+    }
+    Field::new(
+        name,
+        values
+            .chunks_exact(ncomp)
+            .map(|t| t.iter().map(|v| v * v).sum::<f64>().sqrt() as f32)
+            .collect(),
+    )
+}
