@@ -24,7 +24,7 @@
 //! Numbers are written in Rust's shortest round-trip form, so reading the
 //! file back gives the same `f32`s.
 
-use super::error::{At, Problem, ReadError};
+use super::error::{At, Fail, Problem, ReadError};
 use super::file::{build_mesh, read_file, write_atomic};
 use crate::ids::VertId;
 use crate::mesh::{Field, Mesh, MeshParts};
@@ -86,7 +86,7 @@ fn text(t: &[u8]) -> String {
     String::from_utf8_lossy(t).into_owned()
 }
 
-fn count(t: &[u8], line: usize, what: &str) -> Result<usize, (At, Problem)> {
+fn count(t: &[u8], line: usize, what: &str) -> Result<usize, Fail> {
     std::str::from_utf8(t)
         .ok()
         .and_then(|s| s.parse::<usize>().ok())
@@ -103,12 +103,66 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<MeshParts, ReadError> {
     parse_inner(bytes).map_err(|(at, p)| ReadError::new(path, at, p))
 }
 
-fn parse_inner(bytes: &[u8]) -> Result<MeshParts, (At, Problem)> {
+fn parse_inner(bytes: &[u8]) -> Result<MeshParts, Fail> {
     let mut lines = Lines {
         b: bytes,
         pos: 0,
         line: 0,
     };
+    let Counts {
+        vertices: nv,
+        tets: nt,
+        line: l1,
+    } = counts(&mut lines)?;
+    // A vertex line is at least "0 0 0\n", a tetrahedron line "0 1 2 3\n".
+    let need = nv
+        .checked_mul(6)
+        .and_then(|v| nt.checked_mul(8).and_then(|t| v.checked_add(t)));
+    let fits = matches!(need, Some(n) if n <= lines.rest().saturating_add(1));
+    if !fits {
+        return Err((
+            At::Line(l1),
+            Problem::Header(format!(
+                "{nv} vertices and {nt} tetrahedra cannot fit in the {} bytes that remain",
+                lines.rest()
+            )),
+        ));
+    }
+    let Vertices {
+        positions,
+        scalars,
+        columns,
+    } = vertices(&mut lines, nv)?;
+    let tets = tetrahedra(&mut lines, nt, nv)?;
+    let mut warnings = Vec::new();
+    if let Some((ln, _)) = lines.next_tokens() {
+        warnings.push(format!(
+            "ignored text after the last tetrahedron, from line {ln}"
+        ));
+    }
+    let fields = if columns == Some(3) {
+        Vec::new()
+    } else {
+        vec![Field::new(FIELD, scalars)]
+    };
+    Ok(MeshParts {
+        positions,
+        tets,
+        fields,
+        warnings,
+    })
+}
+
+/// The header: the counts, on one line or two.
+struct Counts {
+    vertices: usize,
+    tets: usize,
+    /// The line of the first count.
+    line: usize,
+}
+
+/// Read the header.
+fn counts(lines: &mut Lines<'_>) -> Result<Counts, Fail> {
     let (l1, first) = lines
         .next_tokens()
         .ok_or((At::File, Problem::Syntax("empty file".into())))?;
@@ -143,20 +197,24 @@ fn parse_inner(bytes: &[u8]) -> Result<MeshParts, (At, Problem)> {
             ))
         }
     };
-    // A vertex line is at least "0 0 0\n", a tetrahedron line "0 1 2 3\n".
-    let need = nv
-        .checked_mul(6)
-        .and_then(|v| nt.checked_mul(8).and_then(|t| v.checked_add(t)));
-    let fits = matches!(need, Some(n) if n <= lines.rest().saturating_add(1));
-    if !fits {
-        return Err((
-            At::Line(l1),
-            Problem::Header(format!(
-                "{nv} vertices and {nt} tetrahedra cannot fit in the {} bytes that remain",
-                lines.rest()
-            )),
-        ));
-    }
+    Ok(Counts {
+        vertices: nv,
+        tets: nt,
+        line: l1,
+    })
+}
+
+/// The vertex lines.
+struct Vertices {
+    positions: Vec<Vec3>,
+    /// The fourth column (0 where there are three).
+    scalars: Vec<f32>,
+    /// The column count the first vertex line set (`None` without vertices).
+    columns: Option<usize>,
+}
+
+/// Read `nv` vertex lines.
+fn vertices(lines: &mut Lines<'_>, nv: usize) -> Result<Vertices, Fail> {
     let mut positions = Vec::with_capacity(nv);
     let mut scalars = Vec::with_capacity(nv);
     let mut columns = None;
@@ -200,6 +258,15 @@ fn parse_inner(bytes: &[u8]) -> Result<MeshParts, (At, Problem)> {
         positions.push(p);
         scalars.push(v[3]);
     }
+    Ok(Vertices {
+        positions,
+        scalars,
+        columns,
+    })
+}
+
+/// `nt` tetrahedron lines over `nv` vertices.
+fn tetrahedra(lines: &mut Lines<'_>, nt: usize, nv: usize) -> Result<Vec<[VertId; 4]>, Fail> {
     let mut tets = Vec::with_capacity(nt);
     for i in 0..nt {
         let (ln, toks) = lines.next_tokens().ok_or_else(|| {
@@ -249,23 +316,7 @@ fn parse_inner(bytes: &[u8]) -> Result<MeshParts, (At, Problem)> {
         }
         tets.push(t);
     }
-    let mut warnings = Vec::new();
-    if let Some((ln, _)) = lines.next_tokens() {
-        warnings.push(format!(
-            "ignored text after the last tetrahedron, from line {ln}"
-        ));
-    }
-    let fields = if columns == Some(3) {
-        Vec::new()
-    } else {
-        vec![Field::new(FIELD, scalars)]
-    };
-    Ok(MeshParts {
-        positions,
-        tets,
-        fields,
-        warnings,
-    })
+    Ok(tets)
 }
 
 /// The mesh as OFF tetrahedral text.

@@ -27,7 +27,6 @@ pub(super) struct Framing {
     pub(super) zlib: bool,
 }
 
-
 /// A base64 decoder working in 4-character groups, skipping whitespace.
 pub(super) struct B64<'a> {
     text: &'a [u8],

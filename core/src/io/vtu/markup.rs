@@ -87,14 +87,14 @@ fn attrs(e: &BytesStart<'_>, at: At) -> Result<Vec<(Vec<u8>, String)>, Fail> {
     Ok(out)
 }
 
-fn get<'v>(attrs: &'v [(Vec<u8>, String)], key: &str) -> Option<&'v str> {
+fn get<'v>(attrs: &'v Attrs, key: &str) -> Option<&'v str> {
     attrs
         .iter()
         .find(|(k, _)| k.as_slice() == key.as_bytes())
         .map(|(_, v)| v.as_str())
 }
 
-fn count_attr(attrs: &[(Vec<u8>, String)], key: &str, at: At) -> Result<Option<usize>, Fail> {
+fn count_attr(attrs: &Attrs, key: &str, at: At) -> Result<Option<usize>, Fail> {
     match get(attrs, key) {
         None => Ok(None),
         Some(v) => v
@@ -119,6 +119,9 @@ pub(super) struct Markup {
     pub(super) appended: Option<(usize, bool)>,
 }
 
+/// A start tag's attributes as (local name, unescaped value) pairs.
+type Attrs = [(Vec<u8>, String)];
+
 /// Walk the markup once, up to `<AppendedData>` or the end.
 pub(super) fn walk(bytes: &[u8]) -> Result<Markup, Fail> {
     let mut r = Reader::from_reader(bytes);
@@ -139,19 +142,11 @@ pub(super) fn walk(bytes: &[u8]) -> Result<Markup, Fail> {
             Event::Start(e) => (e, false),
             Event::Empty(e) => (e, true),
             Event::Text(t) => {
-                if let Some((arr, _, depth)) = open.as_mut() {
-                    if stack.len() == *depth + 1 {
-                        arr.text.extend_from_slice(t);
-                    }
-                }
+                add_text(&mut open, stack.len(), t);
                 continue;
             }
             Event::CData(t) => {
-                if let Some((arr, _, depth)) = open.as_mut() {
-                    if stack.len() == *depth + 1 {
-                        arr.text.extend_from_slice(t);
-                    }
-                }
+                add_text(&mut open, stack.len(), t);
                 continue;
             }
             Event::End(_) => {
@@ -181,99 +176,21 @@ pub(super) fn walk(bytes: &[u8]) -> Result<Markup, Fail> {
         let parent = stack.last().map(|p| p.as_slice());
         let a = attrs(e, at)?;
         match name.as_slice() {
-            b"VTKFile" => {
-                let ty = get(&a, "type").unwrap_or("");
-                if ty != "UnstructuredGrid" {
-                    return Err((
-                        at,
-                        Problem::Unsupported(format!(
-                            "VTKFile type {ty:?}: only UnstructuredGrid is read"
-                        )),
-                    ));
-                }
-                let big = match get(&a, "byte_order").unwrap_or("LittleEndian") {
-                    "LittleEndian" => false,
-                    "BigEndian" => true,
-                    o => return Err((at, Problem::Header(format!("byte_order {o:?}")))),
-                };
-                let word = match get(&a, "header_type").unwrap_or("UInt32") {
-                    "UInt32" => 4,
-                    "UInt64" => 8,
-                    o => return Err((at, Problem::Unsupported(format!("header_type {o:?}")))),
-                };
-                let zlib = match get(&a, "compressor") {
-                    None | Some("") => false,
-                    Some("vtkZLibDataCompressor") => true,
-                    Some(o) => {
-                        return Err((
-                            at,
-                            Problem::Unsupported(format!(
-                                "compressor {o:?} (only vtkZLibDataCompressor is read)"
-                            )),
-                        ))
-                    }
-                };
-                framing = Some(Framing { big, word, zlib });
-            }
-            b"Piece" if parent == Some(b"UnstructuredGrid") => {
-                let npoints = count_attr(&a, "NumberOfPoints", at)?
-                    .ok_or_else(|| syntax(at, "Piece without NumberOfPoints"))?;
-                let ncells = count_attr(&a, "NumberOfCells", at)?
-                    .ok_or_else(|| syntax(at, "Piece without NumberOfCells"))?;
-                pieces.push(Piece {
-                    npoints,
-                    ncells,
-                    at,
-                    points: None,
-                    conn: None,
-                    offsets: None,
-                    types: None,
-                    point_arrays: Vec::new(),
-                    scalars: None,
-                });
-            }
+            b"VTKFile" => framing = Some(vtk_file(&a, at)?),
+            b"Piece" if parent == Some(b"UnstructuredGrid") => pieces.push(piece(&a, at)?),
             b"PointData" => {
                 if let (Some(p), Some(s)) = (pieces.last_mut(), get(&a, "Scalars")) {
                     p.scalars = Some(s.to_string());
                 }
             }
             b"DataArray" => {
-                let role = match parent {
-                    Some(b"Points") => Role::Points,
-                    Some(b"Cells") => match get(&a, "Name") {
-                        Some("connectivity") => Role::Conn,
-                        Some("offsets") => Role::Offsets,
-                        Some("types") => Role::Types,
-                        _ => Role::Ignore,
-                    },
-                    Some(b"PointData") => Role::Point,
-                    Some(b"CellData") => {
-                        cell_arrays += 1;
-                        Role::Ignore
-                    }
-                    Some(b"FieldData") => {
-                        field_data += 1;
-                        Role::Ignore
-                    }
-                    _ => Role::Ignore,
-                };
-                let format = match get(&a, "format").unwrap_or("ascii") {
-                    "ascii" => Format::Ascii,
-                    "binary" => Format::Binary,
-                    "appended" => Format::Appended,
-                    o => return Err((at, Problem::Unsupported(format!("DataArray format {o:?}")))),
-                };
-                let ncomp = count_attr(&a, "NumberOfComponents", at)?.unwrap_or(1);
-                let offset = count_attr(&a, "offset", at)?.unwrap_or(0);
-                let arr = Array {
-                    name: get(&a, "Name").map(str::to_string),
-                    ty: get(&a, "type").unwrap_or("").to_string(),
-                    ncomp,
-                    format,
-                    offset,
-                    text: Vec::new(),
-                    at,
-                };
+                match parent {
+                    Some(b"CellData") => cell_arrays += 1,
+                    Some(b"FieldData") => field_data += 1,
+                    _ => {}
+                }
+                let role = role(parent, &a);
+                let arr = data_array(&a, at)?;
                 if empty {
                     place(&mut pieces, arr, role)?;
                 } else if open.is_none() {
@@ -281,16 +198,7 @@ pub(super) fn walk(bytes: &[u8]) -> Result<Markup, Fail> {
                 }
             }
             b"AppendedData" => {
-                let b64 = match get(&a, "encoding").unwrap_or("raw") {
-                    "raw" => false,
-                    "base64" => true,
-                    o => {
-                        return Err((
-                            at,
-                            Problem::Unsupported(format!("AppendedData encoding {o:?}")),
-                        ))
-                    }
-                };
+                let b64 = appended_encoding(&a, at)?;
                 let pos = usize::try_from(r.buffer_position()).unwrap_or(usize::MAX);
                 appended = Some((pos, b64));
                 break;
@@ -314,6 +222,118 @@ pub(super) fn walk(bytes: &[u8]) -> Result<Markup, Fail> {
         field_data,
         appended,
     })
+}
+
+/// Text directly inside the open `DataArray` (at `depth + 1`) is its data.
+fn add_text(open: &mut Option<(Array, Role, usize)>, depth_now: usize, t: &[u8]) {
+    if let Some((arr, _, depth)) = open.as_mut() {
+        if depth_now == *depth + 1 {
+            arr.text.extend_from_slice(t);
+        }
+    }
+}
+
+/// The framing a `<VTKFile>` tag declares.
+fn vtk_file(a: &Attrs, at: At) -> Result<Framing, Fail> {
+    let ty = get(a, "type").unwrap_or("");
+    if ty != "UnstructuredGrid" {
+        return Err((
+            at,
+            Problem::Unsupported(format!(
+                "VTKFile type {ty:?}: only UnstructuredGrid is read"
+            )),
+        ));
+    }
+    let big = match get(a, "byte_order").unwrap_or("LittleEndian") {
+        "LittleEndian" => false,
+        "BigEndian" => true,
+        o => return Err((at, Problem::Header(format!("byte_order {o:?}")))),
+    };
+    let word = match get(a, "header_type").unwrap_or("UInt32") {
+        "UInt32" => 4,
+        "UInt64" => 8,
+        o => return Err((at, Problem::Unsupported(format!("header_type {o:?}")))),
+    };
+    let zlib = match get(a, "compressor") {
+        None | Some("") => false,
+        Some("vtkZLibDataCompressor") => true,
+        Some(o) => {
+            return Err((
+                at,
+                Problem::Unsupported(format!(
+                    "compressor {o:?} (only vtkZLibDataCompressor is read)"
+                )),
+            ))
+        }
+    };
+    Ok(Framing { big, word, zlib })
+}
+
+/// An empty piece with the counts a `<Piece>` tag declares.
+fn piece(a: &Attrs, at: At) -> Result<Piece, Fail> {
+    let npoints = count_attr(a, "NumberOfPoints", at)?
+        .ok_or_else(|| syntax(at, "Piece without NumberOfPoints"))?;
+    let ncells = count_attr(a, "NumberOfCells", at)?
+        .ok_or_else(|| syntax(at, "Piece without NumberOfCells"))?;
+    Ok(Piece {
+        npoints,
+        ncells,
+        at,
+        points: None,
+        conn: None,
+        offsets: None,
+        types: None,
+        point_arrays: Vec::new(),
+        scalars: None,
+    })
+}
+
+/// What a `DataArray` inside `parent` is for.
+fn role(parent: Option<&[u8]>, a: &Attrs) -> Role {
+    match parent {
+        Some(b"Points") => Role::Points,
+        Some(b"Cells") => match get(a, "Name") {
+            Some("connectivity") => Role::Conn,
+            Some("offsets") => Role::Offsets,
+            Some("types") => Role::Types,
+            _ => Role::Ignore,
+        },
+        Some(b"PointData") => Role::Point,
+        _ => Role::Ignore,
+    }
+}
+
+/// A `DataArray` from its tag's attributes, its text still to come.
+fn data_array(a: &Attrs, at: At) -> Result<Array, Fail> {
+    let format = match get(a, "format").unwrap_or("ascii") {
+        "ascii" => Format::Ascii,
+        "binary" => Format::Binary,
+        "appended" => Format::Appended,
+        o => return Err((at, Problem::Unsupported(format!("DataArray format {o:?}")))),
+    };
+    let ncomp = count_attr(a, "NumberOfComponents", at)?.unwrap_or(1);
+    let offset = count_attr(a, "offset", at)?.unwrap_or(0);
+    Ok(Array {
+        name: get(a, "Name").map(str::to_string),
+        ty: get(a, "type").unwrap_or("").to_string(),
+        ncomp,
+        format,
+        offset,
+        text: Vec::new(),
+        at,
+    })
+}
+
+/// Whether an `<AppendedData>` tag declares base64 (`false`: raw).
+fn appended_encoding(a: &Attrs, at: At) -> Result<bool, Fail> {
+    match get(a, "encoding").unwrap_or("raw") {
+        "raw" => Ok(false),
+        "base64" => Ok(true),
+        o => Err((
+            at,
+            Problem::Unsupported(format!("AppendedData encoding {o:?}")),
+        )),
+    }
 }
 
 /// Put a finished `DataArray` into the current piece.

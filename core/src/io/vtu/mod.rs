@@ -45,14 +45,14 @@ mod write;
 pub use write::{to_bytes, write};
 
 use self::base64::{payload, Framing, Src, B64};
-use super::cells::tetrahedralize;
+use super::cells::{tetrahedralize, CellSplit};
 use super::error::{At, Fail, Problem, ReadError};
 use super::file::{build_mesh, read_file};
 use super::num::{decode_f64, decode_i64, field_from, parse_float, parse_int, Num};
 use crate::ids::VertId;
 use crate::mesh::{Field, Mesh, MeshParts};
 use glam::Vec3;
-use markup::{syntax, walk, Array, Format};
+use markup::{syntax, walk, Array, Format, Piece};
 use std::borrow::Cow;
 use std::path::Path;
 
@@ -262,56 +262,9 @@ fn parse_inner(bytes: &[u8]) -> Result<MeshParts, Fail> {
     for piece in &m.pieces {
         let base = u32::try_from(positions.len())
             .map_err(|_| (piece.at, Problem::Header("too many points".into())))?;
-        let n3 = piece.npoints.checked_mul(3);
-        match &piece.points {
-            Some(arr) => {
-                if arr.ncomp != 3 {
-                    return Err((
-                        arr.at,
-                        Problem::Value(format!("Points has {} components, not 3", arr.ncomp)),
-                    ));
-                }
-                let v = data.floats(arr)?;
-                expect_len(arr, v.len(), n3, "Points")?;
-                positions.extend(
-                    v.chunks_exact(3)
-                        .map(|p| Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32)),
-                );
-            }
-            None if piece.npoints == 0 => {}
-            None => return Err(syntax(piece.at, "Piece has no Points DataArray")),
-        }
+        read_points(&data, piece, &mut positions)?;
         if piece.ncells > 0 {
-            let need = |a: &Option<Array>, what: &str| -> Result<Vec<i64>, Fail> {
-                let arr = a
-                    .as_ref()
-                    .ok_or_else(|| syntax(piece.at, format!("Cells has no {what} DataArray")))?;
-                data.ints(arr)
-            };
-            let conn = need(&piece.conn, "connectivity")?;
-            let offs = need(&piece.offsets, "offsets")?;
-            let types = need(&piece.types, "types")?;
-            for (a, v, what) in [
-                (&piece.offsets, &offs, "offsets"),
-                (&piece.types, &types, "types"),
-            ] {
-                if let Some(arr) = a {
-                    expect_len(arr, v.len(), Some(piece.ncells), what)?;
-                }
-            }
-            let mut offsets = Vec::with_capacity(offs.len() + 1);
-            offsets.push(0usize);
-            for (i, &o) in offs.iter().enumerate() {
-                let o = usize::try_from(o).map_err(|_| {
-                    (
-                        piece.at,
-                        Problem::Value(format!("offsets: entry {i} is negative ({o})")),
-                    )
-                })?;
-                offsets.push(o);
-            }
-            let split = tetrahedralize(piece.npoints, &types, &offsets, &conn)
-                .map_err(|p| (piece.at, p))?;
+            let split = read_cells(&data, piece)?;
             tets.extend(
                 split
                     .tets
@@ -320,27 +273,118 @@ fn parse_inner(bytes: &[u8]) -> Result<MeshParts, Fail> {
             );
             warnings.extend(split.warnings);
         }
-        let mut fields = Vec::new();
-        for (k, arr) in piece.point_arrays.iter().enumerate() {
-            let name = arr.name.clone().unwrap_or_else(|| format!("array{k}"));
-            if fields.iter().any(|f: &Field| f.name == name) {
-                warnings.push(format!("ignored a second point array named {name:?}"));
-                continue;
-            }
-            let v = data.floats(arr)?;
-            let want = piece.npoints.checked_mul(arr.ncomp.max(1));
-            expect_len(arr, v.len(), want, &format!("point array {name:?}"))?;
-            fields.push(field_from(name, &v, arr.ncomp));
-        }
+        piece_fields.push(read_point_arrays(&data, piece, &mut warnings)?);
         if scalars.is_none() {
             scalars.clone_from(&piece.scalars);
         }
-        piece_fields.push(fields);
     }
     if u32::try_from(positions.len()).is_err() {
         return Err((At::File, Problem::Header("too many points".into())));
     }
-    // Keep the fields every piece has, in the first piece's order.
+    let fields = merge_fields(piece_fields, scalars, &mut warnings);
+    if m.cell_arrays > 0 {
+        warnings.push(format!(
+            "ignored {} CellData arrays (only point data is used)",
+            m.cell_arrays
+        ));
+    }
+    if m.field_data > 0 {
+        warnings.push(format!("ignored {} FieldData arrays", m.field_data));
+    }
+    Ok(MeshParts {
+        positions,
+        tets,
+        fields,
+        warnings,
+    })
+}
+
+/// Append a piece's points to `positions`.
+fn read_points(data: &Data<'_>, piece: &Piece, positions: &mut Vec<Vec3>) -> Result<(), Fail> {
+    let n3 = piece.npoints.checked_mul(3);
+    match &piece.points {
+        Some(arr) => {
+            if arr.ncomp != 3 {
+                return Err((
+                    arr.at,
+                    Problem::Value(format!("Points has {} components, not 3", arr.ncomp)),
+                ));
+            }
+            let v = data.floats(arr)?;
+            expect_len(arr, v.len(), n3, "Points")?;
+            positions.extend(
+                v.chunks_exact(3)
+                    .map(|p| Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32)),
+            );
+            Ok(())
+        }
+        None if piece.npoints == 0 => Ok(()),
+        None => Err(syntax(piece.at, "Piece has no Points DataArray")),
+    }
+}
+
+/// A piece's cells as tetrahedra, with the piece's own point ids.
+fn read_cells(data: &Data<'_>, piece: &Piece) -> Result<CellSplit, Fail> {
+    let need = |a: &Option<Array>, what: &str| -> Result<Vec<i64>, Fail> {
+        let arr = a
+            .as_ref()
+            .ok_or_else(|| syntax(piece.at, format!("Cells has no {what} DataArray")))?;
+        data.ints(arr)
+    };
+    let conn = need(&piece.conn, "connectivity")?;
+    let offs = need(&piece.offsets, "offsets")?;
+    let types = need(&piece.types, "types")?;
+    for (a, v, what) in [
+        (&piece.offsets, &offs, "offsets"),
+        (&piece.types, &types, "types"),
+    ] {
+        if let Some(arr) = a {
+            expect_len(arr, v.len(), Some(piece.ncells), what)?;
+        }
+    }
+    let mut offsets = Vec::with_capacity(offs.len() + 1);
+    offsets.push(0usize);
+    for (i, &o) in offs.iter().enumerate() {
+        let o = usize::try_from(o).map_err(|_| {
+            (
+                piece.at,
+                Problem::Value(format!("offsets: entry {i} is negative ({o})")),
+            )
+        })?;
+        offsets.push(o);
+    }
+    tetrahedralize(piece.npoints, &types, &offsets, &conn).map_err(|p| (piece.at, p))
+}
+
+/// A piece's point arrays as fields; a repeated name is dropped with a
+/// warning.
+fn read_point_arrays(
+    data: &Data<'_>,
+    piece: &Piece,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<Field>, Fail> {
+    let mut fields = Vec::new();
+    for (k, arr) in piece.point_arrays.iter().enumerate() {
+        let name = arr.name.clone().unwrap_or_else(|| format!("array{k}"));
+        if fields.iter().any(|f: &Field| f.name == name) {
+            warnings.push(format!("ignored a second point array named {name:?}"));
+            continue;
+        }
+        let v = data.floats(arr)?;
+        let want = piece.npoints.checked_mul(arr.ncomp.max(1));
+        expect_len(arr, v.len(), want, &format!("point array {name:?}"))?;
+        fields.push(field_from(name, &v, arr.ncomp));
+    }
+    Ok(fields)
+}
+
+/// Keep the fields every piece has, in the first piece's order, each the
+/// concatenation of its pieces; the `Scalars` one first.
+fn merge_fields(
+    piece_fields: Vec<Vec<Field>>,
+    scalars: Option<String>,
+    warnings: &mut Vec<String>,
+) -> Vec<Field> {
     let mut pf = piece_fields.into_iter();
     let mut fields = pf.next().unwrap_or_default();
     for other in pf {
@@ -365,21 +409,7 @@ fn parse_inner(bytes: &[u8]) -> Result<MeshParts, Fail> {
             fields.insert(0, f);
         }
     }
-    if m.cell_arrays > 0 {
-        warnings.push(format!(
-            "ignored {} CellData arrays (only point data is used)",
-            m.cell_arrays
-        ));
-    }
-    if m.field_data > 0 {
-        warnings.push(format!("ignored {} FieldData arrays", m.field_data));
-    }
-    Ok(MeshParts {
-        positions,
-        tets,
-        fields,
-        warnings,
-    })
+    fields
 }
 
 #[cfg(test)]
