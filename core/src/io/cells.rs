@@ -258,7 +258,8 @@ fn split_hex(ids: &[u32], out: &mut Vec<[VertId; 4]>) {
 ///   faces not containing it (a hexahedron uses the 5-split when its
 ///   diagonals allow it); that is valid for every diagonal pattern this rule
 ///   produces, so no Steiner points are needed. Cells are assumed convex;
-///   cells with repeated point ids give tetrahedra that [`Mesh::new`] drops.
+///   cells with repeated point ids give tetrahedra that
+///   [`Mesh::new`](crate::mesh::Mesh::new) drops.
 /// - Empty cells and vertices, lines, triangles, quads and other
 ///   lower-dimensional cells (types 0–9) are skipped with one warning.
 /// - Anything else is [`Problem::Unsupported`], naming each type and count.

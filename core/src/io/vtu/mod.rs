@@ -21,22 +21,23 @@
 //!   conformingly, lower-dimensional cells skipped, others unsupported).
 //!
 //! # Shape of the reader
-//! quick-xml walks the markup once and records each needed `DataArray`'s
-//! attributes and text; the walk stops at `<AppendedData>`, whose raw
-//! content is not XML, and the appended block is then addressed by each
-//! array's `offset`. Base64 is decoded in 4-character groups, so data that
-//! VTK encodes in several padded pieces (a compression header, then the
-//! blocks) decodes the same as one stream. Every size in a binary header is
-//! checked against the bytes that remain before anything is allocated for
-//! it, and a compressed block may not claim more than zlib could produce
-//! from its compressed size.
+//! `markup` walks the XML once with quick-xml and records each needed
+//! `DataArray`'s attributes and text; the walk stops at `<AppendedData>`,
+//! whose raw content is not XML, and the appended block is then addressed by
+//! each array's `offset`. `base64` decodes the binary arrays (base64 in
+//! 4-character groups, so data that VTK encodes in several padded pieces
+//! decodes the same as one stream; header words; zlib blocks). Every size in
+//! a binary header is checked against the bytes that remain before anything
+//! is allocated for it, and a compressed block may not claim more than zlib
+//! could produce from its compressed size. This module turns the arrays into
+//! points, cells and fields, piece by piece.
 //!
 //! # Writer
-//! [`to_bytes`] / [`write()`] write points (`Float32`), tetrahedra
-//! (`Int64` connectivity and offsets, `UInt8` types) and every point field
-//! (`Float32`) as inline base64 binary with a `UInt32` header (`UInt64` when
-//! an array exceeds 4 GiB), the active field as `Scalars`. ParaView and VTK
-//! read it; this reader reads it back bit for bit.
+//! [`to_bytes`] / [`write()`] (in `write`) write points (`Float32`),
+//! tetrahedra (`Int64` connectivity and offsets, `UInt8` types) and every
+//! point field (`Float32`) as inline base64 binary with a `UInt32` header
+//! (`UInt64` when an array exceeds 4 GiB), the active field as `Scalars`.
+//! ParaView and VTK read it; this reader reads it back bit for bit.
 
 mod base64;
 mod markup;
