@@ -125,3 +125,36 @@ pub(crate) fn field_from(name: String, values: &[f64], ncomp: usize) -> Field {
             .collect(),
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn both_byte_orders_and_integers_out_of_range() {
+        let le: Vec<u8> = [1i32, -2].iter().flat_map(|v| v.to_le_bytes()).collect();
+        let be: Vec<u8> = [1i32, -2].iter().flat_map(|v| v.to_be_bytes()).collect();
+        assert_eq!(decode_i64(&le, Num::I32, false), Ok(vec![1, -2]));
+        assert_eq!(decode_i64(&be, Num::I32, true), Ok(vec![1, -2]));
+        assert_eq!(decode_f64(&be, Num::I32, true), vec![1.0, -2.0]);
+        let big: Vec<u8> = [3u64, u64::MAX]
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect();
+        assert_eq!(decode_i64(&big, Num::U64, false), Err(1));
+        let half: Vec<u8> = [2.0f32, 2.5].iter().flat_map(|v| v.to_le_bytes()).collect();
+        assert_eq!(decode_i64(&half, Num::F32, false), Err(1));
+        assert_eq!(parse_int(b"7"), Some(7));
+        assert_eq!(parse_int(b"7.0"), Some(7));
+        assert_eq!(parse_int(b"7.5"), None);
+        assert_eq!(parse_float(b"x"), None);
+    }
+
+    #[test]
+    fn tuples_become_their_magnitude() {
+        let f = field_from("v".into(), &[3.0, 4.0, 0.0, 0.0, 0.0, 2.0], 3);
+        assert_eq!(f.values, vec![5.0, 2.0]);
+        let f = field_from("s".into(), &[1.5, -1.0], 1);
+        assert_eq!(f.values, vec![1.5, -1.0]);
+    }
+}
