@@ -1,0 +1,691 @@
+//! VTK XML unstructured grid (`.vtu`) reader and writer.
+//!
+//! # Variants read
+//! - `<VTKFile type="UnstructuredGrid">` with one or more `<Piece>`s
+//!   (pieces are concatenated; a point array is kept only if every piece
+//!   has it).
+//! - `DataArray` `format="ascii"`, `"binary"` (base64 inline) and
+//!   `"appended"` (`<AppendedData encoding="raw">` or `"base64"`), with
+//!   `header_type` `UInt32` (the default) or `UInt64`, either `byte_order`,
+//!   and optionally `compressor="vtkZLibDataCompressor"` (inflated with the
+//!   pure-Rust backend of `flate2`). Other compressors are
+//!   [`Problem::Unsupported`].
+//! - Element types `Int8`, `UInt8`, `Int16`, `UInt16`, `Int32`, `UInt32`,
+//!   `Int64`, `UInt64`, `Float32`, `Float64`.
+//! - `PointData` arrays all become [`Field`]s with their `Name`; arrays with
+//!   several components become their magnitude. The array named by
+//!   `PointData`'s `Scalars` attribute comes first, so it is the default
+//!   field. `CellData` and `FieldData` are ignored with a warning.
+//! - Cells go through [`tetrahedralize`], the same policy as the legacy
+//!   reader (tetrahedra kept, hexahedra / voxels / wedges / pyramids split
+//!   conformingly, lower-dimensional cells skipped, others unsupported).
+//!
+//! # Shape of the reader
+//! `markup` walks the XML once with quick-xml and records each needed
+//! `DataArray`'s attributes and text; the walk stops at `<AppendedData>`,
+//! whose raw content is not XML, and the appended block is then addressed by
+//! each array's `offset`. `base64` decodes the binary arrays (base64 in
+//! 4-character groups, so data that VTK encodes in several padded pieces
+//! decodes the same as one stream; header words; zlib blocks). Every size in
+//! a binary header is checked against the bytes that remain before anything
+//! is allocated for it, and a compressed block may not claim more than zlib
+//! could produce from its compressed size. This module turns the arrays into
+//! points, cells and fields, piece by piece.
+//!
+//! # Writer
+//! [`to_bytes`] / [`write()`] (in `write`) write points (`Float32`),
+//! tetrahedra (`Int64` connectivity and offsets, `UInt8` types) and every
+//! point field (`Float32`) as inline base64 binary with a `UInt32` header
+//! (`UInt64` when an array exceeds 4 GiB), the active field as `Scalars`.
+//! ParaView and VTK read it; this reader reads it back bit for bit.
+
+mod base64;
+mod markup;
+mod write;
+
+pub use write::{to_bytes, write};
+
+use self::base64::{payload, Framing, Src, B64};
+use super::cells::{tetrahedralize, CellSplit};
+use super::error::{At, Fail, Problem, ReadError};
+use super::file::{build_mesh, read_file};
+use super::num::{decode_f64, decode_i64, field_from, parse_float, parse_int, Num};
+use crate::ids::VertId;
+use crate::mesh::{Field, Mesh, MeshParts};
+use glam::Vec3;
+use markup::{syntax, walk, Array, Format, Piece};
+use std::borrow::Cow;
+use std::path::Path;
+
+/// Read and validate a `.vtu` file.
+pub fn load(path: &Path) -> Result<Mesh, ReadError> {
+    let bytes = read_file(path)?;
+    let parts = parse(path, &bytes)?;
+    build_mesh(path, parts)
+}
+
+/// Parse a `.vtu` file held in memory.
+pub fn parse(path: &Path, bytes: &[u8]) -> Result<MeshParts, ReadError> {
+    parse_inner(bytes).map_err(|(at, p)| ReadError::new(path, at, p))
+}
+
+/// How to read arrays: the framing and the appended block (data after `_`,
+/// base64 or not).
+struct Data<'a> {
+    framing: Framing,
+    appended: Option<(&'a [u8], bool)>,
+}
+
+fn element_type(arr: &Array) -> Result<Num, Fail> {
+    Ok(match arr.ty.as_str() {
+        "Int8" | "Char" => Num::I8,
+        "UInt8" | "UChar" => Num::U8,
+        "Int16" => Num::I16,
+        "UInt16" => Num::U16,
+        "Int32" => Num::I32,
+        "UInt32" => Num::U32,
+        "Int64" => Num::I64,
+        "UInt64" => Num::U64,
+        "Float32" => Num::F32,
+        "Float64" => Num::F64,
+        o => {
+            return Err((
+                arr.at,
+                Problem::Unsupported(format!(
+                    "DataArray {:?} of type {o:?} (only numeric types are read)",
+                    arr.name.as_deref().unwrap_or("")
+                )),
+            ))
+        }
+    })
+}
+
+impl<'a> Data<'a> {
+    /// The decoded binary bytes of a non-ASCII array.
+    fn bytes<'b>(&self, arr: &'b Array) -> Result<Cow<'b, [u8]>, Fail>
+    where
+        'a: 'b,
+    {
+        let at = arr.at;
+        let mut src = match arr.format {
+            Format::Binary => Src::B64(B64::new(&arr.text)),
+            Format::Appended => {
+                let (block, b64) = self.appended.ok_or_else(|| {
+                    syntax(at, "format=\"appended\" but there is no AppendedData")
+                })?;
+                let rest = block.get(arr.offset..).ok_or((
+                    at,
+                    Problem::Truncated {
+                        needed: arr.offset as u64,
+                        len: block.len() as u64,
+                    },
+                ))?;
+                if b64 {
+                    Src::B64(B64::new(rest))
+                } else {
+                    Src::Raw(rest)
+                }
+            }
+            Format::Ascii => return Err(syntax(at, "internal: ASCII array has no binary bytes")),
+        };
+        payload(&mut src, self.framing).map_err(|p| (at, p))
+    }
+
+    fn floats(&self, arr: &Array) -> Result<Vec<f64>, Fail> {
+        let num = element_type(arr)?;
+        if arr.format == Format::Ascii {
+            return ascii(arr, parse_float);
+        }
+        let b = self.bytes(arr)?;
+        whole(arr, b.len(), num)?;
+        Ok(decode_f64(&b, num, self.framing.big))
+    }
+
+    fn ints(&self, arr: &Array) -> Result<Vec<i64>, Fail> {
+        let num = element_type(arr)?;
+        if arr.format == Format::Ascii {
+            return ascii(arr, parse_int);
+        }
+        let b = self.bytes(arr)?;
+        whole(arr, b.len(), num)?;
+        decode_i64(&b, num, self.framing.big).map_err(|i| {
+            (
+                arr.at,
+                Problem::Value(format!(
+                    "DataArray {:?}: value {i} is not an integer in range",
+                    arr.name.as_deref().unwrap_or("")
+                )),
+            )
+        })
+    }
+}
+
+/// A binary array must be a whole number of elements.
+fn whole(arr: &Array, len: usize, num: Num) -> Result<(), Fail> {
+    if len % num.size() != 0 {
+        return Err((
+            arr.at,
+            Problem::Value(format!(
+                "DataArray {:?}: {len} bytes is not a whole number of {}-byte values",
+                arr.name.as_deref().unwrap_or(""),
+                num.size()
+            )),
+        ));
+    }
+    Ok(())
+}
+
+fn ascii<T>(arr: &Array, parse: impl Fn(&[u8]) -> Option<T>) -> Result<Vec<T>, Fail> {
+    arr.text
+        .split(|c| c.is_ascii_whitespace())
+        .filter(|t| !t.is_empty())
+        .map(|t| {
+            parse(t).ok_or_else(|| {
+                syntax(
+                    arr.at,
+                    format!(
+                        "DataArray {:?}: {:?} is not a number",
+                        arr.name.as_deref().unwrap_or(""),
+                        String::from_utf8_lossy(t)
+                    ),
+                )
+            })
+        })
+        .collect()
+}
+
+fn expect_len(arr: &Array, got: usize, want: Option<usize>, what: &str) -> Result<(), Fail> {
+    match want {
+        Some(w) if w == got => Ok(()),
+        _ => Err((
+            arr.at,
+            Problem::Value(format!(
+                "{what}: {got} values, expected {}",
+                want.map_or("a count that fits memory".to_string(), |w| w.to_string())
+            )),
+        )),
+    }
+}
+
+/// Find the appended block: after `pos`, skip whitespace, expect `_`.
+fn appended_block(bytes: &[u8], pos: usize, b64: bool) -> Result<(&[u8], bool), Fail> {
+    let rest = bytes.get(pos..).unwrap_or(&[]);
+    let skip = rest.iter().take_while(|c| c.is_ascii_whitespace()).count();
+    match rest.get(skip) {
+        Some(b'_') => {}
+        _ => {
+            return Err(syntax(
+                At::Byte(pos as u64),
+                "AppendedData does not start with '_'",
+            ))
+        }
+    }
+    let data = rest.get(skip + 1..).unwrap_or(&[]);
+    // The markup walk stopped at <AppendedData>; the raw block cannot be
+    // parsed as XML, so check at least that the document is complete.
+    let end = bytes.trim_ascii_end();
+    if !end.ends_with(b"</VTKFile>") {
+        return Err(syntax(
+            At::Byte(end.len() as u64),
+            "the file does not end with </VTKFile> (truncated?)",
+        ));
+    }
+    if b64 {
+        let end = data.iter().position(|&c| c == b'<').unwrap_or(data.len());
+        Ok((data.get(..end).unwrap_or(&[]), true))
+    } else {
+        Ok((data, false))
+    }
+}
+
+fn parse_inner(bytes: &[u8]) -> Result<MeshParts, Fail> {
+    if bytes.iter().all(|c| c.is_ascii_whitespace()) {
+        return Err(syntax(At::File, "empty file"));
+    }
+    let m = walk(bytes)?;
+    let appended = match m.appended {
+        Some((pos, b64)) => Some(appended_block(bytes, pos, b64)?),
+        None => None,
+    };
+    let data = Data {
+        framing: m.framing,
+        appended,
+    };
+    if m.pieces.is_empty() {
+        return Err(syntax(At::File, "no <Piece> in <UnstructuredGrid>"));
+    }
+    let mut positions: Vec<Vec3> = Vec::new();
+    let mut tets: Vec<[VertId; 4]> = Vec::new();
+    let mut warnings = Vec::new();
+    // Per piece: named fields.
+    let mut piece_fields: Vec<Vec<Field>> = Vec::new();
+    let mut scalars: Option<String> = None;
+    for piece in &m.pieces {
+        let base = u32::try_from(positions.len())
+            .map_err(|_| (piece.at, Problem::Header("too many points".into())))?;
+        read_points(&data, piece, &mut positions)?;
+        if piece.ncells > 0 {
+            let split = read_cells(&data, piece)?;
+            tets.extend(
+                split
+                    .tets
+                    .iter()
+                    .map(|t| t.map(|v| VertId(v.0.saturating_add(base)))),
+            );
+            warnings.extend(split.warnings);
+        }
+        piece_fields.push(read_point_arrays(&data, piece, &mut warnings)?);
+        if scalars.is_none() {
+            scalars.clone_from(&piece.scalars);
+        }
+    }
+    if u32::try_from(positions.len()).is_err() {
+        return Err((At::File, Problem::Header("too many points".into())));
+    }
+    let fields = merge_fields(piece_fields, scalars, &mut warnings);
+    if m.cell_arrays > 0 {
+        warnings.push(format!(
+            "ignored {} CellData arrays (only point data is used)",
+            m.cell_arrays
+        ));
+    }
+    if m.field_data > 0 {
+        warnings.push(format!("ignored {} FieldData arrays", m.field_data));
+    }
+    Ok(MeshParts {
+        positions,
+        tets,
+        fields,
+        warnings,
+    })
+}
+
+/// Append a piece's points to `positions`.
+fn read_points(data: &Data<'_>, piece: &Piece, positions: &mut Vec<Vec3>) -> Result<(), Fail> {
+    let n3 = piece.npoints.checked_mul(3);
+    match &piece.points {
+        Some(arr) => {
+            if arr.ncomp != 3 {
+                return Err((
+                    arr.at,
+                    Problem::Value(format!("Points has {} components, not 3", arr.ncomp)),
+                ));
+            }
+            let v = data.floats(arr)?;
+            expect_len(arr, v.len(), n3, "Points")?;
+            positions.extend(
+                v.chunks_exact(3)
+                    .map(|p| Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32)),
+            );
+            Ok(())
+        }
+        None if piece.npoints == 0 => Ok(()),
+        None => Err(syntax(piece.at, "Piece has no Points DataArray")),
+    }
+}
+
+/// A piece's cells as tetrahedra, with the piece's own point ids.
+fn read_cells(data: &Data<'_>, piece: &Piece) -> Result<CellSplit, Fail> {
+    let need = |a: &Option<Array>, what: &str| -> Result<Vec<i64>, Fail> {
+        let arr = a
+            .as_ref()
+            .ok_or_else(|| syntax(piece.at, format!("Cells has no {what} DataArray")))?;
+        data.ints(arr)
+    };
+    let conn = need(&piece.conn, "connectivity")?;
+    let offs = need(&piece.offsets, "offsets")?;
+    let types = need(&piece.types, "types")?;
+    for (a, v, what) in [
+        (&piece.offsets, &offs, "offsets"),
+        (&piece.types, &types, "types"),
+    ] {
+        if let Some(arr) = a {
+            expect_len(arr, v.len(), Some(piece.ncells), what)?;
+        }
+    }
+    let mut offsets = Vec::with_capacity(offs.len() + 1);
+    offsets.push(0usize);
+    for (i, &o) in offs.iter().enumerate() {
+        let o = usize::try_from(o).map_err(|_| {
+            (
+                piece.at,
+                Problem::Value(format!("offsets: entry {i} is negative ({o})")),
+            )
+        })?;
+        offsets.push(o);
+    }
+    tetrahedralize(piece.npoints, &types, &offsets, &conn).map_err(|p| (piece.at, p))
+}
+
+/// A piece's point arrays as fields; a repeated name is dropped with a
+/// warning.
+fn read_point_arrays(
+    data: &Data<'_>,
+    piece: &Piece,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<Field>, Fail> {
+    let mut fields = Vec::new();
+    for (k, arr) in piece.point_arrays.iter().enumerate() {
+        let name = arr.name.clone().unwrap_or_else(|| format!("array{k}"));
+        if fields.iter().any(|f: &Field| f.name == name) {
+            warnings.push(format!("ignored a second point array named {name:?}"));
+            continue;
+        }
+        let v = data.floats(arr)?;
+        let want = piece.npoints.checked_mul(arr.ncomp.max(1));
+        expect_len(arr, v.len(), want, &format!("point array {name:?}"))?;
+        fields.push(field_from(name, &v, arr.ncomp));
+    }
+    Ok(fields)
+}
+
+/// Keep the fields every piece has, in the first piece's order, each the
+/// concatenation of its pieces; the `Scalars` one first.
+fn merge_fields(
+    piece_fields: Vec<Vec<Field>>,
+    scalars: Option<String>,
+    warnings: &mut Vec<String>,
+) -> Vec<Field> {
+    let mut pf = piece_fields.into_iter();
+    let mut fields = pf.next().unwrap_or_default();
+    for other in pf {
+        let mut kept = Vec::with_capacity(fields.len());
+        for mut f in fields {
+            match other.iter().find(|g| g.name == f.name) {
+                Some(g) => {
+                    f.values.extend_from_slice(&g.values);
+                    kept.push(f);
+                }
+                None => warnings.push(format!(
+                    "dropped point array {:?}: not every piece has it",
+                    f.name
+                )),
+            }
+        }
+        fields = kept;
+    }
+    if let Some(s) = scalars {
+        if let Some(i) = fields.iter().position(|f| f.name == s) {
+            let f = fields.remove(i);
+            fields.insert(0, f);
+        }
+    }
+    fields
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ::base64::engine::general_purpose::STANDARD;
+    use ::base64::Engine;
+    use std::io::Write;
+
+    fn p() -> &'static Path {
+        Path::new("t.vtu")
+    }
+
+    /// Arrays of a two-tetrahedron mesh: points, connectivity, offsets,
+    /// types, and a scalar, as little-endian bytes.
+    fn arrays() -> Vec<(&'static str, &'static str, &'static str, Vec<u8>, String)> {
+        let pts: [f32; 15] = [0., 0., 0., 1., 0., 0., 0., 1., 0., 0., 0., 1., 1., 1., 1.];
+        let conn: [i64; 8] = [0, 1, 2, 3, 4, 1, 3, 2];
+        let offs: [i32; 2] = [4, 8];
+        let types: [u8; 2] = [10, 10];
+        let s: [f64; 5] = [0.5, 1.5, 2.5, 3.5, 4.5];
+        let le = |v: &[u8]| v.to_vec();
+        let join = |v: Vec<String>| v.join(" ");
+        vec![
+            (
+                "Points",
+                "Float32",
+                "NumberOfComponents=\"3\"",
+                pts.iter().flat_map(|v| v.to_le_bytes()).collect(),
+                join(pts.iter().map(|v| v.to_string()).collect()),
+            ),
+            (
+                "connectivity",
+                "Int64",
+                "",
+                conn.iter().flat_map(|v| v.to_le_bytes()).collect(),
+                join(conn.iter().map(|v| v.to_string()).collect()),
+            ),
+            (
+                "offsets",
+                "Int32",
+                "",
+                offs.iter().flat_map(|v| v.to_le_bytes()).collect(),
+                join(offs.iter().map(|v| v.to_string()).collect()),
+            ),
+            ("types", "UInt8", "", le(&types), "10 10".into()),
+            (
+                "s",
+                "Float64",
+                "",
+                s.iter().flat_map(|v| v.to_le_bytes()).collect(),
+                join(s.iter().map(|v| v.to_string()).collect()),
+            ),
+        ]
+    }
+
+    fn header(n: usize, word64: bool) -> Vec<u8> {
+        if word64 {
+            (n as u64).to_le_bytes().to_vec()
+        } else {
+            (n as u32).to_le_bytes().to_vec()
+        }
+    }
+
+    /// Compression framing: header words and compressed blocks of `block`
+    /// bytes each.
+    fn compress(data: &[u8], word64: bool, block: usize) -> (Vec<u8>, Vec<u8>) {
+        let chunks: Vec<&[u8]> = data.chunks(block).collect();
+        let mut head = header(chunks.len(), word64);
+        head.extend(header(block, word64));
+        head.extend(header(data.len() % block, word64));
+        let mut body = Vec::new();
+        for c in &chunks {
+            let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
+            z.write_all(c).unwrap();
+            let z = z.finish().unwrap();
+            head.extend(header(z.len(), word64));
+            body.extend(z);
+        }
+        (head, body)
+    }
+
+    #[derive(Clone, Copy)]
+    enum Mode {
+        Ascii,
+        Inline { z: bool, w64: bool },
+        Appended { z: bool, b64: bool, w64: bool },
+    }
+
+    fn file(mode: Mode) -> Vec<u8> {
+        let (z, w64) = match mode {
+            Mode::Ascii => (false, false),
+            Mode::Inline { z, w64 } | Mode::Appended { z, w64, .. } => (z, w64),
+        };
+        let mut appended: Vec<u8> = Vec::new();
+        let mut xml = |name: &str, ty: &str, extra: &str, bytes: &[u8], text: &str| -> String {
+            let enc = |bytes: &[u8]| -> (Vec<u8>, Vec<u8>) {
+                if z {
+                    compress(bytes, w64, 16)
+                } else {
+                    (header(bytes.len(), w64), bytes.to_vec())
+                }
+            };
+            match mode {
+                Mode::Ascii => format!(
+                    "<DataArray type=\"{ty}\" Name=\"{name}\" {extra} format=\"ascii\">\n{text}\n</DataArray>\n"
+                ),
+                Mode::Inline { .. } => {
+                    let (h, d) = enc(bytes);
+                    // VTK encodes the compression header apart from the data.
+                    let b = if z {
+                        format!("{}{}", STANDARD.encode(h), STANDARD.encode(d))
+                    } else {
+                        STANDARD.encode([h, d].concat())
+                    };
+                    format!(
+                        "<DataArray type=\"{ty}\" Name=\"{name}\" {extra} format=\"binary\">\n  {b}\n</DataArray>\n"
+                    )
+                }
+                Mode::Appended { b64, .. } => {
+                    let (h, d) = enc(bytes);
+                    let off = appended.len();
+                    if b64 {
+                        appended.extend(STANDARD.encode(h).bytes());
+                        appended.extend(STANDARD.encode(d).bytes());
+                    } else {
+                        appended.extend(h);
+                        appended.extend(d);
+                    }
+                    format!(
+                        "<DataArray type=\"{ty}\" Name=\"{name}\" {extra} format=\"appended\" offset=\"{off}\"/>\n"
+                    )
+                }
+            }
+        };
+        let a = arrays();
+        let da: Vec<String> = a.iter().map(|(n, t, e, b, s)| xml(n, t, e, b, s)).collect();
+        let comp = if z {
+            " compressor=\"vtkZLibDataCompressor\""
+        } else {
+            ""
+        };
+        let ht = if w64 { "UInt64" } else { "UInt32" };
+        let mut s = format!(
+            "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"{ht}\"{comp}>\n\
+             <UnstructuredGrid>\n<Piece NumberOfPoints=\"5\" NumberOfCells=\"2\">\n\
+             <PointData Scalars=\"s\">\n{}</PointData>\n<CellData><DataArray type=\"Int32\" Name=\"c\" format=\"ascii\">1 2</DataArray></CellData>\n\
+             <Points>\n{}</Points>\n<Cells>\n{}{}{}</Cells>\n</Piece>\n</UnstructuredGrid>\n",
+            da[4], da[0], da[1], da[2], da[3]
+        )
+        .into_bytes();
+        if let Mode::Appended { b64, .. } = mode {
+            s.extend_from_slice(
+                format!(
+                    "<AppendedData encoding=\"{}\">\n   _",
+                    if b64 { "base64" } else { "raw" }
+                )
+                .as_bytes(),
+            );
+            s.extend_from_slice(&appended);
+            s.extend_from_slice(b"\n</AppendedData>\n");
+        }
+        s.extend_from_slice(b"</VTKFile>\n");
+        s
+    }
+
+    fn all_modes() -> Vec<Mode> {
+        let mut v = vec![Mode::Ascii];
+        for z in [false, true] {
+            for w64 in [false, true] {
+                v.push(Mode::Inline { z, w64 });
+                for b64 in [false, true] {
+                    v.push(Mode::Appended { z, b64, w64 });
+                }
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn every_encoding_reads_the_same() {
+        for mode in all_modes() {
+            let f = file(mode);
+            let parts =
+                parse(p(), &f).unwrap_or_else(|e| panic!("{e}\n{}", String::from_utf8_lossy(&f)));
+            assert_eq!(parts.positions.len(), 5);
+            assert_eq!(parts.positions[4], Vec3::ONE);
+            assert_eq!(parts.tets[1], [VertId(4), VertId(1), VertId(3), VertId(2)]);
+            assert_eq!(parts.fields.len(), 1);
+            assert_eq!(parts.fields[0].values, vec![0.5, 1.5, 2.5, 3.5, 4.5]);
+            assert!(parts.warnings.iter().any(|w| w.contains("CellData")));
+            Mesh::new(parts).unwrap();
+        }
+    }
+
+    #[test]
+    fn truncations_and_lies_are_errors() {
+        for mode in all_modes() {
+            let f = file(mode);
+            for cut in [f.len() / 3, f.len() / 2, f.len() - 20] {
+                assert!(parse(p(), &f[..cut]).is_err());
+            }
+        }
+        // A raw appended header claiming 2^31 bytes.
+        let f = String::from_utf8_lossy(&file(Mode::Appended {
+            z: false,
+            b64: false,
+            w64: false,
+        }))
+        .into_owned();
+        let i = f.find('_').unwrap();
+        let mut b = f.into_bytes();
+        b[i + 1..i + 5].copy_from_slice(&(1u32 << 31).to_le_bytes());
+        let e = parse(p(), &b).unwrap_err().to_string();
+        assert!(e.contains("t.vtu: byte") && e.contains("bad header"), "{e}");
+    }
+
+    #[test]
+    fn zlib_bomb_header_is_rejected() {
+        let data = vec![0u8; 64];
+        let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
+        z.write_all(&data).unwrap();
+        let z = z.finish().unwrap();
+        let mut h = Vec::new();
+        for v in [1u32, u32::MAX, u32::MAX, z.len() as u32] {
+            h.extend(v.to_le_bytes());
+        }
+        let b64 = format!("{}{}", STANDARD.encode(h), STANDARD.encode(z));
+        let f = format!(
+            "<VTKFile type=\"UnstructuredGrid\" compressor=\"vtkZLibDataCompressor\"><UnstructuredGrid>\
+             <Piece NumberOfPoints=\"1\" NumberOfCells=\"0\"><Points>\
+             <DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"binary\">{b64}</DataArray>\
+             </Points></Piece></UnstructuredGrid></VTKFile>"
+        );
+        let e = parse(p(), f.as_bytes()).unwrap_err().to_string();
+        assert!(e.contains("more than zlib can produce"), "{e}");
+    }
+
+    #[test]
+    fn unsupported_things() {
+        let e = parse(p(), b"<VTKFile type=\"PolyData\"></VTKFile>").unwrap_err();
+        assert!(matches!(e.problem, Problem::Unsupported(_)));
+        let e = parse(
+            p(),
+            b"<VTKFile type=\"UnstructuredGrid\" compressor=\"vtkLZ4DataCompressor\"></VTKFile>",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("LZ4"));
+        assert!(parse(p(), b"").is_err());
+        assert!(parse(p(), b"<a><b></a>").is_err());
+        let e = parse(p(), b"<VTKFile type=\"UnstructuredGrid\"><UnstructuredGrid><Piece NumberOfPoints=\"1\" NumberOfCells=\"0\"><Points><DataArray type=\"String\" NumberOfComponents=\"3\" format=\"ascii\">a b c</DataArray></Points></Piece></UnstructuredGrid></VTKFile>").unwrap_err();
+        assert!(matches!(e.problem, Problem::Unsupported(_)), "{e}");
+    }
+
+    #[test]
+    fn round_trip() {
+        let parts = parse(p(), &file(Mode::Ascii)).unwrap();
+        let mut parts2 = parts.clone();
+        parts2
+            .fields
+            .push(Field::new("w & <x>", vec![1.0, -2.0, 3.25, 1e-30, 7.0]));
+        let m = Mesh::new(parts2).unwrap();
+        let bytes = to_bytes(&m);
+        let back = Mesh::new(parse(p(), &bytes).unwrap()).unwrap();
+        assert_eq!(back.positions(), m.positions());
+        assert_eq!(back.tets(), m.tets());
+        assert_eq!(back.fields(), m.fields());
+        assert_eq!(back.active_field().unwrap().name, "s");
+        // Through a file too.
+        let dir = std::env::temp_dir().join(format!("tetcast-vtu-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("m.vtu");
+        write(&m, &path).unwrap();
+        let again = load(&path).unwrap();
+        assert_eq!(again.tets(), m.tets());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
