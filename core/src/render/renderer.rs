@@ -1,0 +1,587 @@
+//! [`Renderer`]: built once per mesh and image capacity, it owns every
+//! buffer a frame needs and runs the frame's steps in order.
+//!
+//! A frame is: the sample state's transition for the mode
+//! ([`Samples`]), setup (epoch, eye nudge, the frame's constants),
+//! projection and near cells (skipped when a run continues on the view it
+//! projected), the item loop (`frame.rs`) over the mode's [`Plan`], the
+//! reconstruction, and the statistics. Every step reuses the renderer's
+//! buffers, so a warm frame allocates nothing.
+
+use super::camera::View;
+use super::cells::{self, BFace, CellRec, MAX_CELLS};
+use super::frame::{trace_items, Traced};
+use super::mode::{plan, Finish, Plan, LEVELS};
+use super::near::{eye_on_skeleton, Near};
+use super::optics::{self, Optics};
+use super::plucker::{self, Ortho, Persp, Proj};
+use super::project::Bins;
+use super::reconstruct::{fill_unfinished_tiles, reconstruct};
+use super::stats::{Counters, FrameStats};
+use super::store::{Projected, Run, SampleStore, Samples, TileBits, Tiles};
+use super::tf::TransferFunction;
+use super::tile::{Scratch, TileCtx};
+use super::types::{Mode, OpticsKind, Quantity, Reconstruct, RenderError, RenderOptions, Scene};
+use super::vcache::{FrameK, VertexCache};
+use super::walk::Walker;
+use crate::mesh::Mesh;
+use glam::DVec3;
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// An exact ray caster for one mesh, owning every buffer a frame needs.
+pub struct Renderer {
+    pub(super) cells: Vec<CellRec>,
+    pub(super) bfaces: Vec<BFace>,
+    /// Vertices, scalars and their frame coordinates.
+    pub(super) vcache: VertexCache,
+    pub(super) lo: DVec3,
+    pub(super) hi: DVec3,
+    pub(super) epoch: u32,
+    pub(super) opts: RenderOptions,
+    /// Face boxes and tile bins, reused per frame.
+    pub(super) bins: Bins,
+    pub(super) near: Near,
+    pub(super) grows_pending: u64,
+    /// The traced samples, tile-major.
+    pub(super) sample_store: SampleStore,
+    /// The reconstructed image, row-major: what [`Renderer::image`] returns.
+    pub(super) display: Vec<[f32; 4]>,
+    /// Pixels to trace in [`Mode::Masked`] frames, row-major.
+    pub(super) mask: Vec<u8>,
+    /// Per tile of the frame, the levels of its plan traced.
+    pub(super) tile_bits: TileBits,
+    /// What `sample_store` and `tile_bits` hold for the next frame.
+    pub(super) held: Samples,
+    pub(super) width: u32,
+    pub(super) height: u32,
+    pub(super) scratch: Vec<Mutex<Scratch>>,
+    pub(super) pool: Arc<rayon::ThreadPool>,
+}
+
+impl Renderer {
+    /// Build a renderer for `mesh`'s active field.
+    pub fn new(mesh: &Mesh, opts: RenderOptions) -> Result<Renderer, RenderError> {
+        let scalars = mesh.scalars().ok_or(RenderError::NoField)?;
+        if mesh.tet_count() >= MAX_CELLS as usize {
+            return Err(RenderError::TooLarge(mesh.tet_count()));
+        }
+        let cells = cells::pack_cells(mesh);
+        let bfaces = cells::boundary_faces(mesh);
+        let pos: Vec<DVec3> = mesh.positions().iter().map(|p| p.as_dvec3()).collect();
+        let (lo, hi) = mesh.bounds();
+        let threads = if opts.threads == 0 {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        } else {
+            opts.threads
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map(Arc::new)
+            .map_err(|e| RenderError::Threads(e.to_string()))?;
+        let capacity = Tiles::of(opts.max_width, opts.max_height);
+        let ntiles = capacity.count();
+        let pixels = (opts.max_width * opts.max_height) as usize;
+        Ok(Renderer {
+            vcache: VertexCache::new(
+                pos,
+                scalars.iter().map(|&s| s as f64).collect(),
+                cells.len(),
+            ),
+            bins: Bins::new(bfaces.len(), ntiles),
+            cells,
+            bfaces,
+            near: Near::new(),
+            grows_pending: 0,
+            lo: lo.as_dvec3(),
+            hi: hi.as_dvec3(),
+            epoch: 0,
+            opts,
+            sample_store: SampleStore::new(capacity),
+            display: vec![[0.0; 4]; pixels],
+            mask: vec![0; pixels],
+            tile_bits: TileBits::new(ntiles),
+            held: Samples::Stale,
+            width: 0,
+            height: 0,
+            scratch: (0..threads).map(|_| Mutex::new(Scratch::new())).collect(),
+            pool,
+        })
+    }
+
+    /// Replace the rendered scalar (one value per vertex).
+    pub fn set_scalars(&mut self, s: &[f32]) -> Result<(), RenderError> {
+        if s.len() != self.vcache.scalar.len() {
+            return Err(RenderError::NoField);
+        }
+        for (d, &v) in self.vcache.scalar.iter_mut().zip(s) {
+            *d = v as f64;
+        }
+        // Cached records carry the scalar: invalidate them.
+        self.epoch = self.epoch.wrapping_add(1);
+        Ok(())
+    }
+
+    /// Run `f` on one of the renderer's own worker threads.
+    ///
+    /// A frame started from outside the pool hands rayon one job through its
+    /// global queue, and that queue allocates a block every 63 jobs. Frames
+    /// rendered inside a session start on a worker, whose own deque is reused,
+    /// so a warm session allocates nothing at all. Frame loops (replay, the
+    /// viewer) run their frames inside one session.
+    pub fn session<R: Send>(&mut self, f: impl FnOnce(&mut Renderer) -> R + Send) -> R {
+        let pool = Arc::clone(&self.pool);
+        pool.install(|| f(self))
+    }
+
+    /// Number of worker threads.
+    pub fn threads(&self) -> usize {
+        self.scratch.len()
+    }
+
+    /// Width and height of the last frame.
+    pub fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+
+    /// Raw value `(C, A)` (or the quantity in R) of pixel `(i, j)` of the last
+    /// frame, after reconstruction.
+    /// Outside the frame it is transparent black.
+    #[inline]
+    pub fn pixel(&self, i: u32, j: u32) -> [f32; 4] {
+        if i >= self.width || j >= self.height {
+            return [0.0; 4];
+        }
+        self.display[(j * self.width + i) as usize]
+    }
+
+    /// The last frame, row-major, `width * height` raw values.
+    pub fn image(&self) -> &[[f32; 4]] {
+        &self.display[..(self.width * self.height) as usize]
+    }
+
+    /// Copy the last frame into `out` in row-major order (`out.len()` must be
+    /// at least `width * height`).
+    pub fn copy_rows(&self, out: &mut [[f32; 4]]) {
+        let img = self.image();
+        let n = img.len().min(out.len());
+        out[..n].copy_from_slice(&img[..n]);
+    }
+
+    /// The sample mask for [`Mode::Masked`] frames: `width * height` bytes,
+    /// row-major for the size of the next frame; non-zero marks a pixel to
+    /// trace.
+    pub fn mask_mut(&mut self, width: u32, height: u32) -> &mut [u8] {
+        let n = (width.min(self.opts.max_width) * height.min(self.opts.max_height)) as usize;
+        &mut self.mask[..n]
+    }
+
+    /// The traced sample at pixel `(i, j)` of the last frame (meaningful
+    /// only where that frame traced it).
+    pub fn samples_at(&self, i: u32, j: u32) -> [f32; 4] {
+        if i >= self.width || j >= self.height {
+            return [0.0; 4];
+        }
+        self.sample_store.get(i, j)
+    }
+
+    /// Check that a `width x height` frame fits the renderer's capacity.
+    pub fn check_size(&self, width: u32, height: u32) -> Result<(), RenderError> {
+        if width == 0 || height == 0 || width > self.opts.max_width || height > self.opts.max_height
+        {
+            return Err(self.too_large(width, height));
+        }
+        Ok(())
+    }
+
+    fn too_large(&self, w: u32, h: u32) -> RenderError {
+        RenderError::ImageTooLarge {
+            w,
+            h,
+            max_w: self.opts.max_width,
+            max_h: self.opts.max_height,
+        }
+    }
+
+    /// Write a reconstructed pixel of the last frame's image.
+    pub fn set_pixel(&mut self, i: u32, j: u32, v: [f32; 4]) {
+        let idx = (j * self.width + i) as usize;
+        if let Some(p) = self.display.get_mut(idx) {
+            *p = v;
+        }
+    }
+
+    /// Render one exact frame of `scene` at `width x height`.
+    pub fn render(
+        &mut self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+    ) -> Result<FrameStats, RenderError> {
+        self.render_mode(scene, width, height, Mode::Exact)
+    }
+
+    /// Render one frame of `scene` at `width x height` in `mode`.
+    pub fn render_mode(
+        &mut self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+        mode: Mode,
+    ) -> Result<FrameStats, RenderError> {
+        if width > self.opts.max_width || height > self.opts.max_height {
+            return Err(self.too_large(width, height));
+        }
+        let view = scene.camera.view(width, height)?;
+        if let Mode::Block { p, .. } | Mode::BlockAnytime { p, .. } = mode {
+            if !(1..=9).contains(&p) {
+                return Err(RenderError::Block(p));
+            }
+        }
+        let start = self.begin(mode, view);
+        let eps = scene.eps.unwrap_or(0.0);
+        let tf = &scene.tf;
+        let reuse = start.reuse;
+        macro_rules! go {
+            ($o:expr) => {
+                match (view.perspective, self.opts.lazy) {
+                    (true, true) => self.frame::<Persp, _, true>(view, tf, $o, mode, reuse),
+                    (true, false) => self.frame::<Persp, _, false>(view, tf, $o, mode, reuse),
+                    (false, true) => self.frame::<Ortho, _, true>(view, tf, $o, mode, reuse),
+                    (false, false) => self.frame::<Ortho, _, false>(view, tf, $o, mode, reuse),
+                }
+            };
+        }
+        let (mut stats, projected) = match (scene.quantity, scene.optics) {
+            (Quantity::Thickness, _) => go!(optics::Thickness),
+            (Quantity::Crossings, _) => go!(optics::Crossings),
+            (Quantity::Color, OpticsKind::EmissionAbsorption) => {
+                go!(optics::EmissionAbsorption { eps })
+            }
+            (Quantity::Color, OpticsKind::Absorption) => go!(optics::AbsorptionOnly { eps }),
+            (Quantity::Color, OpticsKind::Emission) => go!(optics::EmissionOnly),
+            (Quantity::Color, OpticsKind::MaxIntensity) => go!(optics::MaxIntensity),
+        };
+        stats.resumed = reuse.is_some();
+        if let Mode::BlockAnytime { p, .. } = mode {
+            let left = if stats.cut {
+                start.run_left.saturating_sub(stats.samples)
+            } else {
+                0
+            };
+            stats.left = left;
+            self.held = Samples::BlockRun(Run {
+                p,
+                view,
+                left,
+                projected,
+            });
+        }
+        Ok(stats)
+    }
+
+    /// The sample state's transition for a frame of `mode` on `view`: reset
+    /// the tile bits unless the frame builds on what they record.
+    fn begin(&mut self, mode: Mode, view: View) -> Start {
+        let tiles = Tiles::of(view.width, view.height);
+        let resized = (view.width, view.height) != (self.width, self.height);
+        let last = std::mem::replace(&mut self.held, Samples::Stale);
+        match mode {
+            // These frames overwrite the samples a refinement relies on.
+            Mode::Exact | Mode::Block { .. } | Mode::Masked => Start::fresh(),
+            Mode::BlockAnytime { p, resume, .. } => {
+                let Samples::BlockRun(run) = last else {
+                    self.tile_bits.reset(tiles, 0);
+                    return Start::run(None, grid(view, p));
+                };
+                if resume && run.view == view && run.p == p {
+                    // Continue the run: the tile bits say what is done.
+                    return Start::run(Some(run.projected), run.left);
+                }
+                // A finished run of 2p or 4p on this view holds the samples
+                // of this run's first two levels or its first.
+                let nested = if !resume || run.view != view || run.left != 0 {
+                    None
+                } else if run.p == 2 * p {
+                    Some(0b011)
+                } else if run.p == 4 * p {
+                    Some(0b001)
+                } else {
+                    None
+                };
+                match nested {
+                    Some(levels) => {
+                        self.tile_bits.reset(tiles, levels);
+                        let left = grid(view, p) - grid(view, run.p);
+                        Start::run(Some(run.projected), left)
+                    }
+                    None => {
+                        self.tile_bits.reset(tiles, 0);
+                        Start::run(None, grid(view, p))
+                    }
+                }
+            }
+            Mode::Refine { restart, .. } | Mode::Anytime { restart, .. } => {
+                if restart || resized || last != Samples::Progressive {
+                    // Only the tiles of this frame are read.
+                    self.tile_bits.reset(tiles, 0);
+                }
+                self.held = Samples::Progressive;
+                Start::fresh()
+            }
+        }
+    }
+
+    /// One frame: setup, projection, the items, reconstruction, statistics.
+    /// With `reuse`, the frame continues a run on the view it projected.
+    fn frame<P: Proj, O: Optics, const LAZY: bool>(
+        &mut self,
+        view: View,
+        tf: &TransferFunction,
+        optics: O,
+        mode: Mode,
+        reuse: Option<Projected>,
+    ) -> (FrameStats, Projected) {
+        let t0 = Instant::now();
+        let mut stats = FrameStats {
+            width: view.width,
+            height: view.height,
+            ..FrameStats::default()
+        };
+        self.width = view.width;
+        self.height = view.height;
+        let (k, projected) = self.setup::<P>(view, reuse);
+        stats.eye_nudged = projected.nudged;
+        let mut counters = Counters::default();
+        if reuse.is_none() {
+            self.project::<P, LAZY>(&k, &mut counters);
+        }
+        stats.near_cells = self.near.cells.len() as u64;
+        let t1 = Instant::now();
+        stats.t_project = (t1 - t0).as_secs_f64();
+
+        let tiles = Tiles::of(view.width, view.height);
+        let plan = plan(mode, || {
+            (0..LEVELS.len())
+                .find(|&l| !self.tile_bits.all_have(tiles, l))
+                .unwrap_or(LEVELS.len())
+        });
+        let traced = self.trace::<P, O, LAZY>(k, tf, optics, &plan, tiles);
+        stats.cut = traced.cut;
+        stats.overrun = traced.overrun;
+        // Reconstruction from the finest complete grid.
+        let t_rec = Instant::now();
+        stats.step = self.finish(&plan, tiles, traced.cut);
+        stats.t_reconstruct = t_rec.elapsed().as_secs_f64();
+        for s in &self.scratch {
+            let mut g = match s.lock() {
+                Ok(g) => g,
+                Err(p) => p.into_inner(),
+            };
+            counters.add(&g.counters);
+            g.counters = Counters::default();
+        }
+        let t2 = Instant::now();
+        stats.rays = view.width as u64 * view.height as u64;
+        stats.samples = counters.rays;
+        stats.rays_hit = counters.rays_hit;
+        stats.segments = counters.segments;
+        stats.entries = counters.entries;
+        stats.reentries = counters.reentries;
+        stats.vertices_transformed = counters.verts;
+        stats.cells_transformed = counters.cells;
+        stats.walk_failures = counters.failures;
+        stats.list_fallbacks = counters.fallbacks;
+        stats.grows = self.grows_pending;
+        self.grows_pending = 0;
+        stats.t_walk = (t2 - t1).as_secs_f64() - stats.t_reconstruct;
+        stats.t_total = (t2 - t0).as_secs_f64();
+        (stats, projected)
+    }
+
+    /// Bump the epoch (unless the frame reuses the last projection), move a
+    /// perspective eye off the mesh skeleton, and fix the frame's
+    /// constants.
+    fn setup<P: Proj>(&mut self, view: View, reuse: Option<Projected>) -> (FrameK, Projected) {
+        // A resumed frame sees the view the previous frame projected: its
+        // transformed vertices (tagged with the same epoch), tile bins and
+        // near cells all still hold, so it goes straight to the tiles.
+        if reuse.is_none() {
+            self.epoch = self.epoch.wrapping_add(1);
+        }
+        if self.epoch >= (u32::MAX >> 1) - 1 {
+            self.vcache.clear_tags();
+            self.epoch = 1;
+        }
+        // A perspective eye exactly on a mesh edge or vertex puts every edge
+        // through it on a line through the eye, where the walk's symbolic
+        // perturbation (of the ray direction, not the origin) cannot break
+        // the tie. Move the eye off it by 1e-9 of the diagonal along a fixed
+        // generic direction: far below the image model's tolerances, and
+        // counted in the statistics.
+        let projected = match reuse {
+            Some(p) => p,
+            None => self.nudge::<P>(view),
+        };
+        let view = projected.view;
+        // Bound on camera coordinates: the farthest bounding-box corner.
+        let mut m: f64 = 1.0;
+        for c in 0..8 {
+            let p = DVec3::new(
+                if c & 1 == 0 { self.lo.x } else { self.hi.x },
+                if c & 2 == 0 { self.lo.y } else { self.hi.y },
+                if c & 4 == 0 { self.lo.z } else { self.hi.z },
+            );
+            m = m.max((p - view.eye).length() * 1.001);
+        }
+        let k = FrameK {
+            view,
+            tol: plucker::tolerance(m, view.a.max(view.b) * 1.001),
+            epoch: self.epoch,
+            step_limit: self.opts.step_limit,
+            diag: (self.hi - self.lo).length(),
+        };
+        (k, projected)
+    }
+
+    /// `view` with a perspective eye moved off the mesh skeleton.
+    fn nudge<P: Proj>(&self, mut view: View) -> Projected {
+        let mut nudged = false;
+        if P::PERSPECTIVE {
+            let diag = (self.hi - self.lo).length();
+            let dir = DVec3::new(0.5377, 0.2833, 0.7941).normalize();
+            for attempt in 1..=3 {
+                if !eye_on_skeleton(&self.cells, &self.vcache.pos, (self.lo, self.hi), view.eye) {
+                    break;
+                }
+                view.eye += dir * (1e-9 * diag * attempt as f64);
+                nudged = true;
+            }
+        }
+        Projected { view, nudged }
+    }
+
+    /// Transform the vertices (eager mode), project and bin the boundary
+    /// faces, and find the near cells.
+    fn project<P: Proj, const LAZY: bool>(&mut self, k: &FrameK, counters: &mut Counters) {
+        if !LAZY {
+            let vcache = &self.vcache;
+            self.pool.install(|| vcache.transform_all(k));
+            counters.verts = self.vcache.len() as u64;
+            counters.cells = self.cells.len() as u64;
+        }
+        let diag = (self.hi - self.lo).length();
+        let (bins, grows) = (&mut self.bins, &mut self.grows_pending);
+        let (bfaces, vcache) = (&self.bfaces, &self.vcache);
+        self.pool
+            .install(|| bins.project::<P, LAZY>(bfaces, vcache, k, diag, counters, grows));
+        self.near.find::<P, LAZY>(
+            &self.cells,
+            &self.vcache,
+            (self.lo, self.hi),
+            k,
+            counters,
+            &mut self.grows_pending,
+        );
+    }
+
+    /// Run the item loop of `plan` on the frame's tiles.
+    fn trace<P: Proj, O: Optics, const LAZY: bool>(
+        &mut self,
+        k: FrameK,
+        tf: &TransferFunction,
+        optics: O,
+        plan: &Plan,
+        tiles: Tiles,
+    ) -> Traced {
+        let ctx = TileCtx {
+            walker: Walker {
+                cells: &self.cells,
+                bfaces: &self.bfaces,
+                vc: &self.vcache,
+                near: &self.near,
+                k,
+                tf,
+            },
+            bins: &self.bins,
+            mask: &self.mask,
+            tiles,
+        };
+        let out = self.sample_store.writer();
+        let (scratch, bits) = (&self.scratch, &self.tile_bits);
+        self.pool
+            .install(|| trace_items::<P, O, LAZY>(&ctx, scratch, plan, bits, optics, &out))
+    }
+
+    /// Rebuild the image after the items as `plan` says; returns the
+    /// spacing of the finest complete grid (0: none, or not shown).
+    fn finish(&mut self, plan: &Plan, tiles: Tiles, cut: bool) -> u32 {
+        let Plan::Levels(levels) = plan else {
+            // Masked: the caller reconstructs from the traced samples.
+            return 0;
+        };
+        let (w, h) = (self.width, self.height);
+        let step = match levels.finish {
+            Finish::Grid(p) => p,
+            Finish::Finest => (0..LEVELS.len())
+                .rev()
+                .find(|&l| self.tile_bits.all_have(tiles, l))
+                .map_or(0, |l| LEVELS[l].step),
+            Finish::BlockAnytime { p, .. } if !cut => p,
+            // Not shown: the image stays as it was.
+            Finish::BlockAnytime { run: true, .. } => return 0,
+            Finish::BlockAnytime { p, run: false } => {
+                // Level 1 from the 4p grid, then level 2 from the 2p grid,
+                // complete by then.
+                let store = &mut self.sample_store;
+                fill_unfinished_tiles(store, &self.tile_bits, (w, h), 2 * p, 1);
+                fill_unfinished_tiles(store, &self.tile_bits, (w, h), p, 2);
+                p
+            }
+        };
+        if step > 0 {
+            self.reconstruct(step, levels.recon);
+        } else {
+            // Not even the coarsest level finished: a blank frame, counted.
+            self.display.iter_mut().for_each(|p| *p = [0.0; 4]);
+        }
+        step
+    }
+
+    /// Rebuild the full image from the samples on the `step` grid.
+    pub(super) fn reconstruct(&mut self, step: u32, recon: Reconstruct) {
+        let (w, h) = (self.width, self.height);
+        let (store, display) = (&self.sample_store, &mut self.display);
+        self.pool
+            .install(|| reconstruct(store, display, (w, h), step, recon));
+    }
+}
+
+/// Samples in the `p` grid of `view`.
+fn grid(view: View, p: u32) -> u64 {
+    u64::from(view.width.div_ceil(p)) * u64::from(view.height.div_ceil(p))
+}
+
+/// How a frame starts from the sample state.
+#[derive(Clone, Copy)]
+struct Start {
+    /// The projection to reuse: the frame continues (or builds on) the last
+    /// run on this view.
+    reuse: Option<Projected>,
+    /// Samples the run has still to trace before this frame.
+    run_left: u64,
+}
+
+impl Start {
+    fn fresh() -> Start {
+        Start {
+            reuse: None,
+            run_left: 0,
+        }
+    }
+
+    fn run(reuse: Option<Projected>, run_left: u64) -> Start {
+        Start { reuse, run_left }
+    }
+}

@@ -1,0 +1,213 @@
+//! Where samples live between frames: the tile grid, the tile-major sample
+//! store, the per-tile record of the levels traced, and what those hold.
+//!
+//! The store is tile-major on the renderer's capacity grid, so a tile's 256
+//! samples are one contiguous chunk and workers on different tiles never
+//! share a cache line; the image is bit-identical whatever the thread count.
+//! The tile bits and the face bins are indexed on the *frame's* tile grid
+//! ([`Tiles::of`] its size): [`Tiles::index`] and [`Tiles::coords`] are the
+//! one mapping between a tile's number and its position.
+
+use super::camera::View;
+use std::marker::PhantomData;
+use std::sync::atomic::{AtomicU8, Ordering};
+
+/// Tile edge in pixels.
+pub const TILE: u32 = 16;
+/// Pixels in a tile.
+pub(crate) const TILE_PX: usize = (TILE * TILE) as usize;
+
+/// A grid of tiles: `x` per row, `y` rows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Tiles {
+    pub(crate) x: u32,
+    pub(crate) y: u32,
+}
+
+impl Tiles {
+    /// The tiles covering a `width x height` image.
+    pub(crate) fn of(width: u32, height: u32) -> Tiles {
+        Tiles {
+            x: width.div_ceil(TILE),
+            y: height.div_ceil(TILE),
+        }
+    }
+
+    /// Number of tiles.
+    pub(crate) fn count(self) -> usize {
+        (self.x * self.y) as usize
+    }
+
+    /// The number of tile `(tx, ty)`, row by row.
+    #[inline(always)]
+    pub(crate) fn index(self, tx: u32, ty: u32) -> usize {
+        (ty * self.x + tx) as usize
+    }
+
+    /// The position of tile number `tile`.
+    #[inline(always)]
+    pub(crate) fn coords(self, tile: usize) -> (u32, u32) {
+        (tile as u32 % self.x, tile as u32 / self.x)
+    }
+}
+
+/// The traced samples, tile-major on the capacity grid.
+pub(crate) struct SampleStore {
+    data: Vec<[f32; 4]>,
+    tiles: Tiles,
+}
+
+impl SampleStore {
+    /// A store for images up to `capacity` tiles.
+    pub(crate) fn new(capacity: Tiles) -> SampleStore {
+        SampleStore {
+            data: vec![[0.0; 4]; capacity.count() * TILE_PX],
+            tiles: capacity,
+        }
+    }
+
+    /// The capacity grid the store is laid out on.
+    pub(crate) fn capacity(&self) -> Tiles {
+        self.tiles
+    }
+
+    /// Where the samples of tile `(tx, ty)` start.
+    #[inline(always)]
+    pub(crate) fn tile_base(&self, tx: u32, ty: u32) -> usize {
+        self.tiles.index(tx, ty) * TILE_PX
+    }
+
+    /// Where pixel `(i, j)`'s sample lives.
+    #[inline]
+    pub(crate) fn index(&self, i: u32, j: u32) -> usize {
+        self.tile_base(i / TILE, j / TILE) + ((j % TILE) * TILE + (i % TILE)) as usize
+    }
+
+    /// The sample at pixel `(i, j)`.
+    #[inline]
+    pub(crate) fn get(&self, i: u32, j: u32) -> [f32; 4] {
+        self.data[self.index(i, j)]
+    }
+
+    /// Set the sample at pixel `(i, j)`.
+    pub(crate) fn set(&mut self, i: u32, j: u32, v: [f32; 4]) {
+        let slot = self.index(i, j);
+        if let Some(s) = self.data.get_mut(slot) {
+            *s = v;
+        }
+    }
+
+    /// A writer the tile workers share.
+    pub(crate) fn writer(&mut self) -> SharedOut<'_> {
+        SharedOut {
+            ptr: self.data.as_mut_ptr(),
+            len: self.data.len(),
+            tiles: self.tiles,
+            _store: PhantomData,
+        }
+    }
+}
+
+/// The sample store, shared by the workers. Each (level, tile) item writes
+/// only its own tile's pixels of its own level, and items are handed out
+/// once each, so no two workers write the same element.
+pub(crate) struct SharedOut<'a> {
+    ptr: *mut [f32; 4],
+    len: usize,
+    tiles: Tiles,
+    _store: PhantomData<&'a mut SampleStore>,
+}
+
+// SAFETY: see the type's doc: writes are to disjoint elements, and the
+// store is borrowed mutably for as long as the writer lives.
+unsafe impl Sync for SharedOut<'_> {}
+unsafe impl Send for SharedOut<'_> {}
+
+impl SharedOut<'_> {
+    /// Where the samples of tile `(tx, ty)` start ([`SampleStore::tile_base`]).
+    #[inline(always)]
+    pub(crate) fn tile_base(&self, tx: u32, ty: u32) -> usize {
+        self.tiles.index(tx, ty) * TILE_PX
+    }
+
+    /// Write sample `idx` (a [`SampleStore`] index).
+    #[inline(always)]
+    pub(crate) fn write(&self, idx: usize, v: [f32; 4]) {
+        if idx < self.len {
+            // SAFETY: in bounds (checked), and disjoint across workers (type doc).
+            unsafe { *self.ptr.add(idx) = v };
+        }
+    }
+}
+
+/// Per tile of the frame's grid, the levels of the frame's plan traced, one
+/// bit per level.
+pub(crate) struct TileBits(Vec<AtomicU8>);
+
+impl TileBits {
+    /// Bits for up to `n` tiles.
+    pub(crate) fn new(n: usize) -> TileBits {
+        TileBits((0..n).map(|_| AtomicU8::new(0)).collect())
+    }
+
+    /// Set the bits of every tile of `tiles` to `levels` (a mask).
+    pub(crate) fn reset(&self, tiles: Tiles, levels: u8) {
+        for t in &self.0[..tiles.count()] {
+            t.store(levels, Ordering::Relaxed);
+        }
+    }
+
+    /// Whether tile `tile` has traced level `level`.
+    #[inline]
+    pub(crate) fn has(&self, tile: usize, level: usize) -> bool {
+        self.0[tile].load(Ordering::Relaxed) & (1u8 << level) != 0
+    }
+
+    /// Record that tile `tile` has traced level `level`.
+    #[inline]
+    pub(crate) fn mark(&self, tile: usize, level: usize) {
+        self.0[tile].fetch_or(1u8 << level, Ordering::Relaxed);
+    }
+
+    /// Whether every tile of `tiles` has traced level `level`.
+    pub(crate) fn all_have(&self, tiles: Tiles, level: usize) -> bool {
+        (0..tiles.count()).all(|t| self.has(t, level))
+    }
+}
+
+/// The view a frame projected: the eye possibly nudged off the mesh
+/// skeleton, and whether it was.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Projected {
+    pub(crate) view: View,
+    pub(crate) nudged: bool,
+}
+
+/// What the sample store and the tile bits hold between frames: the one
+/// state a frame may build on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Samples {
+    /// Nothing to build on: before the first frame, and after exact, block
+    /// and masked frames.
+    Stale,
+    /// A progressive refinement (of the last frame's size): the bits record
+    /// the levels of [`LEVELS`](super::LEVELS) traced.
+    Progressive,
+    /// The last frame was a block anytime frame: the bits record the levels
+    /// of its run traced.
+    BlockRun(Run),
+}
+
+/// A run of block anytime frames.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Run {
+    /// Block size.
+    pub(crate) p: u32,
+    /// The camera's view (before any nudge).
+    pub(crate) view: View,
+    /// Samples still to trace (0: the run is finished).
+    pub(crate) left: u64,
+    /// What the run's last frame projected, which a frame continuing the
+    /// run reuses.
+    pub(crate) projected: Projected,
+}

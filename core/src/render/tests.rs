@@ -1,0 +1,527 @@
+//! Whole-frame tests of the renderer's modes on small grids: each mode
+//! against the exact frame, bit for bit where the modes promise it.
+
+use super::camera::{Camera, Projection};
+use super::tf::TransferFunction;
+use super::*;
+use crate::{Field, Mesh, MeshParts};
+use glam::Vec3;
+use std::time::Instant;
+
+fn grid(n: usize) -> Mesh {
+    let dims = [n + 1; 3];
+    let mut positions = Vec::new();
+    for k in 0..=n {
+        for j in 0..=n {
+            for i in 0..=n {
+                positions.push(Vec3::new(i as f32, j as f32, k as f32) / n as f32);
+            }
+        }
+    }
+    let s = positions.iter().map(|p| p.x + 2.0 * p.y).collect();
+    Mesh::new(MeshParts {
+        positions,
+        tets: crate::structured::split(dims),
+        fields: vec![Field::new("s", s)],
+        warnings: vec![],
+    })
+    .unwrap()
+}
+
+fn scene(camera: Camera, q: Quantity) -> Scene {
+    Scene {
+        camera,
+        tf: TransferFunction::from_points(&[[0.0, 1.0, 1.0, 1.0, 1.0]]).unwrap(),
+        optics: OpticsKind::EmissionAbsorption,
+        quantity: q,
+        eps: None,
+    }
+}
+
+#[test]
+fn axis_aligned_thickness_is_exact() {
+    let m = grid(4);
+    let mut r = Renderer::new(
+        &m,
+        RenderOptions {
+            max_width: 64,
+            max_height: 64,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    // Looking down -z at the unit cube, pixel centres on grid lines.
+    let cam = Camera {
+        eye: [0.5, 0.5, 3.0],
+        target: [0.5, 0.5, 0.0],
+        up: [0.0, 1.0, 0.0],
+        projection: Projection::Orthographic { height: 2.0 },
+    };
+    let st = r.render(&scene(cam, Quantity::Thickness), 32, 32).unwrap();
+    assert_eq!(st.walk_failures, 0);
+    let mut inside = 0;
+    for j in 0..32 {
+        for i in 0..32 {
+            let v = r.view_ray_xy(&cam, 32, 32, i, j);
+            let t = r.pixel(i, j)[0] as f64;
+            let expect = if (0.0..=1.0).contains(&v.0) && (0.0..=1.0).contains(&v.1) {
+                1.0
+            } else {
+                0.0
+            };
+            // Edge pixels of the cube are silhouettes: either value.
+            let on_edge = v.0 == 0.0 || v.0 == 1.0 || v.1 == 0.0 || v.1 == 1.0;
+            if !on_edge {
+                assert!(
+                    (t - expect).abs() < 1e-6,
+                    "pixel {i},{j} at {v:?}: {t} vs {expect}"
+                );
+                inside += (expect > 0.0) as usize;
+            }
+        }
+    }
+    assert!(inside > 100);
+    let st = r.render(&scene(cam, Quantity::Crossings), 32, 32).unwrap();
+    assert_eq!(st.walk_failures, 0);
+}
+
+fn ea_scene(camera: Camera) -> Scene {
+    Scene {
+        camera,
+        tf: TransferFunction::from_points(&[
+            [0.0, 0.2, 0.4, 1.0, 0.5],
+            [3.0, 1.0, 0.5, 0.1, 4.0],
+        ])
+        .unwrap(),
+        optics: OpticsKind::EmissionAbsorption,
+        quantity: Quantity::Color,
+        eps: None,
+    }
+}
+
+fn persp() -> Camera {
+    Camera {
+        eye: [2.2, 1.7, 1.4],
+        target: [0.5, 0.5, 0.5],
+        up: [0.0, 0.0, 1.0],
+        projection: Projection::Perspective { fov_y_deg: 35.0 },
+    }
+}
+
+fn bits(r: &Renderer) -> Vec<[u32; 4]> {
+    r.image().iter().map(|p| p.map(f32::to_bits)).collect()
+}
+
+/// A renderer for a 5^3 grid at `w x h`, its scene, and the exact frame's bits.
+fn with_exact(w: u32, h: u32) -> (Renderer, Scene, Vec<[u32; 4]>) {
+    let opts = RenderOptions {
+        max_width: w,
+        max_height: h,
+        ..Default::default()
+    };
+    let mut r = Renderer::new(&grid(5), opts).unwrap();
+    let sc = ea_scene(persp());
+    r.render(&sc, w, h).unwrap();
+    let exact = bits(&r);
+    (r, sc, exact)
+}
+
+#[test]
+fn block_anytime_is_block_when_not_cut_and_twice_the_block_when_cut_at_once() {
+    let (w, h) = (61, 47);
+    let (mut r, sc, _) = with_exact(w, h);
+    for p in [1u32, 2, 3, 4] {
+        for recon in [Reconstruct::Nearest, Reconstruct::Bilinear] {
+            r.render_mode(
+                &sc,
+                w,
+                h,
+                Mode::Block {
+                    p,
+                    reconstruct: recon,
+                },
+            )
+            .unwrap();
+            let block = bits(&r);
+            let far = Instant::now() + std::time::Duration::from_secs(3600);
+            let st = r
+                .render_mode(
+                    &sc,
+                    w,
+                    h,
+                    Mode::BlockAnytime {
+                        p,
+                        deadline: far,
+                        reconstruct: recon,
+                        resume: false,
+                    },
+                )
+                .unwrap();
+            assert!(!st.cut);
+            assert_eq!(
+                bits(&r),
+                block,
+                "p {p} {recon:?}: not cut = the block frame"
+            );
+            assert_eq!(
+                st.samples,
+                u64::from(w.div_ceil(p)) * u64::from(h.div_ceil(p))
+            );
+        }
+        // A deadline already past: only the 4p grid (the floor) is
+        // traced, and the missing samples are bilinear in it, so with
+        // bilinear reconstruction the frame is block 4p's (a bilinear
+        // function is bilinear on every sub-cell). Block 4p itself is
+        // the bilinear reconstruction of the 4p grid.
+        r.render_mode(
+            &sc,
+            w,
+            h,
+            Mode::Block {
+                p: 1,
+                reconstruct: Reconstruct::Bilinear,
+            },
+        )
+        .unwrap();
+        r.reconstruct(4 * p, Reconstruct::Bilinear);
+        let coarse = r.image().to_vec();
+        let st = r
+            .render_mode(
+                &sc,
+                w,
+                h,
+                Mode::BlockAnytime {
+                    p,
+                    deadline: Instant::now(),
+                    reconstruct: Reconstruct::Bilinear,
+                    resume: false,
+                },
+            )
+            .unwrap();
+        assert!(st.cut, "p {p}");
+        assert_eq!(
+            st.samples,
+            u64::from(w.div_ceil(4 * p)) * u64::from(h.div_ceil(4 * p))
+        );
+        let worst = r
+            .image()
+            .iter()
+            .zip(&coarse)
+            .flat_map(|(a, b)| (0..4).map(move |c| (a[c] - b[c]).abs()))
+            .fold(0.0f32, f32::max);
+        assert!(worst < 1e-5, "p {p}: {worst}");
+    }
+}
+
+#[test]
+fn resumed_block_anytime_frames_trace_each_sample_once_and_end_as_the_block_frame() {
+    let (w, h) = (61, 47);
+    // Two workers: each frame of a run past its deadline traces at most
+    // two of the 36 (level, tile) items, so the run takes many frames.
+    let opts = RenderOptions {
+        max_width: w,
+        max_height: h,
+        threads: 2,
+        ..Default::default()
+    };
+    let mut r = Renderer::new(&grid(5), opts).unwrap();
+    let sc = ea_scene(persp());
+    let ntiles = (w.div_ceil(TILE) * h.div_ceil(TILE)) as usize;
+    let frame = |r: &mut Renderer, p: u32, resume: bool, sc: &Scene| {
+        r.render_mode(
+            sc,
+            w,
+            h,
+            Mode::BlockAnytime {
+                p,
+                deadline: Instant::now(),
+                reconstruct: Reconstruct::Bilinear,
+                resume,
+            },
+        )
+        .unwrap()
+    };
+    for p in [1u32, 2, 3] {
+        r.render_mode(
+            &sc,
+            w,
+            h,
+            Mode::Block {
+                p,
+                reconstruct: Reconstruct::Bilinear,
+            },
+        )
+        .unwrap();
+        let block = bits(&r);
+        // The image on screen when the run starts: a coarser block.
+        r.render_mode(
+            &sc,
+            w,
+            h,
+            Mode::Block {
+                p: p + 2,
+                reconstruct: Reconstruct::Bilinear,
+            },
+        )
+        .unwrap();
+        let before = bits(&r);
+        assert_ne!(before, block);
+        // Nothing to resume after a block frame: it starts over, and
+        // in a run even the floor (12 items) is cut; a cut frame of a
+        // run leaves the image on screen alone.
+        let first = frame(&mut r, p, true, &sc);
+        assert!(first.cut && !first.resumed && first.step == 0, "p {p}");
+        assert_eq!(bits(&r), before, "p {p}: the image stays");
+        let mut traced = first.samples;
+        let mut transformed = first.vertices_transformed;
+        let mut frames = 0;
+        let last = loop {
+            // Deadlines already past: each frame traces what it owes.
+            let st = frame(&mut r, p, true, &sc);
+            assert!(st.resumed, "p {p}");
+            if st.cut {
+                assert_eq!(bits(&r), before, "p {p}: the image stays");
+            }
+            traced += st.samples;
+            transformed += st.vertices_transformed;
+            frames += 1;
+            assert!(frames <= 3 * ntiles, "p {p}: the run does not end");
+            if !st.cut {
+                break st;
+            }
+        };
+        assert!(frames >= ntiles, "p {p}: {frames} resumed frames");
+        // Resumed frames reuse the projection and the transformed
+        // vertices: each is transformed at most once in the whole run.
+        assert!(
+            transformed <= r.vcache.len() as u64,
+            "p {p}: {transformed} transforms of {} vertices",
+            r.vcache.len()
+        );
+        assert!(!last.cut);
+        assert_eq!(
+            traced,
+            u64::from(w.div_ceil(p)) * u64::from(h.div_ceil(p)),
+            "p {p}: every sample of the p grid once"
+        );
+        assert_eq!(bits(&r), block, "p {p}: the finished run is block p");
+        // A finished run resumed traces nothing and stays block p.
+        let st = frame(&mut r, p, true, &sc);
+        assert!(st.resumed && !st.cut && st.samples == 0, "p {p}");
+        assert_eq!(bits(&r), block);
+    }
+    // A run of p after a finished run of 2p or 4p on the same view
+    // starts from that run's samples: it traces only the rest of the p
+    // grid, and ends as block p.
+    let grid = |q: u32| u64::from(w.div_ceil(q)) * u64::from(h.div_ceil(q));
+    for (q, p) in [(2u32, 1u32), (4, 1), (6, 3), (3, 1)] {
+        r.render_mode(
+            &sc,
+            w,
+            h,
+            Mode::Block {
+                p,
+                reconstruct: Reconstruct::Bilinear,
+            },
+        )
+        .unwrap();
+        let block = bits(&r);
+        // Frames of a run until it ends: whether the first continued
+        // something, and what the run traced; after each frame, what is
+        // left is what the run has not traced of `total`.
+        let mut run = |p: u32, total: u64| {
+            let mut traced = 0;
+            let mut first = None;
+            loop {
+                let st = frame(&mut r, p, true, &sc);
+                first.get_or_insert(st.resumed);
+                traced += st.samples;
+                assert_eq!(st.left, total - traced, "run of {p}");
+                if !st.cut {
+                    break (first == Some(true), traced);
+                }
+            }
+        };
+        let (resumed, traced) = run(q, grid(q));
+        assert!(!resumed && traced == grid(q), "run of {q}");
+        if q % (2 * p) == 0 && q <= 4 * p {
+            let (resumed, traced) = run(p, grid(p) - grid(q));
+            assert!(resumed, "{q} then {p}");
+            assert_eq!(traced, grid(p) - grid(q), "{q} then {p}");
+        } else {
+            // Block 3 then 1: the grids of the runs do not nest.
+            let (resumed, traced) = run(p, grid(p));
+            assert!(!resumed && traced == grid(p), "{q} then {p}");
+        }
+        assert_eq!(bits(&r), block, "{q} then {p}: block {p}");
+    }
+    // Another block size or another view starts over.
+    frame(&mut r, 2, false, &sc);
+    assert!(!frame(&mut r, 3, true, &sc).resumed);
+    let mut moved = sc.clone();
+    moved.camera.eye[0] += 0.05;
+    assert!(!frame(&mut r, 3, true, &moved).resumed);
+    // So does any other kind of frame in between.
+    r.render(&moved, w, h).unwrap();
+    assert!(!frame(&mut r, 3, true, &moved).resumed);
+}
+
+#[test]
+fn block_one_is_exact_bit_for_bit() {
+    let (mut r, sc, exact) = with_exact(61, 47);
+    for recon in [Reconstruct::Nearest, Reconstruct::Bilinear] {
+        let st = r
+            .render_mode(
+                &sc,
+                61,
+                47,
+                Mode::Block {
+                    p: 1,
+                    reconstruct: recon,
+                },
+            )
+            .unwrap();
+        assert_eq!(bits(&r), exact);
+        assert_eq!(st.samples, 61 * 47);
+    }
+    // Coarser blocks trace one ray per block.
+    let st = r
+        .render_mode(
+            &sc,
+            61,
+            47,
+            Mode::Block {
+                p: 3,
+                reconstruct: Reconstruct::Nearest,
+            },
+        )
+        .unwrap();
+    assert_eq!(st.samples, 61u64.div_ceil(3) * 47u64.div_ceil(3));
+    assert!(r
+        .render_mode(
+            &sc,
+            61,
+            47,
+            Mode::Block {
+                p: 10,
+                reconstruct: Reconstruct::Nearest
+            }
+        )
+        .is_err());
+}
+
+#[test]
+fn progressive_refinement_ends_exact_tracing_each_pixel_once() {
+    let (mut r, sc, exact) = with_exact(70, 45);
+    let mut total = 0;
+    let mut steps = Vec::new();
+    for n in 0..6 {
+        let st = r
+            .render_mode(
+                &sc,
+                70,
+                45,
+                Mode::Refine {
+                    restart: n == 0,
+                    reconstruct: Reconstruct::Bilinear,
+                },
+            )
+            .unwrap();
+        total += st.samples;
+        steps.push(st.step);
+    }
+    assert_eq!(steps, [8, 4, 2, 1, 1, 1]);
+    assert_eq!(total, 70 * 45);
+    assert_eq!(bits(&r), exact);
+}
+
+#[test]
+fn anytime_frames_are_full_images() {
+    let (mut r, sc, exact) = with_exact(64, 64);
+    // A deadline already past: the floor level only, reconstructed.
+    let st = r
+        .render_mode(
+            &sc,
+            64,
+            64,
+            Mode::Anytime {
+                deadline: Instant::now(),
+                restart: true,
+                reconstruct: Reconstruct::Bilinear,
+            },
+        )
+        .unwrap();
+    assert!(st.cut);
+    assert_eq!(st.step, 8);
+    assert_eq!(st.samples, 8 * 8);
+    // Every pixel is set from the samples: opaque where the cube is.
+    assert!(r.image().iter().filter(|p| p[3] > 0.0).count() > 64 * 64 / 4);
+    // An ample deadline reaches the exact image.
+    let far = Instant::now() + std::time::Duration::from_secs(60);
+    let st = r
+        .render_mode(
+            &sc,
+            64,
+            64,
+            Mode::Anytime {
+                deadline: far,
+                restart: true,
+                reconstruct: Reconstruct::Nearest,
+            },
+        )
+        .unwrap();
+    assert!(!st.cut);
+    assert_eq!(st.step, 1);
+    assert_eq!(bits(&r), exact);
+}
+
+#[test]
+fn reconstruction_is_exact_for_constants_and_ramps() {
+    let m = grid(2);
+    let opts = RenderOptions {
+        max_width: 50,
+        max_height: 40,
+        ..Default::default()
+    };
+    let mut r = Renderer::new(&m, opts).unwrap();
+    r.width = 50;
+    r.height = 40;
+    let ramp = |i: u32, j: u32| {
+        [
+            0.25,
+            i as f32 * 0.01,
+            j as f32 * 0.02,
+            0.5 + 0.003 * (i + j) as f32,
+        ]
+    };
+    for j in 0..40 {
+        for i in 0..50 {
+            r.sample_store.set(i, j, ramp(i, j));
+        }
+    }
+    for q in [2u32, 3, 4, 7, 8] {
+        r.reconstruct(q, Reconstruct::Bilinear);
+        let (li, lj) = ((50 - 1) / q * q, (40 - 1) / q * q);
+        for j in 0..=lj {
+            for i in 0..=li {
+                let (got, want) = (r.pixel(i, j), ramp(i, j));
+                for ch in 0..4 {
+                    assert!(
+                        (got[ch] - want[ch]).abs() < 1e-5,
+                        "q {q} at {i},{j}: {got:?} vs {want:?}"
+                    );
+                }
+            }
+        }
+        r.reconstruct(q, Reconstruct::Nearest);
+        // Nearest reproduces the channel that is constant everywhere.
+        assert!(r.image().iter().all(|p| p[0] == 0.25));
+    }
+}
+
+impl Renderer {
+    fn view_ray_xy(&self, cam: &Camera, w: u32, h: u32, i: u32, j: u32) -> (f64, f64) {
+        let (o, _) = cam.view(w, h).unwrap().ray(i, j);
+        (o.x, o.y)
+    }
+}

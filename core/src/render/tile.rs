@@ -1,0 +1,294 @@
+//! One (level, tile) item: the tile's entry fragments, its per-pixel entry
+//! lists, and the walk of each traced pixel; with the per-thread scratch it
+//! works in.
+//!
+//! ## Why it looks like this
+//! - Entries are found per tile, not per ray: every face binned to the tile
+//!   is tested against the tile's traced pixels inside its box with the
+//!   walk's own exact predicate, so a ray's entry list agrees with the walk
+//!   (a ray never enters through a face the walk would not leave by).
+//! - The lists are one flat buffer per worker (count, prefix sum, scatter),
+//!   each short list sorted by depth with an insertion sort: no allocation,
+//!   and the buffer is reused by every item the worker takes.
+//! - A tile whose fragments overflow the buffer is scanned per pixel
+//!   instead, counted in [`FrameStats::list_fallbacks`](super::FrameStats).
+
+use super::cells::BFace;
+use super::mode::Pixels;
+use super::optics::Optics;
+use super::plucker::{Proj, Ray};
+use super::project::Bins;
+use super::stats::Counters;
+use super::store::{SharedOut, Tiles, TILE, TILE_PX};
+use super::walk::{Frag, Walker};
+
+/// Fragment capacity of one tile's entry buffer (entries per pixel on average).
+const FRAGS_PER_PIXEL: usize = 48;
+
+/// Per-thread scratch, allocated once.
+pub(crate) struct Scratch {
+    frags: Vec<Frag>,
+    sorted: Vec<Frag>,
+    count: Vec<u32>,
+    /// What the worker's items did, summed after the frame.
+    pub(crate) counters: Counters,
+}
+
+impl Scratch {
+    pub(crate) fn new() -> Self {
+        Scratch {
+            frags: Vec::with_capacity(TILE_PX * FRAGS_PER_PIXEL),
+            sorted: vec![Frag::default(); TILE_PX * FRAGS_PER_PIXEL],
+            count: vec![0; TILE_PX + 1],
+            counters: Counters::default(),
+        }
+    }
+}
+
+/// The pixels of one item: the tile's pixel range `[x0, x1) x [y0, y1)`
+/// and which of them are traced.
+struct Region<'m> {
+    x0: u32,
+    y0: u32,
+    x1: u32,
+    y1: u32,
+    step: u32,
+    skip: u32,
+    /// The frame's sample mask when the item traces it, row-major.
+    mask: Option<&'m [u8]>,
+    width: u32,
+}
+
+impl Region<'_> {
+    /// The first coordinate at or after `lo` on the `step` grid.
+    #[inline(always)]
+    fn first(&self, lo: u32) -> u32 {
+        lo.div_ceil(self.step) * self.step
+    }
+
+    /// Whether pixel `(i, j)` of the `step` grid is traced: not on the
+    /// coarser `skip` grid already traced, or marked in the mask.
+    #[inline(always)]
+    fn traced(&self, i: u32, j: u32) -> bool {
+        if let Some(mask) = self.mask {
+            mask[(j * self.width + i) as usize] != 0
+        } else {
+            self.skip == 0 || i % self.skip != 0 || j % self.skip != 0
+        }
+    }
+
+    /// Pixel `(i, j)`'s index in the tile.
+    #[inline(always)]
+    fn local(&self, i: u32, j: u32) -> usize {
+        ((j - self.y0) * TILE + (i - self.x0)) as usize
+    }
+}
+
+/// What the tile workers of one frame share.
+pub(crate) struct TileCtx<'a> {
+    pub(crate) walker: Walker<'a>,
+    pub(crate) bins: &'a Bins,
+    /// The sample mask (row-major at the frame's width).
+    pub(crate) mask: &'a [u8],
+    /// The frame's tiles.
+    pub(crate) tiles: Tiles,
+}
+
+impl TileCtx<'_> {
+    /// Trace `pixels` in tile `(tx, ty)` into `out`.
+    pub(crate) fn tile<P: Proj, O: Optics, const LAZY: bool>(
+        &self,
+        (tx, ty): (u32, u32),
+        pixels: Pixels,
+        optics: O,
+        sc: &mut Scratch,
+        out: &SharedOut,
+    ) {
+        let out_base = out.tile_base(tx, ty);
+        let (w, h) = (self.walker.k.view.width, self.walker.k.view.height);
+        let (x0, y0) = (tx * TILE, ty * TILE);
+        let (step, skip, mask) = match pixels {
+            Pixels::Grid(l) => (l.step, l.skip, None),
+            Pixels::Masked => (1, 0, Some(self.mask)),
+        };
+        let reg = Region {
+            x0,
+            y0,
+            x1: (x0 + TILE).min(w),
+            y1: (y0 + TILE).min(h),
+            step,
+            skip,
+            mask,
+            width: w,
+        };
+        let bin = self.bins.faces(self.tiles.index(tx, ty));
+        let mut counted = 0u64;
+        let overflow = self.fragments::<P, LAZY>(&reg, bin, sc, &mut counted);
+        if overflow {
+            sc.count.iter_mut().for_each(|c| *c = 0);
+            sc.counters.fallbacks += 1;
+        } else {
+            lists(sc);
+        }
+        let mut c = Counters::default();
+        self.walk_pixels::<P, O, LAZY>(&reg, bin, overflow, optics, sc, &mut c, &mut counted, |lp, v| {
+            out.write(out_base + lp, v)
+        });
+        c.verts += counted;
+        sc.counters.add(&c);
+    }
+
+    /// 1. The entry fragments of every (face, traced pixel) pair in the
+    /// tile, into `sc.frags`; true when they overflow it.
+    fn fragments<P: Proj, const LAZY: bool>(
+        &self,
+        reg: &Region,
+        bin: &[u32],
+        sc: &mut Scratch,
+        counted: &mut u64,
+    ) -> bool {
+        let wk = &self.walker;
+        sc.frags.clear();
+        let cap = sc.frags.capacity();
+        for &fi in bin {
+            let f = &wk.bfaces[fi as usize];
+            let b = self.bins.face_box(fi);
+            let p = f.v.map(|v| wk.vc.fetch::<LAZY>(v, &wk.k, counted));
+            let (jb, je) = (reg.first((b[1] as u32).max(reg.y0)), (b[3] as u32).min(reg.y1 - 1));
+            let (ib, ie) = (reg.first((b[0] as u32).max(reg.x0)), (b[2] as u32).min(reg.x1 - 1));
+            for j in (jb..=je).step_by(reg.step as usize) {
+                for i in (ib..=ie).step_by(reg.step as usize) {
+                    if !reg.traced(i, j) {
+                        continue;
+                    }
+                    let ray = wk.ray::<P>(i, j);
+                    if let Some(t) = wk.covers::<P>(&ray, f, &p) {
+                        if sc.frags.len() == cap {
+                            return true;
+                        }
+                        let pix = reg.local(i, j) as u16;
+                        sc.frags.push(Frag { t, face: fi, pix });
+                    }
+                }
+            }
+        }
+        false
+    }
+
+    /// 3. Walk every traced pixel, handing each value to `write` with its
+    /// index in the tile.
+    #[allow(clippy::too_many_arguments)]
+    fn walk_pixels<P: Proj, O: Optics, const LAZY: bool>(
+        &self,
+        reg: &Region,
+        bin: &[u32],
+        overflow: bool,
+        optics: O,
+        sc: &mut Scratch,
+        c: &mut Counters,
+        counted: &mut u64,
+        write: impl Fn(usize, [f32; 4]),
+    ) {
+        let wk = &self.walker;
+        for j in (reg.first(reg.y0)..reg.y1).step_by(reg.step as usize) {
+            for i in (reg.first(reg.x0)..reg.x1).step_by(reg.step as usize) {
+                if !reg.traced(i, j) {
+                    continue;
+                }
+                c.rays += 1;
+                let lp = reg.local(i, j);
+                let ray = wk.ray::<P>(i, j);
+                let (start, end) = if overflow {
+                    // Measured fallback: this pixel's entries alone.
+                    let n = self.pixel_entries::<P, LAZY>(&ray, (i, j), lp, bin, sc, c, counted);
+                    (0, n)
+                } else {
+                    let counts = &sc.count;
+                    let s = if lp == 0 { 0 } else { counts[lp - 1] as usize };
+                    (s, counts[lp] as usize)
+                };
+                c.entries += (end - start) as u64;
+                let v =
+                    wk.trace::<P, O, LAZY>(&ray, i, j, &sc.sorted[start..end], optics, c, counted);
+                write(lp, v);
+            }
+        }
+    }
+
+    /// The entries of pixel `(i, j)` (tile index `lp`) alone, sorted into
+    /// `sc.sorted`; returns their number.
+    #[allow(clippy::too_many_arguments)]
+    fn pixel_entries<P: Proj, const LAZY: bool>(
+        &self,
+        ray: &Ray,
+        (i, j): (u32, u32),
+        lp: usize,
+        bin: &[u32],
+        sc: &mut Scratch,
+        c: &mut Counters,
+        counted: &mut u64,
+    ) -> usize {
+        let wk = &self.walker;
+        let mut n = 0usize;
+        for &fi in bin {
+            let f: &BFace = &wk.bfaces[fi as usize];
+            let b = self.bins.face_box(fi);
+            if i < b[0] as u32 || i > b[2] as u32 || j < b[1] as u32 || j > b[3] as u32 {
+                continue;
+            }
+            let p = f.v.map(|v| wk.vc.fetch::<LAZY>(v, &wk.k, counted));
+            if let Some(t) = wk.covers::<P>(ray, f, &p) {
+                if n == sc.sorted.len() {
+                    c.failures += 1;
+                    break;
+                }
+                sc.sorted[n] = Frag {
+                    t,
+                    face: fi,
+                    pix: lp as u16,
+                };
+                n += 1;
+            }
+        }
+        insertion_sort(&mut sc.sorted[..n]);
+        n
+    }
+}
+
+/// 2. Per-pixel lists in one flat buffer: count, prefix sum, scatter, then
+/// order each short list by depth. Afterwards `sc.count[p]` is the end of
+/// pixel `p`'s list in `sc.sorted`, and its start the previous pixel's end.
+fn lists(sc: &mut Scratch) {
+    let counts = &mut sc.count;
+    counts.iter_mut().for_each(|c| *c = 0);
+    for f in &sc.frags {
+        counts[f.pix as usize + 1] += 1;
+    }
+    for i in 0..TILE_PX {
+        counts[i + 1] += counts[i];
+    }
+    for f in &sc.frags {
+        let slot = &mut counts[f.pix as usize];
+        sc.sorted[*slot as usize] = *f;
+        *slot += 1;
+    }
+    let mut start = 0usize;
+    for &end in counts.iter().take(TILE_PX) {
+        insertion_sort(&mut sc.sorted[start..end as usize]);
+        start = end as usize;
+    }
+}
+
+/// Order entries by depth, ties by face id.
+#[inline]
+fn insertion_sort(v: &mut [Frag]) {
+    for i in 1..v.len() {
+        let x = v[i];
+        let mut j = i;
+        while j > 0 && (v[j - 1].t > x.t || (v[j - 1].t == x.t && v[j - 1].face > x.face)) {
+            v[j] = v[j - 1];
+            j -= 1;
+        }
+        v[j] = x;
+    }
+}

@@ -1,0 +1,166 @@
+//! The per-vertex cache of frame coordinates, and the per-cell tags of the
+//! lazy mode, both invalidated at once by bumping the frame's epoch.
+//!
+//! A vertex's camera coordinates and scalar are four `f64`s stored as
+//! atomic bits and published by a tag (`2 * epoch + 1`), so a frame never
+//! clears the array: a stale tag is a miss. In eager mode every vertex is
+//! transformed up front and [`VertexCache::fetch`] is a plain load; in lazy
+//! mode the first ray to reach a vertex transforms it, the rare race (two
+//! threads at once) taken off the hot path in a cold function.
+
+use super::camera::View;
+use super::plucker::FVert;
+use glam::DVec3;
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+
+/// The constants of one frame, shared by all workers.
+#[derive(Clone, Copy)]
+pub(crate) struct FrameK {
+    /// The projected view.
+    pub(crate) view: View,
+    /// The Plücker error bound of the frame.
+    pub(crate) tol: f64,
+    /// The frame's epoch: the tag of vertices and cells valid this frame.
+    pub(crate) epoch: u32,
+    /// Walk steps allowed per ray.
+    pub(crate) step_limit: u32,
+    /// The mesh's bounding-box diagonal.
+    pub(crate) diag: f64,
+}
+
+/// Cached frame coordinates of one vertex, published by an epoch tag.
+struct VSlot {
+    rec: [AtomicU64; 4],
+    tag: AtomicU32,
+}
+
+/// The mesh's vertices and scalars, and their frame coordinates.
+pub(crate) struct VertexCache {
+    /// World positions.
+    pub(crate) pos: Vec<DVec3>,
+    /// The rendered scalar per vertex.
+    pub(crate) scalar: Vec<f64>,
+    slots: Vec<VSlot>,
+    /// Per cell, the last epoch a ray reached it (lazy mode's counts).
+    cell_tag: Vec<AtomicU32>,
+}
+
+impl VertexCache {
+    /// A cache for `pos` and `scalar` (one per vertex) and `cells` cells.
+    pub(crate) fn new(pos: Vec<DVec3>, scalar: Vec<f64>, cells: usize) -> VertexCache {
+        VertexCache {
+            slots: (0..pos.len())
+                .map(|_| VSlot {
+                    rec: [
+                        AtomicU64::new(0),
+                        AtomicU64::new(0),
+                        AtomicU64::new(0),
+                        AtomicU64::new(0),
+                    ],
+                    tag: AtomicU32::new(0),
+                })
+                .collect(),
+            cell_tag: (0..cells).map(|_| AtomicU32::new(0)).collect(),
+            pos,
+            scalar,
+        }
+    }
+
+    /// Number of vertices.
+    pub(crate) fn len(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Clear every tag (before the epoch wraps).
+    pub(crate) fn clear_tags(&self) {
+        for t in &self.slots {
+            t.tag.store(0, Ordering::Relaxed);
+        }
+        for t in &self.cell_tag {
+            t.store(0, Ordering::Relaxed);
+        }
+    }
+
+    /// Transform every vertex for frame `k`, in parallel (call inside the
+    /// renderer's pool).
+    pub(crate) fn transform_all(&self, k: &FrameK) {
+        use rayon::prelude::*;
+        self.slots.par_iter().enumerate().for_each(|(v, slot)| {
+            let r = transform(&k.view, self.pos[v], self.scalar[v]);
+            store(slot, &r, k.epoch);
+        });
+    }
+
+    /// The frame coordinates of vertex `v`, transforming it on first use in
+    /// lazy mode. Each vertex is stored (and counted) once per frame: the
+    /// first thread to claim its tag writes it, and a thread that finds it
+    /// claimed but not yet published computes the same value locally.
+    #[inline(always)]
+    pub(crate) fn fetch<const LAZY: bool>(&self, v: u32, k: &FrameK, counted: &mut u64) -> FVert {
+        let slot = &self.slots[v as usize];
+        if !LAZY || slot.tag.load(Ordering::Acquire) == 2 * k.epoch + 1 {
+            return load(slot);
+        }
+        self.fetch_slow(v, k, counted)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn fetch_slow(&self, v: u32, k: &FrameK, counted: &mut u64) -> FVert {
+        let slot = &self.slots[v as usize];
+        let (claimed, done) = (2 * k.epoch, 2 * k.epoch + 1);
+        let cur = slot.tag.load(Ordering::Acquire);
+        if cur == done {
+            return load(slot);
+        }
+        let r = transform(&k.view, self.pos[v as usize], self.scalar[v as usize]);
+        if cur != claimed
+            && slot
+                .tag
+                .compare_exchange(cur, claimed, Ordering::AcqRel, Ordering::Acquire)
+                .is_ok()
+        {
+            store(slot, &r, k.epoch);
+            *counted += 1;
+        }
+        r
+    }
+
+    /// Whether this is the first time this frame (`epoch`) that a ray
+    /// reaches `cell`; tags it.
+    #[inline(always)]
+    pub(crate) fn first_reach(&self, cell: u32, epoch: u32) -> bool {
+        let tag = &self.cell_tag[cell as usize];
+        tag.load(Ordering::Relaxed) != epoch && tag.swap(epoch, Ordering::Relaxed) != epoch
+    }
+}
+
+#[inline(always)]
+fn transform(view: &View, p: DVec3, s: f64) -> FVert {
+    let c = view.to_camera(p);
+    FVert {
+        x: c.x,
+        y: c.y,
+        z: c.z,
+        s,
+    }
+}
+
+#[inline(always)]
+fn store(slot: &VSlot, r: &FVert, epoch: u32) {
+    slot.rec[0].store(r.x.to_bits(), Ordering::Relaxed);
+    slot.rec[1].store(r.y.to_bits(), Ordering::Relaxed);
+    slot.rec[2].store(r.z.to_bits(), Ordering::Relaxed);
+    slot.rec[3].store(r.s.to_bits(), Ordering::Relaxed);
+    slot.tag.store(2 * epoch + 1, Ordering::Release);
+}
+
+#[inline(always)]
+fn load(slot: &VSlot) -> FVert {
+    FVert {
+        x: f64::from_bits(slot.rec[0].load(Ordering::Relaxed)),
+        y: f64::from_bits(slot.rec[1].load(Ordering::Relaxed)),
+        z: f64::from_bits(slot.rec[2].load(Ordering::Relaxed)),
+        s: f64::from_bits(slot.rec[3].load(Ordering::Relaxed)),
+    }
+}

@@ -1,0 +1,376 @@
+//! The walk: one ray from its entries through the mesh, cell to cell.
+//!
+//! ## Why the loop looks like this
+//! - A step reads one 32-byte [`CellRec`] (four vertex ids, four packed
+//!   neighbours), one new vertex, and evaluates three Plücker sides; the
+//!   entry face's three sides and vertices are carried in registers from
+//!   the previous step, and the vertex replaced in place keeps the triple a
+//!   positive cycle, so only two sides change.
+//! - The exit face is the other face the line passes through, decided by the
+//!   signs alone; the exact, antisymmetric predicate ([`plucker`]) makes the
+//!   walk unable to stall, skip or loop.
+//! - Generic over the projection, the optics and lazy or eager vertices, so
+//!   each combination is compiled straight; segments are counted in a local
+//!   and added once per walk.
+//! - Entry depths are computed canonically (vertex-id order), so the two
+//!   cells of a face, and a boundary entry and a near-cell start, agree bit
+//!   for bit.
+
+use super::cells::{BFace, CellRec};
+use super::near::Near;
+use super::optics::Optics;
+use super::plucker::{self, side, FVert, Proj, Ray, Side};
+use super::project::ZMIN;
+use super::stats::Counters;
+use super::tf::TransferFunction;
+use super::vcache::{FrameK, VertexCache};
+use crate::mesh::LOCAL_FACES;
+
+/// Below this, a face's three sides are all untrusted (each carries only
+/// `f64::MIN_POSITIVE`): the ray lies in the face's plane.
+const DEGENERATE: f64 = 1e-290;
+
+/// An entry of a ray into the mesh: the depth along the ray, the boundary
+/// face, and the pixel in its tile.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Frag {
+    pub(crate) t: f64,
+    pub(crate) face: u32,
+    pub(crate) pix: u16,
+}
+
+/// The walk state: the current cell, the slot of the vertex opposite the
+/// entry face, and the entry face as a ray-oriented triple.
+#[derive(Clone, Copy)]
+struct Walk {
+    cell: u32,
+    slot: usize,
+    id: [u32; 3],
+    v: [FVert; 3],
+    /// Sides `s(a,b)`, `s(b,c)`, `s(c,a)`, all positive.
+    s: [Side; 3],
+    t_in: f64,
+    s_in: f64,
+}
+
+enum Outcome {
+    Exit(f64),
+    Done,
+    Fail,
+}
+
+/// Everything a ray needs, shared by the workers of one frame.
+pub(crate) struct Walker<'a> {
+    pub(crate) cells: &'a [CellRec],
+    pub(crate) bfaces: &'a [BFace],
+    pub(crate) vc: &'a VertexCache,
+    pub(crate) near: &'a Near,
+    pub(crate) k: FrameK,
+    pub(crate) tf: &'a TransferFunction,
+}
+
+impl Walker<'_> {
+    /// The ray of pixel `(i, j)`.
+    #[inline(always)]
+    pub(crate) fn ray<P: Proj>(&self, i: u32, j: u32) -> Ray {
+        let (x, y) = self.k.view.pixel_xy(i, j);
+        Ray {
+            x,
+            y,
+            t_scale: if P::PERSPECTIVE {
+                (x * x + y * y + 1.0).sqrt()
+            } else {
+                1.0
+            },
+        }
+    }
+
+    /// Does `ray` enter through boundary face `fi`? Returns the entry depth.
+    #[inline(always)]
+    pub(crate) fn covers<P: Proj>(&self, ray: &Ray, f: &BFace, p: &[FVert; 3]) -> Option<f64> {
+        let tol = self.k.tol;
+        let s01 = side::<P>(ray, f.v[0], &p[0], f.v[1], &p[1], tol);
+        if s01 <= 0.0 {
+            return None;
+        }
+        let s12 = side::<P>(ray, f.v[1], &p[1], f.v[2], &p[2], tol);
+        if s12 <= 0.0 {
+            return None;
+        }
+        let s20 = side::<P>(ray, f.v[2], &p[2], f.v[0], &p[0], tol);
+        if s20 <= 0.0 {
+            return None;
+        }
+        // The same depth, bit for bit, as `near_start` computes for this face
+        // from inside its cell, so a ray origin on the face is taken by
+        // exactly one of the two.
+        let (z, _) = hit_canonical(f.v, *p, [s01, s12, s20]);
+        let t = z * ray.t_scale;
+        (t > 0.0).then_some(t)
+    }
+
+
+    /// Integrate one ray through all its entries.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn trace<P: Proj, O: Optics, const LAZY: bool>(
+        &self,
+        ray: &Ray,
+        i: u32,
+        j: u32,
+        entries: &[Frag],
+        optics: O,
+        c: &mut Counters,
+        counted: &mut u64,
+    ) -> [f32; 4] {
+        let mut acc = optics.start();
+        let mut cur = if self.near.cells.is_empty() {
+            None
+        } else {
+            self.near_start::<P, LAZY>(ray, i, j, counted)
+        };
+        let mut idx = 0usize;
+        let mut t_last = f64::NEG_INFINITY;
+        let mut entered = false;
+        let delta = 1e-9 * self.k.diag;
+        loop {
+            let w = match cur.take() {
+                Some(w) => w,
+                None => {
+                    while idx < entries.len() && entries[idx].t < t_last - delta {
+                        idx += 1;
+                    }
+                    let Some(e) = entries.get(idx) else { break };
+                    idx += 1;
+                    let f = &self.bfaces[e.face as usize];
+                    let p = f.v.map(|v| self.vc.fetch::<LAZY>(v, &self.k, counted));
+                    let tol = self.k.tol;
+                    let s = [
+                        side::<P>(ray, f.v[0], &p[0], f.v[1], &p[1], tol),
+                        side::<P>(ray, f.v[1], &p[1], f.v[2], &p[2], tol),
+                        side::<P>(ray, f.v[2], &p[2], f.v[0], &p[0], tol),
+                    ];
+                    let (_, s_in) = plucker::hit(&p[0], &p[1], &p[2], s[0], s[1], s[2]);
+                    Walk {
+                        cell: f.cell,
+                        slot: f.slot as usize,
+                        id: f.v,
+                        v: p,
+                        s,
+                        t_in: e.t,
+                        s_in,
+                    }
+                }
+            };
+            if entered {
+                c.reentries += 1;
+            }
+            entered = true;
+            match self.walk::<P, O, LAZY>(ray, w, &mut acc, optics, c, counted) {
+                Outcome::Exit(t) => t_last = t,
+                Outcome::Done => break,
+                Outcome::Fail => {
+                    c.failures += 1;
+                    break;
+                }
+            }
+        }
+        if entered {
+            c.rays_hit += 1;
+        }
+        optics.finish(&acc)
+    }
+
+    /// Walk from `w` until the ray leaves the mesh.
+    #[inline(never)]
+    fn walk<P: Proj, O: Optics, const LAZY: bool>(
+        &self,
+        ray: &Ray,
+        mut w: Walk,
+        acc: &mut O::Acc,
+        optics: O,
+        c: &mut Counters,
+        counted: &mut u64,
+    ) -> Outcome {
+        let tol = self.k.tol;
+        // Segments are counted here and added once on return.
+        let mut steps = 0u32;
+        let out = loop {
+            steps += 1;
+            if steps > self.k.step_limit {
+                steps -= 1;
+                break Outcome::Fail;
+            }
+            let cell = self.cells[w.cell as usize];
+            if LAZY && self.vc.first_reach(w.cell, self.k.epoch) {
+                c.cells += 1;
+            }
+            let vid = cell.v[w.slot];
+            let v = self.vc.fetch::<LAZY>(vid, &self.k, counted);
+            // Sides of the edges from the new vertex to the entry triple.
+            let sv = [
+                side::<P>(ray, vid, &v, w.id[0], &w.v[0], tol),
+                side::<P>(ray, vid, &v, w.id[1], &w.v[1], tol),
+                side::<P>(ray, vid, &v, w.id[2], &w.v[2], tol),
+            ];
+            // The exit face is the other face the line passes through: the
+            // one opposite triple vertex k, made of v and the other two.
+            // Vertex k is replaced by v in place: the triple stays a
+            // positive cycle, and only the two sides at slot k change.
+            let opp;
+            if sv[1] > 0.0 && sv[2] < 0.0 {
+                opp = w.id[0];
+                w.s[2] = -sv[2];
+                w.s[0] = sv[1];
+                w.id[0] = vid;
+                w.v[0] = v;
+            } else if sv[2] > 0.0 && sv[0] < 0.0 {
+                opp = w.id[1];
+                w.s[0] = -sv[0];
+                w.s[1] = sv[2];
+                w.id[1] = vid;
+                w.v[1] = v;
+            } else if sv[0] > 0.0 && sv[1] < 0.0 {
+                opp = w.id[2];
+                w.s[1] = -sv[1];
+                w.s[2] = sv[0];
+                w.id[2] = vid;
+                w.v[2] = v;
+            } else {
+                steps -= 1;
+                break Outcome::Fail;
+            }
+            let sum = w.s[0] + w.s[1] + w.s[2];
+            let (t_out, s_out) = if sum < DEGENERATE {
+                // All three sides too close to call: the ray lies in the
+                // exit face's plane, where any depth along the overlap is the
+                // crossing. Taking the entry depth keeps the ray's total length
+                // (the next cell gets it) and never runs past the true exit.
+                (w.t_in, w.s_in)
+            } else {
+                let (z, s_out) =
+                    plucker::hit_sum(&w.v[0], &w.v[1], &w.v[2], w.s[0], w.s[1], w.s[2], sum);
+                (z * ray.t_scale, s_out)
+            };
+            // Clip to the part in front of the ray origin.
+            if t_out > 0.0 {
+                let (t0, s0) = if w.t_in < 0.0 {
+                    let u = -w.t_in / (t_out - w.t_in);
+                    (0.0, w.s_in + (s_out - w.s_in) * u)
+                } else {
+                    (w.t_in, w.s_in)
+                };
+                optics.segment(acc, self.tf, s0, s_out, (t_out - t0).max(0.0));
+            }
+            if optics.done(acc) {
+                break Outcome::Done;
+            }
+            // The cell slot of the vertex opposite the exit face.
+            let jslot = (cell.v[1] == opp) as usize
+                + 2 * (cell.v[2] == opp) as usize
+                + 3 * (cell.v[3] == opp) as usize;
+            let nb = cell.n[jslot];
+            let t_next = t_out.max(w.t_in);
+            let Some((next, back)) = nb.get() else {
+                break Outcome::Exit(t_next);
+            };
+            w.cell = next;
+            w.slot = back;
+            w.t_in = t_next;
+            w.s_in = s_out;
+        };
+        c.segments += steps as u64;
+        out
+    }
+
+    /// The walk state of a ray whose origin lies inside the mesh, or `None`.
+    ///
+    /// A cell holds the origin when the ray's line enters it at `t <= 0`
+    /// (or within the eye-plane clip depth after it) and leaves it at `t > 0`. Face depths are computed canonically (vertices
+    /// in id order), so neighbouring cells agree on a shared face and exactly
+    /// one cell takes a ray whose origin lies on it.
+    fn near_start<P: Proj, const LAZY: bool>(
+        &self,
+        ray: &Ray,
+        i: u32,
+        j: u32,
+        counted: &mut u64,
+    ) -> Option<Walk> {
+        let tol = self.k.tol;
+        for (n, &ci) in self.near.cells.iter().enumerate() {
+            let b = self.near.boxes[n];
+            if i < b[0] as u32 || i > b[2] as u32 || j < b[1] as u32 || j > b[3] as u32 {
+                continue;
+            }
+            let cell = self.cells[ci as usize];
+            let p = cell.v.map(|v| self.vc.fetch::<LAZY>(v, &self.k, counted));
+            let mut enter: Option<(usize, [Side; 3], f64, f64)> = None;
+            let mut exit_t: Option<f64> = None;
+            for (k, lf) in LOCAL_FACES.iter().enumerate() {
+                let id = lf.map(|x| cell.v[x]);
+                let q = lf.map(|x| p[x]);
+                let s = [
+                    side::<P>(ray, id[0], &q[0], id[1], &q[1], tol),
+                    side::<P>(ray, id[1], &q[1], id[2], &q[2], tol),
+                    side::<P>(ray, id[2], &q[2], id[0], &q[0], tol),
+                ];
+                if s.iter().all(|x| *x > 0.0) {
+                    let (z, sv) = hit_canonical(id, q, [s[0], s[1], s[2]]);
+                    enter = Some((k, s, z * ray.t_scale, sv));
+                } else if s.iter().all(|x| *x < 0.0) {
+                    // Reverse to a positive triple for the canonical depth.
+                    let rid = [id[0], id[2], id[1]];
+                    let rq = [q[0], q[2], q[1]];
+                    let (z, _) = hit_canonical(rid, rq, [-s[2], -s[1], -s[0]]);
+                    exit_t = Some(z * ray.t_scale);
+                }
+            }
+            if let (Some((k, s, t_in, s_in)), Some(t_out)) = (enter, exit_t) {
+                // A cell also takes a ray whose entry lies in front of the
+                // origin by less than twice the eye-plane clip depth (in
+                // camera z): an eye on (or just off) a boundary face sees
+                // that face edge-on, and the projection bins only the part
+                // beyond the clip depth, so the entry lists cannot be relied
+                // on to hold it. If the entry
+                // list has the same face too, the walk skips it (it lies
+                // behind the exit depth).
+                if t_in <= 2.0 * ZMIN * self.k.diag * ray.t_scale && t_out > 0.0 {
+                    let lf = LOCAL_FACES[k];
+                    return Some(Walk {
+                        cell: ci,
+                        slot: k,
+                        id: lf.map(|x| cell.v[x]),
+                        v: lf.map(|x| p[x]),
+                        s,
+                        t_in,
+                        s_in,
+                    });
+                }
+            }
+        }
+        None
+    }
+}
+
+/// [`plucker::hit`] with the sum taken in vertex-id order, so that both cells
+/// of a face get bit-identical depths.
+fn hit_canonical(id: [u32; 3], v: [FVert; 3], s: [f64; 3]) -> (f64, f64) {
+    // Weight of vertex k is the side of the edge opposite it.
+    let mut wv = [
+        (id[0], s[1], v[0]),
+        (id[1], s[2], v[1]),
+        (id[2], s[0], v[2]),
+    ];
+    wv.sort_unstable_by_key(|x| x.0);
+    let sum = wv[0].1 + wv[1].1 + wv[2].1;
+    if sum > 0.0 {
+        (
+            (wv[0].1 * wv[0].2.z + wv[1].1 * wv[1].2.z + wv[2].1 * wv[2].2.z) / sum,
+            (wv[0].1 * wv[0].2.s + wv[1].1 * wv[1].2.s + wv[2].1 * wv[2].2.s) / sum,
+        )
+    } else {
+        (
+            (wv[0].2.z + wv[1].2.z + wv[2].2.z) / 3.0,
+            (wv[0].2.s + wv[1].2.s + wv[2].2.s) / 3.0,
+        )
+    }
+}
