@@ -81,7 +81,7 @@ fn main() {
             let eb = compare(&exact, r.image(), BG);
             println!(
                 "| {p} | {} | {:.1} | {:.1} | {:.2}, {:.2}, {:.2} | {:.1} | {:.1} | {:.2}, {:.2}, {:.2} | {:.1} | {:.1} |",
-                sn.samples,
+                sn.rays_traced,
                 tn * 1e3,
                 t_exact / tn,
                 en.mae[0] * 100.0, en.mae[1] * 100.0, en.mae[2] * 100.0, en.psnr,
@@ -108,7 +108,7 @@ fn main() {
             let e = compare(&exact, r.image(), BG);
             println!(
                 "| {p} | {} | {:.1} | {:.2}, {:.2}, {:.2} | {:.1} | {:.1} |",
-                a.frame.samples,
+                a.frame.rays_traced,
                 median(times) * 1e3,
                 e.mae[0] * 100.0,
                 e.mae[1] * 100.0,
@@ -136,7 +136,7 @@ fn main() {
                 )
                 .expect("refine");
             total_t += t.elapsed().as_secs_f64();
-            rays += st.samples;
+            rays += st.rays_traced;
             let e = compare(&exact, r.image(), BG);
             println!(
                 "| {} | {} | {rays} | {:.1} | {:.2}, {:.2}, {:.2} | {:.1} |",
@@ -184,7 +184,7 @@ fn main() {
                 median(times) * 1e3,
                 median(overruns) * 1e3,
                 omax * 1e3,
-                st.samples,
+                st.rays_traced,
                 st.step,
                 e.mae[0] * 100.0,
                 e.mae[1] * 100.0,

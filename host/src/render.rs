@@ -100,7 +100,7 @@ pub fn print_stats(s: &FrameStats) {
     );
     println!(
         "rays            {} traced for {} pixels ({} hit, {} re-entered)",
-        s.samples, s.rays, s.rays_hit, s.reentries
+        s.rays_traced, s.pixels, s.rays_hit, s.reentries
     );
     println!(
         "segments        {} ({:.1} per hit ray)",
@@ -253,7 +253,7 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
     if args.deadline_ms.is_some() {
         println!(
             "anytime         {} samples, finest complete grid {}, {}, overrun {:.3} ms",
-            stats.samples,
+            stats.rays_traced,
             stats.step,
             if stats.cut {
                 "cut at the deadline"

@@ -116,19 +116,19 @@ pub fn decision_frame(decision: &Decision, start: Instant) -> Option<(usize, u8,
 /// A moving frame is shown, cut or not. A refinement step is shown when it
 /// completes; a cut one is not, and reports its rays in the scheduler's
 /// count for the step (`step.rays` at the start), scaled by the share of
-/// what its run had left that it traced ([`FrameStats::left`]), and kept
+/// what its run had left that it traced ([`FrameStats::rays_left`]), and kept
 /// below the step's count, so that the step completes when the renderer's
 /// run does, not before.
 pub fn frame_outcome(decision: &Decision, st: &FrameStats) -> (Outcome, bool) {
     match decision {
         Decision::Refine(s) if st.cut => {
-            let share = st.samples as f64 / (st.samples + st.left).max(1) as f64;
+            let share = st.rays_traced as f64 / (st.rays_traced + st.rays_left).max(1) as f64;
             let rays = ((s.rays as f64 * share).round() as u64).min(s.rays.saturating_sub(1));
             (Outcome::cut(rays), false)
         }
         _ => (
             Outcome {
-                rays: st.samples,
+                rays: st.rays_traced,
                 cut: st.cut,
             },
             true,
@@ -913,9 +913,9 @@ mod tests {
                 predicted: None,
             })
         };
-        let st = |samples: u64, left: u64, cut: bool| FrameStats {
-            samples,
-            left,
+        let st = |rays_traced: u64, rays_left: u64, cut: bool| FrameStats {
+            rays_traced,
+            rays_left,
             cut,
             ..FrameStats::default()
         };

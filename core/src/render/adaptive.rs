@@ -174,7 +174,7 @@ pub fn render_adaptive(
     }
     let t_reconstruct = t_rec.elapsed().as_secs_f64();
     let mut frame = second;
-    frame.samples += first.samples;
+    frame.rays_traced += first.rays_traced;
     frame.segments += first.segments;
     frame.rays_hit += first.rays_hit;
     frame.walk_failures += first.walk_failures;

@@ -265,16 +265,16 @@ impl Renderer {
         };
         stats.resumed = reuse.is_some();
         if let Mode::BlockAnytime { p, .. } = mode {
-            let left = if stats.cut {
-                start.run_left.saturating_sub(stats.samples)
+            let rays_left = if stats.cut {
+                start.run_left.saturating_sub(stats.rays_traced)
             } else {
                 0
             };
-            stats.left = left;
+            stats.rays_left = rays_left;
             self.held = Samples::BlockRun(Run {
                 p,
                 view,
-                left,
+                rays_left,
                 projected,
             });
         }
@@ -297,11 +297,11 @@ impl Renderer {
                 };
                 if resume && run.view == view && run.p == p {
                     // Continue the run: the tile bits say what is done.
-                    return Start::run(Some(run.projected), run.left);
+                    return Start::run(Some(run.projected), run.rays_left);
                 }
                 // A finished run of 2p or 4p on this view holds the samples
                 // of this run's first two levels or its first.
-                let nested = if !resume || run.view != view || run.left != 0 {
+                let nested = if !resume || run.view != view || run.rays_left != 0 {
                     None
                 } else if run.p == 2 * p {
                     Some(0b011)
@@ -383,8 +383,8 @@ impl Renderer {
             g.counters = Counters::default();
         }
         let t2 = Instant::now();
-        stats.rays = view.width as u64 * view.height as u64;
-        stats.samples = counters.rays;
+        stats.pixels = view.width as u64 * view.height as u64;
+        stats.rays_traced = counters.rays_traced;
         stats.rays_hit = counters.rays_hit;
         stats.segments = counters.segments;
         stats.entries = counters.entries;

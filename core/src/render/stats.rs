@@ -10,8 +10,8 @@ pub struct FrameStats {
     pub width: u32,
     /// Image height.
     pub height: u32,
-    /// Rays traced.
-    pub rays: u64,
+    /// Pixels in the frame (`width * height`).
+    pub pixels: u64,
     /// Rays that met the mesh.
     pub rays_hit: u64,
     /// Cell segments walked (including zero-length ones).
@@ -34,7 +34,7 @@ pub struct FrameStats {
     pub near_cells: u64,
     /// Rays traced this frame (all pixels in exact mode; fewer in block,
     /// progressive and anytime frames).
-    pub samples: u64,
+    pub rays_traced: u64,
     /// Spacing of the finest sample grid complete after this frame: 1 is the
     /// exact image, `p` a block image.
     pub step: u32,
@@ -45,9 +45,9 @@ pub struct FrameStats {
     /// after a run of `2p` or `4p` on the same view, whose samples are this
     /// run's first levels); false: it started over.
     pub resumed: bool,
-    /// After a [`Mode::BlockAnytime`](super::Mode::BlockAnytime) frame: samples of its run still to
+    /// After a [`Mode::BlockAnytime`](super::Mode::BlockAnytime) frame: rays its run has still to
     /// trace (0 when it was not cut).
-    pub left: u64,
+    pub rays_left: u64,
     /// Whether the perspective eye lay exactly on a mesh edge or vertex and
     /// was moved off it by 1e-9 of the diagonal.
     pub eye_nudged: bool,
@@ -75,7 +75,7 @@ pub(crate) struct Counters {
     pub(crate) cells: u64,
     pub(crate) failures: u64,
     pub(crate) fallbacks: u64,
-    pub(crate) rays: u64,
+    pub(crate) rays_traced: u64,
 }
 
 impl Counters {
@@ -88,6 +88,6 @@ impl Counters {
         self.cells += o.cells;
         self.failures += o.failures;
         self.fallbacks += o.fallbacks;
-        self.rays += o.rays;
+        self.rays_traced += o.rays_traced;
     }
 }

@@ -205,8 +205,8 @@ pub(crate) struct Run {
     pub(crate) p: u32,
     /// The camera's view (before any nudge).
     pub(crate) view: View,
-    /// Samples still to trace (0: the run is finished).
-    pub(crate) left: u64,
+    /// Rays still to trace (0: the run is finished).
+    pub(crate) rays_left: u64,
     /// What the run's last frame projected, which a frame continuing the
     /// run reuses.
     pub(crate) projected: Projected,

@@ -164,7 +164,7 @@ fn block_anytime_is_block_when_not_cut_and_twice_the_block_when_cut_at_once() {
                 "p {p} {recon:?}: not cut = the block frame"
             );
             assert_eq!(
-                st.samples,
+                st.rays_traced,
                 u64::from(w.div_ceil(p)) * u64::from(h.div_ceil(p))
             );
         }
@@ -200,7 +200,7 @@ fn block_anytime_is_block_when_not_cut_and_twice_the_block_when_cut_at_once() {
             .unwrap();
         assert!(st.cut, "p {p}");
         assert_eq!(
-            st.samples,
+            st.rays_traced,
             u64::from(w.div_ceil(4 * p)) * u64::from(h.div_ceil(4 * p))
         );
         let worst = r
@@ -272,7 +272,7 @@ fn resumed_block_anytime_frames_trace_each_sample_once_and_end_as_the_block_fram
         let first = frame(&mut r, p, true, &sc);
         assert!(first.cut && !first.resumed && first.step == 0, "p {p}");
         assert_eq!(bits(&r), before, "p {p}: the image stays");
-        let mut traced = first.samples;
+        let mut traced = first.rays_traced;
         let mut transformed = first.vertices_transformed;
         let mut frames = 0;
         let last = loop {
@@ -282,7 +282,7 @@ fn resumed_block_anytime_frames_trace_each_sample_once_and_end_as_the_block_fram
             if st.cut {
                 assert_eq!(bits(&r), before, "p {p}: the image stays");
             }
-            traced += st.samples;
+            traced += st.rays_traced;
             transformed += st.vertices_transformed;
             frames += 1;
             assert!(frames <= 3 * ntiles, "p {p}: the run does not end");
@@ -307,7 +307,7 @@ fn resumed_block_anytime_frames_trace_each_sample_once_and_end_as_the_block_fram
         assert_eq!(bits(&r), block, "p {p}: the finished run is block p");
         // A finished run resumed traces nothing and stays block p.
         let st = frame(&mut r, p, true, &sc);
-        assert!(st.resumed && !st.cut && st.samples == 0, "p {p}");
+        assert!(st.resumed && !st.cut && st.rays_traced == 0, "p {p}");
         assert_eq!(bits(&r), block);
     }
     // A run of p after a finished run of 2p or 4p on the same view
@@ -335,8 +335,8 @@ fn resumed_block_anytime_frames_trace_each_sample_once_and_end_as_the_block_fram
             loop {
                 let st = frame(&mut r, p, true, &sc);
                 first.get_or_insert(st.resumed);
-                traced += st.samples;
-                assert_eq!(st.left, total - traced, "run of {p}");
+                traced += st.rays_traced;
+                assert_eq!(st.rays_left, total - traced, "run of {p}");
                 if !st.cut {
                     break (first == Some(true), traced);
                 }
@@ -382,7 +382,7 @@ fn block_one_is_exact_bit_for_bit() {
             )
             .unwrap();
         assert_eq!(bits(&r), exact);
-        assert_eq!(st.samples, 61 * 47);
+        assert_eq!(st.rays_traced, 61 * 47);
     }
     // Coarser blocks trace one ray per block.
     let st = r
@@ -396,7 +396,7 @@ fn block_one_is_exact_bit_for_bit() {
             },
         )
         .unwrap();
-    assert_eq!(st.samples, 61u64.div_ceil(3) * 47u64.div_ceil(3));
+    assert_eq!(st.rays_traced, 61u64.div_ceil(3) * 47u64.div_ceil(3));
     assert!(r
         .render_mode(
             &sc,
@@ -427,7 +427,7 @@ fn progressive_refinement_ends_exact_tracing_each_pixel_once() {
                 },
             )
             .unwrap();
-        total += st.samples;
+        total += st.rays_traced;
         steps.push(st.step);
     }
     assert_eq!(steps, [8, 4, 2, 1, 1, 1]);
@@ -453,7 +453,7 @@ fn anytime_frames_are_full_images() {
         .unwrap();
     assert!(st.cut);
     assert_eq!(st.step, 8);
-    assert_eq!(st.samples, 8 * 8);
+    assert_eq!(st.rays_traced, 8 * 8);
     // Every pixel is set from the samples: opaque where the cube is.
     assert!(r.image().iter().filter(|p| p[3] > 0.0).count() > 64 * 64 / 4);
     // An ample deadline reaches the exact image.

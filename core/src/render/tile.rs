@@ -195,7 +195,7 @@ impl TileCtx<'_> {
                 if !reg.traced(i, j) {
                     continue;
                 }
-                c.rays += 1;
+                c.rays_traced += 1;
                 let lp = reg.local(i, j);
                 let ray = wk.ray::<P>(i, j);
                 let (start, end) = if overflow {

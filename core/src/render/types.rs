@@ -72,7 +72,7 @@ pub enum Mode {
     /// the same), or, when the previous run was of `2p` or `4p` on this view
     /// and finished, starts from that run's samples (its grid is this one's
     /// first levels); else it starts over. [`FrameStats::resumed`](super::FrameStats::resumed) says
-    /// which, and [`FrameStats::left`](super::FrameStats::left) what the run has still to trace.
+    /// which, and [`FrameStats::rays_left`](super::FrameStats::rays_left) what the run has still to trace.
     /// A continuing frame reuses the previous frame's projection and traces
     /// only the (level, tile) items the run has not. In a run even the floor
     /// may be cut, but each worker traces one item before it looks at the
