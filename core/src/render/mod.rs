@@ -54,7 +54,6 @@
 //! | `reconstruct` | nearest and bilinear reconstruction, the fill of cut tiles |
 //! | `renderer` | [`Renderer`]: its buffers and a frame's steps in order |
 
-
 pub mod adaptive;
 pub mod camera;
 pub mod metrics;

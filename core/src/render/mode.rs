@@ -224,7 +224,9 @@ mod tests {
                 grids
                     .iter()
                     .filter(|l| {
-                        i % l.step == 0 && j % l.step == 0 && (l.skip == 0 || i % l.skip != 0 || j % l.skip != 0)
+                        i % l.step == 0
+                            && j % l.step == 0
+                            && (l.skip == 0 || i % l.skip != 0 || j % l.skip != 0)
                     })
                     .count()
                     == 1
@@ -236,7 +238,10 @@ mod tests {
     fn exact_and_block_frames_trace_one_grid() {
         let l = levels_of(plan(Mode::Exact, || unreachable!()));
         assert_eq!(l.grids(), &[level(1, 0)]);
-        assert_eq!((l.first_bit, l.deadline, l.finish), (None, None, Finish::Grid(1)));
+        assert_eq!(
+            (l.first_bit, l.deadline, l.finish),
+            (None, None, Finish::Grid(1))
+        );
         for p in 1..=9 {
             let reconstruct = Reconstruct::Bilinear;
             let l = levels_of(plan(Mode::Block { p, reconstruct }, || unreachable!()));
@@ -254,9 +259,9 @@ mod tests {
             restart: false,
             reconstruct: Reconstruct::Nearest,
         };
-        for next in 0..LEVELS.len() {
+        for (next, &want) in LEVELS.iter().enumerate() {
             let l = levels_of(plan(refine, || next));
-            assert_eq!(l.grids(), &[LEVELS[next]]);
+            assert_eq!(l.grids(), &[want]);
             assert_eq!(l.first_bit, Some(next));
             assert_eq!((l.deadline, l.finish), (None, Finish::Finest));
         }

@@ -155,7 +155,6 @@ pub(crate) fn eye_on_skeleton(
     })
 }
 
-
 /// Whether `e` lies in the closed tetrahedron `p` (with slack), in f64.
 fn contains_closed(p: &[DVec3; 4], e: DVec3, slack: f64) -> bool {
     for (i, f) in LOCAL_FACES.iter().enumerate() {

@@ -132,7 +132,6 @@ impl Bins {
     }
 }
 
-
 /// Inclusive pixel ranges `[i0, j0, i1, j1]` whose centres may lie in the
 /// continuous pixel box `b` (one pixel of margin), or an empty box.
 pub(crate) fn pixel_range(b: [f64; 4], w: u32, h: u32) -> [u16; 4] {

@@ -45,10 +45,9 @@ pub(crate) fn fill_unfinished_tiles(
 ) {
     let q = 2 * p;
     let (last_i, last_j) = ((w - 1) / q * q, (h - 1) / q * q);
-    let tiles = Tiles {
-        x: store.capacity().x,
-        y: h.div_ceil(TILE),
-    };
+    // The tile bits are numbered on the frame's tile grid, like the items
+    // that set them (not on the store's capacity grid).
+    let tiles = Tiles::of(w, h);
     for tile in 0..tiles.count() {
         if bits.has(tile, level) {
             continue;

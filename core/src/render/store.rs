@@ -66,11 +66,6 @@ impl SampleStore {
         }
     }
 
-    /// The capacity grid the store is laid out on.
-    pub(crate) fn capacity(&self) -> Tiles {
-        self.tiles
-    }
-
     /// Where the samples of tile `(tx, ty)` start.
     #[inline(always)]
     pub(crate) fn tile_base(&self, tx: u32, ty: u32) -> usize {
@@ -185,6 +180,9 @@ pub(crate) struct Projected {
 
 /// What the sample store and the tile bits hold between frames: the one
 /// state a frame may build on.
+// The renderer holds one of these; boxing the run would allocate on every
+// block anytime frame, which the warm frame must not.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Samples {
     /// Nothing to build on: before the first frame, and after exact, block

@@ -88,11 +88,8 @@ fn axis_aligned_thickness_is_exact() {
 fn ea_scene(camera: Camera) -> Scene {
     Scene {
         camera,
-        tf: TransferFunction::from_points(&[
-            [0.0, 0.2, 0.4, 1.0, 0.5],
-            [3.0, 1.0, 0.5, 0.1, 4.0],
-        ])
-        .unwrap(),
+        tf: TransferFunction::from_points(&[[0.0, 0.2, 0.4, 1.0, 0.5], [3.0, 1.0, 0.5, 0.1, 4.0]])
+            .unwrap(),
         optics: OpticsKind::EmissionAbsorption,
         quantity: Quantity::Color,
         eps: None,
@@ -364,6 +361,63 @@ fn resumed_block_anytime_frames_trace_each_sample_once_and_end_as_the_block_fram
     // So does any other kind of frame in between.
     r.render(&moved, w, h).unwrap();
     assert!(!frame(&mut r, 3, true, &moved).resumed);
+}
+
+/// The worst channel difference between two images.
+fn worst(a: &[[f32; 4]], b: &[[f32; 4]]) -> f32 {
+    a.iter()
+        .zip(b)
+        .flat_map(|(a, b)| (0..4).map(move |c| (a[c] - b[c]).abs()))
+        .fold(0.0f32, f32::max)
+}
+
+#[test]
+fn cut_frames_smaller_than_the_capacity_fill_exactly_their_unfinished_tiles() {
+    // The tile bits are on the frame's tile grid: 3 tiles per row here
+    // against the capacity's 4.
+    let opts = RenderOptions {
+        max_width: 64,
+        max_height: 64,
+        ..Default::default()
+    };
+    let mut r = Renderer::new(&grid(5), opts).unwrap();
+    let sc = ea_scene(persp());
+    let mut other = sc.clone();
+    other.camera.eye = [1.9, -1.2, 1.1];
+    let bilinear = Reconstruct::Bilinear;
+    let far = Instant::now() + std::time::Duration::from_secs(3600);
+    for (w, h) in [(40, 40), (47, 61), (33, 20)] {
+        for p in [1u32, 2] {
+            // The cut frame's image: the bilinear reconstruction of the 4p
+            // grid (see the test above).
+            r.render_mode(
+                &sc,
+                w,
+                h,
+                Mode::Block {
+                    p: 1,
+                    reconstruct: bilinear,
+                },
+            )
+            .unwrap();
+            r.reconstruct(4 * p, bilinear);
+            let coarse = r.image().to_vec();
+            // A full-size frame of another view: every tile bit set, and
+            // other samples in every tile of the store.
+            let mode = |deadline, p| Mode::BlockAnytime {
+                p,
+                deadline,
+                reconstruct: bilinear,
+                resume: false,
+            };
+            assert!(!r.render_mode(&other, 64, 64, mode(far, 1)).unwrap().cut);
+            // Cut at once: the 4p grid on every tile, the rest filled.
+            let st = r.render_mode(&sc, w, h, mode(Instant::now(), p)).unwrap();
+            assert!(st.cut, "{w}x{h} p {p}");
+            let worst = worst(r.image(), &coarse);
+            assert!(worst < 1e-5, "{w}x{h} p {p}: {worst}");
+        }
+    }
 }
 
 #[test]

@@ -131,14 +131,21 @@ impl TileCtx<'_> {
             lists(sc);
         }
         let mut c = Counters::default();
-        self.walk_pixels::<P, O, LAZY>(&reg, bin, overflow, optics, sc, &mut c, &mut counted, |lp, v| {
-            out.write(out_base + lp, v)
-        });
+        self.walk_pixels::<P, O, LAZY>(
+            &reg,
+            bin,
+            overflow,
+            optics,
+            sc,
+            &mut c,
+            &mut counted,
+            |lp, v| out.write(out_base + lp, v),
+        );
         c.verts += counted;
         sc.counters.add(&c);
     }
 
-    /// 1. The entry fragments of every (face, traced pixel) pair in the
+    /// Step 1: the entry fragments of every (face, traced pixel) pair in the
     /// tile, into `sc.frags`; true when they overflow it.
     fn fragments<P: Proj, const LAZY: bool>(
         &self,
@@ -154,8 +161,14 @@ impl TileCtx<'_> {
             let f = &wk.bfaces[fi as usize];
             let b = self.bins.face_box(fi);
             let p = f.v.map(|v| wk.vc.fetch::<LAZY>(v, &wk.k, counted));
-            let (jb, je) = (reg.first((b[1] as u32).max(reg.y0)), (b[3] as u32).min(reg.y1 - 1));
-            let (ib, ie) = (reg.first((b[0] as u32).max(reg.x0)), (b[2] as u32).min(reg.x1 - 1));
+            let (jb, je) = (
+                reg.first((b[1] as u32).max(reg.y0)),
+                (b[3] as u32).min(reg.y1 - 1),
+            );
+            let (ib, ie) = (
+                reg.first((b[0] as u32).max(reg.x0)),
+                (b[2] as u32).min(reg.x1 - 1),
+            );
             for j in (jb..=je).step_by(reg.step as usize) {
                 for i in (ib..=ie).step_by(reg.step as usize) {
                     if !reg.traced(i, j) {
@@ -175,7 +188,7 @@ impl TileCtx<'_> {
         false
     }
 
-    /// 3. Walk every traced pixel, handing each value to `write` with its
+    /// Step 3: walk every traced pixel, handing each value to `write` with its
     /// index in the tile.
     #[allow(clippy::too_many_arguments)]
     fn walk_pixels<P: Proj, O: Optics, const LAZY: bool>(
@@ -255,7 +268,7 @@ impl TileCtx<'_> {
     }
 }
 
-/// 2. Per-pixel lists in one flat buffer: count, prefix sum, scatter, then
+/// Step 2: per-pixel lists in one flat buffer: count, prefix sum, scatter, then
 /// order each short list by depth. Afterwards `sc.count[p]` is the end of
 /// pixel `p`'s list in `sc.sorted`, and its start the previous pixel's end.
 fn lists(sc: &mut Scratch) {

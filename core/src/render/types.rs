@@ -202,4 +202,3 @@ pub enum RenderError {
     #[error("adaptive sampling needs a block size in 2..=9 for its ray budget, not {0}")]
     AdaptiveBlock(u32),
 }
-

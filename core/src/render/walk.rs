@@ -109,7 +109,6 @@ impl Walker<'_> {
         (t > 0.0).then_some(t)
     }
 
-
     /// Integrate one ray through all its entries.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn trace<P: Proj, O: Optics, const LAZY: bool>(
