@@ -186,19 +186,28 @@
 extern crate std;
 
 pub mod config;
-pub mod controller;
 pub mod cost;
+pub mod decision;
 pub mod error;
 pub mod error_model;
+mod expected;
+mod fit;
+mod knowledge;
+mod margin;
+pub mod params;
 pub mod record;
+mod refine;
+pub mod scheduler;
 pub mod sim;
 
 pub use config::{rays_for_block, Config, ConfigSet, LevelInfo, MAX_CONFIGS, MAX_LEVELS};
-pub use controller::{ControllerParams, Decision, Outcome, RefineStep, RenderFrame, Scheduler};
 pub use cost::{CostModel, CostParams, LevelFit, Observation, Predictions};
+pub use decision::{Decision, Outcome, RefineStep, RenderFrame};
 pub use error::SchedError;
 pub use error_model::{ErrorEntry, ErrorModel, ErrorSource, ErrorTable};
+pub use params::ControllerParams;
 pub use record::{FrameKind, FrameRecord, History, ShownTracker, Summary, SummaryBuilder};
+pub use scheduler::Scheduler;
 
 use core::cell::Cell;
 use core::ops::{Add, AddAssign, Sub};
