@@ -10,7 +10,7 @@
 use criterion::Criterion;
 use std::hint::black_box;
 use tetcast_scheduler::sim::{FixedConfig, FrameController, Motion, Scenario, Trace, VtkRule};
-use tetcast_scheduler::{Config, ControllerParams, Outcome, Scheduler, Summary, Ticks};
+use tetcast_scheduler::{Config, ControllerParams, Outcome, Rule, Scheduler, Summary, Ticks};
 
 const FRAMES: u64 = 3000;
 
@@ -30,9 +30,9 @@ fn traces() -> Vec<(&'static str, Trace)> {
     ]
 }
 
-fn ours(sc: &Scenario, anytime: bool) -> Scheduler {
+fn ours(sc: &Scenario, rule: Rule) -> Scheduler {
     let mut p = ControllerParams::new(sc.budget);
-    p.anytime = anytime;
+    p.rule = rule;
     match Scheduler::new(sc.set.clone(), sc.errors.clone(), p) {
         Ok(s) => s,
         Err(e) => panic!("scheduler: {e}"),
@@ -105,8 +105,11 @@ fn table(title: &str, sc: &Scenario) {
     );
     for (name, trace) in traces() {
         let mut controllers: Vec<(String, Box<dyn FrameController>)> = vec![
-            ("tetcast".into(), Box::new(ours(sc, false))),
-            ("tetcast+anytime".into(), Box::new(ours(sc, true))),
+            ("tetcast".into(), Box::new(ours(sc, Rule::Fit))),
+            (
+                "tetcast+anytime".into(),
+                Box::new(ours(sc, Rule::ExpectedError)),
+            ),
         ];
         match VtkRule::new(&sc.set, 0, sc.budget) {
             Ok(v) => controllers.push(("vtk rule (level 0)".into(), Box::new(v))),
@@ -130,17 +133,17 @@ fn table(title: &str, sc: &Scenario) {
 
 fn timing(sc: &Scenario) {
     let mut c = Criterion::default().configure_from_args();
-    for (name, anytime) in [
+    for (name, rule) in [
         (
             "scheduler/frame (decide + learn), 45 configs, fitting rule",
-            false,
+            Rule::Fit,
         ),
         (
             "scheduler/frame (decide + learn), 45 configs, expected-error rule",
-            true,
+            Rule::ExpectedError,
         ),
     ] {
-        let mut s = ours(sc, anytime);
+        let mut s = ours(sc, rule);
         // Warm the model up on a steady run.
         let _ = sc.run(&mut s, &Trace::steady(200), |_| {});
         let mut now = Ticks::from_secs_f64(100.0);

@@ -61,7 +61,7 @@ use tetcast_scheduler::record::ShownTracker;
 use tetcast_scheduler::sim::{FixedConfig, FrameController, VtkRule};
 use tetcast_scheduler::{
     Clock, ConfigSet, ControllerParams, Decision, ErrorModel, ErrorTable, FrameKind, FrameRecord,
-    LevelInfo, MonotonicClock, Outcome, Scheduler, Summary, Ticks,
+    LevelInfo, MonotonicClock, Outcome, Rule, Scheduler, Summary, Ticks,
 };
 
 /// The anytime deadline of the `tetcast` controller's frames, as a share
@@ -273,8 +273,7 @@ impl ControllerKind {
             ControllerKind::Tetcast | ControllerKind::TetcastFit => {
                 let mut p = ControllerParams::new(budget);
                 if self == ControllerKind::Tetcast {
-                    p.anytime = true;
-                    p.expected_error = true;
+                    p.rule = Rule::ExpectedError;
                     p.deadline_fraction = DEADLINE_FRACTION;
                 }
                 Box::new(

@@ -65,7 +65,7 @@ use tetcast_core::render::metrics::display8;
 use tetcast_core::render::tf::TransferFunction;
 use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
 use tetcast_scheduler::{
-    ConfigSet, ControllerParams, Decision, ErrorModel, LevelInfo, MonotonicClock, Outcome,
+    ConfigSet, ControllerParams, Decision, ErrorModel, LevelInfo, MonotonicClock, Outcome, Rule,
     Scheduler, Ticks,
 };
 
@@ -488,7 +488,7 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
     // As replay's `tetcast` controller: block frames cut at the deadline,
     // chosen by expected error.
     let mut params = ControllerParams::new(Ticks::from_secs_f64(1.0 / a.hz));
-    params.anytime = true;
+    params.rule = Rule::ExpectedError;
     params.deadline_fraction = crate::replay::DEADLINE_FRACTION;
     let mut sched =
         Scheduler::new(set, errors, params).map_err(|e| anyhow::anyhow!("scheduler: {e}"))?;

@@ -20,7 +20,7 @@ pub const MAX_LEVELS: usize = 16;
 /// In a [`ConfigSet`] the deadline is always `None`: the deadline is not a
 /// choice among alternatives but a guard the controller attaches to the
 /// configuration it hands to the host (see
-/// [`ControllerParams::anytime`](crate::ControllerParams::anytime)).
+/// [`Rule::anytime`](crate::Rule::anytime)).
 ///
 /// ```
 /// use tetcast_scheduler::Config;

@@ -7,7 +7,8 @@ use crate::{Config, Ticks};
 /// A full frame to render.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderFrame {
-    /// The configuration, with a deadline if anytime frames are on.
+    /// The configuration, with a deadline if the rule makes anytime frames
+    /// ([`Rule::anytime`](crate::Rule::anytime)).
     pub config: Config,
     /// Its index in the [`ConfigSet`](crate::ConfigSet).
     pub index: usize,

@@ -132,11 +132,12 @@
 //! would soon be replaced, so it would only delay the exact image. Records
 //! give the time from stop to exact.
 //!
-//! **Anytime frames** (optional, [`ControllerParams::anytime`]): every frame
+//! **Anytime frames** (optional, [`Rule::FitWithDeadline`] and
+//! [`Rule::ExpectedError`]): every frame
 //! carries a deadline and is cut there; the model learns from the cut frame
 //! (the rays traced in the time taken), and the cut counts as an exceedance
-//! for the margin. With [`ControllerParams::expected_error`] (the default
-//! when anytime is on) the deadline is more than a last line of defence:
+//! for the margin. With [`Rule::ExpectedError`] the deadline is more than a
+//! last line of defence:
 //! since no frame can miss, the choice is the least *expected* error over
 //! the noise, a cut frame counting as the coarser image its traced rays
 //! make ([`ErrorModel::cut_error`]). A configuration whose mean time is a
@@ -205,7 +206,7 @@ pub use cost::{CostModel, CostParams, LevelFit, Observation, Predictions};
 pub use decision::{Decision, Outcome, RefineStep, RenderFrame};
 pub use error::SchedError;
 pub use error_model::{ErrorEntry, ErrorModel, ErrorSource, ErrorTable};
-pub use params::ControllerParams;
+pub use params::{ControllerParams, Rule};
 pub use record::{FrameKind, FrameRecord, History, ShownTracker, Summary, SummaryBuilder};
 pub use scheduler::Scheduler;
 

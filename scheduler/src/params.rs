@@ -5,6 +5,35 @@
 use crate::cost::CostParams;
 use crate::{SchedError, Ticks};
 
+/// The selection rule of moving frames.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum Rule {
+    /// The fitting rule: the least error predicted to fit the budget with
+    /// the margin. Frames carry no deadline and are never cut.
+    #[default]
+    Fit,
+    /// The fitting rule's choice, but every full frame carries the deadline
+    /// `budget × deadline_fraction` and is cut there: the deadline as the
+    /// last line of defence against a wrong prediction.
+    FitWithDeadline,
+    /// Anytime frames chosen by expected error: every full frame carries
+    /// the deadline and is cut there, and the choice is the least
+    /// *expected* error over the noise, counting the frames the noise will
+    /// cut as the coarser image their traced rays make
+    /// ([`ErrorModel::cut_error`](crate::ErrorModel::cut_error)).
+    ExpectedError,
+}
+
+impl Rule {
+    /// Whether full frames carry the anytime deadline and are cut there.
+    pub fn anytime(self) -> bool {
+        match self {
+            Rule::Fit => false,
+            Rule::FitWithDeadline | Rule::ExpectedError => true,
+        }
+    }
+}
+
 /// Tuning of the [`Scheduler`](crate::Scheduler). [`ControllerParams::new`] gives the
 /// defaults for a budget.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -45,14 +74,8 @@ pub struct ControllerParams {
     /// many times the slow one (≥ 1): only to a real rise in prediction
     /// error, not to the fast estimate's own jitter.
     pub spread_excess: f64,
-    /// Anytime frames: every full frame carries the deadline
-    /// `budget × deadline_fraction` and is cut there, as the last line of
-    /// defence against a wrong prediction.
-    pub anytime: bool,
-    /// With anytime frames: choose the least *expected* error, counting the
-    /// frames the noise will cut at the deadline, instead of the least error
-    /// predicted to fit with the margin.
-    pub expected_error: bool,
+    /// How moving frames are chosen, and whether they carry the deadline.
+    pub rule: Rule,
     /// Deadline of anytime frames and refinement steps, as a share of the
     /// budget (0, 1].
     pub deadline_fraction: f64,
@@ -93,8 +116,8 @@ pub struct ControllerParams {
 
 impl ControllerParams {
     /// Defaults for `budget`: 1 % target, hysteresis 1 × the noise level
-    /// within [2 %, 15 %], dwell 2, margin in [1, 4] starting at 1.1, no
-    /// anytime frames, refinement on.
+    /// within [2 %, 15 %], dwell 2, margin in [1, 4] starting at 1.1, the
+    /// fitting rule without deadline ([`Rule::Fit`]), refinement on.
     pub fn new(budget: Ticks) -> ControllerParams {
         ControllerParams {
             budget,
@@ -110,8 +133,7 @@ impl ControllerParams {
             spread_fast: 0.1,
             spread_slow: 0.005,
             spread_excess: 1.5,
-            anytime: false,
-            expected_error: true,
+            rule: Rule::Fit,
             deadline_fraction: 1.0,
             cut_floor: 1.0 / 16.0,
             cut_floor_time: 0.25,

@@ -12,7 +12,7 @@ use crate::record::{FrameRecord, ShownTracker};
 use crate::refine::{self, Step};
 use crate::{
     expected, Clock, Config, ConfigSet, ControllerParams, Decision, ErrorModel, Outcome,
-    RenderFrame, SchedError, Ticks,
+    RenderFrame, Rule, SchedError, Ticks,
 };
 
 /// A frame begun and not yet ended.
@@ -285,7 +285,7 @@ impl Scheduler {
             // The expected-error rule cuts frames on purpose: its margin
             // guards the floor against misses, so a cut that ended in time
             // is no exceedance.
-            let over = if k.params.anytime && k.params.expected_error {
+            let over = if k.params.rule == Rule::ExpectedError {
                 elapsed > k.params.budget
             } else {
                 exceeded || cut
@@ -303,10 +303,9 @@ impl Scheduler {
         self.k.predict_all();
         let k = &self.k;
         let pick = if k.preds.any() {
-            if k.params.anytime && k.params.expected_error {
-                expected::choose(k, &mut self.choice)
-            } else {
-                fit::choose(k, &mut self.choice)
+            match k.params.rule {
+                Rule::ExpectedError => expected::choose(k, &mut self.choice),
+                Rule::Fit | Rule::FitWithDeadline => fit::choose(k, &mut self.choice),
             }
         } else {
             Pick::choice(k.cold_start)
@@ -316,7 +315,7 @@ impl Scheduler {
         }
         let i = pick.index;
         let mut config = k.set.config(i).unwrap_or(Config::new(0, 0));
-        if k.params.anytime {
+        if k.params.rule.anytime() {
             config = config.with_deadline(k.deadline());
         }
         Decision::Render(RenderFrame {

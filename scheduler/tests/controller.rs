@@ -4,7 +4,7 @@
 use tetcast_scheduler::sim::{FixedConfig, Load, Motion, Scenario, Trace, VtkRule};
 use tetcast_scheduler::{
     Clock, Config, ConfigSet, ControllerParams, Decision, ErrorModel, ErrorTable, FrameKind,
-    FrameRecord, LevelInfo, MockClock, Outcome, SchedError, Scheduler, Summary, Ticks,
+    FrameRecord, LevelInfo, MockClock, Outcome, Rule, SchedError, Scheduler, Summary, Ticks,
 };
 
 fn scheduler(sc: &Scenario, params: ControllerParams) -> Scheduler {
@@ -158,9 +158,8 @@ fn refinement_reaches_exact_on_a_still_camera_and_drops_back_at_once() {
 fn anytime_frames_cut_instead_of_missing_and_teach_the_model() {
     let sc = Scenario::paper_like().unwrap();
     let mut p = ControllerParams::new(sc.budget);
-    p.anytime = true;
     // The deadline as the last line of defence only: choose as without it.
-    p.expected_error = false;
+    p.rule = Rule::FitWithDeadline;
     let mut s = scheduler(&sc, p);
     // Three times slower from frame 300: the prediction is badly wrong once.
     let recs = run(&sc, &mut s, &Trace::step(600, 300, 3.0));
@@ -219,7 +218,7 @@ fn expected_error_anytime_beats_the_vtk_rule_and_every_fixed_configuration() {
             Trace::noisy(3000, 0.2, 7),
         ] {
             let mut p = ControllerParams::new(sc.budget);
-            p.anytime = true;
+            p.rule = Rule::ExpectedError;
             let ours = sc.run(&mut scheduler(&sc, p), &trace, |_| {});
             let vtk = sc.run(
                 &mut VtkRule::new(&sc.set, 0, sc.budget).unwrap(),
@@ -253,7 +252,7 @@ fn expected_error_selection_does_not_flicker_under_noise() {
     ] {
         for seed in 1..=3 {
             let mut p = ControllerParams::new(sc.budget);
-            p.anytime = true;
+            p.rule = Rule::ExpectedError;
             let recs = run(&sc, &mut scheduler(&sc, p), &Trace::noisy(2000, 0.1, seed));
             // Flicker is a configuration that holds for a few frames only:
             // after the warm-up, every run but the last lasts 20 frames
@@ -290,7 +289,7 @@ fn expected_error_takes_the_cut_into_account() {
     let budget = Ticks::from_millis(20);
     let pick = |block1_ms: u64| {
         let mut p = ControllerParams::new(budget);
-        p.anytime = true;
+        p.rule = Rule::ExpectedError;
         let mut s = Scheduler::new(set.clone(), ErrorModel::default_for(&set), p).unwrap();
         let clock = MockClock::new();
         let mut last = None;
@@ -396,7 +395,7 @@ fn skipping_refinement_steps_brings_the_exact_image_sooner() {
     });
     let time_to_exact = |skip: f64| -> Vec<Ticks> {
         let mut p = ControllerParams::new(sc.budget);
-        p.anytime = true;
+        p.rule = Rule::ExpectedError;
         p.refine_skip = skip;
         let recs = run(&sc, &mut scheduler(&sc, p), &trace);
         assert!(recs.iter().all(FrameRecord::hit), "skip {skip}: a miss");

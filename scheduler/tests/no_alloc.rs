@@ -8,7 +8,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use tetcast_scheduler::sim::{Motion, Scenario, Trace, VtkRule};
-use tetcast_scheduler::{ControllerParams, History, Scheduler, Summary};
+use tetcast_scheduler::{ControllerParams, History, Rule, Scheduler, Summary};
 
 struct Counting;
 
@@ -45,7 +45,7 @@ fn main() {
     )
     .expect("scheduler");
     let mut p = ControllerParams::new(sc.budget);
-    p.anytime = true;
+    p.rule = Rule::ExpectedError;
     let mut anytime = Scheduler::new(sc.set.clone(), sc.errors.clone(), p).expect("scheduler");
     let mut vtk = VtkRule::new(&sc.set, 0, sc.budget).expect("vtk");
     let mut history: Box<History<256>> = Box::default();

@@ -11,7 +11,7 @@ use proptest::prelude::*;
 use tetcast_scheduler::sim::{CostSurface, Scenario, SplitMix64, Trace};
 use tetcast_scheduler::{
     ConfigSet, ControllerParams, Decision, ErrorModel, FrameRecord, History, LevelInfo, Outcome,
-    Scheduler, Summary, Ticks,
+    Rule, Scheduler, Summary, Ticks,
 };
 
 fn random_scenario(seed: u64, budget_ms: f64, beta: f64) -> Scenario {
@@ -111,11 +111,10 @@ proptest! {
     ) {
         let sc = random_scenario(seed, budget_ms, beta);
         let mut p = ControllerParams::new(sc.budget);
-        p.anytime = anytime;
         // The property is that of the fitting rule; the expected-error rule
         // chooses frames over budget on purpose (they are cut) and has its
         // own property below.
-        p.expected_error = false;
+        p.rule = if anytime { Rule::FitWithDeadline } else { Rule::Fit };
         let mut s = Scheduler::new(sc.set.clone(), sc.errors.clone(), p).unwrap();
         check_selection(&sc, &mut s, 400, seed, noise);
     }
@@ -141,9 +140,9 @@ proptest! {
         // crate documentation.)
         let trace = Trace::noisy(400, noise, seed);
         let mut p = ControllerParams::new(sc.budget);
-        p.anytime = true;
+        p.rule = Rule::ExpectedError;
         let mut fitting = p;
-        fitting.expected_error = false;
+        fitting.rule = Rule::FitWithDeadline;
         let ours = sc.run(
             &mut Scheduler::new(sc.set.clone(), sc.errors.clone(), p).unwrap(),
             &trace,
