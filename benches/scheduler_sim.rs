@@ -9,8 +9,11 @@
 
 use criterion::Criterion;
 use std::hint::black_box;
-use tetcast_scheduler::sim::{FixedConfig, FrameController, Motion, Scenario, Trace, VtkRule};
-use tetcast_scheduler::{Config, ControllerParams, Outcome, Rule, Scheduler, Summary, Ticks};
+use tetcast_scheduler::sim::{Motion, Scenario, Trace};
+use tetcast_scheduler::{
+    Config, ControllerParams, FixedConfig, FrameController, Outcome, Rule, Scheduler, Summary,
+    Ticks, VtkRule,
+};
 
 const FRAMES: u64 = 3000;
 

@@ -58,10 +58,10 @@ use tetcast_core::render::{
     FrameStats, Mode, OpticsKind, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
 };
 use tetcast_scheduler::record::ShownTracker;
-use tetcast_scheduler::sim::{FixedConfig, FrameController, VtkRule};
 use tetcast_scheduler::{
-    Clock, ConfigSet, ControllerParams, Decision, ErrorModel, ErrorTable, FrameKind, FrameRecord,
-    LevelInfo, MonotonicClock, Outcome, Rule, Scheduler, Summary, Ticks,
+    Clock, ConfigSet, ControllerParams, Decision, ErrorModel, ErrorTable, FixedConfig,
+    FrameController, FrameKind, FrameRecord, LevelInfo, MonotonicClock, Outcome, Rule, Scheduler,
+    Summary, Ticks, VtkRule,
 };
 
 /// The anytime deadline of the `tetcast` controller's frames, as a share

@@ -38,7 +38,8 @@
 //! and reports the rays it traced and whether it was cut to
 //! [`Scheduler::end_frame`], which returns the frame's [`FrameRecord`].
 //! [`Summary::from_records`] and [`History`] summarize records; [`sim`]
-//! simulates a renderer to compare controllers.
+//! simulates a renderer to compare controllers ([`FrameController`]: the
+//! scheduler and the [`baseline`] rules).
 //!
 //! ## Design record: why the controller looks like this
 //!
@@ -186,7 +187,9 @@
 
 extern crate std;
 
+pub mod baseline;
 pub mod config;
+pub mod controller;
 pub mod cost;
 pub mod decision;
 pub mod error;
@@ -201,7 +204,9 @@ mod refine;
 pub mod scheduler;
 pub mod sim;
 
+pub use baseline::{FixedConfig, VtkRule};
 pub use config::{rays_for_block, Config, ConfigSet, LevelInfo, MAX_CONFIGS, MAX_LEVELS};
+pub use controller::FrameController;
 pub use cost::{CostModel, CostParams, LevelFit, Observation, Predictions};
 pub use decision::{Decision, Outcome, RefineStep, RenderFrame};
 pub use error::SchedError;

@@ -1,10 +1,11 @@
 //! Deterministic controller tests: mock clock, simulated costs (the `sim`
 //! harness), fixed seeds.
 
-use tetcast_scheduler::sim::{FixedConfig, Load, Motion, Scenario, Trace, VtkRule};
+use tetcast_scheduler::sim::{Load, Motion, Scenario, Trace};
 use tetcast_scheduler::{
-    Clock, Config, ConfigSet, ControllerParams, Decision, ErrorModel, ErrorTable, FrameKind,
-    FrameRecord, LevelInfo, MockClock, Outcome, Rule, SchedError, Scheduler, Summary, Ticks,
+    Clock, Config, ConfigSet, ControllerParams, Decision, ErrorModel, ErrorTable, FixedConfig,
+    FrameKind, FrameRecord, LevelInfo, MockClock, Outcome, Rule, SchedError, Scheduler, Summary,
+    Ticks, VtkRule,
 };
 
 fn scheduler(sc: &Scenario, params: ControllerParams) -> Scheduler {

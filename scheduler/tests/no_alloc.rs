@@ -7,8 +7,8 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use tetcast_scheduler::sim::{Motion, Scenario, Trace, VtkRule};
-use tetcast_scheduler::{ControllerParams, History, Rule, Scheduler, Summary};
+use tetcast_scheduler::sim::{Motion, Scenario, Trace};
+use tetcast_scheduler::{ControllerParams, History, Rule, Scheduler, Summary, VtkRule};
 
 struct Counting;
 

@@ -239,9 +239,9 @@ fn identical_traces_for_every_controller() {
     assert_eq!(a, b);
     let mut f1 = Vec::new();
     let mut f2 = Vec::new();
-    let fixed = tetcast_scheduler::sim::FixedConfig::new(&sc.set, 2, 3).unwrap();
+    let fixed = tetcast_scheduler::FixedConfig::new(&sc.set, 2, 3).unwrap();
     sc.run(&mut fixed.clone(), &trace, |r| f1.push(r.actual));
-    let mut vtk = tetcast_scheduler::sim::VtkRule::new(&sc.set, 0, sc.budget).unwrap();
+    let mut vtk = tetcast_scheduler::VtkRule::new(&sc.set, 0, sc.budget).unwrap();
     let _ = sc.run(&mut vtk, &trace, |_| {});
     sc.run(&mut fixed.clone(), &trace, |r| f2.push(r.actual));
     assert_eq!(f1, f2);
