@@ -11,8 +11,8 @@ use criterion::Criterion;
 use std::hint::black_box;
 use tetcast_scheduler::sim::{Motion, Scenario, Trace};
 use tetcast_scheduler::{
-    Config, ControllerParams, FixedConfig, FrameController, Outcome, Rule, Scheduler, Summary,
-    Ticks, VtkRule,
+    Config, ControllerParams, FixedConfig, FrameController, Outcome, Rule, SchedError, Scheduler,
+    Summary, Ticks, VtkRule,
 };
 
 const FRAMES: u64 = 3000;
@@ -39,6 +39,15 @@ fn ours(sc: &Scenario, rule: Rule) -> Scheduler {
     match Scheduler::new(sc.set.clone(), sc.errors.clone(), p) {
         Ok(s) => s,
         Err(e) => panic!("scheduler: {e}"),
+    }
+}
+
+/// The summary of a simulated run (a run of a controller that begins
+/// every frame it ends cannot fail).
+fn summary(run: Result<Summary, SchedError>) -> Summary {
+    match run {
+        Ok(s) => s,
+        Err(e) => panic!("run: {e}"),
     }
 }
 
@@ -71,7 +80,8 @@ fn row(trace: &str, name: &str, s: &Summary) {
 fn hindsight(sc: &Scenario, trace: &Trace) -> usize {
     let mut best: Option<(usize, f64)> = None;
     for i in 0..sc.set.len() {
-        let s = sc.run(&mut FixedConfig::at_index(&sc.set, i), trace, |_| {});
+        let mut fixed = FixedConfig::at_index(&sc.set, &sc.errors, sc.budget, i);
+        let s = summary(sc.run(&mut fixed, trace, |_| {}));
         if s.miss_rate <= 0.01 && best.is_none_or(|(_, e)| s.mean_error < e) {
             best = Some((i, s.mean_error));
         }
@@ -114,21 +124,23 @@ fn table(title: &str, sc: &Scenario) {
                 Box::new(ours(sc, Rule::ExpectedError)),
             ),
         ];
-        match VtkRule::new(&sc.set, 0, sc.budget) {
+        match VtkRule::new(&sc.set, &sc.errors, sc.budget, 0) {
             Ok(v) => controllers.push(("vtk rule (level 0)".into(), Box::new(v))),
             Err(e) => eprintln!("vtk rule: {e}"),
         }
         controllers.push((
             label(sc, "fixed-80%", nominal),
-            Box::new(FixedConfig::at_index(&sc.set, nominal)),
+            Box::new(FixedConfig::at_index(
+                &sc.set, &sc.errors, sc.budget, nominal,
+            )),
         ));
         let best = hindsight(sc, &trace);
         controllers.push((
             label(sc, "fixed-best", best),
-            Box::new(FixedConfig::at_index(&sc.set, best)),
+            Box::new(FixedConfig::at_index(&sc.set, &sc.errors, sc.budget, best)),
         ));
         for (cname, ctl) in controllers.iter_mut() {
-            let s = sc.run(ctl.as_mut(), &trace, |_| {});
+            let s = summary(sc.run(ctl.as_mut(), &trace, |_| {}));
             row(name, cname, &s);
         }
     }
@@ -148,7 +160,7 @@ fn timing(sc: &Scenario) {
     ] {
         let mut s = ours(sc, rule);
         // Warm the model up on a steady run.
-        let _ = sc.run(&mut s, &Trace::steady(200), |_| {});
+        summary(sc.run(&mut s, &Trace::steady(200), |_| {}));
         let mut now = Ticks::from_secs_f64(100.0);
         c.bench_function(name, |b| {
             b.iter(|| {

@@ -57,7 +57,6 @@ use tetcast_core::render::metrics::{compare, display8, ImageError};
 use tetcast_core::render::{
     FrameStats, Mode, OpticsKind, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
 };
-use tetcast_scheduler::record::ShownTracker;
 use tetcast_scheduler::{
     Clock, ConfigSet, ControllerParams, Decision, ErrorModel, ErrorTable, FixedConfig,
     FrameController, FrameKind, FrameRecord, LevelInfo, MonotonicClock, Outcome, Rule, Scheduler,
@@ -282,7 +281,8 @@ impl ControllerKind {
                 )
             }
             ControllerKind::VtkRule => Box::new(
-                VtkRule::new(set, 0, budget).map_err(|e| anyhow::anyhow!("vtk-rule: {e}"))?,
+                VtkRule::new(set, errors, budget, 0)
+                    .map_err(|e| anyhow::anyhow!("vtk-rule: {e}"))?,
             ),
             ControllerKind::Fixed(l, p) => {
                 if usize::from(l) >= set.levels().len() {
@@ -292,7 +292,7 @@ impl ControllerKind {
                     );
                 }
                 Box::new(
-                    FixedConfig::new(set, l, p)
+                    FixedConfig::new(set, errors, budget, l, p)
                         .map_err(|e| anyhow::anyhow!("fixed:{l},{p}: {e}"))?,
                 )
             }
@@ -743,7 +743,6 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
 
     let mut records: Vec<FrameRecord> = Vec::with_capacity(n as usize);
     let mut rows: Vec<FrameRow> = Vec::with_capacity(n as usize);
-    let mut tracker = ShownTracker::new(&errors);
     let mut shown = vec![[0f32; 4]; (w * h) as usize];
     let keep_image = a.check_exact || a.frames_out.is_some();
     let clock = MonotonicClock::new();
@@ -784,10 +783,9 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
             let dt = clock.now() - t0;
             // Everything below is outside the timed frame.
             let vend = vstart + dt;
-            ctl.end_frame(vend, &outcome);
-            let rec = tracker.record(
-                &set, &errors, i, vstart, vend, budget, moving, &decision, &outcome,
-            );
+            let rec = ctl
+                .end_frame(vend, &outcome)
+                .map_err(|e| anyhow::anyhow!("frame {i}: {e}"))?;
             if show && keep_image {
                 rl.copy_rows(&mut shown);
             }

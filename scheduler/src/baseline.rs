@@ -4,9 +4,42 @@
 //! [`FixedConfig`], always the same configuration.
 
 use crate::{
-    Config, ConfigSet, Decision, FrameController, Outcome, RenderFrame, SchedError, Ticks,
+    Config, ConfigSet, Decision, ErrorModel, FrameController, FrameLog, FrameRecord, Outcome,
+    RenderFrame, SchedError, Ticks,
 };
 use heapless::Vec;
+
+/// What a baseline's frames are accounted against (its configurations,
+/// their errors, the budget), and its record of them.
+#[derive(Clone, Debug)]
+struct Ledger {
+    set: ConfigSet,
+    errors: ErrorModel,
+    budget: Ticks,
+    log: FrameLog,
+}
+
+impl Ledger {
+    fn new(set: &ConfigSet, errors: &ErrorModel, budget: Ticks) -> Ledger {
+        Ledger {
+            set: set.clone(),
+            errors: errors.clone(),
+            budget,
+            log: FrameLog::new(errors),
+        }
+    }
+
+    /// Note the frame `decision` beginning at `now`, and hand it on.
+    fn begin(&mut self, now: Ticks, moving: bool, decision: Decision) -> Decision {
+        self.log.begin(now, moving, decision);
+        decision
+    }
+
+    fn end(&mut self, now: Ticks, outcome: &Outcome) -> Result<FrameRecord, SchedError> {
+        self.log
+            .end(&self.set, &self.errors, now, self.budget, outcome)
+    }
+}
 
 /// VTK's rule for its ray-cast mappers' `AutoAdjustSampleDistances`:
 /// after each frame, image sample distance ← distance · √(t_last /
@@ -18,14 +51,19 @@ use heapless::Vec;
 pub struct VtkRule {
     blocks: Vec<(u8, usize, u64), 16>,
     level: u8,
-    budget: f64,
     distance: f64,
-    start: Ticks,
+    ledger: Ledger,
 }
 
 impl VtkRule {
-    /// The rule on `level` of `set`, starting at distance 1 (VTK's default).
-    pub fn new(set: &ConfigSet, level: u8, budget: Ticks) -> Result<VtkRule, SchedError> {
+    /// The rule on `level` of `set` (whose configurations have `errors`),
+    /// for `budget`, starting at distance 1 (VTK's default).
+    pub fn new(
+        set: &ConfigSet,
+        errors: &ErrorModel,
+        budget: Ticks,
+        level: u8,
+    ) -> Result<VtkRule, SchedError> {
         let mut blocks = Vec::new();
         for i in set.indices_at_level(level) {
             if let (Some(c), Some(r)) = (set.config(i), set.rays(i)) {
@@ -45,9 +83,8 @@ impl VtkRule {
         Ok(VtkRule {
             blocks,
             level,
-            budget: budget.as_secs_f64(),
             distance: 1.0,
-            start: Ticks::ZERO,
+            ledger: Ledger::new(set, errors, budget),
         })
     }
 
@@ -58,11 +95,10 @@ impl VtkRule {
 }
 
 impl FrameController for VtkRule {
-    fn begin_frame(&mut self, now: Ticks, _moving: bool) -> Decision {
-        self.start = now;
+    fn begin_frame(&mut self, now: Ticks, moving: bool) -> Decision {
         let want = self.distance.round().clamp(1.0, 9.0);
         let Some(mut pick) = self.blocks.first().copied() else {
-            return Decision::Idle;
+            return self.ledger.begin(now, moving, Decision::Idle);
         };
         for &b in &self.blocks {
             let d = (f64::from(b.0) - want).abs();
@@ -71,40 +107,57 @@ impl FrameController for VtkRule {
                 pick = b;
             }
         }
-        Decision::Render(RenderFrame {
+        let decision = Decision::Render(RenderFrame {
             config: Config::new(self.level, pick.0),
             index: pick.1,
             rays: pick.2,
             predicted: None,
             probe: false,
-        })
+        });
+        self.ledger.begin(now, moving, decision)
     }
 
-    fn end_frame(&mut self, now: Ticks, _outcome: &Outcome) {
-        let t_last = (now - self.start).as_secs_f64();
+    fn end_frame(&mut self, now: Ticks, outcome: &Outcome) -> Result<FrameRecord, SchedError> {
+        let rec = self.ledger.end(now, outcome)?;
+        let t_last = rec.actual.as_secs_f64();
         if t_last > 0.0 {
-            self.distance = (self.distance * (t_last / self.budget).sqrt()).clamp(1.0, 10.0);
+            let budget = self.ledger.budget.as_secs_f64();
+            self.distance = (self.distance * (t_last / budget).sqrt()).clamp(1.0, 10.0);
         }
+        Ok(rec)
     }
 }
 
 /// Always the same configuration.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct FixedConfig {
     frame: RenderFrame,
+    ledger: Ledger,
 }
 
 impl FixedConfig {
-    /// Always `(level, block)` of `set`.
-    pub fn new(set: &ConfigSet, level: u8, block: u8) -> Result<FixedConfig, SchedError> {
+    /// Always `(level, block)` of `set` (whose configurations have
+    /// `errors`), accounted against `budget`.
+    pub fn new(
+        set: &ConfigSet,
+        errors: &ErrorModel,
+        budget: Ticks,
+        level: u8,
+        block: u8,
+    ) -> Result<FixedConfig, SchedError> {
         let index = set
             .index_of(level, block)
             .ok_or(SchedError::UnknownLevel { level })?;
-        Ok(Self::at_index(set, index))
+        Ok(Self::at_index(set, errors, budget, index))
     }
 
     /// Always the configuration at `index` of `set` (clamped to the set).
-    pub fn at_index(set: &ConfigSet, index: usize) -> FixedConfig {
+    pub fn at_index(
+        set: &ConfigSet,
+        errors: &ErrorModel,
+        budget: Ticks,
+        index: usize,
+    ) -> FixedConfig {
         let index = index.min(set.len().saturating_sub(1));
         FixedConfig {
             frame: RenderFrame {
@@ -114,6 +167,7 @@ impl FixedConfig {
                 predicted: None,
                 probe: false,
             },
+            ledger: Ledger::new(set, errors, budget),
         }
     }
 
@@ -124,8 +178,10 @@ impl FixedConfig {
 }
 
 impl FrameController for FixedConfig {
-    fn begin_frame(&mut self, _now: Ticks, _moving: bool) -> Decision {
-        Decision::Render(self.frame)
+    fn begin_frame(&mut self, now: Ticks, moving: bool) -> Decision {
+        self.ledger.begin(now, moving, Decision::Render(self.frame))
     }
-    fn end_frame(&mut self, _now: Ticks, _outcome: &Outcome) {}
+    fn end_frame(&mut self, now: Ticks, outcome: &Outcome) -> Result<FrameRecord, SchedError> {
+        self.ledger.end(now, outcome)
+    }
 }

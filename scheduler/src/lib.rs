@@ -212,7 +212,7 @@ pub use decision::{Decision, Outcome, RefineStep, RenderFrame};
 pub use error::SchedError;
 pub use error_model::{ErrorEntry, ErrorModel, ErrorSource, ErrorTable};
 pub use params::{ControllerParams, Rule};
-pub use record::{FrameKind, FrameRecord, History, ShownTracker, Summary, SummaryBuilder};
+pub use record::{Begun, FrameKind, FrameLog, FrameRecord, History, Summary, SummaryBuilder};
 pub use scheduler::Scheduler;
 
 use core::cell::Cell;

@@ -1,13 +1,13 @@
 //! Deadline accounting: one [`FrameRecord`] per frame, and [`Summary`]
 //! statistics over any sequence of them.
 //!
-//! The scheduler returns a record from every
-//! [`end_frame`](crate::Scheduler::end_frame). The host may keep them all (a
+//! Every controller keeps a [`FrameLog`] and returns a record from every
+//! [`end_frame`](crate::FrameController::end_frame). The host may keep them all (a
 //! `Vec` outside the scheduler) and call [`Summary::from_records`], or keep
 //! the last N in a [`History`], a fixed-capacity ring buffer. Summaries are
 //! computed in one pass with a fixed-size histogram, so neither allocates.
 
-use crate::{Config, ConfigSet, Decision, ErrorModel, Outcome, Ticks};
+use crate::{Config, ConfigSet, Decision, ErrorModel, Outcome, SchedError, Ticks};
 use core::borrow::Borrow;
 use heapless::Deque;
 
@@ -80,26 +80,45 @@ impl FrameRecord {
     }
 }
 
-/// Follows which image is on screen and its expected error, and times each
-/// still period from the stop to the exact image; builds the
-/// [`FrameRecord`]s. Shared by the scheduler and the simulation runner, so
-/// both account frames the same way.
+/// A frame begun and not yet ended: what its record needs from the
+/// beginning.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Begun {
+    /// What the controller decided.
+    pub decision: Decision,
+    /// When the frame began.
+    pub start: Ticks,
+    /// Whether the camera moved since the frame before.
+    pub moving: bool,
+}
+
+/// A controller's account of its frames: the frame in progress, the frames
+/// ended, which image is on screen and its expected error, and each still
+/// period's time from the stop to the exact image. Every
+/// [`FrameController`](crate::FrameController) keeps one and hands back
+/// the [`FrameRecord`] it builds, so that every controller's frames are
+/// accounted the same way and there is one record of them.
 #[derive(Clone, Copy, Debug)]
-pub struct ShownTracker {
+pub struct FrameLog {
     shown: Option<usize>,
     error: f64,
     still_since: Option<Ticks>,
     exact_done: bool,
+    frames: u64,
+    begun: Option<Begun>,
 }
 
-impl ShownTracker {
-    /// Nothing on screen yet (its error is the worst of the model).
-    pub fn new(errors: &ErrorModel) -> ShownTracker {
-        ShownTracker {
+impl FrameLog {
+    /// No frame yet, nothing on screen (its error is the worst of the
+    /// model).
+    pub fn new(errors: &ErrorModel) -> FrameLog {
+        FrameLog {
             shown: None,
             error: errors.worst(),
             still_since: None,
             exact_done: false,
+            frames: 0,
+            begun: None,
         }
     }
 
@@ -113,21 +132,44 @@ impl ShownTracker {
         self.error
     }
 
-    /// Account a finished frame that began at `start` and ended at `end`,
-    /// with `decision` and `outcome`.
-    #[allow(clippy::too_many_arguments)]
-    pub fn record(
+    /// Frames ended.
+    pub fn frames(&self) -> u64 {
+        self.frames
+    }
+
+    /// The frame in progress, if one was begun and not ended.
+    pub fn begun(&self) -> Option<Begun> {
+        self.begun
+    }
+
+    /// A frame began at `start` with `decision`; a frame begun before and
+    /// never ended is forgotten.
+    pub fn begin(&mut self, start: Ticks, moving: bool, decision: Decision) {
+        self.begun = Some(Begun {
+            decision,
+            start,
+            moving,
+        });
+    }
+
+    /// The frame in progress ended at `end` with `outcome`, against
+    /// `budget`: account it.
+    pub fn end(
         &mut self,
         set: &ConfigSet,
         errors: &ErrorModel,
-        frame: u64,
-        start: Ticks,
         end: Ticks,
         budget: Ticks,
-        moving: bool,
-        decision: &Decision,
         outcome: &Outcome,
-    ) -> FrameRecord {
+    ) -> Result<FrameRecord, SchedError> {
+        let Begun {
+            decision,
+            start,
+            moving,
+        } = self.begun.take().ok_or(SchedError::NoFrameInProgress)?;
+        let frame = self.frames;
+        self.frames += 1;
+        let decision = &decision;
         if moving {
             self.still_since = None;
             self.exact_done = false;
@@ -170,7 +212,7 @@ impl ShownTracker {
                 time_to_exact = Some(end - since);
             }
         }
-        FrameRecord {
+        Ok(FrameRecord {
             frame,
             start,
             kind,
@@ -183,7 +225,7 @@ impl ShownTracker {
             probe: matches!(decision, Decision::Render(r) if r.probe),
             error: self.error,
             time_to_exact,
-        }
+        })
     }
 }
 

@@ -8,20 +8,12 @@
 use crate::cost::{CostModel, Predictions};
 use crate::fit::{self, Choice, Pick};
 use crate::knowledge::Knowledge;
-use crate::record::{FrameRecord, ShownTracker};
+use crate::record::{FrameLog, FrameRecord};
 use crate::refine::{self, Step};
 use crate::{
     expected, Clock, Config, ConfigSet, ControllerParams, Decision, ErrorModel, Outcome,
     RenderFrame, Rule, SchedError, Ticks,
 };
-
-/// A frame begun and not yet ended.
-#[derive(Clone, Copy, Debug)]
-struct InFlight {
-    decision: Decision,
-    start: Ticks,
-    moving: bool,
-}
 
 /// The frame scheduler.
 ///
@@ -54,12 +46,10 @@ struct InFlight {
 pub struct Scheduler {
     k: Knowledge,
     choice: Choice,
-    frame: u64,
-    in_flight: Option<InFlight>,
     still: bool,
     step: Option<Step>,
     last_cut: Option<(usize, u64)>,
-    tracker: ShownTracker,
+    log: FrameLog,
     last_time_to_exact: Option<Ticks>,
 }
 
@@ -72,16 +62,14 @@ impl Scheduler {
         params: ControllerParams,
     ) -> Result<Scheduler, SchedError> {
         let k = Knowledge::new(set, errors, params)?;
-        let tracker = ShownTracker::new(&k.errors);
+        let log = FrameLog::new(&k.errors);
         Ok(Scheduler {
             k,
             choice: Choice::default(),
-            frame: 0,
-            in_flight: None,
             still: false,
             step: None,
             last_cut: None,
-            tracker,
+            log,
             last_time_to_exact: None,
         })
     }
@@ -116,7 +104,7 @@ impl Scheduler {
     }
     /// Frames completed.
     pub fn frames(&self) -> u64 {
-        self.frame
+        self.log.frames()
     }
     /// The configuration chosen for moving frames (index into the set).
     pub fn current(&self) -> Option<usize> {
@@ -132,7 +120,12 @@ impl Scheduler {
     }
     /// Expected error of the image on screen.
     pub fn shown_error(&self) -> f64 {
-        self.tracker.error()
+        self.log.error()
+    }
+
+    /// The record of shown frames.
+    pub fn log(&self) -> &FrameLog {
+        &self.log
     }
 
     /// The safety margin predictions are multiplied by:
@@ -167,7 +160,6 @@ impl Scheduler {
     /// Begin a frame at `now`; `moving` says whether the camera moved since
     /// the last frame. A frame begun and never ended is forgotten.
     pub fn begin_frame(&mut self, now: Ticks, moving: bool) -> Decision {
-        self.in_flight = None;
         let decision = if moving || !self.k.params.refine {
             self.still = false;
             self.step = None;
@@ -188,11 +180,7 @@ impl Scheduler {
             }
             self.decide_still()
         };
-        self.in_flight = Some(InFlight {
-            decision,
-            start: now,
-            moving,
-        });
+        self.log.begin(now, moving, decision);
         decision
     }
 
@@ -204,7 +192,7 @@ impl Scheduler {
     /// End the frame begun last, at `now`, with what the host did; learn
     /// from it and account it.
     pub fn end_frame(&mut self, now: Ticks, outcome: Outcome) -> Result<FrameRecord, SchedError> {
-        let f = self.in_flight.take().ok_or(SchedError::NoFrameInProgress)?;
+        let f = self.log.begun().ok_or(SchedError::NoFrameInProgress)?;
         let elapsed = now - f.start;
         match f.decision {
             Decision::Render(r) => self.learn_render(&r, elapsed, outcome),
@@ -221,21 +209,16 @@ impl Scheduler {
             }
             Decision::Idle => {}
         }
-        let rec = self.tracker.record(
+        let rec = self.log.end(
             &self.k.set,
             &self.k.errors,
-            self.frame,
-            f.start,
             now,
             self.k.params.budget,
-            f.moving,
-            &f.decision,
             &outcome,
-        );
+        )?;
         if rec.time_to_exact.is_some() {
             self.last_time_to_exact = rec.time_to_exact;
         }
-        self.frame += 1;
         Ok(rec)
     }
 
@@ -330,7 +313,7 @@ impl Scheduler {
     fn decide_still(&mut self) -> Decision {
         self.k.predict_all();
         if self.step.is_none() {
-            let Some(shown) = self.tracker.shown() else {
+            let Some(shown) = self.log.shown() else {
                 // Nothing on screen to refine yet.
                 return self.decide_render();
             };

@@ -14,14 +14,14 @@
 //! let sc = Scenario::paper_like().unwrap();
 //! let trace = Trace::steady(300);
 //! let mut ours = Scheduler::new(sc.set.clone(), sc.errors.clone(), ControllerParams::new(sc.budget)).unwrap();
-//! let mut vtk = VtkRule::new(&sc.set, 0, sc.budget).unwrap();
-//! let a = sc.run(&mut ours, &trace, |_| {});
-//! let b = sc.run(&mut vtk, &trace, |_| {});
+//! let mut vtk = VtkRule::new(&sc.set, &sc.errors, sc.budget, 0).unwrap();
+//! let a = sc.run(&mut ours, &trace, |_| {}).unwrap();
+//! let b = sc.run(&mut vtk, &trace, |_| {}).unwrap();
 //! assert!(a.misses < b.misses);
 //! assert!(a.mean_error < b.mean_error);
 //! ```
 
-use crate::record::{ShownTracker, SummaryBuilder};
+use crate::record::SummaryBuilder;
 use crate::{
     Clock, ConfigSet, Decision, ErrorModel, FrameController, FrameRecord, LevelInfo, MockClock,
     Outcome, SchedError, Summary, Ticks, MAX_LEVELS,
@@ -486,16 +486,20 @@ impl Scenario {
     }
 
     /// Run `ctl` through `trace`, frames paced at the budget (a frame that
-    /// ends early waits for the next period). Every record goes to
-    /// `on_record`; the summary is returned.
-    pub fn run<C, F>(&self, ctl: &mut C, trace: &Trace, mut on_record: F) -> Summary
+    /// ends early waits for the next period). Every record the controller
+    /// returns goes to `on_record`; the summary of the run is returned.
+    pub fn run<C, F>(
+        &self,
+        ctl: &mut C,
+        trace: &Trace,
+        mut on_record: F,
+    ) -> Result<Summary, SchedError>
     where
         C: FrameController + ?Sized,
         F: FnMut(&FrameRecord),
     {
         let clock = MockClock::new();
         let mut rng = SplitMix64::new(trace.seed);
-        let mut tracker = ShownTracker::new(&self.errors);
         let mut summary = SummaryBuilder::new();
         for frame in 0..trace.frames {
             let noise = 1.0 + trace.noise * (2.0 * rng.next_f64() - 1.0);
@@ -507,22 +511,11 @@ impl Scenario {
             clock.advance(Ticks::from_secs_f64(secs));
             let end = clock.now();
             let outcome = Outcome { rays, cut };
-            ctl.end_frame(end, &outcome);
-            let rec = tracker.record(
-                &self.set,
-                &self.errors,
-                frame,
-                start,
-                end,
-                self.budget,
-                moving,
-                &decision,
-                &outcome,
-            );
+            let rec = ctl.end_frame(end, &outcome)?;
             summary.push(&rec);
             on_record(&rec);
             clock.advance(self.budget - (end - start));
         }
-        summary.finish()
+        Ok(summary.finish())
     }
 }

@@ -14,7 +14,7 @@ fn scheduler(sc: &Scenario, params: ControllerParams) -> Scheduler {
 
 fn run(sc: &Scenario, s: &mut Scheduler, trace: &Trace) -> Vec<FrameRecord> {
     let mut recs = Vec::new();
-    sc.run(s, trace, |r| recs.push(*r));
+    sc.run(s, trace, |r| recs.push(*r)).unwrap();
     recs
 }
 
@@ -190,7 +190,8 @@ fn anytime_frames_cut_instead_of_missing_and_teach_the_model() {
 fn best_fixed(sc: &Scenario, trace: &Trace, max_miss_rate: f64) -> Summary {
     let mut best: Option<Summary> = None;
     for i in 0..sc.set.len() {
-        let s = sc.run(&mut FixedConfig::at_index(&sc.set, i), trace, |_| {});
+        let mut fixed = FixedConfig::at_index(&sc.set, &sc.errors, sc.budget, i);
+        let s = sc.run(&mut fixed, trace, |_| {}).unwrap();
         if s.miss_rate <= max_miss_rate
             && best.as_ref().map_or(true, |b| s.mean_error < b.mean_error)
         {
@@ -220,12 +221,9 @@ fn expected_error_anytime_beats_the_vtk_rule_and_every_fixed_configuration() {
         ] {
             let mut p = ControllerParams::new(sc.budget);
             p.rule = Rule::ExpectedError;
-            let ours = sc.run(&mut scheduler(&sc, p), &trace, |_| {});
-            let vtk = sc.run(
-                &mut VtkRule::new(&sc.set, 0, sc.budget).unwrap(),
-                &trace,
-                |_| {},
-            );
+            let ours = sc.run(&mut scheduler(&sc, p), &trace, |_| {}).unwrap();
+            let mut vtk = VtkRule::new(&sc.set, &sc.errors, sc.budget, 0).unwrap();
+            let vtk = sc.run(&mut vtk, &trace, |_| {}).unwrap();
             let fixed = best_fixed(&sc, &trace, 0.01);
             assert_eq!(ours.misses, 0, "{trace:?}");
             assert!(ours.misses < vtk.misses, "{trace:?}");
@@ -413,4 +411,42 @@ fn skipping_refinement_steps_brings_the_exact_image_sooner() {
         skipping.iter().zip(&every).any(|(a, b)| a < b),
         "{skipping:?} vs {every:?}"
     );
+}
+
+#[test]
+fn baselines_hand_back_the_record_of_each_frame() {
+    use tetcast_scheduler::FrameController;
+    let sc = Scenario::paper_like().unwrap();
+    let mut fixed = FixedConfig::new(&sc.set, &sc.errors, sc.budget, 2, 3).unwrap();
+    assert_eq!(
+        fixed.end_frame(Ticks::ZERO, &Outcome::default()).err(),
+        Some(SchedError::NoFrameInProgress)
+    );
+    let i = sc.set.index_of(2, 3).unwrap();
+    let d = fixed.begin_frame(Ticks::from_millis(5), true);
+    let rec = fixed
+        .end_frame(Ticks::from_millis(45), &Outcome::complete(d.rays()))
+        .unwrap();
+    assert_eq!((rec.frame, rec.config), (0, Config::new(2, 3)));
+    assert_eq!(rec.actual, Ticks::from_millis(40));
+    assert!(rec.missed() && rec.budget == sc.budget);
+    assert_eq!(rec.error, sc.errors.error(i).unwrap());
+    // A cut frame shows the coarser image its traced rays make.
+    let d = fixed.begin_frame(Ticks::from_millis(50), true);
+    let rec = fixed
+        .end_frame(Ticks::from_millis(60), &Outcome::cut(d.rays() / 4))
+        .unwrap();
+    assert_eq!(rec.frame, 1);
+    assert_eq!(
+        rec.error,
+        sc.errors.cut_error(&sc.set, i, d.rays() / 4, d.rays())
+    );
+    // VTK's rule: the record of a frame twice the budget, and the distance
+    // grows by √2.
+    let mut vtk = VtkRule::new(&sc.set, &sc.errors, sc.budget, 0).unwrap();
+    let d = vtk.begin_frame(Ticks::ZERO, true);
+    let twice = Ticks(2 * sc.budget.0);
+    let rec = vtk.end_frame(twice, &Outcome::complete(d.rays())).unwrap();
+    assert_eq!((rec.config, rec.actual), (Config::new(0, 1), twice));
+    assert!((vtk.distance() - 2f64.sqrt()).abs() < 1e-12);
 }

@@ -47,7 +47,7 @@ fn main() {
     let mut p = ControllerParams::new(sc.budget);
     p.rule = Rule::ExpectedError;
     let mut anytime = Scheduler::new(sc.set.clone(), sc.errors.clone(), p).expect("scheduler");
-    let mut vtk = VtkRule::new(&sc.set, 0, sc.budget).expect("vtk");
+    let mut vtk = VtkRule::new(&sc.set, &sc.errors, sc.budget, 0).expect("vtk");
     let mut history: Box<History<256>> = Box::default();
     let traces = [
         Trace::step(2000, 1000, 2.0)
@@ -70,13 +70,15 @@ fn main() {
     let mut frames = 0u64;
     for trace in &traces {
         for s in [&mut ours, &mut anytime] {
-            let summary = sc.run(s, trace, |r| {
-                history.push(*r);
-                frames += 1;
-            });
+            let summary = sc
+                .run(s, trace, |r| {
+                    history.push(*r);
+                    frames += 1;
+                })
+                .expect("run");
             assert!(summary.frames > 0);
         }
-        let _ = sc.run(&mut vtk, trace, |_| {});
+        sc.run(&mut vtk, trace, |_| {}).expect("run");
     }
     let tail: Summary = history.summary();
     COUNTING.store(false, Ordering::SeqCst);

@@ -147,12 +147,12 @@ proptest! {
             &mut Scheduler::new(sc.set.clone(), sc.errors.clone(), p).unwrap(),
             &trace,
             |_| {},
-        );
+        ).unwrap();
         let fit = sc.run(
             &mut Scheduler::new(sc.set.clone(), sc.errors.clone(), fitting).unwrap(),
             &trace,
             |_| {},
-        );
+        ).unwrap();
         // Where the load makes every frame miss, neither rule is defined.
         // (Time falls at least like the square root of the rays here, β ≥
         // 1/2: the floor assumption, `cut_floor_time`. Below that the floor
@@ -195,7 +195,7 @@ proptest! {
         let sc = random_scenario(seed, budget_ms, 0.8);
         let p = ControllerParams::new(sc.budget);
         let mut s = Scheduler::new(sc.set.clone(), sc.errors.clone(), p).unwrap();
-        let _ = sc.run(&mut s, &Trace::noisy(200, noise, seed), |_| {});
+        sc.run(&mut s, &Trace::noisy(200, noise, seed), |_| {}).unwrap();
         for i in 0..sc.set.len() {
             let t = s.predict(i).unwrap();
             prop_assert!(t.is_finite() && t > 0.0);
@@ -209,10 +209,11 @@ proptest! {
         let mut s = Scheduler::new(sc.set.clone(), sc.errors.clone(), ControllerParams::new(sc.budget)).unwrap();
         let mut all: Vec<FrameRecord> = Vec::new();
         let mut hist: History<64> = History::new();
-        let _ = sc.run(&mut s, &Trace::noisy(300, noise, seed), |r| {
+        sc.run(&mut s, &Trace::noisy(300, noise, seed), |r| {
             all.push(*r);
             hist.push(*r);
-        });
+        })
+        .unwrap();
         prop_assert_eq!(hist.summary(), Summary::from_records(&all[all.len() - 64..]));
     }
 }
@@ -234,15 +235,17 @@ fn identical_traces_for_every_controller() {
     };
     let mut a = Vec::new();
     let mut b = Vec::new();
-    sc.run(&mut mk(), &trace, |r| a.push(*r));
-    sc.run(&mut mk(), &trace, |r| b.push(*r));
+    sc.run(&mut mk(), &trace, |r| a.push(*r)).unwrap();
+    sc.run(&mut mk(), &trace, |r| b.push(*r)).unwrap();
     assert_eq!(a, b);
     let mut f1 = Vec::new();
     let mut f2 = Vec::new();
-    let fixed = tetcast_scheduler::FixedConfig::new(&sc.set, 2, 3).unwrap();
-    sc.run(&mut fixed.clone(), &trace, |r| f1.push(r.actual));
-    let mut vtk = tetcast_scheduler::VtkRule::new(&sc.set, 0, sc.budget).unwrap();
-    let _ = sc.run(&mut vtk, &trace, |_| {});
-    sc.run(&mut fixed.clone(), &trace, |r| f2.push(r.actual));
+    let fixed = tetcast_scheduler::FixedConfig::new(&sc.set, &sc.errors, sc.budget, 2, 3).unwrap();
+    sc.run(&mut fixed.clone(), &trace, |r| f1.push(r.actual))
+        .unwrap();
+    let mut vtk = tetcast_scheduler::VtkRule::new(&sc.set, &sc.errors, sc.budget, 0).unwrap();
+    sc.run(&mut vtk, &trace, |_| {}).unwrap();
+    sc.run(&mut fixed.clone(), &trace, |r| f2.push(r.actual))
+        .unwrap();
     assert_eq!(f1, f2);
 }
