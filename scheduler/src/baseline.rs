@@ -3,6 +3,8 @@
 //! image-sample-distance rule of VTK's ray-cast mappers, and
 //! [`FixedConfig`], always the same configuration.
 
+#[cfg(not(feature = "std"))]
+use crate::math::Float;
 use crate::{
     Config, ConfigSet, Decision, ErrorModel, FrameController, FrameLog, FrameRecord, Outcome,
     RenderFrame, SchedError, Ticks,

@@ -52,6 +52,8 @@
 //!
 //! Nothing is predicted before the first measurement.
 
+#[cfg(not(feature = "std"))]
+use crate::math::Float;
 use crate::{ConfigSet, SchedError, MAX_CONFIGS, MAX_LEVELS};
 use heapless::Vec;
 

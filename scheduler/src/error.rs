@@ -1,8 +1,8 @@
 //! The crate's one error type.
 //!
 //! Written out by hand rather than with `thiserror` (the workspace's rule for
-//! library errors) because the crate is `no_std` and has no other
-//! dependency but `heapless`: `Display` and `core::error::Error` are a few
+//! library errors) because the crate builds as `no_std` (without its `std`
+//! feature) and has no other dependency but `heapless`: `Display` and `core::error::Error` are a few
 //! lines each here.
 
 use core::fmt;
@@ -141,4 +141,4 @@ impl fmt::Display for SchedError {
     }
 }
 
-impl std::error::Error for SchedError {}
+impl core::error::Error for SchedError {}

@@ -10,6 +10,8 @@
 //! The controller only compares errors, so any unit will do, as long as one
 //! table uses one unit.
 
+#[cfg(not(feature = "std"))]
+use crate::math::Float;
 use crate::{ConfigSet, SchedError, MAX_CONFIGS};
 use heapless::Vec;
 

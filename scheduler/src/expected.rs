@@ -10,6 +10,8 @@
 
 use crate::fit::{self, Choice, Pick};
 use crate::knowledge::Knowledge;
+#[cfg(not(feature = "std"))]
+use crate::math::Float;
 
 /// Midpoints (in probability) of eight equal bins of N(0, 1).
 const Z: [f64; 8] = [-1.534, -0.887, -0.489, -0.157, 0.157, 0.489, 0.887, 1.534];

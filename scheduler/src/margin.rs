@@ -8,6 +8,8 @@
 //! of the prediction errors rises over its long-run level. ARCHITECTURE.md
 //! ("Scheduler") says why it has both parts.
 
+#[cfg(not(feature = "std"))]
+use crate::math::Float;
 use crate::ControllerParams;
 
 /// z such that P(N(0,1) > z) = p, for 0 < p < 0.5 (Abramowitz & Stegun

@@ -7,6 +7,8 @@
 //! the last N in a [`History`], a fixed-capacity ring buffer. Summaries are
 //! computed in one pass with a fixed-size histogram, so neither allocates.
 
+#[cfg(not(feature = "std"))]
+use crate::math::Float;
 use crate::{Config, ConfigSet, Decision, ErrorModel, Outcome, SchedError, Ticks};
 use core::borrow::Borrow;
 use heapless::Deque;

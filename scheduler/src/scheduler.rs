@@ -8,6 +8,8 @@
 use crate::cost::{CostModel, Predictions};
 use crate::fit::{self, Choice, Pick};
 use crate::knowledge::Knowledge;
+#[cfg(not(feature = "std"))]
+use crate::math::Float;
 use crate::record::{FrameLog, FrameRecord};
 use crate::refine::{self, Step};
 use crate::{

@@ -21,6 +21,8 @@
 //! assert!(a.mean_error < b.mean_error);
 //! ```
 
+#[cfg(not(feature = "std"))]
+use crate::math::Float;
 use crate::record::SummaryBuilder;
 use crate::{
     Clock, ConfigSet, Decision, ErrorModel, FrameController, FrameRecord, LevelInfo, MockClock,
