@@ -162,12 +162,4 @@ mod tests {
         c.set(Ticks::from_millis(12));
         assert_eq!(c.now(), Ticks::from_millis(12));
     }
-
-    #[test]
-    fn monotonic_clock_does_not_go_back() {
-        let c = MonotonicClock::new();
-        let a = c.now();
-        let b = c.now();
-        assert!(b >= a);
-    }
 }

@@ -87,6 +87,69 @@ impl Margin {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::SplitMix64;
+    use crate::Ticks;
+
+    /// Run the margin on independent prediction errors ln(actual /
+    /// predicted) drawn by `draw`, a frame exceeding when its error is over
+    /// ln(margin): the median of ln(margin) after a warm-up, and the share
+    /// of frames that exceeded.
+    fn settle(rho: f64, mut draw: impl FnMut(&mut SplitMix64) -> f64) -> (f64, f64) {
+        let mut p = ControllerParams::new(Ticks::from_millis(33));
+        p.target_miss_rate = rho;
+        let mut m = Margin::new(&p);
+        let mut rng = SplitMix64::new(7);
+        let (warmup, frames) = (10_000, 40_000);
+        let mut logs = std::vec::Vec::with_capacity(frames);
+        let mut exceeded = 0u32;
+        for f in 0..warmup + frames {
+            let e = draw(&mut rng);
+            let q = m.value(&p).ln();
+            let over = e > q;
+            if f >= warmup {
+                logs.push(q);
+                exceeded += u32::from(over);
+            }
+            m.adapt(&p, Some(e), over);
+        }
+        logs.sort_by(f64::total_cmp);
+        (logs[frames / 2], f64::from(exceeded) / frames as f64)
+    }
+
+    #[test]
+    fn the_margin_settles_at_the_quantile_of_the_prediction_error() {
+        // The trim is a quantile tracker: on independent errors, ln(margin)
+        // settles at the (1 − ρ) quantile of the error, whatever its
+        // distribution, within the tracker's step (half of it here). The
+        // quantiles are analytic: a(1 − 2ρ) for a uniform error on
+        // [−a, a], σ·z(ρ) for a normal one.
+        let step = ControllerParams::new(Ticks::from_millis(33)).margin_gain;
+        let mut cases: std::vec::Vec<(&str, f64, f64, f64)> = std::vec::Vec::new();
+        for (rho, z) in [(0.01, 2.326348), (0.05, 1.644854)] {
+            for a in [0.2, 0.5] {
+                let (q, rate) = settle(rho, |g| g.uniform(-a, a));
+                cases.push(("uniform", rho, q - a * (1.0 - 2.0 * rho), rate));
+            }
+            for sigma in [0.1, 0.2] {
+                let normal = |g: &mut SplitMix64| {
+                    let (u, v) = (1.0 - g.next_f64(), g.next_f64());
+                    sigma * (-2.0 * u.ln()).sqrt() * (core::f64::consts::TAU * v).cos()
+                };
+                let (q, rate) = settle(rho, normal);
+                cases.push(("normal", rho, q - sigma * z, rate));
+            }
+        }
+        for (dist, rho, off, rate) in cases {
+            assert!(
+                off.abs() <= step / 2.0,
+                "{dist}, ρ {rho}: ln margin off by {off}"
+            );
+            assert!(
+                (rate - rho).abs() <= 0.1 * rho,
+                "{dist}, ρ {rho}: rate {rate}"
+            );
+        }
+    }
 
     #[test]
     fn quantile_approximation() {

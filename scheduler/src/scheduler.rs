@@ -29,19 +29,25 @@ use crate::{
 /// let errors = ErrorModel::default_for(&set);
 /// let mut s = Scheduler::new(set, errors, ControllerParams::new(Ticks::from_millis(33))).unwrap();
 /// let clock = MockClock::new();
+/// // The host renders; here a frame costs 2 ms + 0.5 µs per ray.
+/// let cost = |rays: u64| Ticks::from_micros(2_000 + rays / 2);
 /// let mut last = None;
 /// for _ in 0..20 {
 ///     let d = s.begin(&clock, true);
-///     // The host renders; here a frame costs 2 ms + 0.5 µs per ray.
 ///     let rays = d.rays();
-///     clock.advance(Ticks::from_micros(2_000 + rays / 2));
+///     clock.advance(cost(rays));
 ///     let rec = s.end(&clock, Outcome::complete(rays)).unwrap();
 ///     clock.advance(rec.slack()); // wait for the next frame
 ///     last = Some(rec);
 /// }
-/// // 256² rays (35 ms) do not fit; the controller settled on block 2 (10 ms).
+/// // It settled on the least-error configuration whose frame fits.
+/// let set = s.set();
+/// let truth = (0..set.len())
+///     .filter(|&i| cost(set.rays(i).unwrap()) <= s.budget())
+///     .min_by(|&a, &b| s.errors().error(a).unwrap().total_cmp(&s.errors().error(b).unwrap()))
+///     .unwrap();
 /// let last = last.unwrap();
-/// assert!(last.hit() && last.config.block == 2, "{last:?}");
+/// assert!(last.hit() && last.config == set.config(truth).unwrap(), "{last:?}");
 /// assert!(s.end(&clock, Outcome::complete(0)).is_err()); // no frame in progress
 /// ```
 #[derive(Clone, Debug)]

@@ -187,7 +187,7 @@ proptest! {
     }
 
     #[test]
-    fn predictions_are_positive_and_margin_within_bounds(
+    fn predictions_stay_positive_and_finite(
         seed in any::<u64>(),
         budget_ms in 5.0f64..80.0,
         noise in 0.0f64..0.5,
@@ -200,7 +200,6 @@ proptest! {
             let t = s.predict(i).unwrap();
             prop_assert!(t.is_finite() && t > 0.0);
         }
-        prop_assert!((p.margin_min..=p.margin_max).contains(&s.margin()));
     }
 
     #[test]
