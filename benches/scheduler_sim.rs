@@ -1,6 +1,7 @@
-//! Scheduler simulation: tetcast's controller (with and without anytime
-//! frames) against VTK's image sample distance rule and fixed
-//! configurations, on identical simulated load traces
+//! Scheduler simulation: tetcast's controller (the fitting rule, and the
+//! expected-error rule with anytime frames) against the baselines, VTK's
+//! image sample distance rule and fixed configurations
+//! (`tetcast_scheduler::baseline`), on identical simulated load traces
 //! (`tetcast_scheduler::sim`), for two cost surfaces. Prints a table per
 //! surface; then times the controller's per-frame work with criterion.
 //!

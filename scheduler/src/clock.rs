@@ -2,6 +2,14 @@
 //! [`Clock`] the scheduler reads them from: [`MonotonicClock`] (with the
 //! `std` feature) or [`MockClock`], which tests and simulations advance by
 //! hand so that every run is deterministic.
+//!
+//! ```
+//! use tetcast_scheduler::{Clock, MockClock, Ticks};
+//! let clock = MockClock::new();
+//! let t0 = clock.now();
+//! clock.advance(Ticks::from_millis(33));
+//! assert_eq!(clock.now() - t0, Ticks::from_micros(33_000));
+//! ```
 
 use core::cell::Cell;
 use core::ops::{Add, AddAssign, Sub};

@@ -136,8 +136,8 @@ proptest! {
         // Steady load with noise. (Under a step to 2.5x the load on a
         // surface whose fixed costs dominate, floor-cut frames can inflate
         // the shared load so far that the cheapest configuration is never
-        // tried again and every frame misses: a known weakness, see the
-        // crate documentation.)
+        // tried again and every frame misses: a known weakness, see
+        // ARCHITECTURE.md, "Scheduler".)
         let trace = Trace::noisy(400, noise, seed);
         let mut p = ControllerParams::new(sc.budget);
         p.rule = Rule::ExpectedError;
