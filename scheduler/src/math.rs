@@ -16,59 +16,42 @@
 //! `exp(y · ln x)`, whose relative error grows with |y · ln x| (within
 //! 1e-14 for the scheduler's arguments). The tests compare each with std.
 
-/// The float methods std adds to `f64` (see the module documentation).
-#[cfg(not(feature = "std"))]
-pub(crate) trait Float {
-    /// Square root.
-    fn sqrt(self) -> f64;
-    /// e to the power `self`.
-    fn exp(self) -> f64;
-    /// Natural logarithm.
-    fn ln(self) -> f64;
-    /// `self` to the power `y`.
-    fn powf(self, y: f64) -> f64;
-    /// `self` to the integer power `n`.
-    fn powi(self, n: i32) -> f64;
-    /// Cube root.
-    fn cbrt(self) -> f64;
-    /// Sine (radians).
-    fn sin(self) -> f64;
-    /// Smallest integer not below `self`.
-    fn ceil(self) -> f64;
-    /// Nearest integer, halves away from zero.
-    fn round(self) -> f64;
+/// The trait of the float methods std adds to `f64`, each delegating to
+/// the function of the same name below.
+macro_rules! float_methods {
+    ($($name:ident($($arg:ident: $ty:ty),*)),* $(,)?) => {
+        /// The float methods std adds to `f64` (see the module
+        /// documentation).
+        #[cfg(not(feature = "std"))]
+        pub(crate) trait Float {
+            $(
+                #[doc = concat!("`f64::", stringify!($name), "` of std.")]
+                fn $name(self $(, $arg: $ty)*) -> f64;
+            )*
+        }
+
+        #[cfg(not(feature = "std"))]
+        impl Float for f64 {
+            $(
+                fn $name(self $(, $arg: $ty)*) -> f64 {
+                    $name(self $(, $arg)*)
+                }
+            )*
+        }
+    };
 }
 
-#[cfg(not(feature = "std"))]
-impl Float for f64 {
-    fn sqrt(self) -> f64 {
-        sqrt(self)
-    }
-    fn exp(self) -> f64 {
-        exp(self)
-    }
-    fn ln(self) -> f64 {
-        ln(self)
-    }
-    fn powf(self, y: f64) -> f64 {
-        powf(self, y)
-    }
-    fn powi(self, n: i32) -> f64 {
-        powi(self, n)
-    }
-    fn cbrt(self) -> f64 {
-        cbrt(self)
-    }
-    fn sin(self) -> f64 {
-        sin(self)
-    }
-    fn ceil(self) -> f64 {
-        ceil(self)
-    }
-    fn round(self) -> f64 {
-        round(self)
-    }
-}
+float_methods!(
+    sqrt(),
+    exp(),
+    ln(),
+    powf(y: f64),
+    powi(n: i32),
+    cbrt(),
+    sin(),
+    ceil(),
+    round(),
+);
 
 const SIGN: u64 = 1 << 63;
 /// 2^52: from here on every f64 is an integer.
