@@ -1,10 +1,11 @@
 //! Deterministic controller tests: mock clock, simulated costs (the `sim`
 //! harness), fixed seeds.
 
-use tetcast_scheduler::sim::{FixedConfig, Load, Motion, Scenario, Trace, VtkRule};
+use tetcast_scheduler::sim::{Load, Motion, Scenario, Trace};
 use tetcast_scheduler::{
-    Clock, Config, ConfigSet, ControllerParams, Decision, ErrorModel, ErrorTable, FrameKind,
-    FrameRecord, LevelInfo, MockClock, Outcome, SchedError, Scheduler, Summary, Ticks,
+    Clock, Config, ConfigSet, ControllerParams, Decision, ErrorModel, ErrorTable, FixedConfig,
+    FrameKind, FrameRecord, LevelInfo, MockClock, Outcome, Rule, SchedError, Scheduler, Summary,
+    Ticks, VtkRule,
 };
 
 fn scheduler(sc: &Scenario, params: ControllerParams) -> Scheduler {
@@ -13,7 +14,7 @@ fn scheduler(sc: &Scenario, params: ControllerParams) -> Scheduler {
 
 fn run(sc: &Scenario, s: &mut Scheduler, trace: &Trace) -> Vec<FrameRecord> {
     let mut recs = Vec::new();
-    sc.run(s, trace, |r| recs.push(*r));
+    sc.run(s, trace, |r| recs.push(*r)).unwrap();
     recs
 }
 
@@ -158,9 +159,8 @@ fn refinement_reaches_exact_on_a_still_camera_and_drops_back_at_once() {
 fn anytime_frames_cut_instead_of_missing_and_teach_the_model() {
     let sc = Scenario::paper_like().unwrap();
     let mut p = ControllerParams::new(sc.budget);
-    p.anytime = true;
     // The deadline as the last line of defence only: choose as without it.
-    p.expected_error = false;
+    p.rule = Rule::FitWithDeadline;
     let mut s = scheduler(&sc, p);
     // Three times slower from frame 300: the prediction is badly wrong once.
     let recs = run(&sc, &mut s, &Trace::step(600, 300, 3.0));
@@ -190,7 +190,8 @@ fn anytime_frames_cut_instead_of_missing_and_teach_the_model() {
 fn best_fixed(sc: &Scenario, trace: &Trace, max_miss_rate: f64) -> Summary {
     let mut best: Option<Summary> = None;
     for i in 0..sc.set.len() {
-        let s = sc.run(&mut FixedConfig::at_index(&sc.set, i), trace, |_| {});
+        let mut fixed = FixedConfig::at_index(&sc.set, &sc.errors, sc.budget, i);
+        let s = sc.run(&mut fixed, trace, |_| {}).unwrap();
         if s.miss_rate <= max_miss_rate
             && best.as_ref().map_or(true, |b| s.mean_error < b.mean_error)
         {
@@ -219,13 +220,10 @@ fn expected_error_anytime_beats_the_vtk_rule_and_every_fixed_configuration() {
             Trace::noisy(3000, 0.2, 7),
         ] {
             let mut p = ControllerParams::new(sc.budget);
-            p.anytime = true;
-            let ours = sc.run(&mut scheduler(&sc, p), &trace, |_| {});
-            let vtk = sc.run(
-                &mut VtkRule::new(&sc.set, 0, sc.budget).unwrap(),
-                &trace,
-                |_| {},
-            );
+            p.rule = Rule::ExpectedError;
+            let ours = sc.run(&mut scheduler(&sc, p), &trace, |_| {}).unwrap();
+            let mut vtk = VtkRule::new(&sc.set, &sc.errors, sc.budget, 0).unwrap();
+            let vtk = sc.run(&mut vtk, &trace, |_| {}).unwrap();
             let fixed = best_fixed(&sc, &trace, 0.01);
             assert_eq!(ours.misses, 0, "{trace:?}");
             assert!(ours.misses < vtk.misses, "{trace:?}");
@@ -253,7 +251,7 @@ fn expected_error_selection_does_not_flicker_under_noise() {
     ] {
         for seed in 1..=3 {
             let mut p = ControllerParams::new(sc.budget);
-            p.anytime = true;
+            p.rule = Rule::ExpectedError;
             let recs = run(&sc, &mut scheduler(&sc, p), &Trace::noisy(2000, 0.1, seed));
             // Flicker is a configuration that holds for a few frames only:
             // after the warm-up, every run but the last lasts 20 frames
@@ -290,7 +288,7 @@ fn expected_error_takes_the_cut_into_account() {
     let budget = Ticks::from_millis(20);
     let pick = |block1_ms: u64| {
         let mut p = ControllerParams::new(budget);
-        p.anytime = true;
+        p.rule = Rule::ExpectedError;
         let mut s = Scheduler::new(set.clone(), ErrorModel::default_for(&set), p).unwrap();
         let clock = MockClock::new();
         let mut last = None;
@@ -396,7 +394,7 @@ fn skipping_refinement_steps_brings_the_exact_image_sooner() {
     });
     let time_to_exact = |skip: f64| -> Vec<Ticks> {
         let mut p = ControllerParams::new(sc.budget);
-        p.anytime = true;
+        p.rule = Rule::ExpectedError;
         p.refine_skip = skip;
         let recs = run(&sc, &mut scheduler(&sc, p), &trace);
         assert!(recs.iter().all(FrameRecord::hit), "skip {skip}: a miss");
@@ -413,4 +411,42 @@ fn skipping_refinement_steps_brings_the_exact_image_sooner() {
         skipping.iter().zip(&every).any(|(a, b)| a < b),
         "{skipping:?} vs {every:?}"
     );
+}
+
+#[test]
+fn baselines_hand_back_the_record_of_each_frame() {
+    use tetcast_scheduler::FrameController;
+    let sc = Scenario::paper_like().unwrap();
+    let mut fixed = FixedConfig::new(&sc.set, &sc.errors, sc.budget, 2, 3).unwrap();
+    assert_eq!(
+        fixed.end_frame(Ticks::ZERO, &Outcome::default()).err(),
+        Some(SchedError::NoFrameInProgress)
+    );
+    let i = sc.set.index_of(2, 3).unwrap();
+    let d = fixed.begin_frame(Ticks::from_millis(5), true);
+    let rec = fixed
+        .end_frame(Ticks::from_millis(45), &Outcome::complete(d.rays()))
+        .unwrap();
+    assert_eq!((rec.frame, rec.config), (0, Config::new(2, 3)));
+    assert_eq!(rec.actual, Ticks::from_millis(40));
+    assert!(rec.missed() && rec.budget == sc.budget);
+    assert_eq!(rec.error, sc.errors.error(i).unwrap());
+    // A cut frame shows the coarser image its traced rays make.
+    let d = fixed.begin_frame(Ticks::from_millis(50), true);
+    let rec = fixed
+        .end_frame(Ticks::from_millis(60), &Outcome::cut(d.rays() / 4))
+        .unwrap();
+    assert_eq!(rec.frame, 1);
+    assert_eq!(
+        rec.error,
+        sc.errors.cut_error(&sc.set, i, d.rays() / 4, d.rays())
+    );
+    // VTK's rule: the record of a frame twice the budget, and the distance
+    // grows by √2.
+    let mut vtk = VtkRule::new(&sc.set, &sc.errors, sc.budget, 0).unwrap();
+    let d = vtk.begin_frame(Ticks::ZERO, true);
+    let twice = Ticks(2 * sc.budget.0);
+    let rec = vtk.end_frame(twice, &Outcome::complete(d.rays())).unwrap();
+    assert_eq!((rec.config, rec.actual), (Config::new(0, 1), twice));
+    assert!((vtk.distance() - 2f64.sqrt()).abs() < 1e-12);
 }

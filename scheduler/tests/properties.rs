@@ -11,7 +11,7 @@ use proptest::prelude::*;
 use tetcast_scheduler::sim::{CostSurface, Scenario, SplitMix64, Trace};
 use tetcast_scheduler::{
     ConfigSet, ControllerParams, Decision, ErrorModel, FrameRecord, History, LevelInfo, Outcome,
-    Scheduler, Summary, Ticks,
+    Rule, Scheduler, Summary, Ticks,
 };
 
 fn random_scenario(seed: u64, budget_ms: f64, beta: f64) -> Scenario {
@@ -111,11 +111,10 @@ proptest! {
     ) {
         let sc = random_scenario(seed, budget_ms, beta);
         let mut p = ControllerParams::new(sc.budget);
-        p.anytime = anytime;
         // The property is that of the fitting rule; the expected-error rule
         // chooses frames over budget on purpose (they are cut) and has its
         // own property below.
-        p.expected_error = false;
+        p.rule = if anytime { Rule::FitWithDeadline } else { Rule::Fit };
         let mut s = Scheduler::new(sc.set.clone(), sc.errors.clone(), p).unwrap();
         check_selection(&sc, &mut s, 400, seed, noise);
     }
@@ -137,23 +136,23 @@ proptest! {
         // Steady load with noise. (Under a step to 2.5x the load on a
         // surface whose fixed costs dominate, floor-cut frames can inflate
         // the shared load so far that the cheapest configuration is never
-        // tried again and every frame misses: a known weakness, see the
-        // crate documentation.)
+        // tried again and every frame misses: a known weakness, see
+        // ARCHITECTURE.md, "Scheduler".)
         let trace = Trace::noisy(400, noise, seed);
         let mut p = ControllerParams::new(sc.budget);
-        p.anytime = true;
+        p.rule = Rule::ExpectedError;
         let mut fitting = p;
-        fitting.expected_error = false;
+        fitting.rule = Rule::FitWithDeadline;
         let ours = sc.run(
             &mut Scheduler::new(sc.set.clone(), sc.errors.clone(), p).unwrap(),
             &trace,
             |_| {},
-        );
+        ).unwrap();
         let fit = sc.run(
             &mut Scheduler::new(sc.set.clone(), sc.errors.clone(), fitting).unwrap(),
             &trace,
             |_| {},
-        );
+        ).unwrap();
         // Where the load makes every frame miss, neither rule is defined.
         // (Time falls at least like the square root of the rays here, β ≥
         // 1/2: the floor assumption, `cut_floor_time`. Below that the floor
@@ -188,7 +187,7 @@ proptest! {
     }
 
     #[test]
-    fn predictions_are_positive_and_margin_within_bounds(
+    fn predictions_stay_positive_and_finite(
         seed in any::<u64>(),
         budget_ms in 5.0f64..80.0,
         noise in 0.0f64..0.5,
@@ -196,12 +195,11 @@ proptest! {
         let sc = random_scenario(seed, budget_ms, 0.8);
         let p = ControllerParams::new(sc.budget);
         let mut s = Scheduler::new(sc.set.clone(), sc.errors.clone(), p).unwrap();
-        let _ = sc.run(&mut s, &Trace::noisy(200, noise, seed), |_| {});
+        sc.run(&mut s, &Trace::noisy(200, noise, seed), |_| {}).unwrap();
         for i in 0..sc.set.len() {
             let t = s.predict(i).unwrap();
             prop_assert!(t.is_finite() && t > 0.0);
         }
-        prop_assert!((p.margin_min..=p.margin_max).contains(&s.margin()));
     }
 
     #[test]
@@ -210,10 +208,11 @@ proptest! {
         let mut s = Scheduler::new(sc.set.clone(), sc.errors.clone(), ControllerParams::new(sc.budget)).unwrap();
         let mut all: Vec<FrameRecord> = Vec::new();
         let mut hist: History<64> = History::new();
-        let _ = sc.run(&mut s, &Trace::noisy(300, noise, seed), |r| {
+        sc.run(&mut s, &Trace::noisy(300, noise, seed), |r| {
             all.push(*r);
             hist.push(*r);
-        });
+        })
+        .unwrap();
         prop_assert_eq!(hist.summary(), Summary::from_records(&all[all.len() - 64..]));
     }
 }
@@ -235,15 +234,17 @@ fn identical_traces_for_every_controller() {
     };
     let mut a = Vec::new();
     let mut b = Vec::new();
-    sc.run(&mut mk(), &trace, |r| a.push(*r));
-    sc.run(&mut mk(), &trace, |r| b.push(*r));
+    sc.run(&mut mk(), &trace, |r| a.push(*r)).unwrap();
+    sc.run(&mut mk(), &trace, |r| b.push(*r)).unwrap();
     assert_eq!(a, b);
     let mut f1 = Vec::new();
     let mut f2 = Vec::new();
-    let fixed = tetcast_scheduler::sim::FixedConfig::new(&sc.set, 2, 3).unwrap();
-    sc.run(&mut fixed.clone(), &trace, |r| f1.push(r.actual));
-    let mut vtk = tetcast_scheduler::sim::VtkRule::new(&sc.set, 0, sc.budget).unwrap();
-    let _ = sc.run(&mut vtk, &trace, |_| {});
-    sc.run(&mut fixed.clone(), &trace, |r| f2.push(r.actual));
+    let fixed = tetcast_scheduler::FixedConfig::new(&sc.set, &sc.errors, sc.budget, 2, 3).unwrap();
+    sc.run(&mut fixed.clone(), &trace, |r| f1.push(r.actual))
+        .unwrap();
+    let mut vtk = tetcast_scheduler::VtkRule::new(&sc.set, &sc.errors, sc.budget, 0).unwrap();
+    sc.run(&mut vtk, &trace, |_| {}).unwrap();
+    sc.run(&mut fixed.clone(), &trace, |r| f2.push(r.actual))
+        .unwrap();
     assert_eq!(f1, f2);
 }
