@@ -38,7 +38,7 @@ pub fn load(args: &MeshArgs) -> anyhow::Result<Loaded> {
     }
     if args.lod > 0 {
         // Levels keep the active field of the mesh they were built from.
-        mesh = crate::lod::load_level(&mesh, &args.mesh, args.lod, args.lod_file.as_deref())?;
+        mesh = crate::pyramid::load_level(&mesh, &args.mesh, args.lod, args.lod_file.as_deref())?;
     }
     // With --lod this includes building or loading the pyramid.
     let load_time = start.elapsed();

@@ -11,6 +11,7 @@ mod info;
 mod load;
 mod lod;
 mod path;
+mod pyramid;
 mod render;
 mod replay;
 mod report;
@@ -72,14 +73,14 @@ fn demo(a: &cli::DemoArgs) -> anyhow::Result<()> {
         size: a.size.clone(),
         png: Some(a.out.join("demo.png")),
         exr: None,
-        quantity: "color".into(),
-        optics: "emission-absorption".into(),
+        quantity: cli::QuantityArg::Color,
+        optics: cli::OpticsArg::EmissionAbsorption,
         background: None,
         eps: None,
         lazy: false,
         threads: 0,
         block: None,
-        reconstruct: "nearest".into(),
+        reconstruct: cli::ReconstructArg::Nearest,
         deadline_ms: None,
         compare_exact: false,
     })

@@ -17,12 +17,12 @@
 //! the keyframe's camera is returned exactly, so a held camera never counts
 //! as moving.
 
-use crate::cli::MeshArgs;
+use crate::cli::PathArgs;
 use crate::load::load;
 use anyhow::{bail, Context};
 use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use tetcast_core::render::camera::{Camera, Projection};
 
 /// One keyframe: the camera at time `t` seconds.
@@ -330,30 +330,6 @@ pub fn generate(kind: PathKind, base: &Camera, p: &GenParams) -> anyhow::Result<
     };
     path.validate().context("generated path")?;
     Ok(path)
-}
-
-/// `tetcast path`: write a generated camera path.
-#[derive(clap::Args, Debug, Clone)]
-pub struct PathArgs {
-    /// orbit, zoom or stop-and-go.
-    pub kind: String,
-    #[command(flatten)]
-    pub mesh: MeshArgs,
-    /// Rotation speed in degrees per second (orbit, stop-and-go).
-    #[arg(long, default_value_t = 45.0)]
-    pub deg_per_s: f64,
-    /// Eye elevation in degrees.
-    #[arg(long, default_value_t = 25.0)]
-    pub elevation: f64,
-    /// Length in seconds (default 4; stop-and-go 3: rotate, hold, rotate).
-    #[arg(long)]
-    pub seconds: Option<f64>,
-    /// Image size WxH stored in the path.
-    #[arg(long, default_value = "512x512")]
-    pub size: String,
-    /// Output path file (JSON).
-    #[arg(long)]
-    pub out: PathBuf,
 }
 
 /// Parse a path kind, naming the flag on error.

@@ -1,6 +1,6 @@
 //! `tetcast render`: one frame, with its statistics.
 
-use crate::cli::RenderArgs;
+use crate::cli::{ReconstructArg, RenderArgs};
 use crate::load::{load, Loaded};
 use anyhow::{bail, Context};
 use std::path::Path;
@@ -9,7 +9,7 @@ use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::{compare, display8};
 use tetcast_core::render::tf::TransferFunction;
 use tetcast_core::render::{
-    FrameStats, Mode, OpticsKind, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
+    FrameStats, Mode, OpticsKind, Quantity, RenderOptions, Renderer, Scene,
 };
 
 /// Parse `WxH`.
@@ -152,19 +152,8 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
     let (w, h) = parse_size(&args.size)?;
     let camera = camera_arg(args.camera.as_deref(), &loaded)?;
     let tf = tf_arg(args.tf.as_deref(), &loaded)?;
-    let optics = match args.optics.as_str() {
-        "emission-absorption" | "ea" => OpticsKind::EmissionAbsorption,
-        "absorption" => OpticsKind::Absorption,
-        "emission" => OpticsKind::Emission,
-        "mip" => OpticsKind::MaxIntensity,
-        o => bail!("--optics {o:?}: use emission-absorption, absorption, emission or mip"),
-    };
-    let quantity = match args.quantity.as_str() {
-        "color" | "colour" => Quantity::Color,
-        "thickness" => Quantity::Thickness,
-        "crossings" => Quantity::Crossings,
-        q => bail!("--quantity {q:?}: use color, thickness or crossings"),
-    };
+    let optics = args.optics.kind();
+    let quantity = args.quantity.quantity();
     let background = match &args.background {
         Some(s) => parse_rgb(s)?,
         // Absorption alone shows only what it takes from the background.
@@ -212,12 +201,8 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
             }
         }
     }
-    let adaptive = args.reconstruct == "adaptive";
-    let reconstruct = match args.reconstruct.as_str() {
-        "nearest" | "adaptive" => Reconstruct::Nearest,
-        "bilinear" => Reconstruct::Bilinear,
-        o => bail!("--reconstruct {o:?}: use nearest, bilinear or adaptive"),
-    };
+    let adaptive = args.reconstruct == ReconstructArg::Adaptive;
+    let reconstruct = args.reconstruct.reconstruct();
     let mut r =
         Renderer::new(&loaded.mesh, opts).with_context(|| format!("preparing {}", loaded.name))?;
     let stats = match (args.block, args.deadline_ms) {

@@ -41,7 +41,7 @@
 //! frames without deadlines. Refinement steps carry the scheduler's
 //! deadline under both.
 
-use crate::cli::MeshArgs;
+use crate::cli::{ControllerKind, ReplayArgs};
 use crate::load::load;
 use crate::path::{self, CameraPath, GenParams, PathKind};
 use crate::render::{parse_size, tf_arg, write_png};
@@ -49,7 +49,7 @@ use anyhow::{bail, Context};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
 use tetcast_core::io::write_atomic;
 use tetcast_core::render::camera::Camera;
@@ -139,166 +139,41 @@ pub fn frame_outcome(decision: &Decision, st: &FrameStats) -> (Outcome, bool) {
 /// Block sizes the controllers choose from.
 pub const BLOCKS: [u8; 9] = [1, 2, 3, 4, 5, 6, 7, 8, 9];
 
-/// `tetcast replay`: arguments.
-#[derive(clap::Args, Debug, Clone)]
-pub struct ReplayArgs {
-    #[command(flatten)]
-    pub mesh: MeshArgs,
-    /// A camera path file (from `tetcast path`), or orbit, zoom or
-    /// stop-and-go to generate one (a file with one of those names: give
-    /// it as ./orbit).
-    #[arg(long, default_value = "orbit")]
-    pub path: String,
-    /// Target frame rate; the budget per frame is 1 / hz.
-    #[arg(long, default_value_t = 30.0)]
-    pub hz: f64,
-    /// Image size WxH (default: the path file's size, or 512x512).
-    #[arg(long)]
-    pub size: Option<String>,
-    /// tetcast (the scheduler), vtk-rule (VTK's image sample distance rule)
-    /// or fixed:P (always block P in 1..=9).
-    #[arg(long, default_value = "tetcast")]
-    pub controller: String,
-    /// Write each frame shown as DIR/frame_NNNNN.png.
-    #[arg(long)]
-    pub frames_out: Option<PathBuf>,
-    /// Write the summary and per-frame records as JSON.
-    #[arg(long)]
-    pub report: Option<PathBuf>,
-    /// Write the per-frame records as CSV.
-    #[arg(long)]
-    pub csv: Option<PathBuf>,
-    /// Write the report as one HTML page (frame-time chart, configuration
-    /// timeline, thumbnails from --frames-out), and its charts as an SVG
-    /// beside it.
-    #[arg(long)]
-    pub html: Option<PathBuf>,
-    /// Also render each frame exactly (outside the timed loop) and report
-    /// the real error of the frame shown.
-    #[arg(long)]
-    pub check_exact: bool,
-    /// Transfer function JSON, or `auto`.
-    #[arg(long)]
-    pub tf: Option<String>,
-    /// Generated paths: rotation speed in degrees per second.
-    #[arg(long, default_value_t = 45.0)]
-    pub deg_per_s: f64,
-    /// Generated paths: eye elevation in degrees.
-    #[arg(long, default_value_t = 25.0)]
-    pub elevation: f64,
-    /// Generated paths: length in seconds (default 4; stop-and-go 3).
-    #[arg(long)]
-    pub seconds: Option<f64>,
-    /// Transform vertices lazily, only when a ray reaches them (the
-    /// default, every vertex up front, is faster here).
-    #[arg(long)]
-    pub lazy: bool,
-    /// Worker threads (0: all cores).
-    #[arg(long, default_value_t = 0)]
-    pub threads: usize,
-    /// Leave the levels of detail out of the loop: replay the mesh as
-    /// loaded (or its --lod N level) only. By default every level of the
-    /// mesh's pyramid (from --lod-file, else the cache folder, built there
-    /// when missing) is in the loop, with block sizes 1..=9 on each.
-    #[arg(long)]
-    pub no_levels: bool,
-    /// The error model: a `level block error` table (from `tetcast
-    /// tradeoff`); entries for levels or blocks not replayed are ignored.
-    /// Default: the monotone default ordering.
-    #[arg(long)]
-    pub errors: Option<PathBuf>,
-}
-
-/// Which controller drives the replay.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ControllerKind {
-    /// The tetcast scheduler with anytime frames: block frames cut at the
-    /// deadline, chosen by least expected error.
-    Tetcast,
-    /// The tetcast scheduler without cuts: the least error predicted to fit
-    /// with its adaptive margin.
-    TetcastFit,
-    /// VTK's image sample distance rule.
-    VtkRule,
-    /// Always the same (level, block size).
-    Fixed(u8, u8),
-}
-
-impl ControllerKind {
-    /// Parse `tetcast`, `vtk-rule`, `fixed:P` (P in 1..=9, level 0) or
-    /// `fixed:L,P` (level L of detail).
-    pub fn parse(s: &str) -> anyhow::Result<ControllerKind> {
-        match s {
-            "tetcast" => Ok(ControllerKind::Tetcast),
-            "tetcast-fit" => Ok(ControllerKind::TetcastFit),
-            "vtk-rule" | "vtk" => Ok(ControllerKind::VtkRule),
-            _ => {
-                let Some(spec) = s.strip_prefix("fixed:") else {
-                    bail!("--controller {s:?}: use tetcast, tetcast-fit, vtk-rule, fixed:P or fixed:L,P (P in 1..=9)");
-                };
-                let (l, p) = match spec.split_once(',') {
-                    Some((l, p)) => (l.trim(), p.trim()),
-                    None => ("0", spec.trim()),
-                };
-                let Ok(level) = l.parse::<u8>() else {
-                    bail!("--controller {s:?}: the level L of fixed:L,P must be a small integer");
-                };
-                match p.parse::<u8>() {
-                    Ok(p) if (1..=9).contains(&p) => Ok(ControllerKind::Fixed(level, p)),
-                    _ => bail!("--controller {s:?}: the block P of fixed:P must be in 1..=9"),
-                }
+/// Build the controller `kind` over `set` for `budget`.
+pub fn build_controller(
+    kind: ControllerKind,
+    set: &ConfigSet,
+    errors: &ErrorModel,
+    budget: Ticks,
+) -> anyhow::Result<Box<dyn FrameController + Send>> {
+    Ok(match kind {
+        ControllerKind::Tetcast | ControllerKind::TetcastFit => {
+            let mut p = ControllerParams::new(budget);
+            if kind == ControllerKind::Tetcast {
+                p.anytime = true;
+                p.expected_error = true;
+                p.deadline_fraction = DEADLINE_FRACTION;
             }
+            Box::new(
+                Scheduler::new(set.clone(), errors.clone(), p)
+                    .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?,
+            )
         }
-    }
-
-    /// The name as given on the command line.
-    pub fn name(self) -> String {
-        match self {
-            ControllerKind::Tetcast => "tetcast".into(),
-            ControllerKind::TetcastFit => "tetcast-fit".into(),
-            ControllerKind::VtkRule => "vtk-rule".into(),
-            ControllerKind::Fixed(0, p) => format!("fixed:{p}"),
-            ControllerKind::Fixed(l, p) => format!("fixed:{l},{p}"),
+        ControllerKind::VtkRule => {
+            Box::new(VtkRule::new(set, 0, budget).map_err(|e| anyhow::anyhow!("vtk-rule: {e}"))?)
         }
-    }
-
-    /// Build the controller over `set` for `budget`.
-    pub fn build(
-        self,
-        set: &ConfigSet,
-        errors: &ErrorModel,
-        budget: Ticks,
-    ) -> anyhow::Result<Box<dyn FrameController + Send>> {
-        Ok(match self {
-            ControllerKind::Tetcast | ControllerKind::TetcastFit => {
-                let mut p = ControllerParams::new(budget);
-                if self == ControllerKind::Tetcast {
-                    p.anytime = true;
-                    p.expected_error = true;
-                    p.deadline_fraction = DEADLINE_FRACTION;
-                }
-                Box::new(
-                    Scheduler::new(set.clone(), errors.clone(), p)
-                        .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?,
-                )
+        ControllerKind::Fixed(l, p) => {
+            if usize::from(l) >= set.levels().len() {
+                bail!(
+                    "--controller fixed:{l},{p}: level {l} is not replayed (levels 0..={})",
+                    set.levels().len() - 1
+                );
             }
-            ControllerKind::VtkRule => Box::new(
-                VtkRule::new(set, 0, budget).map_err(|e| anyhow::anyhow!("vtk-rule: {e}"))?,
-            ),
-            ControllerKind::Fixed(l, p) => {
-                if usize::from(l) >= set.levels().len() {
-                    bail!(
-                        "--controller fixed:{l},{p}: level {l} is not replayed (levels 0..={})",
-                        set.levels().len() - 1
-                    );
-                }
-                Box::new(
-                    FixedConfig::new(set, l, p)
-                        .map_err(|e| anyhow::anyhow!("fixed:{l},{p}: {e}"))?,
-                )
-            }
-        })
-    }
+            Box::new(
+                FixedConfig::new(set, l, p).map_err(|e| anyhow::anyhow!("fixed:{l},{p}: {e}"))?,
+            )
+        }
+    })
 }
 
 /// One frame's account, as written to the report and the CSV.
@@ -625,7 +500,7 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
     if !(a.hz.is_finite() && a.hz > 0.0 && a.hz <= 1000.0) {
         bail!("--hz {}: must be in (0, 1000]", a.hz);
     }
-    let kind = ControllerKind::parse(&a.controller)?;
+    let kind = a.controller;
     for p in [&a.report, &a.csv, &a.html].into_iter().flatten() {
         check_parent(p)?;
     }
@@ -668,7 +543,8 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
     // Level 0 is the mesh as loaded; unless --no-levels, the pyramid's levels
     // follow it.
     let pyramid = if levels {
-        let p = crate::lod::load_pyramid(&loaded.mesh, &loaded.name, a.mesh.lod_file.as_deref())?;
+        let p =
+            crate::pyramid::load_pyramid(&loaded.mesh, &loaded.name, a.mesh.lod_file.as_deref())?;
         p.levels.into_iter().map(|l| l.mesh).collect()
     } else {
         Vec::new()
@@ -686,7 +562,7 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
         None => ErrorModel::default_for(&set),
     };
     let budget = Ticks::from_secs_f64(1.0 / a.hz);
-    let mut ctl = kind.build(&set, &errors, budget)?;
+    let mut ctl = build_controller(kind, &set, &errors, budget)?;
     let opts = RenderOptions {
         lazy: a.lazy,
         threads: a.threads,
@@ -1028,32 +904,6 @@ mod tests {
         let e = format!("{:#}", error_model(&f, &set).unwrap_err());
         assert!(e.contains("errors.txt"), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
-    }
-
-    #[test]
-    fn controllers_parse() {
-        assert_eq!(
-            ControllerKind::parse("tetcast").unwrap(),
-            ControllerKind::Tetcast
-        );
-        assert_eq!(
-            ControllerKind::parse("vtk-rule").unwrap(),
-            ControllerKind::VtkRule
-        );
-        assert_eq!(
-            ControllerKind::parse("fixed:4").unwrap(),
-            ControllerKind::Fixed(0, 4)
-        );
-        assert_eq!(
-            ControllerKind::parse("fixed:2,5").unwrap(),
-            ControllerKind::Fixed(2, 5)
-        );
-        assert_eq!(ControllerKind::Fixed(2, 5).name(), "fixed:2,5");
-        assert_eq!(ControllerKind::Fixed(0, 5).name(), "fixed:5");
-        for bad in ["fixed:0", "fixed:10", "fixed:x", "fixed", "best"] {
-            let e = ControllerKind::parse(bad).unwrap_err().to_string();
-            assert!(e.contains("--controller"), "{e}");
-        }
     }
 
     #[test]

@@ -24,6 +24,7 @@
 //!   `class="cell"` in the timeline, so what the page shows can be counted
 //!   against the JSON.
 
+use crate::cli::ReportArgs;
 use anyhow::{bail, Context};
 use base64::Engine as _;
 use serde::Deserialize;
@@ -31,20 +32,6 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use tetcast_core::io::write_atomic;
-
-/// `tetcast report`: arguments.
-#[derive(clap::Args, Debug, Clone)]
-pub struct ReportArgs {
-    /// The JSON report of `tetcast replay --report`.
-    pub report: PathBuf,
-    /// The folder of `tetcast replay --frames-out`, for thumbnails.
-    #[arg(long)]
-    pub frames: Option<PathBuf>,
-    /// The HTML page to write; the charts also go to the same name with
-    /// `.svg`.
-    #[arg(long)]
-    pub out: PathBuf,
-}
 
 /// One frame of the report (mirror of the replay's rows; every field
 /// optional).

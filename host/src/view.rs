@@ -47,7 +47,7 @@ mod grab;
 mod orbit;
 mod script;
 
-use crate::cli::MeshArgs;
+use crate::cli::ViewArgs;
 use crate::load::{load, Loaded};
 use crate::path::{CameraPath, Keyframe};
 use crate::render::{camera_arg, parse_size, tf_arg, write_png};
@@ -56,7 +56,7 @@ use minifb::{Key, MouseButton, MouseMode, Window, WindowOptions};
 use orbit::Orbit;
 use script::{Player, Script};
 use std::cell::Cell;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::rc::Rc;
 use std::time::{Duration, Instant};
 use tetcast_core::io::write_atomic;
@@ -79,49 +79,6 @@ const RATES: [f64; 12] = [
 
 /// Largest window side.
 const MAX_SIDE: u32 = 4096;
-
-/// `tetcast view`: arguments.
-#[derive(clap::Args, Debug, Clone)]
-pub struct ViewArgs {
-    #[command(flatten)]
-    pub mesh: MeshArgs,
-    /// Transfer function JSON, or `auto`: the first preset; `t` cycles it
-    /// with the built-in ones.
-    #[arg(long)]
-    pub tf: Option<String>,
-    /// Initial camera JSON, or `auto`; the view orbits about its target.
-    #[arg(long)]
-    pub camera: Option<String>,
-    /// Window (and image) size WxH.
-    #[arg(long, default_value = "512x512")]
-    pub size: String,
-    /// Target frame rate; the scheduler's budget per frame is 1 / hz.
-    #[arg(long, default_value_t = 30.0)]
-    pub hz: f64,
-    /// Save the session as a camera path for `tetcast replay --path`.
-    #[arg(long)]
-    pub record: Option<PathBuf>,
-    /// Drive the view from a script file (or `builtin`) instead of the
-    /// mouse and keyboard.
-    #[arg(long)]
-    pub script: Option<String>,
-    /// Stop after N frames.
-    #[arg(long)]
-    pub frames: Option<u64>,
-    /// At the end, save the window's contents as PNG (or binary PPM, for a
-    /// name ending in .ppm), read back from the X server.
-    #[arg(long)]
-    pub screenshot: Option<PathBuf>,
-    /// At the end, save the camera as JSON (for `tetcast render --camera`).
-    #[arg(long)]
-    pub camera_out: Option<PathBuf>,
-    /// At the end, save the transfer function as JSON (for `--tf`).
-    #[arg(long)]
-    pub tf_out: Option<PathBuf>,
-    /// Worker threads (0: all cores).
-    #[arg(long, default_value_t = 0)]
-    pub threads: usize,
-}
 
 /// What a key does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

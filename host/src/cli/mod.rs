@@ -1,4 +1,30 @@
-//! Command-line definitions.
+//! Command-line definitions: every subcommand's arguments and the value
+//! types they parse into.
+//!
+//! This module imports nothing else of the host, so every other module may
+//! use it: the subcommands take their `*Args` from here, and the value
+//! enums (`--optics`, `--quantity`, `--reconstruct`, `--controller`) are
+//! clap value types, so `--help` lists their values.
+
+mod controller;
+mod lod;
+mod path;
+mod render;
+mod replay;
+mod report;
+mod tradeoff;
+mod values;
+mod view;
+
+pub use controller::ControllerKind;
+pub use lod::{LodArgs, LodBuildArgs, LodCommand, LodInfoArgs};
+pub use path::PathArgs;
+pub use render::RenderArgs;
+pub use replay::ReplayArgs;
+pub use report::ReportArgs;
+pub use tradeoff::TradeoffArgs;
+pub use values::{OpticsArg, QuantityArg, ReconstructArg};
+pub use view::ViewArgs;
 
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
@@ -22,20 +48,20 @@ pub enum Command {
     /// The whole system on the embedded demo scene, writing into a folder.
     Demo(DemoArgs),
     /// Build or inspect level-of-detail pyramids.
-    Lod(crate::lod::LodArgs),
+    Lod(LodArgs),
     /// Write a camera path (orbit, zoom or stop-and-go) as JSON.
-    Path(crate::path::PathArgs),
+    Path(PathArgs),
     /// Replay a camera path at a target frame rate under a frame controller.
-    Replay(Box<crate::replay::ReplayArgs>),
+    Replay(Box<ReplayArgs>),
     /// Render a replay's JSON report as one self-contained HTML page (and
     /// its charts as SVG).
-    Report(crate::report::ReportArgs),
+    Report(ReportArgs),
     /// Measure every configuration's time and error: table, Pareto chart,
     /// montage and the scheduler's error table.
-    Tradeoff(Box<crate::tradeoff::TradeoffArgs>),
+    Tradeoff(Box<TradeoffArgs>),
     /// An interactive window: orbit, zoom, fields and transfer functions,
     /// under the frame scheduler.
-    View(Box<crate::view::ViewArgs>),
+    View(Box<ViewArgs>),
 }
 
 #[derive(Args, Debug)]
@@ -82,58 +108,4 @@ pub struct ConvertArgs {
     /// Output file: .vtu or .off.
     #[arg(long)]
     pub out: PathBuf,
-}
-
-#[derive(Args, Debug, Clone)]
-pub struct RenderArgs {
-    #[command(flatten)]
-    pub mesh: MeshArgs,
-    /// Transfer function JSON, or `auto` (from the field's range).
-    #[arg(long)]
-    pub tf: Option<String>,
-    /// Camera JSON, or `auto` (a three-quarter view).
-    #[arg(long)]
-    pub camera: Option<String>,
-    /// Image size WxH.
-    #[arg(long, default_value = "512x512")]
-    pub size: String,
-    /// PNG output (8-bit, over the background).
-    #[arg(long)]
-    pub png: Option<PathBuf>,
-    /// OpenEXR output (raw float C and A, or the quantity in R).
-    #[arg(long)]
-    pub exr: Option<PathBuf>,
-    /// color, thickness or crossings.
-    #[arg(long, default_value = "color")]
-    pub quantity: String,
-    /// emission-absorption, absorption, emission or mip.
-    #[arg(long, default_value = "emission-absorption")]
-    pub optics: String,
-    /// Background r,g,b in [0, 1] (default black; white for absorption).
-    #[arg(long)]
-    pub background: Option<String>,
-    /// Early ray termination at opacity 1 - eps (default: none).
-    #[arg(long)]
-    pub eps: Option<f64>,
-    /// Transform vertices lazily, only when a ray reaches them, and count
-    /// the vertices and cells reached (the paper's Table 3). The default,
-    /// transforming every vertex up front, is faster here.
-    #[arg(long)]
-    pub lazy: bool,
-    /// Worker threads (0: all cores).
-    #[arg(long, default_value_t = 0)]
-    pub threads: usize,
-    /// Trace one ray per PxP block (1..=9) and reconstruct the full image.
-    #[arg(long)]
-    pub block: Option<u32>,
-    /// Reconstruction of block and anytime frames: nearest or bilinear.
-    #[arg(long, default_value = "nearest")]
-    pub reconstruct: String,
-    /// Anytime frame: trace the progressive hierarchy until T milliseconds
-    /// after the frame starts, then reconstruct.
-    #[arg(long)]
-    pub deadline_ms: Option<f64>,
-    /// Also render the exact image and report the error against it.
-    #[arg(long)]
-    pub compare_exact: bool,
 }

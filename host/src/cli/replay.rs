@@ -1,0 +1,75 @@
+//! `tetcast replay`: arguments.
+
+use super::controller::{ControllerKind, ControllerParser};
+use super::MeshArgs;
+use std::path::PathBuf;
+
+/// `tetcast replay`: arguments.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ReplayArgs {
+    #[command(flatten)]
+    pub mesh: MeshArgs,
+    /// A camera path file (from `tetcast path`), or orbit, zoom or
+    /// stop-and-go to generate one (a file with one of those names: give
+    /// it as ./orbit).
+    #[arg(long, default_value = "orbit")]
+    pub path: String,
+    /// Target frame rate; the budget per frame is 1 / hz.
+    #[arg(long, default_value_t = 30.0)]
+    pub hz: f64,
+    /// Image size WxH (default: the path file's size, or 512x512).
+    #[arg(long)]
+    pub size: Option<String>,
+    /// tetcast (the scheduler), vtk-rule (VTK's image sample distance rule)
+    /// or fixed:P (always block P in 1..=9).
+    #[arg(long, default_value = "tetcast", value_parser = ControllerParser)]
+    pub controller: ControllerKind,
+    /// Write each frame shown as DIR/frame_NNNNN.png.
+    #[arg(long)]
+    pub frames_out: Option<PathBuf>,
+    /// Write the summary and per-frame records as JSON.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Write the per-frame records as CSV.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Write the report as one HTML page (frame-time chart, configuration
+    /// timeline, thumbnails from --frames-out), and its charts as an SVG
+    /// beside it.
+    #[arg(long)]
+    pub html: Option<PathBuf>,
+    /// Also render each frame exactly (outside the timed loop) and report
+    /// the real error of the frame shown.
+    #[arg(long)]
+    pub check_exact: bool,
+    /// Transfer function JSON, or `auto`.
+    #[arg(long)]
+    pub tf: Option<String>,
+    /// Generated paths: rotation speed in degrees per second.
+    #[arg(long, default_value_t = 45.0)]
+    pub deg_per_s: f64,
+    /// Generated paths: eye elevation in degrees.
+    #[arg(long, default_value_t = 25.0)]
+    pub elevation: f64,
+    /// Generated paths: length in seconds (default 4; stop-and-go 3).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// Transform vertices lazily, only when a ray reaches them (the
+    /// default, every vertex up front, is faster here).
+    #[arg(long)]
+    pub lazy: bool,
+    /// Worker threads (0: all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Leave the levels of detail out of the loop: replay the mesh as
+    /// loaded (or its --lod N level) only. By default every level of the
+    /// mesh's pyramid (from --lod-file, else the cache folder, built there
+    /// when missing) is in the loop, with block sizes 1..=9 on each.
+    #[arg(long)]
+    pub no_levels: bool,
+    /// The error model: a `level block error` table (from `tetcast
+    /// tradeoff`); entries for levels or blocks not replayed are ignored.
+    /// Default: the monotone default ordering.
+    #[arg(long)]
+    pub errors: Option<PathBuf>,
+}

@@ -1,0 +1,146 @@
+//! Level-of-detail pyramids for the commands that take a mesh: loading a
+//! level for `--lod N`, and the whole pyramid for replay and tradeoff.
+//!
+//! The pyramid is built by `tetcast_core::lod` and cached in a checksummed
+//! file: the file the user names when given, otherwise in the cache folder
+//! (`$TETCAST_CACHE`, else `$XDG_CACHE_HOME/tetcast`, else
+//! `~/.cache/tetcast`) under a name that carries the content key, so a
+//! changed mesh, field or option never picks up a stale file. The progress
+//! bar lives here so that the core stays free of terminal code.
+
+use anyhow::{bail, Context};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use tetcast_core::lod::{self, cache, LodOptions, Origin, Progress, Pyramid, Stage};
+use tetcast_core::Mesh;
+
+/// The cache folder, created if missing.
+pub fn cache_dir() -> anyhow::Result<PathBuf> {
+    let dir = if let Some(d) = std::env::var_os("TETCAST_CACHE") {
+        PathBuf::from(d)
+    } else if let Some(d) = std::env::var_os("XDG_CACHE_HOME") {
+        PathBuf::from(d).join("tetcast")
+    } else if let Some(h) = std::env::var_os("HOME") {
+        PathBuf::from(h).join(".cache").join("tetcast")
+    } else {
+        PathBuf::from(".tetcast-cache")
+    };
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    Ok(dir)
+}
+
+/// The default pyramid file of `mesh` (called `name`) under `opts`.
+pub fn default_path(mesh: &Mesh, name: &str, opts: &LodOptions) -> anyhow::Result<PathBuf> {
+    let stem = Path::new(name)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "mesh".into());
+    let key = lod::content_key(mesh, opts);
+    Ok(cache_dir()?.join(format!("{stem}-{key:016x}.lod")))
+}
+
+pub fn build_or_load(
+    mesh: &Mesh,
+    name: &str,
+    opts: &LodOptions,
+    path: &Path,
+) -> anyhow::Result<Pyramid> {
+    let stages = 6u64;
+    let bar = ProgressBar::new(opts.levels.len() as u64 * stages);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} {prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(format!("lod {name}"));
+    let mut on = |p: Progress| {
+        let step = match p.stage {
+            Stage::Prepare => 0,
+            Stage::Cluster => 0,
+            Stage::Boundary => 1,
+            Stage::Ghosts => 2,
+            Stage::Delaunay => 3,
+            Stage::Cleanup => 4,
+            Stage::Done => 6,
+        };
+        if p.level > 0 {
+            bar.set_position((p.level as u64 - 1) * stages + step);
+            bar.set_message(format!("level {}/{}: {}", p.level, p.levels, p.stage));
+        } else {
+            bar.set_message(p.stage.to_string());
+        }
+    };
+    let (p, origin) = lod::load_or_build(mesh, opts, path, &mut on)
+        .with_context(|| format!("building the levels of {name}"))?;
+    bar.finish_and_clear();
+    match origin {
+        Origin::Cached => eprintln!("tetcast: levels loaded from {}", path.display()),
+        Origin::BuiltMissing => eprintln!("tetcast: levels built, written to {}", path.display()),
+        Origin::BuiltStale => eprintln!(
+            "tetcast: {} was for another mesh or options; rebuilt",
+            path.display()
+        ),
+        Origin::BuiltRejected(why) => eprintln!(
+            "tetcast: warning: {} was rejected ({why}); rebuilt",
+            path.display()
+        ),
+    }
+    Ok(p)
+}
+
+/// The pyramid of `mesh` (already loaded as `name`, its field selected).
+/// With `file`, it is read from that file (which must have been built from
+/// this mesh and field); otherwise the default options are used and the
+/// pyramid is loaded from, or built into, the cache folder.
+pub fn load_pyramid(mesh: &Mesh, name: &str, file: Option<&Path>) -> anyhow::Result<Pyramid> {
+    match file {
+        Some(f) => {
+            let bytes = std::fs::read(f).with_context(|| format!("reading {}", f.display()))?;
+            let p = cache::decode(&bytes).with_context(|| format!("{}", f.display()))?;
+            if lod::content_key(mesh, &p.options) != p.key {
+                bail!(
+                    "{} was built from another mesh or field than {name}",
+                    f.display()
+                );
+            }
+            Ok(p)
+        }
+        None => {
+            let opts = LodOptions::default();
+            let path = default_path(mesh, name, &opts)?;
+            build_or_load(mesh, name, &opts, &path)
+        }
+    }
+}
+
+/// Level `level` of `mesh` (already loaded as `name`, its field selected):
+/// level 0 is `mesh` itself; other levels come from [`load_pyramid`].
+pub fn load_level(
+    mesh: &Mesh,
+    name: &str,
+    level: usize,
+    file: Option<&Path>,
+) -> anyhow::Result<Mesh> {
+    if level == 0 {
+        return Ok(mesh.clone());
+    }
+    // Check the level against the default pyramid before building anything.
+    let defaults = LodOptions::default().levels.len();
+    if file.is_none() && level > defaults {
+        bail!("--lod {level}: the default pyramid has levels 0..={defaults}");
+    }
+    let p = load_pyramid(mesh, name, file)?;
+    if level >= p.len() {
+        bail!(
+            "--lod {level}: the pyramid has levels 0..={} ({}% ...)",
+            p.len() - 1,
+            p.options
+                .levels
+                .iter()
+                .map(|l| l.to_string())
+                .collect::<Vec<_>>()
+                .join("%, ")
+        );
+    }
+    Ok(p.levels[level - 1].mesh.clone())
+}
