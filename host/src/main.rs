@@ -6,10 +6,12 @@
 //! non-zero exit. Nothing here runs per frame; the frame loop lives in
 //! `tetcast-core` and is driven from the subcommands.
 
+mod args;
 mod cli;
 mod info;
 mod load;
 mod lod;
+mod output;
 mod path;
 mod pyramid;
 mod render;

@@ -19,6 +19,7 @@
 
 use crate::cli::PathArgs;
 use crate::load::load;
+use crate::output::write_file;
 use anyhow::{bail, Context};
 use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};
@@ -340,7 +341,7 @@ pub fn kind_arg(s: &str) -> anyhow::Result<PathKind> {
 /// Run `tetcast path`.
 pub fn run(a: &PathArgs) -> anyhow::Result<()> {
     let kind = kind_arg(&a.kind)?;
-    let (w, h) = crate::render::parse_size(&a.size)?;
+    let (w, h) = crate::args::parse_size(&a.size)?;
     let loaded = load(&a.mesh)?;
     let params = GenParams {
         deg_per_s: a.deg_per_s,
@@ -349,8 +350,7 @@ pub fn run(a: &PathArgs) -> anyhow::Result<()> {
         size: [w, h],
     };
     let path = generate(kind, &Camera::framing(&loaded.mesh), &params)?;
-    tetcast_core::io::write_atomic(&a.out, path.to_json().as_bytes())
-        .with_context(|| format!("writing {}", a.out.display()))?;
+    write_file(&a.out, path.to_json().as_bytes())?;
     println!(
         "wrote {} ({} keyframes, {:.2} s)",
         a.out.display(),

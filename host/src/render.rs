@@ -1,84 +1,14 @@
 //! `tetcast render`: one frame, with its statistics.
 
+use crate::args::{camera_arg, check_parent, check_threads, parse_rgb, parse_size, tf_arg};
 use crate::cli::{ReconstructArg, RenderArgs};
-use crate::load::{load, Loaded};
+use crate::load::load;
+use crate::output::{write_exr, write_png};
 use anyhow::{bail, Context};
-use std::path::Path;
-use tetcast_core::io::write_atomic;
-use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::{compare, display8};
-use tetcast_core::render::tf::TransferFunction;
 use tetcast_core::render::{
     FrameStats, Mode, OpticsKind, Quantity, RenderOptions, Renderer, Scene,
 };
-
-/// Parse `WxH`.
-pub fn parse_size(s: &str) -> anyhow::Result<(u32, u32)> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .with_context(|| format!("--size {s:?}: expected WxH, e.g. 512x512"))?;
-    let w: u32 = w
-        .trim()
-        .parse()
-        .with_context(|| format!("--size {s:?}: bad width"))?;
-    let h: u32 = h
-        .trim()
-        .parse()
-        .with_context(|| format!("--size {s:?}: bad height"))?;
-    if w == 0 || h == 0 || w > 16384 || h > 16384 {
-        bail!("--size {s:?}: each side must be in 1..=16384");
-    }
-    Ok((w, h))
-}
-
-/// Parse `r,g,b` in [0, 1].
-pub fn parse_rgb(s: &str) -> anyhow::Result<[f32; 3]> {
-    let v: Vec<f32> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f32>())
-        .collect::<Result<_, _>>()
-        .with_context(|| format!("--background {s:?}: expected r,g,b"))?;
-    if v.len() != 3 || v.iter().any(|c| !(0.0..=1.0).contains(c)) {
-        bail!("--background {s:?}: expected three values in [0, 1]");
-    }
-    Ok([v[0], v[1], v[2]])
-}
-
-/// The camera a user named: `auto` or a JSON file.
-pub fn camera_arg(arg: Option<&str>, loaded: &Loaded) -> anyhow::Result<Camera> {
-    match arg {
-        None | Some("auto") => Ok(Camera::framing(&loaded.mesh)),
-        Some(path) => {
-            let text =
-                std::fs::read_to_string(path).with_context(|| format!("reading camera {path}"))?;
-            Camera::from_json(&text).with_context(|| format!("camera {path}"))
-        }
-    }
-}
-
-/// The transfer function a user named: `auto` or a JSON file.
-pub fn tf_arg(arg: Option<&str>, loaded: &Loaded) -> anyhow::Result<TransferFunction> {
-    match arg {
-        None | Some("auto") => {
-            let f = loaded
-                .mesh
-                .active_field()
-                .with_context(|| format!("{}: the mesh has no field to render", loaded.name))?;
-            if f.range().is_none() {
-                bail!("{}: field {:?} has no finite values", loaded.name, f.name);
-            }
-            Ok(TransferFunction::auto_from_values(
-                &f.values,
-                loaded.mesh.diagonal() as f64,
-            ))
-        }
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading transfer function {path}"))?;
-            TransferFunction::from_json(&text).with_context(|| path.to_string())
-        }
-    }
-}
 
 /// Peak resident set size of this process so far, in MiB (Linux), or `None`.
 pub fn peak_rss_mib() -> Option<f64> {
@@ -121,32 +51,6 @@ pub fn print_stats(s: &FrameStats) {
     }
 }
 
-/// Encode an RGB8 image as PNG and write it atomically.
-pub fn write_png(path: &Path, w: u32, h: u32, rgb: Vec<u8>) -> anyhow::Result<()> {
-    let img = image::RgbImage::from_raw(w, h, rgb).context("image buffer size")?;
-    let mut bytes = Vec::new();
-    img.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )
-    .context("encoding PNG")?;
-    write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
-}
-
-/// Encode raw float RGBA as OpenEXR and write it atomically.
-pub fn write_exr(path: &Path, w: u32, h: u32, rgba: &[[f32; 4]]) -> anyhow::Result<()> {
-    let flat: Vec<f32> = rgba.iter().flatten().copied().collect();
-    let img = image::Rgba32FImage::from_raw(w, h, flat).context("image buffer size")?;
-    let mut bytes = Vec::new();
-    image::DynamicImage::ImageRgba32F(img)
-        .write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::OpenExr,
-        )
-        .context("encoding EXR")?;
-    write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
-}
-
 pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
     let loaded = load(&args.mesh)?;
     let (w, h) = parse_size(&args.size)?;
@@ -172,14 +76,7 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
         quantity,
         eps: args.eps,
     };
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    if args.threads > 4 * cores.max(16) {
-        bail!(
-            "--threads {}: at most {} on this machine",
-            args.threads,
-            4 * cores.max(16)
-        );
-    }
+    check_threads(args.threads)?;
     let opts = RenderOptions {
         lazy: args.lazy,
         threads: args.threads,
@@ -191,15 +88,7 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
         bail!("--compare-exact compares colour images; drop --quantity");
     }
     for out in [&args.png, &args.exr].into_iter().flatten() {
-        if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-            if !dir.is_dir() {
-                bail!(
-                    "{}: the folder {} does not exist",
-                    out.display(),
-                    dir.display()
-                );
-            }
-        }
+        check_parent(out)?;
     }
     let adaptive = args.reconstruct == ReconstructArg::Adaptive;
     let reconstruct = args.reconstruct.reconstruct();
@@ -284,18 +173,4 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn sizes_and_colours_parse() {
-        assert_eq!(parse_size("512x256").unwrap(), (512, 256));
-        assert!(parse_size("0x5").is_err());
-        assert!(parse_size("12").is_err());
-        assert_eq!(parse_rgb("1,0.5,0").unwrap(), [1.0, 0.5, 0.0]);
-        assert!(parse_rgb("1,2,3").is_err());
-    }
 }

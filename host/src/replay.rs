@@ -41,17 +41,17 @@
 //! frames without deadlines. Refinement steps carry the scheduler's
 //! deadline under both.
 
+use crate::args::{check_hz, check_parent, parse_size, tf_arg};
 use crate::cli::{ControllerKind, ReplayArgs};
 use crate::load::load;
+use crate::output::{write_file, write_png};
 use crate::path::{self, CameraPath, GenParams, PathKind};
-use crate::render::{parse_size, tf_arg, write_png};
 use anyhow::{bail, Context};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::Path;
 use std::time::{Duration, Instant};
-use tetcast_core::io::write_atomic;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::{compare, display8, ImageError};
 use tetcast_core::render::{
@@ -451,19 +451,6 @@ fn print_summary(s: &ReplaySummary) {
     }
 }
 
-fn check_parent(p: &Path) -> anyhow::Result<()> {
-    if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if !dir.is_dir() {
-            bail!(
-                "{}: the folder {} does not exist",
-                p.display(),
-                dir.display()
-            );
-        }
-    }
-    Ok(())
-}
-
 /// The error model for `set` from the `level block error` table in `file`
 /// (from `tetcast tradeoff`): entries for configurations not in `set` are
 /// left out, and every configuration of `set` must have one.
@@ -497,9 +484,7 @@ pub fn frame_count(span: f64, hz: f64) -> u64 {
 
 /// Run `tetcast replay`.
 pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
-    if !(a.hz.is_finite() && a.hz > 0.0 && a.hz <= 1000.0) {
-        bail!("--hz {}: must be in (0, 1000]", a.hz);
-    }
+    check_hz(a.hz)?;
     let kind = a.controller;
     for p in [&a.report, &a.csv, &a.html].into_iter().flatten() {
         check_parent(p)?;
@@ -713,7 +698,7 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
             text.push_str(&row.csv_line());
             text.push('\n');
         }
-        write_atomic(csv, text.as_bytes()).with_context(|| format!("writing {}", csv.display()))?;
+        write_file(csv, text.as_bytes())?;
         println!("wrote           {}", csv.display());
     }
     if a.report.is_some() || a.html.is_some() {
@@ -730,8 +715,7 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
         };
         if let Some(out) = &a.report {
             let json = serde_json::to_string_pretty(&report).context("encoding the report")?;
-            write_atomic(out, json.as_bytes())
-                .with_context(|| format!("writing {}", out.display()))?;
+            write_file(out, json.as_bytes())?;
             println!("wrote           {}", out.display());
         }
         if let Some(out) = &a.html {

@@ -25,13 +25,13 @@
 //!   against the JSON.
 
 use crate::cli::ReportArgs;
+use crate::output::write_file;
 use anyhow::{bail, Context};
 use base64::Engine as _;
 use serde::Deserialize;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use tetcast_core::io::write_atomic;
 
 /// One frame of the report (mirror of the replay's rows; every field
 /// optional).
@@ -1063,9 +1063,8 @@ fn write_report(
         }
     }
     let html = page(rep, &thumbs);
-    write_atomic(out, html.as_bytes()).with_context(|| format!("writing {}", out.display()))?;
-    write_atomic(&svg_path, standalone_svg(rep).as_bytes())
-        .with_context(|| format!("writing {}", svg_path.display()))?;
+    write_file(out, html.as_bytes())?;
+    write_file(&svg_path, standalone_svg(rep).as_bytes())?;
     Ok((svg_path, thumbs.len()))
 }
 

@@ -47,10 +47,11 @@ mod grab;
 mod orbit;
 mod script;
 
+use crate::args::{camera_arg, check_hz, check_parent, parse_size, tf_arg};
 use crate::cli::ViewArgs;
 use crate::load::{load, Loaded};
+use crate::output::{write_file, write_png};
 use crate::path::{CameraPath, Keyframe};
-use crate::render::{camera_arg, parse_size, tf_arg, write_png};
 use anyhow::{bail, Context};
 use minifb::{Key, MouseButton, MouseMode, Window, WindowOptions};
 use orbit::Orbit;
@@ -59,7 +60,6 @@ use std::cell::Cell;
 use std::path::Path;
 use std::rc::Rc;
 use std::time::{Duration, Instant};
-use tetcast_core::io::write_atomic;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::display8;
 use tetcast_core::render::tf::TransferFunction;
@@ -347,19 +347,6 @@ fn next_rate(hz: f64, a: Action) -> f64 {
     }
 }
 
-fn check_parent(p: &Path) -> anyhow::Result<()> {
-    if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if !dir.is_dir() {
-            bail!(
-                "{}: the folder {} does not exist",
-                p.display(),
-                dir.display()
-            );
-        }
-    }
-    Ok(())
-}
-
 /// What a session ends with.
 struct Finish {
     frames: u64,
@@ -393,9 +380,7 @@ fn open_window(title: &str, w: u32, h: u32) -> anyhow::Result<Window> {
 
 /// Run `tetcast view`.
 pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
-    if !(a.hz.is_finite() && a.hz > 0.0 && a.hz <= 1000.0) {
-        bail!("--hz {}: must be in (0, 1000]", a.hz);
-    }
+    check_hz(a.hz)?;
     let (w, h) = parse_size(&a.size)?;
     if w > MAX_SIDE || h > MAX_SIDE {
         bail!("--size {}: a window side is at most {MAX_SIDE}", a.size);
@@ -690,7 +675,7 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
         if is_ppm(out) {
             let mut bytes = format!("P6\n{w} {h}\n255\n").into_bytes();
             bytes.extend_from_slice(&rgb);
-            write_atomic(out, &bytes).with_context(|| format!("writing {}", out.display()))?;
+            write_file(out, &bytes)?;
         } else {
             write_png(out, w, h, rgb)?;
         }
@@ -698,18 +683,16 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
     }
     if let Some(out) = &a.camera_out {
         let json = serde_json::to_string_pretty(&f.camera).context("encoding the camera")?;
-        write_atomic(out, json.as_bytes()).with_context(|| format!("writing {}", out.display()))?;
+        write_file(out, json.as_bytes())?;
         println!("wrote           {}", out.display());
     }
     if let Some(out) = &a.tf_out {
-        write_atomic(out, tf_json(&f.tf).as_bytes())
-            .with_context(|| format!("writing {}", out.display()))?;
+        write_file(out, tf_json(&f.tf).as_bytes())?;
         println!("wrote           {}", out.display());
     }
     if let Some(out) = &a.record {
         f.path.validate().context("the recorded camera path")?;
-        write_atomic(out, f.path.to_json().as_bytes())
-            .with_context(|| format!("writing {}", out.display()))?;
+        write_file(out, f.path.to_json().as_bytes())?;
         println!(
             "recorded        {} ({} keyframes, {:.2} s)",
             out.display(),

@@ -46,14 +46,14 @@
 mod font;
 mod plot;
 
+use crate::args::{check_threads, parse_size, tf_arg};
 use crate::cli::{MeshArgs, TradeoffArgs};
 use crate::load::load;
-use crate::render::{parse_size, tf_arg, write_png};
+use crate::output::{write_file, write_png};
 use anyhow::{bail, Context};
 use glam::DVec3;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use tetcast_core::io::write_atomic;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::{compare, display8, ImageError};
 use tetcast_core::render::{
@@ -554,14 +554,7 @@ pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
         "all" => None,
         s => Some(parse_list(s, "--levels", 0, 255)?),
     };
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    if a.threads > 4 * cores.max(16) {
-        bail!(
-            "--threads {}: at most {} on this machine",
-            a.threads,
-            4 * cores.max(16)
-        );
-    }
+    check_threads(a.threads)?;
     if a.out.exists() && !a.out.is_dir() {
         bail!("--out {}: exists and is not a folder", a.out.display());
     }
@@ -740,7 +733,7 @@ pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
     let mut written: Vec<PathBuf> = Vec::new();
     let mut put = |name: &str, bytes: &[u8]| -> anyhow::Result<()> {
         let p = a.out.join(name);
-        write_atomic(&p, bytes).with_context(|| format!("writing {}", p.display()))?;
+        write_file(&p, bytes)?;
         written.push(p);
         Ok(())
     };

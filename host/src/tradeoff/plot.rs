@@ -383,7 +383,7 @@ pub fn write_charts(
         draw(&root, title, points, level_names)
             .map_err(|e| anyhow::anyhow!("drawing {}: {e}", png.display()))?;
     }
-    crate::render::write_png(png, w, h, rgb)
+    crate::output::write_png(png, w, h, rgb)
 }
 
 #[cfg(test)]

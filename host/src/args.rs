@@ -1,0 +1,127 @@
+//! Reading what the user gave: sizes, colours, the camera and transfer
+//! function arguments, and the checks several commands share (the target
+//! rate, the thread count, the folder of an output file), each written
+//! once so that every command words its errors alike.
+
+use crate::load::Loaded;
+use anyhow::{bail, Context};
+use std::path::Path;
+use tetcast_core::render::camera::Camera;
+use tetcast_core::render::tf::TransferFunction;
+
+/// Parse `WxH`.
+pub fn parse_size(s: &str) -> anyhow::Result<(u32, u32)> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .with_context(|| format!("--size {s:?}: expected WxH, e.g. 512x512"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .with_context(|| format!("--size {s:?}: bad width"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .with_context(|| format!("--size {s:?}: bad height"))?;
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        bail!("--size {s:?}: each side must be in 1..=16384");
+    }
+    Ok((w, h))
+}
+
+/// Parse `r,g,b` in [0, 1].
+pub fn parse_rgb(s: &str) -> anyhow::Result<[f32; 3]> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("--background {s:?}: expected r,g,b"))?;
+    if v.len() != 3 || v.iter().any(|c| !(0.0..=1.0).contains(c)) {
+        bail!("--background {s:?}: expected three values in [0, 1]");
+    }
+    Ok([v[0], v[1], v[2]])
+}
+
+/// The camera a user named: `auto` or a JSON file.
+pub fn camera_arg(arg: Option<&str>, loaded: &Loaded) -> anyhow::Result<Camera> {
+    match arg {
+        None | Some("auto") => Ok(Camera::framing(&loaded.mesh)),
+        Some(path) => {
+            let text =
+                std::fs::read_to_string(path).with_context(|| format!("reading camera {path}"))?;
+            Camera::from_json(&text).with_context(|| format!("camera {path}"))
+        }
+    }
+}
+
+/// The transfer function a user named: `auto` or a JSON file.
+pub fn tf_arg(arg: Option<&str>, loaded: &Loaded) -> anyhow::Result<TransferFunction> {
+    match arg {
+        None | Some("auto") => {
+            let f = loaded
+                .mesh
+                .active_field()
+                .with_context(|| format!("{}: the mesh has no field to render", loaded.name))?;
+            if f.range().is_none() {
+                bail!("{}: field {:?} has no finite values", loaded.name, f.name);
+            }
+            Ok(TransferFunction::auto_from_values(
+                &f.values,
+                loaded.mesh.diagonal() as f64,
+            ))
+        }
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading transfer function {path}"))?;
+            TransferFunction::from_json(&text).with_context(|| path.to_string())
+        }
+    }
+}
+
+/// Check `--hz`: a target frame rate in (0, 1000].
+pub fn check_hz(hz: f64) -> anyhow::Result<()> {
+    if !(hz.is_finite() && hz > 0.0 && hz <= 1000.0) {
+        bail!("--hz {hz}: must be in (0, 1000]");
+    }
+    Ok(())
+}
+
+/// Check `--threads`: at most four per core (and 64 on any machine).
+pub fn check_threads(threads: usize) -> anyhow::Result<()> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if threads > 4 * cores.max(16) {
+        bail!(
+            "--threads {threads}: at most {} on this machine",
+            4 * cores.max(16)
+        );
+    }
+    Ok(())
+}
+
+/// Check that the folder an output file `p` goes into exists (before any
+/// work is done for it).
+pub fn check_parent(p: &Path) -> anyhow::Result<()> {
+    if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if !dir.is_dir() {
+            bail!(
+                "{}: the folder {} does not exist",
+                p.display(),
+                dir.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_and_colours_parse() {
+        assert_eq!(parse_size("512x256").unwrap(), (512, 256));
+        assert!(parse_size("0x5").is_err());
+        assert!(parse_size("12").is_err());
+        assert_eq!(parse_rgb("1,0.5,0").unwrap(), [1.0, 0.5, 0.0]);
+        assert!(parse_rgb("1,2,3").is_err());
+    }
+}
