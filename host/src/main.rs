@@ -8,6 +8,7 @@
 
 mod args;
 mod cli;
+mod frame;
 mod info;
 mod load;
 mod lod;

@@ -43,6 +43,7 @@
 
 use crate::args::{check_hz, check_parent, parse_size, tf_arg};
 use crate::cli::{ControllerKind, ReplayArgs};
+use crate::frame::{render_decision, FrameResult, BLOCKS, DEADLINE_FRACTION};
 use crate::load::load;
 use crate::output::{write_file, write_png};
 use crate::path::{self, CameraPath, GenParams, PathKind};
@@ -51,93 +52,16 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::{compare, display8, ImageError};
-use tetcast_core::render::{
-    FrameStats, Mode, OpticsKind, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
-};
+use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
 use tetcast_scheduler::record::ShownTracker;
 use tetcast_scheduler::sim::{FixedConfig, FrameController, VtkRule};
 use tetcast_scheduler::{
-    Clock, ConfigSet, ControllerParams, Decision, ErrorModel, ErrorTable, FrameKind, FrameRecord,
-    LevelInfo, MonotonicClock, Outcome, Scheduler, Summary, Ticks,
+    Clock, ConfigSet, ControllerParams, ErrorModel, ErrorTable, FrameKind, FrameRecord, LevelInfo,
+    MonotonicClock, Scheduler, Summary, Ticks,
 };
-
-/// The anytime deadline of the `tetcast` controller's frames, as a share
-/// of the budget: the rest is for what follows the deadline (the workers
-/// finish the tile in hand, the unfinished tiles are filled in, the image
-/// is reconstructed).
-pub const DEADLINE_FRACTION: f64 = 0.92;
-
-/// The renderer mode of block size `p` without a deadline (p = 1: the
-/// exact image).
-pub fn block_mode(p: u8) -> Mode {
-    if p <= 1 {
-        Mode::Exact
-    } else {
-        Mode::Block {
-            p: u32::from(p),
-            reconstruct: Reconstruct::Bilinear,
-        }
-    }
-}
-
-/// What `decision` renders: its level of detail, block size and renderer
-/// mode, or `None` for `Idle` (the image stays). A frame with a deadline
-/// (counted from `start`, the frame's start) is a block anytime frame; a
-/// refinement step is one of a run, which continues the renderer's last
-/// frame when that was of the same block and view (see the module
-/// documentation).
-pub fn decision_frame(decision: &Decision, start: Instant) -> Option<(usize, u8, Mode)> {
-    let (config, resume) = match decision {
-        Decision::Render(f) => (f.config, false),
-        // Every step is a run, shown when complete (a resumed one
-        // continues the renderer's last run).
-        Decision::Refine(s) => (s.target, true),
-        Decision::Idle => return None,
-    };
-    let p = config.block;
-    let mode = match config.deadline {
-        Some(d) => Mode::BlockAnytime {
-            p: u32::from(p),
-            deadline: start + Duration::from_nanos(d.0),
-            reconstruct: Reconstruct::Bilinear,
-            resume,
-        },
-        None => block_mode(p),
-    };
-    Some((usize::from(config.level), p, mode))
-}
-
-/// What a frame of `decision` that did `st` tells the scheduler, and
-/// whether its image goes on screen.
-///
-/// A moving frame is shown, cut or not. A refinement step is shown when it
-/// completes; a cut one is not, and reports its rays in the scheduler's
-/// count for the step (`step.rays` at the start), scaled by the share of
-/// what its run had left that it traced ([`FrameStats::left`]), and kept
-/// below the step's count, so that the step completes when the renderer's
-/// run does, not before.
-pub fn frame_outcome(decision: &Decision, st: &FrameStats) -> (Outcome, bool) {
-    match decision {
-        Decision::Refine(s) if st.cut => {
-            let share = st.samples as f64 / (st.samples + st.left).max(1) as f64;
-            let rays = ((s.rays as f64 * share).round() as u64).min(s.rays.saturating_sub(1));
-            (Outcome::cut(rays), false)
-        }
-        _ => (
-            Outcome {
-                rays: st.samples,
-                cut: st.cut,
-            },
-            true,
-        ),
-    }
-}
-
-/// Block sizes the controllers choose from.
-pub const BLOCKS: [u8; 9] = [1, 2, 3, 4, 5, 6, 7, 8, 9];
 
 /// Build the controller `kind` over `set` for `budget`.
 pub fn build_controller(
@@ -624,25 +548,21 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
             let t0 = clock.now();
             let start = Instant::now();
             let decision = ctl.begin_frame(vstart, moving);
-            let frame = decision_frame(&decision, start);
-            let level = frame.map_or(0, |f| f.0);
-            let block = frame.map(|f| f.1);
-            let rl: &mut Renderer = match level {
-                0 => &mut *r,
-                l => match coarser.get_mut(l - 1) {
-                    Some(c) => c,
-                    None => bail!("frame {i}: the controller chose level {l}, which is not loaded"),
+            let frame = render_decision(
+                &decision,
+                start,
+                |level| match level {
+                    0 => Ok(&mut *r),
+                    l => coarser.get_mut(l - 1).with_context(|| {
+                        format!("frame {i}: the controller chose level {l}, which is not loaded")
+                    }),
                 },
-            };
-            let (outcome, show) = match frame {
-                Some((_, p, mode)) => {
-                    let st = rl.render_mode(&scene, w, h, mode).with_context(|| {
-                        format!("frame {i} (t = {t:.3} s, level {level}, block {p})")
-                    })?;
-                    frame_outcome(&decision, &st)
-                }
-                None => (Outcome::complete(0), false),
-            };
+                &scene,
+                (w, h),
+                || format!("frame {i}, t = {t:.3} s"),
+            )?;
+            let (level, block) = frame.plan.map_or((0, None), |p| (p.level, Some(p.block)));
+            let FrameResult { outcome, show } = frame.result;
             let dt = clock.now() - t0;
             // Everything below is outside the timed frame.
             let vend = vstart + dt;
@@ -651,6 +571,7 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
                 &set, &errors, i, vstart, vend, budget, moving, &decision, &outcome,
             );
             if show && keep_image {
+                let rl = if level == 0 { &*r } else { &coarser[level - 1] };
                 rl.copy_rows(&mut shown);
             }
             let real = match exact_r.as_mut() {
@@ -744,65 +665,6 @@ mod tests {
         let mut v = vec!["t", "demo"];
         v.extend_from_slice(extra);
         T::try_parse_from(v).unwrap().a
-    }
-
-    #[test]
-    fn decisions_map_to_frames() {
-        assert_eq!(decision_frame(&Decision::Idle, Instant::now()), None);
-        assert_eq!(block_mode(1), Mode::Exact);
-        assert_eq!(
-            block_mode(4),
-            Mode::Block {
-                p: 4,
-                reconstruct: Reconstruct::Bilinear
-            }
-        );
-    }
-
-    #[test]
-    fn refinement_runs_report_their_share_and_show_when_complete() {
-        use tetcast_scheduler::{Config, RefineStep, RenderFrame};
-        let target = Config::new(0, 2).with_deadline(Ticks::from_millis(30));
-        let step = |rays: u64| {
-            Decision::Refine(RefineStep {
-                target,
-                target_index: 1,
-                base: None,
-                rays,
-                resume: true,
-                predicted: None,
-            })
-        };
-        let st = |samples: u64, left: u64, cut: bool| FrameStats {
-            samples,
-            left,
-            cut,
-            ..FrameStats::default()
-        };
-        // A run cut after 60 of its 300 samples: not shown, 60 rays.
-        let (o, show) = frame_outcome(&step(300), &st(60, 240, true));
-        assert_eq!((o, show), (Outcome::cut(60), false));
-        // The scheduler counts 300 where the run has 150 (a nested run):
-        // half the run is half the step.
-        let (o, _) = frame_outcome(&step(300), &st(75, 75, true));
-        assert_eq!(o, Outcome::cut(150));
-        // A cut frame that traced all the scheduler thought was left still
-        // leaves the step open.
-        let (o, _) = frame_outcome(&step(50), &st(119, 1, true));
-        assert_eq!(o, Outcome::cut(49));
-        // Done: shown, complete.
-        let (o, show) = frame_outcome(&step(1), &st(1, 0, false));
-        assert_eq!((o, show), (Outcome::complete(1), true));
-        // A moving frame is shown, cut or not.
-        let moving = Decision::Render(RenderFrame {
-            config: target,
-            index: 1,
-            rays: 300,
-            predicted: None,
-            probe: false,
-        });
-        let (o, show) = frame_outcome(&moving, &st(100, 200, true));
-        assert_eq!((o, show), (Outcome::cut(100), true));
     }
 
     #[test]

@@ -20,8 +20,7 @@
 //!   frames, and shown when complete, coarse to exact over a few frames.
 //! * `Idle`: the exact image is up; nothing is rendered and the image stays.
 //!
-//! The mapping is replay's own (`replay::decision_frame` and
-//! `replay::frame_outcome`).
+//! The mapping is replay's own (`crate::frame`).
 //!
 //! The scheduler is told the render time only; input, the blit and pacing
 //! to the target rate are outside it. Frames render inside one
@@ -49,6 +48,7 @@ mod script;
 
 use crate::args::{camera_arg, check_hz, check_parent, parse_size, tf_arg};
 use crate::cli::ViewArgs;
+use crate::frame::{render_decision, FrameResult, BLOCKS, DEADLINE_FRACTION};
 use crate::load::{load, Loaded};
 use crate::output::{write_file, write_png};
 use crate::path::{CameraPath, Keyframe};
@@ -65,12 +65,8 @@ use tetcast_core::render::metrics::display8;
 use tetcast_core::render::tf::TransferFunction;
 use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
 use tetcast_scheduler::{
-    ConfigSet, ControllerParams, Decision, ErrorModel, LevelInfo, MonotonicClock, Outcome,
-    Scheduler, Ticks,
+    ConfigSet, ControllerParams, Decision, ErrorModel, LevelInfo, MonotonicClock, Scheduler, Ticks,
 };
-
-/// Block sizes the scheduler chooses from.
-const BLOCKS: [u8; 9] = [1, 2, 3, 4, 5, 6, 7, 8, 9];
 
 /// Target rates the `+` and `-` keys step through, Hz.
 const RATES: [f64; 12] = [
@@ -431,7 +427,7 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
     // chosen by expected error.
     let mut params = ControllerParams::new(Ticks::from_secs_f64(1.0 / a.hz));
     params.anytime = true;
-    params.deadline_fraction = crate::replay::DEADLINE_FRACTION;
+    params.deadline_fraction = DEADLINE_FRACTION;
     let mut sched =
         Scheduler::new(set, errors, params).map_err(|e| anyhow::anyhow!("scheduler: {e}"))?;
     let opts = RenderOptions {
@@ -563,17 +559,16 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
             // The frame, timed for the scheduler.
             let start = std::time::Instant::now();
             let decision = sched.begin(&clock, moving);
-            let frame = crate::replay::decision_frame(&decision, start);
-            let block = frame.map(|f| f.1);
-            let (outcome, show) = match frame {
-                Some((_, p, mode)) => {
-                    let st = r
-                        .render_mode(&scene, w, h, mode)
-                        .with_context(|| format!("frame {frames} (block {p})"))?;
-                    crate::replay::frame_outcome(&decision, &st)
-                }
-                None => (Outcome::complete(0), false),
-            };
+            let frame = render_decision(
+                &decision,
+                start,
+                |_| Ok(&mut *r),
+                &scene,
+                (w, h),
+                || format!("frame {frames}"),
+            )?;
+            let block = frame.plan.map(|p| p.block);
+            let FrameResult { outcome, show } = frame.result;
             let rec = sched
                 .end(&clock, outcome)
                 .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?;
