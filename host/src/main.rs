@@ -18,6 +18,8 @@ mod pyramid;
 mod render;
 mod replay;
 mod report;
+mod schema;
+mod summary;
 mod tradeoff;
 mod view;
 

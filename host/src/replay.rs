@@ -47,9 +47,8 @@ use crate::frame::{render_decision, FrameResult, BLOCKS, DEADLINE_FRACTION};
 use crate::load::load;
 use crate::output::{write_file, write_png};
 use crate::path::{self, CameraPath, GenParams, PathKind};
+use crate::schema::{FrameRow, ReplaySummary, Report};
 use anyhow::{bail, Context};
-use serde::Serialize;
-use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::Path;
 use std::time::Instant;
@@ -59,8 +58,8 @@ use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene}
 use tetcast_scheduler::record::ShownTracker;
 use tetcast_scheduler::sim::{FixedConfig, FrameController, VtkRule};
 use tetcast_scheduler::{
-    Clock, ConfigSet, ControllerParams, ErrorModel, ErrorTable, FrameKind, FrameRecord, LevelInfo,
-    MonotonicClock, Scheduler, Summary, Ticks,
+    Clock, ConfigSet, ControllerParams, ErrorModel, ErrorTable, LevelInfo, MonotonicClock,
+    Scheduler, Ticks,
 };
 
 /// Build the controller `kind` over `set` for `budget`.
@@ -100,280 +99,7 @@ pub fn build_controller(
     })
 }
 
-/// One frame's account, as written to the report and the CSV.
-#[derive(Clone, Debug, Serialize)]
-pub struct FrameRow {
-    /// Frame number.
-    pub frame: u64,
-    /// Path time shown, seconds.
-    pub t: f64,
-    /// The camera differs from the previous frame's.
-    pub moving: bool,
-    /// render, refine or idle.
-    pub kind: &'static str,
-    /// Level of detail (always 0 for now).
-    pub level: u8,
-    /// Block size p (for idle frames: the one on screen).
-    pub block: u8,
-    /// Predicted time, ms (none on a cold start and for the baselines).
-    pub predicted_ms: Option<f64>,
-    /// Measured time, ms.
-    pub actual_ms: f64,
-    /// Budget, ms.
-    pub budget_ms: f64,
-    /// Within budget.
-    pub hit: bool,
-    /// Rays traced.
-    pub rays: u64,
-    /// Cut at a deadline.
-    pub cut: bool,
-    /// A scheduler probe frame.
-    pub probe: bool,
-    /// The error model's estimate for the image on screen.
-    pub error_estimate: f64,
-    /// On the frame that put the exact image up after a stop: ms since the
-    /// stop.
-    pub time_to_exact_ms: Option<f64>,
-    /// With --check-exact: mean absolute RGB error of the frame shown
-    /// (fraction of full scale, mean of the three channels).
-    pub real_mae: Option<f64>,
-    /// With --check-exact: PSNR in dB (none when identical to the exact
-    /// image).
-    pub real_psnr: Option<f64>,
-}
-
-impl FrameRow {
-    fn new(r: &FrameRecord, t: f64, moving: bool, real: Option<&ImageError>) -> FrameRow {
-        FrameRow {
-            frame: r.frame,
-            t,
-            moving,
-            kind: match r.kind {
-                FrameKind::Render => "render",
-                FrameKind::Refine => "refine",
-                FrameKind::Idle => "idle",
-            },
-            level: r.config.level,
-            block: r.config.block,
-            predicted_ms: r.predicted.map(Ticks::as_millis_f64),
-            actual_ms: r.actual.as_millis_f64(),
-            budget_ms: r.budget.as_millis_f64(),
-            hit: r.hit(),
-            rays: r.rays,
-            cut: r.cut,
-            probe: r.probe,
-            error_estimate: r.error,
-            time_to_exact_ms: r.time_to_exact.map(Ticks::as_millis_f64),
-            real_mae: real.map(|e| e.mae.iter().sum::<f64>() / 3.0),
-            real_psnr: real.map(|e| e.psnr).filter(|p| p.is_finite()),
-        }
-    }
-
-    const CSV_HEADER: &'static str = "frame,t,moving,kind,level,block,predicted_ms,actual_ms,budget_ms,hit,rays,cut,probe,error_estimate,time_to_exact_ms,real_mae,real_psnr";
-
-    fn csv_line(&self) -> String {
-        let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
-        format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            self.frame,
-            self.t,
-            self.moving,
-            self.kind,
-            self.level,
-            self.block,
-            opt(self.predicted_ms),
-            self.actual_ms,
-            self.budget_ms,
-            self.hit,
-            self.rays,
-            self.cut,
-            self.probe,
-            self.error_estimate,
-            opt(self.time_to_exact_ms),
-            opt(self.real_mae),
-            opt(self.real_psnr),
-        )
-    }
-}
-
-/// A stop of the camera and how long the exact image took after it.
-#[derive(Clone, Debug, Serialize)]
-pub struct StopRow {
-    /// Path time of the first still frame, seconds.
-    pub at: f64,
-    /// Time from the stop to the exact image, ms (none: not reached before
-    /// the camera moved again or the path ended).
-    pub exact_after_ms: Option<f64>,
-}
-
-/// The replay's summary.
-#[derive(Clone, Debug, Serialize)]
-pub struct ReplaySummary {
-    /// Frames replayed.
-    pub frames: u64,
-    /// Frames over budget.
-    pub misses: u64,
-    /// misses / frames.
-    pub miss_rate: f64,
-    /// Median frame time, ms.
-    pub p50_ms: f64,
-    /// 95th percentile frame time, ms.
-    pub p95_ms: f64,
-    /// 99th percentile frame time, ms.
-    pub p99_ms: f64,
-    /// Longest frame, ms.
-    pub max_ms: f64,
-    /// Longest run of consecutive misses.
-    pub longest_miss_run: u64,
-    /// Configuration switches.
-    pub switches: u64,
-    /// Mean expected error of the images shown (the error model's).
-    pub mean_error_estimate: f64,
-    /// Share of frames per configuration: "render p=3", "refine p=1", "idle".
-    pub configs: BTreeMap<String, f64>,
-    /// Each stop of the camera.
-    pub stops: Vec<StopRow>,
-    /// With --check-exact: mean of the frames' mean absolute RGB error.
-    pub real_mae_mean: Option<f64>,
-    /// With --check-exact: the worst frame's mean absolute RGB error.
-    pub real_mae_worst: Option<f64>,
-    /// With --check-exact: mean PSNR over frames not identical to the exact
-    /// image, dB.
-    pub real_psnr_mean: Option<f64>,
-    /// With --check-exact: the worst (lowest) PSNR, dB.
-    pub real_psnr_worst: Option<f64>,
-}
-
-/// The JSON report.
-#[derive(Clone, Debug, Serialize)]
-pub struct Report {
-    /// The mesh replayed.
-    pub mesh: String,
-    /// The path (file name or generator).
-    pub path: String,
-    /// The controller.
-    pub controller: String,
-    /// Target frame rate.
-    pub hz: f64,
-    /// Image size.
-    pub size: [u32; 2],
-    /// Cells of each level of detail replayed (level 0 first).
-    pub cells: Vec<u64>,
-    /// Scope note: what the controller turns.
-    pub note: &'static str,
-    /// The summary.
-    pub summary: ReplaySummary,
-    /// Every frame.
-    pub frames: Vec<FrameRow>,
-}
-
 const NOTE: &str = "block size p in 1..=9 on each level of detail replayed; controller tetcast cuts block frames at its deadline, the others never cut moving frames; refinement steps are cut at the deadline and resumed, the image on screen staying until a step completes";
-
-/// Nearest-rank percentile of sorted values.
-fn percentile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
-    }
-    let rank = (q * sorted.len() as f64).ceil() as usize;
-    sorted[rank.clamp(1, sorted.len()) - 1]
-}
-
-/// Summarize the rows (with the scheduler crate's [`Summary`] for misses,
-/// runs and switches).
-pub fn summarize(records: &[FrameRecord], rows: &[FrameRow]) -> ReplaySummary {
-    let s = Summary::from_records(records);
-    let mut times: Vec<f64> = rows.iter().map(|r| r.actual_ms).collect();
-    times.sort_by(f64::total_cmp);
-    let mut configs = BTreeMap::new();
-    for r in rows {
-        let key = match r.kind {
-            "idle" => "idle".to_string(),
-            k if r.level == 0 => format!("{k} p={}", r.block),
-            k => format!("{k} L{} p={}", r.level, r.block),
-        };
-        *configs.entry(key).or_insert(0.0) += 1.0 / rows.len().max(1) as f64;
-    }
-    let mut stops = Vec::new();
-    let mut prev_moving = true;
-    for r in rows {
-        if !r.moving && prev_moving && r.frame > 0 {
-            stops.push(StopRow {
-                at: r.t,
-                exact_after_ms: None,
-            });
-        }
-        if let (Some(ms), Some(stop)) = (r.time_to_exact_ms, stops.last_mut()) {
-            stop.exact_after_ms.get_or_insert(ms);
-        }
-        prev_moving = r.moving;
-    }
-    let maes: Vec<f64> = rows.iter().filter_map(|r| r.real_mae).collect();
-    let psnrs: Vec<f64> = rows.iter().filter_map(|r| r.real_psnr).collect();
-    let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
-    ReplaySummary {
-        frames: s.frames,
-        misses: s.misses,
-        miss_rate: s.miss_rate,
-        p50_ms: percentile(&times, 0.50),
-        p95_ms: percentile(&times, 0.95),
-        p99_ms: percentile(&times, 0.99),
-        max_ms: times.last().copied().unwrap_or(0.0),
-        longest_miss_run: s.longest_miss_run,
-        switches: s.switches,
-        mean_error_estimate: s.mean_error,
-        configs,
-        stops,
-        real_mae_mean: mean(&maes),
-        real_mae_worst: maes.iter().copied().reduce(f64::max),
-        real_psnr_mean: mean(&psnrs),
-        real_psnr_worst: psnrs.iter().copied().reduce(f64::min),
-    }
-}
-
-fn print_summary(s: &ReplaySummary) {
-    println!("frames          {}", s.frames);
-    println!(
-        "misses          {} ({:.1}%), longest run {}",
-        s.misses,
-        s.miss_rate * 100.0,
-        s.longest_miss_run
-    );
-    println!(
-        "frame time      p50 {:.2} ms, p95 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
-        s.p50_ms, s.p95_ms, s.p99_ms, s.max_ms
-    );
-    let mut used: Vec<_> = s.configs.iter().collect();
-    used.sort_by(|a, b| b.1.total_cmp(a.1));
-    let used: Vec<String> = used
-        .iter()
-        .map(|(k, v)| format!("{k} {:.1}%", *v * 100.0))
-        .collect();
-    println!(
-        "configurations  {} ({} switches)",
-        used.join(", "),
-        s.switches
-    );
-    println!(
-        "error estimate  {:.4} mean (error model)",
-        s.mean_error_estimate
-    );
-    for stop in &s.stops {
-        match stop.exact_after_ms {
-            Some(ms) => println!("stop at {:6.2} s exact image after {ms:.1} ms", stop.at),
-            None => println!("stop at {:6.2} s exact image not reached", stop.at),
-        }
-    }
-    if let (Some(m), Some(w)) = (s.real_mae_mean, s.real_mae_worst) {
-        let psnr = |p: Option<f64>| p.map_or("inf".into(), |p| format!("{p:.1} dB"));
-        println!(
-            "real error      mean abs RGB {:.2}% mean, {:.2}% worst; PSNR {} mean, {} worst",
-            m * 100.0,
-            w * 100.0,
-            psnr(s.real_psnr_mean),
-            psnr(s.real_psnr_worst)
-        );
-    }
-}
 
 /// The error model for `set` from the `level block error` table in `file`
 /// (from `tetcast tradeoff`): entries for configurations not in `set` are
@@ -527,7 +253,6 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
         indicatif::ProgressBar::hidden()
     };
 
-    let mut records: Vec<FrameRecord> = Vec::with_capacity(n as usize);
     let mut rows: Vec<FrameRow> = Vec::with_capacity(n as usize);
     let mut tracker = ShownTracker::new(&errors);
     let mut shown = vec![[0f32; 4]; (w * h) as usize];
@@ -598,7 +323,6 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
             }
             misses += u64::from(rec.missed());
             rows.push(FrameRow::new(&rec, t, moving, real.as_ref()));
-            records.push(rec);
             bar.inc(1);
             bar.set_message(format!(
                 "miss rate {:.1}%",
@@ -610,8 +334,8 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     result?;
 
-    let summary = summarize(&records, &rows);
-    print_summary(&summary);
+    let summary = ReplaySummary::from_frames(&rows);
+    summary.print();
     if let Some(csv) = &a.csv {
         let mut text = String::from(FrameRow::CSV_HEADER);
         text.push('\n');
@@ -630,7 +354,7 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
             hz: a.hz,
             size: [w, h],
             cells,
-            note: NOTE,
+            note: NOTE.to_string(),
             summary,
             frames: rows,
         };
@@ -640,8 +364,7 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
             println!("wrote           {}", out.display());
         }
         if let Some(out) = &a.html {
-            let value = serde_json::to_value(&report).context("encoding the report")?;
-            crate::report::write_html(&value, a.frames_out.as_deref(), out)?;
+            crate::report::write_html(&report, a.frames_out.as_deref(), out)?;
             println!("wrote           {}", out.display());
         }
     }
@@ -753,13 +476,9 @@ mod tests {
     }
 
     #[test]
-    fn frame_counts_and_percentiles() {
+    fn frame_counts() {
         assert_eq!(frame_count(4.0, 30.0), 121);
         assert_eq!(frame_count(0.0, 30.0), 1);
-        let v = [1.0, 2.0, 3.0, 4.0];
-        assert_eq!(percentile(&v, 0.5), 2.0);
-        assert_eq!(percentile(&v, 0.99), 4.0);
-        assert_eq!(percentile(&[], 0.5), 0.0);
     }
 
     #[test]

@@ -9,10 +9,9 @@
 //!
 //! Why it looks as it does:
 //!
-//! * The JSON is read into mirror structs of its own, not the replay's
-//!   `Report`: the replay's types only serialize (and change), so every field
-//!   here has a default and unknown fields are ignored. A report written by
-//!   an older or newer `tetcast replay` still renders.
+//! * The JSON is read into the replay's own `Report` (`crate::schema`),
+//!   whose reading is lenient: a report written by an older or newer
+//!   `tetcast replay` still renders.
 //! * Both charts share one horizontal scale (frame `i` occupies the band
 //!   `[i - 0.5, i + 0.5]`), so the frame-time chart and the configuration
 //!   timeline line up frame for frame when stacked.
@@ -26,187 +25,12 @@
 
 use crate::cli::ReportArgs;
 use crate::output::write_file;
+use crate::schema::{FrameRow, Report};
 use anyhow::{bail, Context};
 use base64::Engine as _;
-use serde::Deserialize;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-
-/// One frame of the report (mirror of the replay's rows; every field
-/// optional).
-#[derive(Clone, Debug, Default, Deserialize)]
-#[serde(default)]
-pub struct FrameIn {
-    /// Frame number.
-    pub frame: u64,
-    /// Path time, seconds.
-    pub t: f64,
-    /// The camera moved since the previous frame.
-    pub moving: bool,
-    /// render, refine or idle.
-    pub kind: String,
-    /// Level of detail.
-    pub level: u8,
-    /// Block size p.
-    pub block: u8,
-    /// Predicted time, ms.
-    pub predicted_ms: Option<f64>,
-    /// Measured time, ms.
-    pub actual_ms: f64,
-    /// Budget, ms.
-    pub budget_ms: f64,
-    /// Within budget (when missing: measured <= budget).
-    pub hit: Option<bool>,
-    /// Time from the stop to the exact image, on the frame that showed it.
-    pub time_to_exact_ms: Option<f64>,
-    /// Real mean absolute RGB error.
-    pub real_mae: Option<f64>,
-    /// Real PSNR, dB.
-    pub real_psnr: Option<f64>,
-}
-
-impl FrameIn {
-    /// Within budget, as recorded or else as measured.
-    pub fn hit(&self) -> bool {
-        self.hit.unwrap_or(self.actual_ms <= self.budget_ms)
-    }
-
-    /// The configuration as the replay names it: "render p=3", "idle".
-    pub fn config(&self) -> String {
-        match self.kind.as_str() {
-            "idle" => "idle".into(),
-            "" => format!("p={}", self.block),
-            k => format!("{k} p={}", self.block),
-        }
-    }
-}
-
-/// A stop of the camera.
-#[derive(Clone, Debug, Default, Deserialize)]
-#[serde(default)]
-pub struct StopIn {
-    /// Path time of the first still frame, seconds.
-    pub at: f64,
-    /// Time to the exact image, ms.
-    pub exact_after_ms: Option<f64>,
-}
-
-/// The replay's summary (mirror; every field optional).
-#[derive(Clone, Debug, Default, Deserialize)]
-#[serde(default)]
-pub struct SummaryIn {
-    /// Frames replayed.
-    pub frames: u64,
-    /// Frames over budget.
-    pub misses: u64,
-    /// misses / frames.
-    pub miss_rate: f64,
-    /// Median frame time, ms.
-    pub p50_ms: f64,
-    /// 95th percentile, ms.
-    pub p95_ms: f64,
-    /// 99th percentile, ms.
-    pub p99_ms: f64,
-    /// Longest frame, ms.
-    pub max_ms: f64,
-    /// Longest run of consecutive misses.
-    pub longest_miss_run: u64,
-    /// Configuration switches.
-    pub switches: u64,
-    /// Mean error estimate of the images shown.
-    pub mean_error_estimate: f64,
-    /// Share of frames per configuration.
-    pub configs: BTreeMap<String, f64>,
-    /// The stops.
-    pub stops: Vec<StopIn>,
-    /// Mean real mean absolute error.
-    pub real_mae_mean: Option<f64>,
-    /// Worst real mean absolute error.
-    pub real_mae_worst: Option<f64>,
-    /// Mean real PSNR, dB.
-    pub real_psnr_mean: Option<f64>,
-    /// Worst real PSNR, dB.
-    pub real_psnr_worst: Option<f64>,
-}
-
-/// The report (mirror of the replay's; every field optional).
-#[derive(Clone, Debug, Default, Deserialize)]
-#[serde(default)]
-pub struct ReportIn {
-    /// Mesh replayed.
-    pub mesh: String,
-    /// Camera path.
-    pub path: String,
-    /// Controller.
-    pub controller: String,
-    /// Target frame rate.
-    pub hz: f64,
-    /// Image size.
-    pub size: [u32; 2],
-    /// Cells of each level of detail replayed (level 0 first; older
-    /// reports give one number).
-    #[serde(deserialize_with = "one_or_many")]
-    pub cells: Vec<u64>,
-    /// Scope note.
-    pub note: String,
-    /// The summary (recomputed from the frames when absent).
-    pub summary: Option<SummaryIn>,
-    /// Every frame.
-    pub frames: Vec<FrameIn>,
-}
-
-/// A number or a list of numbers, as a list.
-fn one_or_many<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<u64>, D::Error> {
-    #[derive(Deserialize)]
-    #[serde(untagged)]
-    enum OneOrMany {
-        One(u64),
-        Many(Vec<u64>),
-    }
-    Ok(match OneOrMany::deserialize(d)? {
-        OneOrMany::One(c) => vec![c],
-        OneOrMany::Many(v) => v,
-    })
-}
-
-/// Nearest-rank percentile of sorted values.
-fn percentile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
-    }
-    let rank = (q * sorted.len() as f64).ceil() as usize;
-    sorted[rank.clamp(1, sorted.len()) - 1]
-}
-
-/// A summary from the frames alone, for reports that carry none.
-fn summary_from_frames(frames: &[FrameIn]) -> SummaryIn {
-    let n = frames.len();
-    let mut times: Vec<f64> = frames.iter().map(|f| f.actual_ms).collect();
-    times.sort_by(f64::total_cmp);
-    let misses = frames.iter().filter(|f| !f.hit()).count() as u64;
-    let (mut run, mut longest) = (0u64, 0u64);
-    for f in frames {
-        run = if f.hit() { 0 } else { run + 1 };
-        longest = longest.max(run);
-    }
-    let mut configs = BTreeMap::new();
-    for f in frames {
-        *configs.entry(f.config()).or_insert(0.0) += 1.0 / n.max(1) as f64;
-    }
-    SummaryIn {
-        frames: n as u64,
-        misses,
-        miss_rate: misses as f64 / n.max(1) as f64,
-        p50_ms: percentile(&times, 0.5),
-        p95_ms: percentile(&times, 0.95),
-        p99_ms: percentile(&times, 0.99),
-        max_ms: times.last().copied().unwrap_or(0.0),
-        longest_miss_run: longest,
-        configs,
-        ..SummaryIn::default()
-    }
-}
 
 // ---------------------------------------------------------------- scales
 
@@ -387,7 +211,7 @@ fn wrap(inner: &str, h: f64) -> String {
 }
 
 /// The frame-time chart as one `<svg>` element.
-pub fn frame_time_svg(r: &ReportIn) -> String {
+pub fn frame_time_svg(r: &Report) -> String {
     let (inner, h) = frame_time_parts(r);
     wrap(&inner, h)
 }
@@ -395,13 +219,13 @@ pub fn frame_time_svg(r: &ReportIn) -> String {
 /// The configuration timeline as one `<svg>` element: a strip per frame
 /// coloured by block size, then kind, level of detail, camera and misses,
 /// with a legend.
-pub fn timeline_svg(r: &ReportIn) -> String {
+pub fn timeline_svg(r: &Report) -> String {
     let (inner, h) = timeline_parts(r);
     wrap(&inner, h)
 }
 
 /// The frame-time chart's content and height.
-fn frame_time_parts(r: &ReportIn) -> (String, f64) {
+fn frame_time_parts(r: &Report) -> (String, f64) {
     let f = &r.frames;
     let n = f.len();
     let h = 300.0;
@@ -624,7 +448,7 @@ fn frame_time_parts(r: &ReportIn) -> (String, f64) {
 }
 
 /// The timeline's content and height.
-fn timeline_parts(r: &ReportIn) -> (String, f64) {
+fn timeline_parts(r: &Report) -> (String, f64) {
     let f = &r.frames;
     let n = f.len();
     let xs = x_scale(n);
@@ -764,7 +588,7 @@ fn mesh_name(mesh: &str) -> &str {
 }
 
 /// Both charts stacked in one standalone SVG document.
-pub fn standalone_svg(r: &ReportIn) -> String {
+pub fn standalone_svg(r: &Report) -> String {
     let (a, ha) = frame_time_parts(r);
     let (b, hb) = timeline_parts(r);
     let head = format!(
@@ -794,7 +618,7 @@ pub const MAX_THUMBS: usize = 48;
 /// Frames to show as thumbnails, each with why: every k-th frame, each miss
 /// and its neighbours, each stop and the frame that put the exact image up.
 /// Misses and stops come first when there are too many.
-pub fn pick_thumbs(f: &[FrameIn], max: usize) -> BTreeMap<usize, BTreeSet<&'static str>> {
+pub fn pick_thumbs(f: &[FrameRow], max: usize) -> BTreeMap<usize, BTreeSet<&'static str>> {
     let n = f.len();
     let mut important: BTreeMap<usize, BTreeSet<&'static str>> = BTreeMap::new();
     for (i, fr) in f.iter().enumerate() {
@@ -890,12 +714,8 @@ fn row(h: &mut String, name: &str, value: &str) {
 }
 
 /// The whole page.
-fn page(r: &ReportIn, thumbs: &[(usize, BTreeSet<&'static str>, Thumb)]) -> String {
-    let s = r
-        .summary
-        .clone()
-        .filter(|s| s.frames > 0)
-        .unwrap_or_else(|| summary_from_frames(&r.frames));
+fn page(r: &Report, thumbs: &[(usize, BTreeSet<&'static str>, Thumb)]) -> String {
+    let s = r.summary_or_recomputed();
     let mut h = String::new();
     let _ = write!(
         h,
@@ -1029,7 +849,7 @@ fn page(r: &ReportIn, thumbs: &[(usize, BTreeSet<&'static str>, Thumb)]) -> Stri
 /// Write the page for `rep` to `out` (and the charts to `out` with `.svg`).
 /// Returns the SVG's path and the number of thumbnails.
 fn write_report(
-    rep: &ReportIn,
+    rep: &Report,
     what: &str,
     frames: Option<&Path>,
     out: &Path,
@@ -1068,29 +888,27 @@ fn write_report(
     Ok((svg_path, thumbs.len()))
 }
 
-/// Write the HTML page of a replay report (the replay's `Report` as a JSON
-/// value) to `out`, with thumbnails from the `frames` folder when given, and
-/// the charts as a standalone SVG beside it (`out` with `.svg`).
+/// Write the HTML page of a replay report to `out`, with thumbnails from
+/// the `frames` folder when given, and the charts as a standalone SVG
+/// beside it (`out` with `.svg`).
 ///
 /// For `tetcast replay --html`.
-pub fn write_html(
-    report: &serde_json::Value,
-    frames: Option<&Path>,
-    out: &Path,
-) -> anyhow::Result<()> {
-    let rep: ReportIn = serde_json::from_value(report.clone())
-        .context("the replay report does not have the expected shape")?;
-    write_report(&rep, "the replay report", frames, out).map(|_| ())
+pub fn write_html(report: &Report, frames: Option<&Path>, out: &Path) -> anyhow::Result<()> {
+    write_report(report, "the replay report", frames, out).map(|_| ())
+}
+
+/// Read a report from JSON text; `what` names it in errors.
+pub fn read_report(text: &str, what: &str) -> anyhow::Result<Report> {
+    let value: serde_json::Value =
+        serde_json::from_str(text).with_context(|| format!("{what}: not valid JSON"))?;
+    serde_json::from_value(value).with_context(|| format!("{what}: not a tetcast replay report"))
 }
 
 /// Run `tetcast report`.
 pub fn run(a: &ReportArgs) -> anyhow::Result<()> {
     let what = a.report.display().to_string();
     let text = std::fs::read_to_string(&a.report).with_context(|| format!("reading {what}"))?;
-    let value: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{what}: not valid JSON"))?;
-    let rep: ReportIn = serde_json::from_value(value)
-        .with_context(|| format!("{what}: not a tetcast replay report"))?;
+    let rep = read_report(&text, &what)?;
     let (svg, n) = write_report(&rep, &what, a.frames.as_deref(), &a.out)?;
     println!(
         "wrote           {} ({} frames, {} thumbnails)",
@@ -1198,8 +1016,8 @@ mod tests {
         assert!((1..9).all(|p| lum(p) < lum(p + 1)));
     }
 
-    fn frame(i: u64, hit: bool, moving: bool, exact: bool) -> FrameIn {
-        FrameIn {
+    fn frame(i: u64, hit: bool, moving: bool, exact: bool) -> FrameRow {
+        FrameRow {
             frame: i,
             moving,
             kind: "render".into(),
@@ -1207,13 +1025,13 @@ mod tests {
             actual_ms: if hit { 10.0 } else { 50.0 },
             budget_ms: 33.3,
             time_to_exact_ms: exact.then_some(120.0),
-            ..FrameIn::default()
+            ..FrameRow::default()
         }
     }
 
     #[test]
     fn thumbnails_include_misses_stops_and_ends() {
-        let mut f: Vec<FrameIn> = (0..100).map(|i| frame(i, true, i < 60, false)).collect();
+        let mut f: Vec<FrameRow> = (0..100).map(|i| frame(i, true, i < 60, false)).collect();
         f[20] = frame(20, false, true, false);
         f[70] = frame(70, true, false, true);
         let t = pick_thumbs(&f, 48);
@@ -1223,25 +1041,12 @@ mod tests {
         assert!(t[&70].contains("exact"));
         assert!(t.contains_key(&0) && t.contains_key(&99));
         // The cap holds and keeps the important ones first.
-        let many: Vec<FrameIn> = (0..100)
+        let many: Vec<FrameRow> = (0..100)
             .map(|i| frame(i, i % 2 == 0, true, false))
             .collect();
         let t = pick_thumbs(&many, 10);
         assert_eq!(t.len(), 10);
         assert!(t.values().all(|r| !r.is_empty()));
-    }
-
-    #[test]
-    fn summary_from_frames_counts_misses_and_runs() {
-        let f: Vec<FrameIn> = [true, false, false, true, false]
-            .iter()
-            .enumerate()
-            .map(|(i, &h)| frame(i as u64, h, true, false))
-            .collect();
-        let s = summary_from_frames(&f);
-        assert_eq!((s.frames, s.misses, s.longest_miss_run), (5, 3, 2));
-        assert_eq!(s.p50_ms, 50.0);
-        assert_eq!(s.configs["render p=3"], 1.0);
     }
 
     #[test]
@@ -1254,7 +1059,7 @@ mod tests {
     }
 
     #[test]
-    fn write_html_takes_a_json_value() {
+    fn write_html_reads_lenient_json() {
         let dir = std::env::temp_dir().join(format!("tetcast-report-unit-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let out = dir.join("r.html");
@@ -1265,17 +1070,21 @@ mod tests {
                 {"frame": 1, "kind": "render", "block": 4, "actual_ms": 40.0, "budget_ms": 33.3, "moving": true},
             ]
         });
-        write_html(&v, None, &out).unwrap();
+        let rep = read_report(&v.to_string(), "r.json").unwrap();
+        write_html(&rep, None, &out).unwrap();
         let html = std::fs::read_to_string(&out).unwrap();
         let svg = std::fs::read_to_string(dir.join("r.svg")).unwrap();
         assert!(html.contains("m&lt;1&gt;") && !html.contains("m<1>"));
         // No hit flags: the misses are the frames over budget.
         assert_eq!(svg.matches("class=\"miss\"").count(), 1);
         assert!(svg.starts_with("<svg xmlns="));
-        let e = write_html(&serde_json::json!({"frames": []}), None, &out).unwrap_err();
+        let empty = read_report(r#"{"frames": []}"#, "r.json").unwrap();
+        let e = write_html(&empty, None, &out).unwrap_err();
         assert!(e.to_string().contains("no frames"), "{e}");
-        let e = write_html(&serde_json::json!({"frames": 3}), None, &out).unwrap_err();
-        assert!(e.to_string().contains("expected shape"), "{e}");
+        let e = read_report(r#"{"frames": 3}"#, "r.json").unwrap_err();
+        assert!(e.to_string().contains("not a tetcast replay report"), "{e}");
+        let e = read_report("{", "r.json").unwrap_err();
+        assert!(e.to_string().contains("not valid JSON"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
     }
 

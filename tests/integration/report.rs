@@ -279,12 +279,14 @@ fn replay_report_renders_what_the_json_says() {
             assert!(shown.contains(&(i as u64)), "miss {i} has no thumbnail");
         }
     }
-    // Each caption names its frame's configuration from the JSON.
+    // Each caption names its frame's configuration from the JSON, as the
+    // summary's configurations do (the level past level 0).
     for &(i, _, _) in &thumbs {
         let f = &rows[i as usize];
-        let config = match f["kind"].as_str().unwrap() {
-            "idle" => "idle".to_string(),
-            k => format!("{k} p={}", f["block"]),
+        let config = match (f["kind"].as_str().unwrap(), f["level"].as_u64().unwrap()) {
+            ("idle", _) => "idle".to_string(),
+            (k, 0) => format!("{k} p={}", f["block"]),
+            (k, l) => format!("{k} L{l} p={}", f["block"]),
         };
         assert!(
             page.contains(&format!("#{i} {config} ")),
