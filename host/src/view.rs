@@ -73,6 +73,9 @@ const RATES: [f64; 12] = [
     5.0, 10.0, 15.0, 20.0, 24.0, 30.0, 40.0, 50.0, 60.0, 75.0, 90.0, 120.0,
 ];
 
+/// The view's background (frames are composited over black).
+const BACKGROUND: [f32; 3] = [0.0; 3];
+
 /// Largest window side.
 const MAX_SIDE: u32 = 4096;
 
@@ -374,8 +377,8 @@ fn open_window(title: &str, w: u32, h: u32) -> anyhow::Result<Window> {
     })
 }
 
-/// Run `tetcast view`.
-pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
+/// Check the arguments that need no mesh and no window; the window size.
+fn check_args(a: &ViewArgs) -> anyhow::Result<(u32, u32)> {
     check_hz(a.hz)?;
     let (w, h) = parse_size(&a.size)?;
     if w > MAX_SIDE || h > MAX_SIDE {
@@ -390,6 +393,169 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
     {
         check_parent(p)?;
     }
+    Ok((w, h))
+}
+
+/// The scheduler of a `w x h` view of `cells` cells at `hz`: as replay's
+/// `tetcast` controller, block frames cut at the deadline, chosen by
+/// expected error.
+fn scheduler(w: u32, h: u32, cells: u64, hz: f64) -> anyhow::Result<Scheduler> {
+    let set = ConfigSet::grid(w, h, &[LevelInfo::new(cells.max(1))], &BLOCKS)
+        .map_err(|e| anyhow::anyhow!("configurations for {w}x{h}: {e}"))?;
+    let errors = ErrorModel::default_for(&set);
+    let mut params = ControllerParams::new(Ticks::from_secs_f64(1.0 / hz));
+    params.anytime = true;
+    params.deadline_fraction = DEADLINE_FRACTION;
+    Scheduler::new(set, errors, params).map_err(|e| anyhow::anyhow!("scheduler: {e}"))
+}
+
+/// What the user turns: the mesh and its fields, the transfer-function
+/// presets, the scene and the target rate.
+struct Controls {
+    loaded: Loaded,
+    user_tf: Option<(String, TransferFunction)>,
+    presets: Presets,
+    preset_idx: usize,
+    fields: Vec<String>,
+    field_idx: usize,
+    scene: Scene,
+    hz: f64,
+}
+
+impl Controls {
+    /// The controls at the start of a session of `a` on `loaded`.
+    fn new(a: &ViewArgs, loaded: Loaded, (w, h): (u32, u32)) -> anyhow::Result<Controls> {
+        let camera = camera_arg(a.camera.as_deref(), &loaded)?;
+        camera
+            .view(w, h)
+            .with_context(|| format!("camera for a {w}x{h} view"))?;
+        let user_tf = match a.tf.as_deref() {
+            None | Some("auto") => None,
+            Some(p) => Some((p.to_string(), tf_arg(Some(p), &loaded)?)),
+        };
+        let presets = Presets::new(&loaded, user_tf.as_ref())?;
+        let fields: Vec<String> = loaded
+            .mesh
+            .field_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let field_idx = loaded
+            .mesh
+            .active_field()
+            .and_then(|f| fields.iter().position(|n| *n == f.name))
+            .unwrap_or(0);
+        let scene = Scene {
+            camera,
+            tf: presets.items[0].1.clone(),
+            optics: OpticsKind::EmissionAbsorption,
+            quantity: Quantity::Color,
+            eps: None,
+        };
+        Ok(Controls {
+            loaded,
+            user_tf,
+            presets,
+            preset_idx: 0,
+            fields,
+            field_idx,
+            scene,
+            hz: a.hz,
+        })
+    }
+
+    /// Do `act` (other than quit, reset and help); whether the scene
+    /// changed.
+    fn apply(
+        &mut self,
+        act: Action,
+        r: &mut Renderer,
+        sched: &mut Scheduler,
+    ) -> anyhow::Result<bool> {
+        match act {
+            Action::NextTf => {
+                self.preset_idx = (self.preset_idx + 1) % self.presets.items.len();
+                self.scene.tf = self.presets.items[self.preset_idx].1.clone();
+                Ok(true)
+            }
+            Action::NextField if self.fields.len() > 1 => {
+                self.field_idx = (self.field_idx + 1) % self.fields.len();
+                let name = &self.fields[self.field_idx];
+                self.loaded.mesh.select_field(name);
+                if let Some(f) = self.loaded.mesh.active_field() {
+                    r.set_scalars(&f.values)
+                        .with_context(|| format!("field {name}"))?;
+                }
+                // The presets follow the field's range; a --tf file stays
+                // as given.
+                self.presets = Presets::new(&self.loaded, self.user_tf.as_ref())?;
+                self.scene.tf = self.presets.items[self.preset_idx].1.clone();
+                Ok(true)
+            }
+            Action::RateUp | Action::RateDown | Action::Rate(_) => {
+                let new = next_rate(self.hz, act);
+                if new != self.hz {
+                    self.hz = new;
+                    sched
+                        .set_budget(Ticks::from_secs_f64(1.0 / self.hz))
+                        .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?;
+                }
+                Ok(false)
+            }
+            Action::NextField | Action::Quit | Action::Reset | Action::Help => Ok(false),
+        }
+    }
+
+    /// The active field's name, or `-`.
+    fn field(&self) -> &str {
+        self.fields.get(self.field_idx).map_or("-", |s| s.as_str())
+    }
+
+    /// The transfer function preset's name.
+    fn preset(&self) -> &str {
+        &self.presets.items[self.preset_idx].0
+    }
+}
+
+/// The window title's frame rate, measured over half a second, and when
+/// the title was last set.
+struct TitleClock {
+    fps: f64,
+    frames: u64,
+    since: Instant,
+    set_at: Instant,
+}
+
+impl TitleClock {
+    fn new() -> TitleClock {
+        TitleClock {
+            fps: 0.0,
+            frames: 0,
+            since: Instant::now(),
+            set_at: Instant::now(),
+        }
+    }
+
+    /// Count a frame.
+    fn frame(&mut self) {
+        self.frames += 1;
+        let since = self.since.elapsed().as_secs_f64();
+        if since >= 0.5 {
+            self.fps = self.frames as f64 / since;
+            self.frames = 0;
+            self.since = Instant::now();
+        }
+    }
+
+    /// Whether the title is due: changed, or four times a second.
+    fn due(&self, changed: bool) -> bool {
+        changed || self.set_at.elapsed() >= Duration::from_millis(250)
+    }
+}
+
+/// Run `tetcast view`.
+pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
+    let (w, h) = check_args(a)?;
     let script = a.script.as_deref().map(Script::load).transpose()?;
     if std::env::var_os("DISPLAY")
         .filter(|d| !d.is_empty())
@@ -397,39 +563,9 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
     {
         bail!("no X display: DISPLAY is not set (tetcast view needs X11; without a screen, run it under Xvfb)");
     }
-    let mut loaded = load(&a.mesh)?;
-    let camera = camera_arg(a.camera.as_deref(), &loaded)?;
-    camera
-        .view(w, h)
-        .with_context(|| format!("camera for a {w}x{h} view"))?;
-    let user_tf = match a.tf.as_deref() {
-        None | Some("auto") => None,
-        Some(p) => Some((p.to_string(), tf_arg(Some(p), &loaded)?)),
-    };
-    let mut presets = Presets::new(&loaded, user_tf.as_ref())?;
-    let fields: Vec<String> = loaded
-        .mesh
-        .field_names()
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    let mut field_idx = loaded
-        .mesh
-        .active_field()
-        .and_then(|f| fields.iter().position(|n| *n == f.name))
-        .unwrap_or(0);
-
-    let cells = loaded.mesh.tets().len() as u64;
-    let set = ConfigSet::grid(w, h, &[LevelInfo::new(cells.max(1))], &BLOCKS)
-        .map_err(|e| anyhow::anyhow!("configurations for {w}x{h}: {e}"))?;
-    let errors = ErrorModel::default_for(&set);
-    // As replay's `tetcast` controller: block frames cut at the deadline,
-    // chosen by expected error.
-    let mut params = ControllerParams::new(Ticks::from_secs_f64(1.0 / a.hz));
-    params.anytime = true;
-    params.deadline_fraction = DEADLINE_FRACTION;
-    let mut sched =
-        Scheduler::new(set, errors, params).map_err(|e| anyhow::anyhow!("scheduler: {e}"))?;
+    let mut controls = Controls::new(a, load(&a.mesh)?, (w, h))?;
+    let loaded = &controls.loaded;
+    let mut sched = scheduler(w, h, loaded.mesh.tets().len() as u64, a.hz)?;
     let opts = RenderOptions {
         threads: a.threads,
         max_width: w,
@@ -438,25 +574,16 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
     };
     let mut r =
         Renderer::new(&loaded.mesh, opts).with_context(|| format!("preparing {}", loaded.name))?;
-    let background = [0.0f32; 3];
-    let mut preset_idx = 0usize;
-    let mut scene = Scene {
-        camera,
-        tf: presets.items[0].1.clone(),
-        optics: OpticsKind::EmissionAbsorption,
-        quantity: Quantity::Color,
-        eps: None,
-    };
     let end_frame = match (&script, a.frames) {
         (_, Some(n)) => Some(n),
         (Some(s), None) => Some(s.end(a.hz)),
         (None, None) => None,
     };
     let scripted = script.is_some();
-    let mut player = script.map(Player::new);
-    let name = loaded.name.clone();
+    let player = script.map(Player::new);
     println!(
-        "view            {name}, {w}x{h}, {} Hz, {}",
+        "view            {}, {w}x{h}, {} Hz, {}",
+        controls.loaded.name,
         a.hz,
         if scripted {
             "scripted"
@@ -464,20 +591,50 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
             "drag = orbit, wheel = zoom, f/t = field/transfer function, +/- = rate, q = quit"
         }
     );
+    let session = Session {
+        size: (w, h),
+        end_frame,
+        player,
+        want_shot: a.screenshot.is_some(),
+    };
+    let f = r.session(|r| session.run(r, &mut sched, &mut controls))?;
+    print_finish(&f);
+    write_outputs(a, f, (w, h))
+}
 
-    let mut fb = vec![0u32; (w * h) as usize];
-    let want_shot = a.screenshot.is_some();
-    let finish: anyhow::Result<Finish> = r.session(|r| {
+/// A session's settings.
+struct Session {
+    size: (u32, u32),
+    /// Stop after this many frames.
+    end_frame: Option<u64>,
+    /// The script driving the session, if any.
+    player: Option<Player>,
+    /// Read the window back at the end.
+    want_shot: bool,
+}
+
+impl Session {
+    /// Open the window and run the frame loop until the end frame, quit or
+    /// the window closes: input, the scheduled frame, the title, pacing.
+    fn run(
+        mut self,
+        r: &mut Renderer,
+        sched: &mut Scheduler,
+        c: &mut Controls,
+    ) -> anyhow::Result<Finish> {
+        let (w, h) = self.size;
+        let name = c.loaded.name.clone();
         let mut window = open_window(&format!("tetcast view: {name}"), w, h)?;
         window.set_target_fps(0);
         let keys = KeyPresses::default();
         window.set_input_callback(Box::new(keys.clone()));
         let xid = window.get_window_handle() as usize as u64;
-        let mut orbit = Orbit::new(&scene.camera);
+        let mut fb = vec![0u32; (w * h) as usize];
+        let mut orbit = Orbit::new(&c.scene.camera);
         let mut recorder = Recorder::new();
         let clock = MonotonicClock::new();
         let t0 = Instant::now();
-        let mut hz = a.hz;
+        let scripted = self.player.is_some();
         let mut vt = 0.0f64; // the paced timeline of scripted sessions
         let mut next = Instant::now();
         let mut prev_cam: Option<Camera> = None;
@@ -486,20 +643,17 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
         let mut shown: Option<(u8, bool)> = None;
         let mut last_kind = "";
         let (mut misses, mut frames) = (0u64, 0u64);
-        let (mut fps, mut fps_frames, mut fps_since) = (0.0f64, 0u64, Instant::now());
-        let mut title_at = Instant::now();
+        let mut title = TitleClock::new();
         let mut changed_title = true;
         loop {
-            if end_frame.is_some_and(|n| frames >= n) || !window.is_open() {
+            if self.end_frame.is_some_and(|n| frames >= n) || !window.is_open() {
                 break;
             }
-            let input = match player.as_mut() {
+            let input = match self.player.as_mut() {
                 Some(p) => p.input(frames, w, h),
                 None => FrameInput::poll(&window, &keys),
             };
             // Input.
-            let mut scene_changed = false;
-            let mut quit = false;
             if prev_down {
                 if let (Some(p0), Some(p1)) = (prev_pos, input.pos) {
                     orbit.rotate(p1.0 - p0.0, p1.1 - p0.1, w, h);
@@ -508,48 +662,22 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
             orbit.zoom(input.wheel);
             prev_down = input.down;
             prev_pos = input.pos;
+            let (mut scene_changed, mut quit) = (false, false);
             for act in input.actions() {
                 match act {
                     Action::Quit => quit = true,
                     Action::Reset => orbit.reset(),
                     Action::Help => println!("{HELP}"),
-                    Action::NextTf => {
-                        preset_idx = (preset_idx + 1) % presets.items.len();
-                        scene.tf = presets.items[preset_idx].1.clone();
-                        scene_changed = true;
-                    }
-                    Action::NextField if fields.len() > 1 => {
-                        field_idx = (field_idx + 1) % fields.len();
-                        loaded.mesh.select_field(&fields[field_idx]);
-                        if let Some(f) = loaded.mesh.active_field() {
-                            r.set_scalars(&f.values)
-                                .with_context(|| format!("field {}", fields[field_idx]))?;
-                        }
-                        // The presets follow the field's range; a --tf
-                        // file stays as given.
-                        presets = Presets::new(&loaded, user_tf.as_ref())?;
-                        scene.tf = presets.items[preset_idx].1.clone();
-                        scene_changed = true;
-                    }
-                    Action::NextField => {}
-                    Action::RateUp | Action::RateDown | Action::Rate(_) => {
-                        let new = next_rate(hz, act);
-                        if new != hz {
-                            hz = new;
-                            sched
-                                .set_budget(Ticks::from_secs_f64(1.0 / hz))
-                                .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?;
-                        }
-                    }
+                    _ => scene_changed |= c.apply(act, r, sched)?,
                 }
                 changed_title = true;
             }
             if quit {
                 break;
             }
-            scene.camera = orbit.camera();
-            let moving = scene_changed || prev_cam != Some(scene.camera);
-            prev_cam = Some(scene.camera);
+            c.scene.camera = orbit.camera();
+            let moving = scene_changed || prev_cam != Some(c.scene.camera);
+            prev_cam = Some(c.scene.camera);
             if moving {
                 if let Some(s) = shown.as_mut() {
                     s.1 = false;
@@ -557,25 +685,24 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
             }
 
             // The frame, timed for the scheduler.
-            let start = std::time::Instant::now();
+            let start = Instant::now();
             let decision = sched.begin(&clock, moving);
             let frame = render_decision(
                 &decision,
                 start,
                 |_| Ok(&mut *r),
-                &scene,
+                &c.scene,
                 (w, h),
                 || format!("frame {frames}"),
             )?;
-            let block = frame.plan.map(|p| p.block);
             let FrameResult { outcome, show } = frame.result;
             let rec = sched
                 .end(&clock, outcome)
                 .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?;
             misses += u64::from(rec.missed());
-            if let Some(p) = block.filter(|_| show) {
+            if let Some(p) = frame.plan.map(|p| p.block).filter(|_| show) {
                 for (d, &px) in fb.iter_mut().zip(r.image()) {
-                    let [cr, cg, cb] = display8(px, background);
+                    let [cr, cg, cb] = display8(px, BACKGROUND);
                     *d = u32::from(cr) << 16 | u32::from(cg) << 8 | u32::from(cb);
                 }
                 shown = Some((p, true));
@@ -595,31 +722,27 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
             } else {
                 t0.elapsed().as_secs_f64()
             };
-            recorder.frame(t, scene.camera);
+            recorder.frame(t, c.scene.camera);
             frames += 1;
-            vt += 1.0 / hz;
+            vt += 1.0 / c.hz;
 
             // The title: frame rate, p on screen, misses.
-            fps_frames += 1;
-            let since = fps_since.elapsed().as_secs_f64();
-            if since >= 0.5 {
-                fps = fps_frames as f64 / since;
-                fps_frames = 0;
-                fps_since = Instant::now();
-            }
-            if changed_title || title_at.elapsed() >= Duration::from_millis(250) {
-                let field = fields.get(field_idx).map_or("-", |s| s.as_str());
+            title.frame();
+            if title.due(changed_title) {
                 let p = shown.map_or(0, |s| s.0);
                 window.set_title(&format!(
-                    "tetcast view: {name} | {fps:.1} fps | p={p} {kind} | misses {misses}/{frames} | {hz} Hz | {field} | tf {}",
-                    presets.items[preset_idx].0
+                    "tetcast view: {name} | {:.1} fps | p={p} {kind} | misses {misses}/{frames} | {} Hz | {} | tf {}",
+                    title.fps,
+                    c.hz,
+                    c.field(),
+                    c.preset()
                 ));
-                title_at = Instant::now();
+                title.set_at = Instant::now();
                 changed_title = false;
             }
 
             // Pace to the target rate.
-            next += Duration::from_secs_f64(1.0 / hz);
+            next += Duration::from_secs_f64(1.0 / c.hz);
             let now = Instant::now();
             if next > now {
                 std::thread::sleep(next - now);
@@ -627,7 +750,7 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
                 next = now;
             }
         }
-        let screenshot = if want_shot {
+        let screenshot = if self.want_shot {
             Some(screenshot(&mut window, xid, &fb, w, h))
         } else {
             None
@@ -635,18 +758,20 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
         Ok(Finish {
             frames,
             misses,
-            camera: scene.camera,
-            field: fields.get(field_idx).cloned(),
-            preset: presets.items[preset_idx].0.clone(),
-            tf: scene.tf.clone(),
+            camera: c.scene.camera,
+            field: c.fields.get(c.field_idx).cloned(),
+            preset: c.preset().to_string(),
+            tf: c.scene.tf.clone(),
             shown,
             screenshot,
             path: recorder.finish(w, h),
-            hz,
+            hz: c.hz,
         })
-    });
-    let f = finish?;
+    }
+}
 
+/// Print how the session ended.
+fn print_finish(f: &Finish) {
     println!(
         "frames          {} ({} over budget, {:.1}%), target {} Hz at the end",
         f.frames,
@@ -666,6 +791,11 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
         Some((p, false)) => println!("final image     block p = {p} of an earlier view"),
         None => println!("final image     none"),
     }
+}
+
+/// The screenshot, camera, transfer function and recorded path, as asked
+/// for.
+fn write_outputs(a: &ViewArgs, f: Finish, (w, h): (u32, u32)) -> anyhow::Result<()> {
     if let (Some(out), Some((rgb, source))) = (&a.screenshot, f.screenshot) {
         if is_ppm(out) {
             let mut bytes = format!("P6\n{w} {h}\n255\n").into_bytes();

@@ -48,18 +48,22 @@ mod plot;
 
 use crate::args::{check_threads, parse_size, tf_arg};
 use crate::cli::{MeshArgs, TradeoffArgs};
-use crate::load::load;
+use crate::load::{load, Loaded};
 use crate::output::{write_file, write_png};
 use anyhow::{bail, Context};
 use glam::DVec3;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use tetcast_core::lod::Pyramid;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::{compare, display8, ImageError};
 use tetcast_core::render::{
     Mode, OpticsKind, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
 };
 use tetcast_core::Mesh;
+
+/// The montage's and the errors' background (frames over black).
+const BACKGROUND: [f32; 3] = [0.0; 3];
 
 pub use plot::frontier;
 
@@ -537,9 +541,19 @@ fn tile_labels(c: &Config, ms: f64, mae_pct: f64, w: u32) -> Vec<String> {
     vec![line1, line2]
 }
 
-/// Run `tetcast tradeoff`.
-pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
-    let (w, h) = parse_size(&a.size)?;
+/// The blocks and levels a run measures, checked before anything is built.
+struct Plan {
+    size: (u32, u32),
+    /// Block sizes, always with 1.
+    blocks: Vec<u32>,
+    /// The levels asked for (`None`: all of the pyramid's).
+    want_levels: Option<Vec<u32>>,
+}
+
+/// Check the arguments (the levels against the default pyramid too, when
+/// no pyramid file is named).
+fn plan(a: &TradeoffArgs) -> anyhow::Result<Plan> {
+    let size = parse_size(&a.size)?;
     if !(1..=64).contains(&a.views) {
         bail!("--views {}: must be in 1..=64", a.views);
     }
@@ -558,80 +572,119 @@ pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
     if a.out.exists() && !a.out.is_dir() {
         bail!("--out {}: exists and is not a folder", a.out.display());
     }
-    // Check the levels against the default pyramid before building anything.
     let defaults = tetcast_core::lod::LodOptions::default().levels.len();
     if let (Some(lv), None) = (&want_levels, &a.lod_file) {
         if let Some(&bad) = lv.iter().find(|&&l| l as usize > defaults) {
             bail!("--levels: level {bad}: the default pyramid has levels 0..={defaults}");
         }
     }
+    Ok(Plan {
+        size,
+        blocks,
+        want_levels,
+    })
+}
 
-    let loaded = load(&MeshArgs {
-        mesh: a.mesh.clone(),
-        field: a.field.clone(),
-        q: a.q.clone(),
-        lod: 0,
-        lod_file: None,
-    })?;
-    let field = loaded
-        .mesh
-        .active_field()
-        .map(|f| f.name.clone())
-        .unwrap_or_default();
-    let need_pyramid = want_levels
-        .as_ref()
-        .map_or(true, |lv| lv.iter().any(|&l| l > 0));
-    let pyramid = if need_pyramid {
-        Some(crate::pyramid::load_pyramid(
-            &loaded.mesh,
-            &loaded.name,
-            a.lod_file.as_deref(),
-        )?)
-    } else {
-        None
-    };
-    let nlevels = pyramid.as_ref().map_or(1, |p| p.len());
-    let mut levels: Vec<usize> = match &want_levels {
-        None => (0..nlevels).collect(),
-        Some(lv) => lv.iter().map(|&l| l as usize).collect(),
-    };
-    if let Some(&bad) = levels.iter().find(|&&l| l >= nlevels) {
-        bail!(
-            "--levels: level {bad}: the pyramid has levels 0..={}",
-            nlevels - 1
-        );
-    }
-    if !levels.contains(&0) {
-        levels.insert(0, 0);
-    }
-    let mesh_of = |l: usize| -> &Mesh {
-        match (&pyramid, l) {
-            (Some(p), l) if l > 0 => &p.levels[l - 1].mesh,
-            _ => &loaded.mesh,
+/// The mesh and the levels measured: level 0 always, the others from its
+/// pyramid.
+struct Levels {
+    loaded: Loaded,
+    pyramid: Option<Pyramid>,
+    /// The levels measured, 0 first.
+    levels: Vec<usize>,
+}
+
+impl Levels {
+    /// Load the mesh and, when a level past 0 is measured, its pyramid.
+    fn load(a: &TradeoffArgs, want: Option<&[u32]>) -> anyhow::Result<Levels> {
+        let loaded = load(&MeshArgs {
+            mesh: a.mesh.clone(),
+            field: a.field.clone(),
+            q: a.q.clone(),
+            lod: 0,
+            lod_file: None,
+        })?;
+        let need_pyramid = want.is_none_or(|lv| lv.iter().any(|&l| l > 0));
+        let pyramid = if need_pyramid {
+            Some(crate::pyramid::load_pyramid(
+                &loaded.mesh,
+                &loaded.name,
+                a.lod_file.as_deref(),
+            )?)
+        } else {
+            None
+        };
+        let nlevels = pyramid.as_ref().map_or(1, |p| p.len());
+        let mut levels: Vec<usize> = match want {
+            None => (0..nlevels).collect(),
+            Some(lv) => lv.iter().map(|&l| l as usize).collect(),
+        };
+        if let Some(&bad) = levels.iter().find(|&&l| l >= nlevels) {
+            bail!(
+                "--levels: level {bad}: the pyramid has levels 0..={}",
+                nlevels - 1
+            );
         }
-    };
+        if !levels.contains(&0) {
+            levels.insert(0, 0);
+        }
+        Ok(Levels {
+            loaded,
+            pyramid,
+            levels,
+        })
+    }
 
-    let tf = tf_arg(a.tf.as_deref(), &loaded)?;
-    let background = [0.0f32; 3];
-    let cams = views(&Camera::framing(&loaded.mesh), a.views);
+    /// The mesh of level `l`.
+    fn mesh(&self, l: usize) -> &Mesh {
+        match (&self.pyramid, l) {
+            (Some(p), l) if l > 0 => &p.levels[l - 1].mesh,
+            _ => &self.loaded.mesh,
+        }
+    }
+
+    /// The renderer slot of level `l`.
+    fn slot(&self, level: usize) -> usize {
+        self.levels.iter().position(|&l| l == level).unwrap_or(0)
+    }
+}
+
+/// What the measurement gives: every configuration measured, the images of
+/// the montage's configurations on view 0, and the renderers' threads.
+struct Measurement {
+    measured: Vec<Measured>,
+    shots: Vec<(Config, Vec<[f32; 4]>)>,
+    threads: usize,
+}
+
+/// Measure every configuration of every level on every view (see the
+/// module doc for the rounds).
+fn measure(
+    a: &TradeoffArgs,
+    lv: &Levels,
+    scene: &mut Scene,
+    blocks: &[u32],
+    (w, h): (u32, u32),
+) -> anyhow::Result<Measurement> {
+    let cams = views(&scene.camera, a.views);
     let opts = RenderOptions {
         threads: a.threads,
         max_width: w,
         max_height: h,
         ..RenderOptions::default()
     };
-    let selected = montage_configs(&levels, &blocks);
+    let selected = montage_configs(&lv.levels, blocks);
     let npx = (w * h) as usize;
-    let mut renderers = Vec::with_capacity(levels.len());
+    let mut renderers = Vec::with_capacity(lv.levels.len());
     let mut measured: Vec<Measured> = Vec::new();
-    for &level in &levels {
-        let mesh = mesh_of(level);
+    for &level in &lv.levels {
+        let mesh = lv.mesh(level);
         let r = Renderer::new(mesh, opts)
-            .with_context(|| format!("preparing level {level} of {}", loaded.name))?;
+            .with_context(|| format!("preparing level {level} of {}", lv.loaded.name))?;
         renderers.push(r);
         let cells = mesh.tets().len() as u64;
         measured.extend(
-            level_configs(level, &blocks)
+            level_configs(level, blocks)
                 .into_iter()
                 .map(|config| Measured {
                     config,
@@ -643,21 +696,13 @@ pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
         );
     }
     let threads = renderers.first().map_or(0, Renderer::threads);
-    let slot = |level: usize| levels.iter().position(|&l| l == level).unwrap_or(0);
     eprintln!(
         "tetcast: tradeoff {}: {} configurations x {} x {} frames at {w}x{h}",
-        loaded.name,
+        lv.loaded.name,
         measured.len(),
         n_views(a.views),
         a.repeats + 1
     );
-    let mut scene = Scene {
-        camera: cams[0],
-        tf,
-        optics: OpticsKind::EmissionAbsorption,
-        quantity: Quantity::Color,
-        eps: None,
-    };
     let mut reference = vec![[0f32; 4]; npx];
     let mut image = vec![[0f32; 4]; npx];
     let mut shots: Vec<(Config, Vec<[f32; 4]>)> = Vec::new();
@@ -674,10 +719,10 @@ pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
         for round in 0..=a.repeats {
             for (m, t) in measured.iter_mut().zip(&mut times) {
                 let c = m.config;
-                let r = &mut renderers[slot(c.level)];
+                let r = &mut renderers[lv.slot(c.level)];
                 let t0 = Instant::now();
                 let st = r
-                    .render_mode(&scene, w, h, c.recon.mode(c.p))
+                    .render_mode(scene, w, h, c.recon.mode(c.p))
                     .with_context(|| format!("level {}, view {v}, {}", c.level, c.label()))?;
                 let dt = t0.elapsed().as_secs_f64() * 1e3;
                 m.walk_failures += st.walk_failures;
@@ -693,7 +738,7 @@ pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
                 if c.level == 0 && c.p == 1 {
                     reference.copy_from_slice(&image);
                 }
-                m.errors.push(compare(&reference, &image, background));
+                m.errors.push(compare(&reference, &image, BACKGROUND));
                 if v == 0 && selected.contains(&c) {
                     shots.push((c, image.clone()));
                 }
@@ -709,38 +754,20 @@ pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
             started.elapsed().as_secs_f64()
         );
     }
-    drop(renderers);
-    let failures: u64 = measured.iter().map(|m| m.walk_failures).sum();
-    if failures > 0 {
-        eprintln!("tetcast: warning: {failures} rays failed to walk over all frames");
-    }
-
-    let rows = rows(&measured);
-    let info = RunInfo {
-        mesh: loaded.name.clone(),
-        field,
-        width: w,
-        height: h,
-        views: a.views,
-        repeats: a.repeats,
+    Ok(Measurement {
+        measured,
+        shots,
         threads,
-        command: format!(
-            "tetcast tradeoff {} --size {w}x{h} --views {} --levels {} --blocks {} --repeats {}",
-            loaded.name, a.views, a.levels, a.blocks, a.repeats
-        ),
-    };
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let mut written: Vec<PathBuf> = Vec::new();
-    let mut put = |name: &str, bytes: &[u8]| -> anyhow::Result<()> {
-        let p = a.out.join(name);
-        write_file(&p, bytes)?;
-        written.push(p);
-        Ok(())
-    };
-    put("tradeoff.md", markdown(&info, &rows).as_bytes())?;
-    put("tradeoff.csv", csv(&rows).as_bytes())?;
-    put("errors.txt", error_table(&info, &rows).as_bytes())?;
+    })
+}
 
+/// The Pareto charts (SVG and PNG) of `rows`.
+fn write_charts(
+    a: &TradeoffArgs,
+    lv: &Levels,
+    rows: &[Row],
+    (w, h): (u32, u32),
+) -> anyhow::Result<[PathBuf; 2]> {
     let points: Vec<plot::ChartPoint> = rows
         .iter()
         .map(|r| plot::ChartPoint {
@@ -756,38 +783,101 @@ pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
             frontier: r.pareto,
         })
         .collect();
-    let level_names: Vec<(usize, String)> = levels
+    let level_names: Vec<(usize, String)> = lv
+        .levels
         .iter()
-        .map(|&l| (l, format!("LEVEL {l}: {} CELLS", mesh_of(l).tets().len())))
+        .map(|&l| (l, format!("LEVEL {l}: {} CELLS", lv.mesh(l).tets().len())))
         .collect();
+    let name = &lv.loaded.name;
     let title = format!(
         "{}: ERROR AGAINST TIME, {w}X{h}, {}",
-        Path::new(&loaded.name)
+        Path::new(name)
             .file_name()
-            .map_or(loaded.name.clone(), |s| s.to_string_lossy().into_owned())
+            .map_or(name.clone(), |s| s.to_string_lossy().into_owned())
             .to_uppercase(),
         n_views(a.views).to_uppercase()
     );
     let (svg, png) = (a.out.join("pareto.svg"), a.out.join("pareto.png"));
     plot::write_charts(&svg, &png, &title, &points, &level_names)?;
-    written.push(svg);
-    written.push(png);
+    Ok([svg, png])
+}
 
+/// The montage of the selected configurations on view 0.
+fn write_montage(
+    a: &TradeoffArgs,
+    m: &Measurement,
+    selected: &[Config],
+    (w, h): (u32, u32),
+) -> anyhow::Result<PathBuf> {
     let tiles: Vec<(Vec<[u8; 3]>, Vec<String>)> = selected
         .iter()
         .filter_map(|c| {
-            let img = &shots.iter().find(|s| s.0 == *c)?.1;
-            let m = measured.iter().find(|m| m.config == *c)?;
-            let e = m.errors.first()?;
+            let img = &m.shots.iter().find(|s| s.0 == *c)?.1;
+            let mc = m.measured.iter().find(|mc| mc.config == *c)?;
+            let e = mc.errors.first()?;
             let mae = (e.mae[0] + e.mae[1] + e.mae[2]) / 3.0 * 100.0;
-            let rgb = img.iter().map(|&p| display8(p, background)).collect();
-            Some((rgb, tile_labels(c, m.times_ms[0], mae, w)))
+            let rgb = img.iter().map(|&p| display8(p, BACKGROUND)).collect();
+            Some((rgb, tile_labels(c, mc.times_ms[0], mae, w)))
         })
         .collect();
     let (mw, mh, rgb) = montage(w, h, &tiles)?;
     let mpath = a.out.join("montage.png");
     write_png(&mpath, mw, mh, rgb)?;
-    written.push(mpath);
+    Ok(mpath)
+}
+
+/// Run `tetcast tradeoff`.
+pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
+    let plan = plan(a)?;
+    let (w, h) = plan.size;
+    let lv = Levels::load(a, plan.want_levels.as_deref())?;
+    let field = lv
+        .loaded
+        .mesh
+        .active_field()
+        .map(|f| f.name.clone())
+        .unwrap_or_default();
+    let mut scene = Scene {
+        camera: Camera::framing(&lv.loaded.mesh),
+        tf: tf_arg(a.tf.as_deref(), &lv.loaded)?,
+        optics: OpticsKind::EmissionAbsorption,
+        quantity: Quantity::Color,
+        eps: None,
+    };
+    let m = measure(a, &lv, &mut scene, &plan.blocks, plan.size)?;
+    let failures: u64 = m.measured.iter().map(|m| m.walk_failures).sum();
+    if failures > 0 {
+        eprintln!("tetcast: warning: {failures} rays failed to walk over all frames");
+    }
+
+    let rows = rows(&m.measured);
+    let info = RunInfo {
+        mesh: lv.loaded.name.clone(),
+        field,
+        width: w,
+        height: h,
+        views: a.views,
+        repeats: a.repeats,
+        threads: m.threads,
+        command: format!(
+            "tetcast tradeoff {} --size {w}x{h} --views {} --levels {} --blocks {} --repeats {}",
+            lv.loaded.name, a.views, a.levels, a.blocks, a.repeats
+        ),
+    };
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let mut written: Vec<PathBuf> = Vec::new();
+    for (name, text) in [
+        ("tradeoff.md", markdown(&info, &rows)),
+        ("tradeoff.csv", csv(&rows)),
+        ("errors.txt", error_table(&info, &rows)),
+    ] {
+        let p = a.out.join(name);
+        write_file(&p, text.as_bytes())?;
+        written.push(p);
+    }
+    written.extend(write_charts(a, &lv, &rows, plan.size)?);
+    let selected = montage_configs(&lv.levels, &plan.blocks);
+    written.push(write_montage(a, &m, &selected, plan.size)?);
 
     print_summary(&rows);
     for p in &written {

@@ -41,90 +41,35 @@
 //! frames without deadlines. Refinement steps carry the scheduler's
 //! deadline under both.
 
+mod clock;
+mod controller;
+
+pub use clock::{FrameClock, WallClock};
+pub use controller::{build_controller, error_model};
+
 use crate::args::{check_hz, check_parent, parse_size, tf_arg};
-use crate::cli::{ControllerKind, ReplayArgs};
-use crate::frame::{render_decision, FrameResult, BLOCKS, DEADLINE_FRACTION};
-use crate::load::load;
+use crate::cli::ReplayArgs;
+use crate::frame::{render_decision, FrameResult, BLOCKS};
+use crate::load::{load, Loaded};
 use crate::output::{write_file, write_png};
 use crate::path::{self, CameraPath, GenParams, PathKind};
 use crate::schema::{FrameRow, ReplaySummary, Report};
 use anyhow::{bail, Context};
+use indicatif::ProgressBar;
 use std::io::IsTerminal;
 use std::path::Path;
-use std::time::Instant;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::{compare, display8, ImageError};
 use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
+use tetcast_core::Mesh;
 use tetcast_scheduler::record::ShownTracker;
-use tetcast_scheduler::sim::{FixedConfig, FrameController, VtkRule};
-use tetcast_scheduler::{
-    Clock, ConfigSet, ControllerParams, ErrorModel, ErrorTable, LevelInfo, MonotonicClock,
-    Scheduler, Ticks,
-};
-
-/// Build the controller `kind` over `set` for `budget`.
-pub fn build_controller(
-    kind: ControllerKind,
-    set: &ConfigSet,
-    errors: &ErrorModel,
-    budget: Ticks,
-) -> anyhow::Result<Box<dyn FrameController + Send>> {
-    Ok(match kind {
-        ControllerKind::Tetcast | ControllerKind::TetcastFit => {
-            let mut p = ControllerParams::new(budget);
-            if kind == ControllerKind::Tetcast {
-                p.anytime = true;
-                p.expected_error = true;
-                p.deadline_fraction = DEADLINE_FRACTION;
-            }
-            Box::new(
-                Scheduler::new(set.clone(), errors.clone(), p)
-                    .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?,
-            )
-        }
-        ControllerKind::VtkRule => {
-            Box::new(VtkRule::new(set, 0, budget).map_err(|e| anyhow::anyhow!("vtk-rule: {e}"))?)
-        }
-        ControllerKind::Fixed(l, p) => {
-            if usize::from(l) >= set.levels().len() {
-                bail!(
-                    "--controller fixed:{l},{p}: level {l} is not replayed (levels 0..={})",
-                    set.levels().len() - 1
-                );
-            }
-            Box::new(
-                FixedConfig::new(set, l, p).map_err(|e| anyhow::anyhow!("fixed:{l},{p}: {e}"))?,
-            )
-        }
-    })
-}
+use tetcast_scheduler::sim::FrameController;
+use tetcast_scheduler::{ConfigSet, ErrorModel, LevelInfo, Ticks};
 
 const NOTE: &str = "block size p in 1..=9 on each level of detail replayed; controller tetcast cuts block frames at its deadline, the others never cut moving frames; refinement steps are cut at the deadline and resumed, the image on screen staying until a step completes";
 
-/// The error model for `set` from the `level block error` table in `file`
-/// (from `tetcast tradeoff`): entries for configurations not in `set` are
-/// left out, and every configuration of `set` must have one.
-pub fn error_model(file: &Path, set: &ConfigSet) -> anyhow::Result<ErrorModel> {
-    let text =
-        std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
-    let table = ErrorTable::parse(&text).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
-    let mut kept = ErrorTable::new();
-    for e in &table.entries {
-        if set.index_of(e.level, e.block).is_some() {
-            kept.push(e.level, e.block, e.error)
-                .map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
-        }
-    }
-    ErrorModel::from_table(set, &kept).map_err(|e| {
-        anyhow::anyhow!(
-            "{}: {e} (the table must cover levels 0..={} and blocks 1..=9 at {}x{})",
-            file.display(),
-            set.levels().len() - 1,
-            set.width(),
-            set.height()
-        )
-    })
-}
+/// The replay's background (frames are composited over black).
+const BACKGROUND: [f32; 3] = [0.0; 3];
 
 /// Frames of a path of `span` seconds at `hz`: one per tick, both ends
 /// included.
@@ -132,15 +77,92 @@ pub fn frame_count(span: f64, hz: f64) -> u64 {
     (span * hz + 1e-9).floor() as u64 + 1
 }
 
+/// Everything a replay's loop needs, built before it starts.
+struct Replay {
+    /// The mesh as the user named it.
+    name: String,
+    /// The camera path and its name in the report.
+    path: CameraPath,
+    path_name: String,
+    /// Image size.
+    size: (u32, u32),
+    /// Frames to play.
+    frames: u64,
+    /// The scene; its camera follows the path.
+    scene: Scene,
+    /// Configurations, error model, budget and the controller over them.
+    set: ConfigSet,
+    errors: ErrorModel,
+    budget: Ticks,
+    controller: Box<dyn FrameController + Send>,
+    /// Cells of each level replayed (level 0 first).
+    cells: Vec<u64>,
+    /// One renderer per level, level 0 first.
+    renderers: Vec<Renderer>,
+    /// With --check-exact: a renderer of its own for the exact images, so
+    /// that the frames' renderers keep their runs' samples.
+    exact: Option<Renderer>,
+}
+
 /// Run `tetcast replay`.
 pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
+    run_with(a, WallClock::default())
+}
+
+/// Run `tetcast replay` on `clock`.
+pub fn run_with<C: FrameClock + Send>(a: &ReplayArgs, clock: C) -> anyhow::Result<()> {
     check_hz(a.hz)?;
-    let kind = a.controller;
     for p in [&a.report, &a.csv, &a.html].into_iter().flatten() {
         check_parent(p)?;
     }
+    let mut rp = prepare(a)?;
+    print_header(&rp, a);
+    let bar = progress_bar(rp.frames);
+    let rows = play(&mut rp, a, clock, &bar);
+    bar.finish_and_clear();
+    let rows = rows?;
+    let summary = ReplaySummary::from_frames(&rows);
+    summary.print();
+    write_outputs(&rp, a, summary, rows)
+}
+
+/// The camera path: a file, or one generated around the mesh.
+fn camera_path(
+    a: &ReplayArgs,
+    mesh: &Mesh,
+    size: Option<(u32, u32)>,
+) -> anyhow::Result<(CameraPath, String)> {
+    Ok(match PathKind::parse(&a.path) {
+        Some(pk) => {
+            let (w, h) = size.unwrap_or((512, 512));
+            let params = GenParams {
+                deg_per_s: a.deg_per_s,
+                elevation_deg: a.elevation,
+                seconds: a.seconds.unwrap_or(pk.default_seconds()),
+                size: [w, h],
+            };
+            let p = path::generate(pk, &Camera::framing(mesh), &params)?;
+            (p, format!("{} ({:.2} s)", a.path, params.seconds))
+        }
+        None => (CameraPath::read(Path::new(&a.path))?, a.path.clone()),
+    })
+}
+
+/// The meshes replayed: level 0 is the mesh as loaded; unless
+/// --no-levels (or --lod N, which replays that one level), the pyramid's
+/// levels follow it.
+fn level_meshes(a: &ReplayArgs, loaded: &Loaded, levels: bool) -> anyhow::Result<Vec<Mesh>> {
+    if !levels {
+        return Ok(Vec::new());
+    }
+    let p = crate::pyramid::load_pyramid(&loaded.mesh, &loaded.name, a.mesh.lod_file.as_deref())?;
+    Ok(p.levels.into_iter().map(|l| l.mesh).collect())
+}
+
+/// Load, build the path, the scene, the configurations, the controller
+/// and the renderers: everything before the first frame.
+fn prepare(a: &ReplayArgs) -> anyhow::Result<Replay> {
     let mut mesh_args = a.mesh.clone();
-    // --lod N replays that one level.
     let levels = !a.no_levels && a.mesh.lod == 0;
     if levels {
         // --lod-file names the pyramid of the levels, not one level.
@@ -148,26 +170,11 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
     }
     let loaded = load(&mesh_args)?;
     let size_arg = a.size.as_deref().map(parse_size).transpose()?;
-    let (path, path_name) = match PathKind::parse(&a.path) {
-        Some(pk) => {
-            let (w, h) = size_arg.unwrap_or((512, 512));
-            let params = GenParams {
-                deg_per_s: a.deg_per_s,
-                elevation_deg: a.elevation,
-                seconds: a.seconds.unwrap_or(pk.default_seconds()),
-                size: [w, h],
-            };
-            let p = path::generate(pk, &Camera::framing(&loaded.mesh), &params)?;
-            (p, format!("{} ({:.2} s)", a.path, params.seconds))
-        }
-        None => (CameraPath::read(Path::new(&a.path))?, a.path.clone()),
-    };
+    let (path, path_name) = camera_path(a, &loaded.mesh, size_arg)?;
     let (w, h) = size_arg.unwrap_or((path.size[0], path.size[1]));
-    let tf = tf_arg(a.tf.as_deref(), &loaded)?;
-    let background = [0.0f32; 3];
-    let mut scene = Scene {
+    let scene = Scene {
         camera: path.camera_at(path.start()),
-        tf,
+        tf: tf_arg(a.tf.as_deref(), &loaded)?,
         optics: OpticsKind::EmissionAbsorption,
         quantity: Quantity::Color,
         eps: None,
@@ -175,21 +182,12 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
     if let Some(dir) = &a.frames_out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    // Level 0 is the mesh as loaded; unless --no-levels, the pyramid's levels
-    // follow it.
-    let pyramid = if levels {
-        let p =
-            crate::pyramid::load_pyramid(&loaded.mesh, &loaded.name, a.mesh.lod_file.as_deref())?;
-        p.levels.into_iter().map(|l| l.mesh).collect()
-    } else {
-        Vec::new()
-    };
-    let meshes: Vec<&tetcast_core::Mesh> = std::iter::once(&loaded.mesh).chain(&pyramid).collect();
+    let pyramid = level_meshes(a, &loaded, levels)?;
+    let meshes: Vec<&Mesh> = std::iter::once(&loaded.mesh).chain(&pyramid).collect();
     let infos: Vec<LevelInfo> = meshes
         .iter()
         .map(|m| LevelInfo::new((m.tets().len() as u64).max(1)))
         .collect();
-    let cells: Vec<u64> = infos.iter().map(|l| l.cells).collect();
     let set = ConfigSet::grid(w, h, &infos, &BLOCKS)
         .map_err(|e| anyhow::anyhow!("configurations for {w}x{h}: {e}"))?;
     let errors = match &a.errors {
@@ -197,7 +195,7 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
         None => ErrorModel::default_for(&set),
     };
     let budget = Ticks::from_secs_f64(1.0 / a.hz);
-    let mut ctl = build_controller(kind, &set, &errors, budget)?;
+    let controller = build_controller(a.controller, &set, &errors, budget)?;
     let opts = RenderOptions {
         lazy: a.lazy,
         threads: a.threads,
@@ -212,37 +210,55 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
                 .with_context(|| format!("preparing level {l} of {}", loaded.name))?,
         );
     }
-    // The exact images of --check-exact come from a renderer of their own,
-    // so that the frames' renderers keep their runs' samples.
-    let mut exact_r = if a.check_exact {
+    let exact = if a.check_exact {
         Some(Renderer::new(&loaded.mesh, opts).context("preparing the exact renderer")?)
     } else {
         None
     };
-    let (first, coarser) = renderers.split_at_mut(1);
-    let Some(r) = first.first_mut() else {
-        bail!("no mesh to replay");
-    };
-    let n = frame_count(path.end() - path.start(), a.hz);
+    Ok(Replay {
+        name: loaded.name.clone(),
+        frames: frame_count(path.end() - path.start(), a.hz),
+        path,
+        path_name,
+        size: (w, h),
+        scene,
+        cells: infos.iter().map(|l| l.cells).collect(),
+        set,
+        errors,
+        budget,
+        controller,
+        renderers,
+        exact,
+    })
+}
+
+fn print_header(rp: &Replay, a: &ReplayArgs) {
+    let (w, h) = rp.size;
     println!(
-        "replay          {}, path {path_name}, {n} frames at {} Hz (budget {:.2} ms), {w}x{h}, controller {}",
-        loaded.name,
+        "replay          {}, path {}, {} frames at {} Hz (budget {:.2} ms), {w}x{h}, controller {}",
+        rp.name,
+        rp.path_name,
+        rp.frames,
         a.hz,
-        budget.as_millis_f64(),
-        kind.name()
+        rp.budget.as_millis_f64(),
+        a.controller.name()
     );
-    if cells.len() > 1 {
-        let list: Vec<String> = cells.iter().map(|c| c.to_string()).collect();
+    if rp.cells.len() > 1 {
+        let list: Vec<String> = rp.cells.iter().map(|c| c.to_string()).collect();
         println!(
             "                block size 1..=9 on {} levels of detail ({} cells)",
-            cells.len(),
+            rp.cells.len(),
             list.join(", ")
         );
     } else {
         println!("                block size 1..=9 on one level of detail");
     }
-    let bar = if std::io::stdout().is_terminal() && std::io::stderr().is_terminal() {
-        let b = indicatif::ProgressBar::new(n);
+}
+
+/// A progress bar on a terminal, else a hidden one.
+fn progress_bar(n: u64) -> ProgressBar {
+    if std::io::stdout().is_terminal() && std::io::stderr().is_terminal() {
+        let b = ProgressBar::new(n);
         if let Ok(style) =
             indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames {msg}")
         {
@@ -250,15 +266,39 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
         }
         b
     } else {
-        indicatif::ProgressBar::hidden()
-    };
+        ProgressBar::hidden()
+    }
+}
 
+/// The frame loop, inside level 0's render session: each frame is decided
+/// by the controller, rendered, timed on `clock`, and accounted; the rows
+/// are the records of every frame.
+fn play<C: FrameClock + Send>(
+    rp: &mut Replay,
+    a: &ReplayArgs,
+    clock: C,
+    bar: &ProgressBar,
+) -> anyhow::Result<Vec<FrameRow>> {
+    let (n, (w, h), budget) = (rp.frames, rp.size, rp.budget);
+    let Replay {
+        path,
+        scene,
+        set,
+        errors,
+        controller: ctl,
+        renderers,
+        exact,
+        ..
+    } = rp;
+    let (first, coarser) = renderers.split_at_mut(1);
+    let Some(r) = first.first_mut() else {
+        bail!("no mesh to replay");
+    };
     let mut rows: Vec<FrameRow> = Vec::with_capacity(n as usize);
-    let mut tracker = ShownTracker::new(&errors);
+    let mut tracker = ShownTracker::new(errors);
     let mut shown = vec![[0f32; 4]; (w * h) as usize];
     let keep_image = a.check_exact || a.frames_out.is_some();
-    let clock = MonotonicClock::new();
-    let result: anyhow::Result<()> = r.session(|r| {
+    r.session(move |r| {
         let mut prev: Option<Camera> = None;
         let mut last_real: Option<ImageError> = None;
         let mut misses = 0u64;
@@ -270,54 +310,53 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
             scene.camera = cam;
             // The paced timeline: frame i begins at i / hz.
             let vstart = Ticks(budget.0.saturating_mul(i));
-            let t0 = clock.now();
-            let start = Instant::now();
+            let start = clock.begin();
             let decision = ctl.begin_frame(vstart, moving);
             let frame = render_decision(
                 &decision,
-                start,
+                start.instant,
                 |level| match level {
                     0 => Ok(&mut *r),
                     l => coarser.get_mut(l - 1).with_context(|| {
                         format!("frame {i}: the controller chose level {l}, which is not loaded")
                     }),
                 },
-                &scene,
+                scene,
                 (w, h),
                 || format!("frame {i}, t = {t:.3} s"),
             )?;
-            let (level, block) = frame.plan.map_or((0, None), |p| (p.level, Some(p.block)));
             let FrameResult { outcome, show } = frame.result;
-            let dt = clock.now() - t0;
+            let dt = clock.end(start.at, &outcome) - start.at;
             // Everything below is outside the timed frame.
             let vend = vstart + dt;
             ctl.end_frame(vend, &outcome);
             let rec = tracker.record(
-                &set, &errors, i, vstart, vend, budget, moving, &decision, &outcome,
+                set, errors, i, vstart, vend, budget, moving, &decision, &outcome,
             );
+            let (level, block) = frame.plan.map_or((0, None), |p| (p.level, Some(p.block)));
             if show && keep_image {
                 let rl = if level == 0 { &*r } else { &coarser[level - 1] };
                 rl.copy_rows(&mut shown);
             }
-            let real = match exact_r.as_mut() {
+            let real = match exact.as_mut() {
                 None => None,
                 // Idle, or a refinement step not yet complete: the same
                 // image of the same view as the last frame.
                 Some(_) if !show => last_real,
                 Some(_) if block == Some(1) && level == 0 => {
-                    Some(compare(&shown, &shown, background))
+                    Some(compare(&shown, &shown, BACKGROUND))
                 }
                 Some(x) => {
-                    x.render(&scene, w, h)
+                    x.render(scene, w, h)
                         .with_context(|| format!("exact frame {i} (t = {t:.3} s)"))?;
-                    Some(compare(x.image(), &shown, background))
+                    Some(compare(x.image(), &shown, BACKGROUND))
                 }
             };
             last_real = real;
             if let Some(dir) = &a.frames_out {
                 let rgb: Vec<u8> = shown
                     .iter()
-                    .flat_map(|&p| display8(p, background))
+                    .flat_map(|&p| display8(p, BACKGROUND))
                     .collect();
                 write_png(&dir.join(format!("frame_{i:05}.png")), w, h, rgb)?;
             }
@@ -329,13 +368,17 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
                 100.0 * misses as f64 / (i + 1) as f64
             ));
         }
-        Ok(())
-    });
-    bar.finish_and_clear();
-    result?;
+        Ok(rows)
+    })
+}
 
-    let summary = ReplaySummary::from_frames(&rows);
-    summary.print();
+/// The CSV, the JSON report and the HTML page, as asked for.
+fn write_outputs(
+    rp: &Replay,
+    a: &ReplayArgs,
+    summary: ReplaySummary,
+    rows: Vec<FrameRow>,
+) -> anyhow::Result<()> {
     if let Some(csv) = &a.csv {
         let mut text = String::from(FrameRow::CSV_HEADER);
         text.push('\n');
@@ -348,12 +391,12 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
     }
     if a.report.is_some() || a.html.is_some() {
         let report = Report {
-            mesh: loaded.name.clone(),
-            path: path_name,
-            controller: kind.name(),
+            mesh: rp.name.clone(),
+            path: rp.path_name.clone(),
+            controller: a.controller.name(),
             hz: a.hz,
-            size: [w, h],
-            cells,
+            size: [rp.size.0, rp.size.1],
+            cells: rp.cells.clone(),
             note: NOTE.to_string(),
             summary,
             frames: rows,
@@ -369,7 +412,7 @@ pub fn run(a: &ReplayArgs) -> anyhow::Result<()> {
         }
     }
     if let Some(dir) = &a.frames_out {
-        println!("wrote           {n} frames to {}", dir.display());
+        println!("wrote           {} frames to {}", rp.frames, dir.display());
     }
     Ok(())
 }
@@ -390,14 +433,45 @@ mod tests {
         T::try_parse_from(v).unwrap().a
     }
 
+    /// The default pyramid of the demo mesh, built once into a temporary
+    /// folder of these tests (never the user's cache folder).
+    fn pyramid_file() -> &'static str {
+        static FILE: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+        FILE.get_or_init(|| {
+            let dir =
+                std::env::temp_dir().join(format!("tetcast-replay-lod-{}", std::process::id()));
+            std::fs::create_dir_all(&dir).unwrap();
+            let file = dir.join("demo.lod");
+            let mesh = tetcast_core::demo::demo_mesh().unwrap();
+            let opts = tetcast_core::lod::LodOptions::default();
+            crate::pyramid::build_or_load(&mesh, "demo", &opts, &file).unwrap();
+            file.to_str().unwrap().to_string()
+        })
+    }
+
+    /// `args` of a replay with the levels of detail in the loop, from the
+    /// tests' own pyramid.
+    fn replaying(extra: &[&str]) -> ReplayArgs {
+        let mut v = vec!["--lod-file", pyramid_file()];
+        v.extend_from_slice(extra);
+        args(&v)
+    }
+
     #[test]
     fn refinement_keeps_the_image_on_screen_until_each_step_completes() {
         let dir = std::env::temp_dir().join(format!("tetcast-refine-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let report = dir.join("r.json");
-        // Stopped from 1 s to 1.3 s at a 2 ms budget: the steps of the
-        // refinement span several frames each.
-        run(&args(&[
+        // Stopped from 1 s to 1.3 s at a 2 ms budget, on the mock clock: a
+        // frame takes 0.1 ms and 2 us a ray (the exact image would take
+        // 6.2 ms), and every deadline has passed when the frame begins, so
+        // each refinement frame is cut after the items its workers owe, and
+        // the steps span several frames each. Under tetcast-fit the moving
+        // frames have no deadline, so what is shown when the camera stops
+        // is a whole block frame.
+        let a = replaying(&[
+            "--controller",
+            "tetcast-fit",
             "--path",
             "stop-and-go",
             "--seconds",
@@ -405,14 +479,19 @@ mod tests {
             "--hz",
             "500",
             "--size",
-            "128x96",
+            "64x48",
             "--threads",
             "2",
             "--report",
             report.to_str().unwrap(),
             "--check-exact",
-        ]))
-        .unwrap();
+        ]);
+        let clock = clock::RayClock {
+            clock: tetcast_scheduler::MockClock::new(),
+            base: Ticks::from_micros(100),
+            per_ray_ns: 2000,
+        };
+        run_with(&a, clock).unwrap();
         let v: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
         let frames = v["frames"].as_array().unwrap();
@@ -425,7 +504,10 @@ mod tests {
                 cut_steps += 1;
             }
         }
-        assert!(cut_steps > 0, "no refinement step was cut at a 2 ms budget");
+        assert!(
+            cut_steps > 0,
+            "no refinement step was cut past its deadline"
+        );
         // The exact image is reached, and then nothing is rendered.
         let exact = frames
             .iter()
@@ -512,7 +594,7 @@ mod tests {
             frames.to_str().unwrap(),
         );
         for ctl in ["tetcast", "vtk-rule", "fixed:3"] {
-            let a = args(&[
+            let a = replaying(&[
                 "--path",
                 "stop-and-go",
                 "--seconds",
