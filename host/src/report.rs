@@ -1017,16 +1017,7 @@ mod tests {
     }
 
     fn frame(i: u64, hit: bool, moving: bool, exact: bool) -> FrameRow {
-        FrameRow {
-            frame: i,
-            moving,
-            kind: "render".into(),
-            block: 3,
-            actual_ms: if hit { 10.0 } else { 50.0 },
-            budget_ms: 33.3,
-            time_to_exact_ms: exact.then_some(120.0),
-            ..FrameRow::default()
-        }
+        FrameRow::sample(i, hit, moving, exact)
     }
 
     #[test]

@@ -206,6 +206,25 @@ pub struct Report {
     pub frames: Vec<FrameRow>,
 }
 
+#[cfg(test)]
+impl FrameRow {
+    /// For tests: frame `i`, block 3 at a 33.3 ms budget, 10 ms on a hit
+    /// and 50 ms on a miss, with the exact image 120 ms after its stop
+    /// when `exact`.
+    pub fn sample(i: u64, hit: bool, moving: bool, exact: bool) -> FrameRow {
+        FrameRow {
+            frame: i,
+            moving,
+            kind: "render".into(),
+            block: 3,
+            actual_ms: if hit { 10.0 } else { 50.0 },
+            budget_ms: 33.3,
+            time_to_exact_ms: exact.then_some(120.0),
+            ..FrameRow::default()
+        }
+    }
+}
+
 impl Report {
     /// The summary as written, or recomputed from the frames when the
     /// report has none.

@@ -153,18 +153,6 @@ mod tests {
     use super::*;
     use tetcast_scheduler::{Config, FrameKind, FrameRecord, Summary, Ticks};
 
-    fn frame(i: u64, hit: bool, moving: bool) -> FrameRow {
-        FrameRow {
-            frame: i,
-            moving,
-            kind: "render".into(),
-            block: 3,
-            actual_ms: if hit { 10.0 } else { 50.0 },
-            budget_ms: 33.3,
-            ..FrameRow::default()
-        }
-    }
-
     #[test]
     fn percentiles_are_nearest_rank() {
         let v = [1.0, 2.0, 3.0, 4.0];
@@ -178,7 +166,7 @@ mod tests {
         let f: Vec<FrameRow> = [true, false, false, true, false]
             .iter()
             .enumerate()
-            .map(|(i, &h)| frame(i as u64, h, true))
+            .map(|(i, &h)| FrameRow::sample(i as u64, h, true, false))
             .collect();
         let s = ReplaySummary::from_frames(&f);
         assert_eq!((s.frames, s.misses, s.longest_miss_run), (5, 3, 2));

@@ -3,9 +3,11 @@
 //!
 //! Frame `i` shows the path at time `start + i / hz`. Each frame is decided
 //! by the controller, rendered, and its real duration measured with the
-//! monotonic clock; the controller is told that duration. The timeline the
-//! controller (and the records) see is that of a display paced at the target
-//! rate: frame `i` begins at `i / hz` and ends its measured duration later,
+//! monotonic clock (`clock::WallClock`; tests run the loop on the
+//! scheduler's mock clock instead); the controller is told that duration.
+//! The timeline the controller (and the records) see is that of a display
+//! paced at the target rate: frame `i` begins at `i / hz` and ends its
+//! measured duration later,
 //! so times from a stop to the exact image are what a paced viewer would
 //! show. (A real viewer would also slip after an overrun; that is not
 //! modelled.)
