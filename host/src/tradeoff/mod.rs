@@ -357,7 +357,10 @@ impl Levels {
             lod: 0,
             lod_file: None,
         })?;
-        let need_pyramid = want.is_none_or(|lv| lv.iter().any(|&l| l > 0));
+        let need_pyramid = match want {
+            None => true,
+            Some(lv) => lv.iter().any(|&l| l > 0),
+        };
         let pyramid = if need_pyramid {
             Some(crate::pyramid::load_pyramid(
                 &loaded.mesh,
