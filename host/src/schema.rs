@@ -200,7 +200,7 @@ pub struct Report {
     /// Scope note: what the controller turns.
     pub note: String,
     /// The summary (reports without one have it recomputed from the
-    /// frames: [`Report::summary_or_recomputed`]).
+    /// frames: `Report::summary_or_recomputed` in `crate::summary`).
     pub summary: ReplaySummary,
     /// Every frame.
     pub frames: Vec<FrameRow>,
@@ -221,18 +221,6 @@ impl FrameRow {
             budget_ms: 33.3,
             time_to_exact_ms: exact.then_some(120.0),
             ..FrameRow::default()
-        }
-    }
-}
-
-impl Report {
-    /// The summary as written, or recomputed from the frames when the
-    /// report has none.
-    pub fn summary_or_recomputed(&self) -> ReplaySummary {
-        if self.summary.frames > 0 {
-            self.summary.clone()
-        } else {
-            ReplaySummary::from_frames(&self.frames)
         }
     }
 }

@@ -5,7 +5,7 @@
 //! ([`FrameRow::config`]). The counts are those of the scheduler crate's
 //! `Summary` over the same frames (a test checks that).
 
-use crate::schema::{FrameRow, ReplaySummary, StopRow};
+use crate::schema::{FrameRow, ReplaySummary, Report, StopRow};
 use std::collections::BTreeMap;
 
 /// Nearest-rank percentile of sorted values.
@@ -144,6 +144,18 @@ impl ReplaySummary {
                 psnr(s.real_psnr_mean),
                 psnr(s.real_psnr_worst)
             );
+        }
+    }
+}
+
+impl Report {
+    /// The summary as written, or recomputed from the frames when the
+    /// report has none.
+    pub fn summary_or_recomputed(&self) -> ReplaySummary {
+        if self.summary.frames > 0 {
+            self.summary.clone()
+        } else {
+            ReplaySummary::from_frames(&self.frames)
         }
     }
 }
