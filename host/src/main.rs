@@ -6,14 +6,20 @@
 //! non-zero exit. Nothing here runs per frame; the frame loop lives in
 //! `tetcast-core` and is driven from the subcommands.
 
+mod args;
 mod cli;
+mod frame;
 mod info;
 mod load;
 mod lod;
+mod output;
 mod path;
+mod pyramid;
 mod render;
 mod replay;
 mod report;
+mod schema;
+mod summary;
 mod tradeoff;
 mod view;
 
@@ -72,14 +78,14 @@ fn demo(a: &cli::DemoArgs) -> anyhow::Result<()> {
         size: a.size.clone(),
         png: Some(a.out.join("demo.png")),
         exr: None,
-        quantity: "color".into(),
-        optics: "emission-absorption".into(),
+        quantity: cli::QuantityArg::Color,
+        optics: cli::OpticsArg::EmissionAbsorption,
         background: None,
         eps: None,
         lazy: false,
         threads: 0,
         block: None,
-        reconstruct: "nearest".into(),
+        reconstruct: cli::ReconstructArg::Nearest,
         deadline_ms: None,
         compare_exact: false,
     })

@@ -17,12 +17,13 @@
 //! the keyframe's camera is returned exactly, so a held camera never counts
 //! as moving.
 
-use crate::cli::MeshArgs;
+use crate::cli::PathArgs;
 use crate::load::load;
+use crate::output::write_file;
 use anyhow::{bail, Context};
 use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use tetcast_core::render::camera::{Camera, Projection};
 
 /// One keyframe: the camera at time `t` seconds.
@@ -332,30 +333,6 @@ pub fn generate(kind: PathKind, base: &Camera, p: &GenParams) -> anyhow::Result<
     Ok(path)
 }
 
-/// `tetcast path`: write a generated camera path.
-#[derive(clap::Args, Debug, Clone)]
-pub struct PathArgs {
-    /// orbit, zoom or stop-and-go.
-    pub kind: String,
-    #[command(flatten)]
-    pub mesh: MeshArgs,
-    /// Rotation speed in degrees per second (orbit, stop-and-go).
-    #[arg(long, default_value_t = 45.0)]
-    pub deg_per_s: f64,
-    /// Eye elevation in degrees.
-    #[arg(long, default_value_t = 25.0)]
-    pub elevation: f64,
-    /// Length in seconds (default 4; stop-and-go 3: rotate, hold, rotate).
-    #[arg(long)]
-    pub seconds: Option<f64>,
-    /// Image size WxH stored in the path.
-    #[arg(long, default_value = "512x512")]
-    pub size: String,
-    /// Output path file (JSON).
-    #[arg(long)]
-    pub out: PathBuf,
-}
-
 /// Parse a path kind, naming the flag on error.
 pub fn kind_arg(s: &str) -> anyhow::Result<PathKind> {
     PathKind::parse(s).with_context(|| format!("path kind {s:?}: use orbit, zoom or stop-and-go"))
@@ -364,7 +341,7 @@ pub fn kind_arg(s: &str) -> anyhow::Result<PathKind> {
 /// Run `tetcast path`.
 pub fn run(a: &PathArgs) -> anyhow::Result<()> {
     let kind = kind_arg(&a.kind)?;
-    let (w, h) = crate::render::parse_size(&a.size)?;
+    let (w, h) = crate::args::parse_size(&a.size)?;
     let loaded = load(&a.mesh)?;
     let params = GenParams {
         deg_per_s: a.deg_per_s,
@@ -373,8 +350,7 @@ pub fn run(a: &PathArgs) -> anyhow::Result<()> {
         size: [w, h],
     };
     let path = generate(kind, &Camera::framing(&loaded.mesh), &params)?;
-    tetcast_core::io::write_atomic(&a.out, path.to_json().as_bytes())
-        .with_context(|| format!("writing {}", a.out.display()))?;
+    write_file(&a.out, path.to_json().as_bytes())?;
     println!(
         "wrote {} ({} keyframes, {:.2} s)",
         a.out.display(),

@@ -45,66 +45,28 @@
 
 mod font;
 mod plot;
+mod table;
 
-use crate::cli::MeshArgs;
-use crate::load::load;
-use crate::render::{parse_size, tf_arg, write_png};
+use table::{csv, error_table, markdown, median, n_views, psnr_text, rows, Measured, Row, RunInfo};
+
+use crate::args::{check_threads, parse_size, tf_arg};
+use crate::cli::{MeshArgs, TradeoffArgs};
+use crate::load::{load, Loaded};
+use crate::output::{write_file, write_png};
 use anyhow::{bail, Context};
 use glam::DVec3;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use tetcast_core::io::write_atomic;
+use tetcast_core::lod::Pyramid;
 use tetcast_core::render::camera::Camera;
-use tetcast_core::render::metrics::{compare, display8, ImageError};
+use tetcast_core::render::metrics::{compare, display8};
 use tetcast_core::render::{
     Mode, OpticsKind, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
 };
 use tetcast_core::Mesh;
 
-pub use plot::frontier;
-
-/// `tetcast tradeoff`: arguments.
-#[derive(clap::Args, Debug, Clone)]
-pub struct TradeoffArgs {
-    /// A mesh file (.vtk, .vtu, .off, PLOT3D XYZ) or `demo`.
-    pub mesh: String,
-    /// The field to make active.
-    #[arg(long)]
-    pub field: Option<String>,
-    /// PLOT3D: the Q file (default: found beside the XYZ file).
-    #[arg(long)]
-    pub q: Option<PathBuf>,
-    /// The level-of-detail pyramid file (default: the cache, built there
-    /// when missing or stale).
-    #[arg(long)]
-    pub lod_file: Option<PathBuf>,
-    /// Image size WxH.
-    #[arg(long, default_value = "512x512")]
-    pub size: String,
-    /// Number of views (cameras around the mesh).
-    #[arg(long, default_value_t = 3)]
-    pub views: u32,
-    /// Levels of detail: all, or a list like 0,1,2 or 0..2 (level 0 is
-    /// always measured: it is the reference).
-    #[arg(long, default_value = "all")]
-    pub levels: String,
-    /// Block sizes in 1..=9: a list like 1,3,9 or a range like 1..9
-    /// (block 1 is always measured: it is the exact image).
-    #[arg(long, default_value = "1..9")]
-    pub blocks: String,
-    /// Timed frames per configuration and view (after one warm-up).
-    #[arg(long, default_value_t = 5)]
-    pub repeats: u32,
-    /// Transfer function JSON, or `auto`.
-    #[arg(long)]
-    pub tf: Option<String>,
-    /// Worker threads (0: all cores).
-    #[arg(long, default_value_t = 0)]
-    pub threads: usize,
-    /// Output folder.
-    #[arg(long)]
-    pub out: PathBuf,
-}
+/// The montage's and the errors' background (frames over black).
+const BACKGROUND: [f32; 3] = [0.0; 3];
 
 /// Parse a list of integers in `lo..=hi`: comma-separated items, each a
 /// number or a range `a..b` / `a..=b` (both ends included). Sorted, no
@@ -258,254 +220,6 @@ pub fn views(base: &Camera, n: u32) -> Vec<Camera> {
         .collect()
 }
 
-/// A configuration measured on every view.
-#[derive(Clone, Debug)]
-pub struct Measured {
-    /// The configuration.
-    pub config: Config,
-    /// Cells of its level.
-    pub cells: u64,
-    /// Per view: median of the timed frames, ms.
-    pub times_ms: Vec<f64>,
-    /// Per view: error against the exact image of level 0.
-    pub errors: Vec<ImageError>,
-    /// Rays that failed to walk, over all frames.
-    pub walk_failures: u64,
-}
-
-/// One line of the table: a configuration's numbers over views.
-#[derive(Clone, Debug)]
-pub struct Row {
-    /// The configuration.
-    pub config: Config,
-    /// Cells of its level.
-    pub cells: u64,
-    /// Median over views of the per-view median time, ms.
-    pub time_ms: f64,
-    /// Smallest per-view time, ms.
-    pub time_min_ms: f64,
-    /// Largest per-view time, ms.
-    pub time_max_ms: f64,
-    /// Exact time (level 0, p = 1) over this configuration's, same run.
-    pub speedup: f64,
-    /// Mean absolute error per channel, percent, mean over views.
-    pub mae_pct: [f64; 3],
-    /// Mean of the three channels' MAE, percent: the chart's error.
-    pub mae_mean_pct: f64,
-    /// Root of the mean over views of the squared RMSE (fraction).
-    pub rmse: f64,
-    /// PSNR from that RMSE, dB (infinite when identical).
-    pub psnr: f64,
-    /// On the Pareto frontier of (time_ms, mae_mean_pct).
-    pub pareto: bool,
-}
-
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    match s.len() {
-        0 => 0.0,
-        n if n % 2 == 1 => s[n / 2],
-        n => (s[n / 2 - 1] + s[n / 2]) / 2.0,
-    }
-}
-
-/// Aggregate measurements into rows (in the same order) and mark the
-/// frontier. `measured` must hold the exact configuration (level 0, p = 1).
-pub fn rows(measured: &[Measured]) -> Vec<Row> {
-    let exact_ms = measured
-        .iter()
-        .find(|m| m.config.level == 0 && m.config.p == 1)
-        .map_or(f64::NAN, |m| median(&m.times_ms));
-    let mut rows: Vec<Row> = measured
-        .iter()
-        .map(|m| {
-            let n = m.errors.len().max(1) as f64;
-            let mut mae = [0.0; 3];
-            for e in &m.errors {
-                for (acc, v) in mae.iter_mut().zip(e.mae) {
-                    *acc += v * 100.0 / n;
-                }
-            }
-            let rmse = (m.errors.iter().map(|e| e.rmse * e.rmse).sum::<f64>() / n).sqrt();
-            let time_ms = median(&m.times_ms);
-            Row {
-                config: m.config,
-                cells: m.cells,
-                time_ms,
-                time_min_ms: m.times_ms.iter().copied().fold(f64::INFINITY, f64::min),
-                time_max_ms: m.times_ms.iter().copied().fold(0.0, f64::max),
-                speedup: exact_ms / time_ms,
-                mae_pct: mae,
-                mae_mean_pct: (mae[0] + mae[1] + mae[2]) / 3.0,
-                rmse,
-                psnr: if rmse > 0.0 {
-                    -20.0 * rmse.log10()
-                } else {
-                    f64::INFINITY
-                },
-                pareto: false,
-            }
-        })
-        .collect();
-    let pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.time_ms, r.mae_mean_pct)).collect();
-    for (r, f) in rows.iter_mut().zip(frontier(&pts)) {
-        r.pareto = f;
-    }
-    rows
-}
-
-/// The CSV header of `tradeoff.csv`.
-pub const CSV_HEADER: &str = "level,cells,block,reconstruction,time_ms_median,time_ms_min,time_ms_max,speedup,mae_r_pct,mae_g_pct,mae_b_pct,mae_mean_pct,rmse,psnr_db,pareto";
-
-/// `tradeoff.csv`: full precision, so the frontier can be recomputed.
-pub fn csv(rows: &[Row]) -> String {
-    let mut s = String::from(CSV_HEADER);
-    s.push('\n');
-    for r in rows {
-        s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            r.config.level,
-            r.cells,
-            r.config.p,
-            r.config.recon.name(),
-            r.time_ms,
-            r.time_min_ms,
-            r.time_max_ms,
-            r.speedup,
-            r.mae_pct[0],
-            r.mae_pct[1],
-            r.mae_pct[2],
-            r.mae_mean_pct,
-            r.rmse,
-            if r.psnr.is_finite() {
-                r.psnr.to_string()
-            } else {
-                "inf".into()
-            },
-            r.pareto
-        ));
-    }
-    s
-}
-
-/// What a run was, for the headers.
-#[derive(Clone, Debug)]
-pub struct RunInfo {
-    /// The mesh as named.
-    pub mesh: String,
-    /// Its active field.
-    pub field: String,
-    /// Image width.
-    pub width: u32,
-    /// Image height.
-    pub height: u32,
-    /// Number of views.
-    pub views: u32,
-    /// Timed frames per configuration and view.
-    pub repeats: u32,
-    /// Worker threads.
-    pub threads: usize,
-    /// The command line that measured it (without --out).
-    pub command: String,
-}
-
-/// "1 view", "3 views".
-fn n_views(n: u32) -> String {
-    if n == 1 {
-        "1 view".into()
-    } else {
-        format!("{n} views")
-    }
-}
-
-fn psnr_text(p: f64) -> String {
-    if p.is_finite() {
-        format!("{p:.1}")
-    } else {
-        "inf".into()
-    }
-}
-
-/// `tradeoff.md`.
-pub fn markdown(info: &RunInfo, rows: &[Row]) -> String {
-    let mut s = format!(
-        "# Accuracy against time: {}\n\n\
-         `{}`: field `{}`, {} around the mesh, \
-         {} threads; time is the median of {} timed frames per view after one warm-up frame \
-         (frames taken in rounds over all configurations, so load drift falls on all alike), \
-         then the median (min to max) over views; error is against the exact image of \
-         level 0 (p = 1) of the same view, the mean over views of the mean absolute error \
-         per RGB channel in percent of full scale, with the PSNR of the RMSE over views. \
-         Speedup is against the exact frame of the same run. Pareto marks the frontier \
-         of time against the mean of the three channels' error.\n\n",
-        info.mesh,
-        info.command,
-        info.field,
-        n_views(info.views),
-        info.threads,
-        info.repeats
-    );
-    s.push_str("| level | cells | p | reconstruction | time ms (min to max) | speedup | MAE R, G, B % | PSNR dB | Pareto |\n");
-    s.push_str("|---|---|---|---|---|---|---|---|---|\n");
-    for r in rows {
-        s.push_str(&format!(
-            "| {} | {} | {} | {} | {:.2} ({:.2} to {:.2}) | {:.1} | {:.3}, {:.3}, {:.3} | {} | {} |\n",
-            r.config.level,
-            r.cells,
-            r.config.p,
-            r.config.recon.name(),
-            r.time_ms,
-            r.time_min_ms,
-            r.time_max_ms,
-            r.speedup,
-            r.mae_pct[0],
-            r.mae_pct[1],
-            r.mae_pct[2],
-            psnr_text(r.psnr),
-            if r.pareto { "yes" } else { "" }
-        ));
-    }
-    s.push_str("\nThe Pareto frontier, fastest first:\n\n");
-    let mut front: Vec<&Row> = rows.iter().filter(|r| r.pareto).collect();
-    front.sort_by(|a, b| a.time_ms.total_cmp(&b.time_ms));
-    for r in front {
-        s.push_str(&format!(
-            "- {}: {:.2} ms, {:.1} x faster than exact, mean error {:.3}%\n",
-            r.config.label(),
-            r.time_ms,
-            r.speedup,
-            r.mae_mean_pct
-        ));
-    }
-    s
-}
-
-/// `errors.txt`: the scheduler's error table (see the module doc).
-pub fn error_table(info: &RunInfo, rows: &[Row]) -> String {
-    let mut s = format!(
-        "# tetcast error model, written by `tetcast tradeoff`\n\
-         # mesh {}, field {}, {}x{}, {}\n\
-         # error: mean absolute RGB error (mean of R, G, B) in percent of full scale,\n\
-         # against the exact image of level 0; bilinear reconstruction for p > 1\n\
-         # level block error\n",
-        info.mesh,
-        info.field,
-        info.width,
-        info.height,
-        n_views(info.views)
-    );
-    for r in rows {
-        if matches!(r.config.recon, Recon::None | Recon::Bilinear) {
-            s.push_str(&format!(
-                "{} {} {:.6}\n",
-                r.config.level, r.config.p, r.mae_mean_pct
-            ));
-        }
-    }
-    s
-}
-
 /// The montage: tiles side by side under a label strip.
 pub fn montage(
     w: u32,
@@ -580,9 +294,19 @@ fn tile_labels(c: &Config, ms: f64, mae_pct: f64, w: u32) -> Vec<String> {
     vec![line1, line2]
 }
 
-/// Run `tetcast tradeoff`.
-pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
-    let (w, h) = parse_size(&a.size)?;
+/// The blocks and levels a run measures, checked before anything is built.
+struct Plan {
+    size: (u32, u32),
+    /// Block sizes, always with 1.
+    blocks: Vec<u32>,
+    /// The levels asked for (`None`: all of the pyramid's).
+    want_levels: Option<Vec<u32>>,
+}
+
+/// Check the arguments (the levels against the default pyramid too, when
+/// no pyramid file is named).
+fn plan(a: &TradeoffArgs) -> anyhow::Result<Plan> {
+    let size = parse_size(&a.size)?;
     if !(1..=64).contains(&a.views) {
         bail!("--views {}: must be in 1..=64", a.views);
     }
@@ -597,91 +321,126 @@ pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
         "all" => None,
         s => Some(parse_list(s, "--levels", 0, 255)?),
     };
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    if a.threads > 4 * cores.max(16) {
-        bail!(
-            "--threads {}: at most {} on this machine",
-            a.threads,
-            4 * cores.max(16)
-        );
-    }
+    check_threads(a.threads)?;
     if a.out.exists() && !a.out.is_dir() {
         bail!("--out {}: exists and is not a folder", a.out.display());
     }
-    // Check the levels against the default pyramid before building anything.
     let defaults = tetcast_core::lod::LodOptions::default().levels.len();
     if let (Some(lv), None) = (&want_levels, &a.lod_file) {
         if let Some(&bad) = lv.iter().find(|&&l| l as usize > defaults) {
             bail!("--levels: level {bad}: the default pyramid has levels 0..={defaults}");
         }
     }
+    Ok(Plan {
+        size,
+        blocks,
+        want_levels,
+    })
+}
 
-    let loaded = load(&MeshArgs {
-        mesh: a.mesh.clone(),
-        field: a.field.clone(),
-        q: a.q.clone(),
-        lod: 0,
-        lod_file: None,
-    })?;
-    let field = loaded
-        .mesh
-        .active_field()
-        .map(|f| f.name.clone())
-        .unwrap_or_default();
-    let need_pyramid = want_levels
-        .as_ref()
-        .map_or(true, |lv| lv.iter().any(|&l| l > 0));
-    let pyramid = if need_pyramid {
-        Some(crate::lod::load_pyramid(
-            &loaded.mesh,
-            &loaded.name,
-            a.lod_file.as_deref(),
-        )?)
-    } else {
-        None
-    };
-    let nlevels = pyramid.as_ref().map_or(1, |p| p.len());
-    let mut levels: Vec<usize> = match &want_levels {
-        None => (0..nlevels).collect(),
-        Some(lv) => lv.iter().map(|&l| l as usize).collect(),
-    };
-    if let Some(&bad) = levels.iter().find(|&&l| l >= nlevels) {
-        bail!(
-            "--levels: level {bad}: the pyramid has levels 0..={}",
-            nlevels - 1
-        );
-    }
-    if !levels.contains(&0) {
-        levels.insert(0, 0);
-    }
-    let mesh_of = |l: usize| -> &Mesh {
-        match (&pyramid, l) {
-            (Some(p), l) if l > 0 => &p.levels[l - 1].mesh,
-            _ => &loaded.mesh,
+/// The mesh and the levels measured: level 0 always, the others from its
+/// pyramid.
+struct Levels {
+    loaded: Loaded,
+    pyramid: Option<Pyramid>,
+    /// The levels measured, 0 first.
+    levels: Vec<usize>,
+}
+
+impl Levels {
+    /// Load the mesh and, when a level past 0 is measured, its pyramid.
+    fn load(a: &TradeoffArgs, want: Option<&[u32]>) -> anyhow::Result<Levels> {
+        let loaded = load(&MeshArgs {
+            mesh: a.mesh.clone(),
+            field: a.field.clone(),
+            q: a.q.clone(),
+            lod: 0,
+            lod_file: None,
+        })?;
+        let need_pyramid = match want {
+            None => true,
+            Some(lv) => lv.iter().any(|&l| l > 0),
+        };
+        let pyramid = if need_pyramid {
+            Some(crate::pyramid::load_pyramid(
+                &loaded.mesh,
+                &loaded.name,
+                a.lod_file.as_deref(),
+            )?)
+        } else {
+            None
+        };
+        let nlevels = pyramid.as_ref().map_or(1, |p| p.len());
+        let mut levels: Vec<usize> = match want {
+            None => (0..nlevels).collect(),
+            Some(lv) => lv.iter().map(|&l| l as usize).collect(),
+        };
+        if let Some(&bad) = levels.iter().find(|&&l| l >= nlevels) {
+            bail!(
+                "--levels: level {bad}: the pyramid has levels 0..={}",
+                nlevels - 1
+            );
         }
-    };
+        if !levels.contains(&0) {
+            levels.insert(0, 0);
+        }
+        Ok(Levels {
+            loaded,
+            pyramid,
+            levels,
+        })
+    }
 
-    let tf = tf_arg(a.tf.as_deref(), &loaded)?;
-    let background = [0.0f32; 3];
-    let cams = views(&Camera::framing(&loaded.mesh), a.views);
+    /// The mesh of level `l`.
+    fn mesh(&self, l: usize) -> &Mesh {
+        match (&self.pyramid, l) {
+            (Some(p), l) if l > 0 => &p.levels[l - 1].mesh,
+            _ => &self.loaded.mesh,
+        }
+    }
+
+    /// The renderer slot of level `l`.
+    fn slot(&self, level: usize) -> usize {
+        self.levels.iter().position(|&l| l == level).unwrap_or(0)
+    }
+}
+
+/// What the measurement gives: every configuration measured, the images of
+/// the montage's configurations on view 0, and the renderers' threads.
+struct Measurement {
+    measured: Vec<Measured>,
+    shots: Vec<(Config, Vec<[f32; 4]>)>,
+    threads: usize,
+}
+
+/// Measure every configuration of every level on every view (see the
+/// module doc for the rounds).
+fn measure(
+    a: &TradeoffArgs,
+    lv: &Levels,
+    scene: &mut Scene,
+    blocks: &[u32],
+    (w, h): (u32, u32),
+) -> anyhow::Result<Measurement> {
+    let cams = views(&scene.camera, a.views);
     let opts = RenderOptions {
         threads: a.threads,
         max_width: w,
         max_height: h,
         ..RenderOptions::default()
     };
-    let selected = montage_configs(&levels, &blocks);
+    let selected = montage_configs(&lv.levels, blocks);
     let npx = (w * h) as usize;
-    let mut renderers = Vec::with_capacity(levels.len());
+    let mut renderers = Vec::with_capacity(lv.levels.len());
     let mut measured: Vec<Measured> = Vec::new();
-    for &level in &levels {
-        let mesh = mesh_of(level);
+    for &level in &lv.levels {
+        let mesh = lv.mesh(level);
         let r = Renderer::new(mesh, opts)
-            .with_context(|| format!("preparing level {level} of {}", loaded.name))?;
+            .with_context(|| format!("preparing level {level} of {}", lv.loaded.name))?;
         renderers.push(r);
         let cells = mesh.tets().len() as u64;
         measured.extend(
-            level_configs(level, &blocks)
+            level_configs(level, blocks)
                 .into_iter()
                 .map(|config| Measured {
                     config,
@@ -693,21 +452,13 @@ pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
         );
     }
     let threads = renderers.first().map_or(0, Renderer::threads);
-    let slot = |level: usize| levels.iter().position(|&l| l == level).unwrap_or(0);
     eprintln!(
         "tetcast: tradeoff {}: {} configurations x {} x {} frames at {w}x{h}",
-        loaded.name,
+        lv.loaded.name,
         measured.len(),
         n_views(a.views),
         a.repeats + 1
     );
-    let mut scene = Scene {
-        camera: cams[0],
-        tf,
-        optics: OpticsKind::EmissionAbsorption,
-        quantity: Quantity::Color,
-        eps: None,
-    };
     let mut reference = vec![[0f32; 4]; npx];
     let mut image = vec![[0f32; 4]; npx];
     let mut shots: Vec<(Config, Vec<[f32; 4]>)> = Vec::new();
@@ -724,10 +475,10 @@ pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
         for round in 0..=a.repeats {
             for (m, t) in measured.iter_mut().zip(&mut times) {
                 let c = m.config;
-                let r = &mut renderers[slot(c.level)];
+                let r = &mut renderers[lv.slot(c.level)];
                 let t0 = Instant::now();
                 let st = r
-                    .render_mode(&scene, w, h, c.recon.mode(c.p))
+                    .render_mode(scene, w, h, c.recon.mode(c.p))
                     .with_context(|| format!("level {}, view {v}, {}", c.level, c.label()))?;
                 let dt = t0.elapsed().as_secs_f64() * 1e3;
                 m.walk_failures += st.walk_failures;
@@ -743,7 +494,7 @@ pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
                 if c.level == 0 && c.p == 1 {
                     reference.copy_from_slice(&image);
                 }
-                m.errors.push(compare(&reference, &image, background));
+                m.errors.push(compare(&reference, &image, BACKGROUND));
                 if v == 0 && selected.contains(&c) {
                     shots.push((c, image.clone()));
                 }
@@ -759,38 +510,20 @@ pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
             started.elapsed().as_secs_f64()
         );
     }
-    drop(renderers);
-    let failures: u64 = measured.iter().map(|m| m.walk_failures).sum();
-    if failures > 0 {
-        eprintln!("tetcast: warning: {failures} rays failed to walk over all frames");
-    }
-
-    let rows = rows(&measured);
-    let info = RunInfo {
-        mesh: loaded.name.clone(),
-        field,
-        width: w,
-        height: h,
-        views: a.views,
-        repeats: a.repeats,
+    Ok(Measurement {
+        measured,
+        shots,
         threads,
-        command: format!(
-            "tetcast tradeoff {} --size {w}x{h} --views {} --levels {} --blocks {} --repeats {}",
-            loaded.name, a.views, a.levels, a.blocks, a.repeats
-        ),
-    };
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let mut written: Vec<PathBuf> = Vec::new();
-    let mut put = |name: &str, bytes: &[u8]| -> anyhow::Result<()> {
-        let p = a.out.join(name);
-        write_atomic(&p, bytes).with_context(|| format!("writing {}", p.display()))?;
-        written.push(p);
-        Ok(())
-    };
-    put("tradeoff.md", markdown(&info, &rows).as_bytes())?;
-    put("tradeoff.csv", csv(&rows).as_bytes())?;
-    put("errors.txt", error_table(&info, &rows).as_bytes())?;
+    })
+}
 
+/// The Pareto charts (SVG and PNG) of `rows`.
+fn write_charts(
+    a: &TradeoffArgs,
+    lv: &Levels,
+    rows: &[Row],
+    (w, h): (u32, u32),
+) -> anyhow::Result<[PathBuf; 2]> {
     let points: Vec<plot::ChartPoint> = rows
         .iter()
         .map(|r| plot::ChartPoint {
@@ -806,38 +539,101 @@ pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
             frontier: r.pareto,
         })
         .collect();
-    let level_names: Vec<(usize, String)> = levels
+    let level_names: Vec<(usize, String)> = lv
+        .levels
         .iter()
-        .map(|&l| (l, format!("LEVEL {l}: {} CELLS", mesh_of(l).tets().len())))
+        .map(|&l| (l, format!("LEVEL {l}: {} CELLS", lv.mesh(l).tets().len())))
         .collect();
+    let name = &lv.loaded.name;
     let title = format!(
         "{}: ERROR AGAINST TIME, {w}X{h}, {}",
-        Path::new(&loaded.name)
+        Path::new(name)
             .file_name()
-            .map_or(loaded.name.clone(), |s| s.to_string_lossy().into_owned())
+            .map_or(name.clone(), |s| s.to_string_lossy().into_owned())
             .to_uppercase(),
         n_views(a.views).to_uppercase()
     );
     let (svg, png) = (a.out.join("pareto.svg"), a.out.join("pareto.png"));
     plot::write_charts(&svg, &png, &title, &points, &level_names)?;
-    written.push(svg);
-    written.push(png);
+    Ok([svg, png])
+}
 
+/// The montage of the selected configurations on view 0.
+fn write_montage(
+    a: &TradeoffArgs,
+    m: &Measurement,
+    selected: &[Config],
+    (w, h): (u32, u32),
+) -> anyhow::Result<PathBuf> {
     let tiles: Vec<(Vec<[u8; 3]>, Vec<String>)> = selected
         .iter()
         .filter_map(|c| {
-            let img = &shots.iter().find(|s| s.0 == *c)?.1;
-            let m = measured.iter().find(|m| m.config == *c)?;
-            let e = m.errors.first()?;
+            let img = &m.shots.iter().find(|s| s.0 == *c)?.1;
+            let mc = m.measured.iter().find(|mc| mc.config == *c)?;
+            let e = mc.errors.first()?;
             let mae = (e.mae[0] + e.mae[1] + e.mae[2]) / 3.0 * 100.0;
-            let rgb = img.iter().map(|&p| display8(p, background)).collect();
-            Some((rgb, tile_labels(c, m.times_ms[0], mae, w)))
+            let rgb = img.iter().map(|&p| display8(p, BACKGROUND)).collect();
+            Some((rgb, tile_labels(c, mc.times_ms[0], mae, w)))
         })
         .collect();
     let (mw, mh, rgb) = montage(w, h, &tiles)?;
     let mpath = a.out.join("montage.png");
     write_png(&mpath, mw, mh, rgb)?;
-    written.push(mpath);
+    Ok(mpath)
+}
+
+/// Run `tetcast tradeoff`.
+pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
+    let plan = plan(a)?;
+    let (w, h) = plan.size;
+    let lv = Levels::load(a, plan.want_levels.as_deref())?;
+    let field = lv
+        .loaded
+        .mesh
+        .active_field()
+        .map(|f| f.name.clone())
+        .unwrap_or_default();
+    let mut scene = Scene {
+        camera: Camera::framing(&lv.loaded.mesh),
+        tf: tf_arg(a.tf.as_deref(), &lv.loaded)?,
+        optics: OpticsKind::EmissionAbsorption,
+        quantity: Quantity::Color,
+        eps: None,
+    };
+    let m = measure(a, &lv, &mut scene, &plan.blocks, plan.size)?;
+    let failures: u64 = m.measured.iter().map(|m| m.walk_failures).sum();
+    if failures > 0 {
+        eprintln!("tetcast: warning: {failures} rays failed to walk over all frames");
+    }
+
+    let rows = rows(&m.measured);
+    let info = RunInfo {
+        mesh: lv.loaded.name.clone(),
+        field,
+        width: w,
+        height: h,
+        views: a.views,
+        repeats: a.repeats,
+        threads: m.threads,
+        command: format!(
+            "tetcast tradeoff {} --size {w}x{h} --views {} --levels {} --blocks {} --repeats {}",
+            lv.loaded.name, a.views, a.levels, a.blocks, a.repeats
+        ),
+    };
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let mut written: Vec<PathBuf> = Vec::new();
+    for (name, text) in [
+        ("tradeoff.md", markdown(&info, &rows)),
+        ("tradeoff.csv", csv(&rows)),
+        ("errors.txt", error_table(&info, &rows)),
+    ] {
+        let p = a.out.join(name);
+        write_file(&p, text.as_bytes())?;
+        written.push(p);
+    }
+    written.extend(write_charts(a, &lv, &rows, plan.size)?);
+    let selected = montage_configs(&lv.levels, &plan.blocks);
+    written.push(write_montage(a, &m, &selected, plan.size)?);
 
     print_summary(&rows);
     for p in &written {
