@@ -6,6 +6,7 @@
 //! non-zero exit. Nothing here runs per frame; the frame loop lives in
 //! `tetcast-core` and is driven from the subcommands.
 
+mod chart;
 mod cli;
 mod info;
 mod load;
