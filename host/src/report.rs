@@ -244,7 +244,6 @@ fn chart_of(r: &ReportIn) -> chart::Replay {
     }
 }
 
-
 /// The mesh's file name without its folder (the folder is the viewer's
 /// machine's business, not the picture's).
 fn mesh_name(mesh: &str) -> &str {

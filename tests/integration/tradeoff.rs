@@ -2,10 +2,11 @@
 //! checked against truths recomputed here: p = 1 has no error, the Pareto
 //! column is exactly the brute-force non-dominated set of the CSV's own
 //! numbers, the error table is what the scheduler accepts for replay's
-//! configuration set and carries the CSV's bilinear errors, the pictures
-//! decode at their stated sizes, the montage's first tile is the exact
-//! image of the auto camera rendered here, and the chart labels exactly
-//! the frontier.
+//! configuration set and carries the CSV's bilinear errors, the montage
+//! decodes at its stated size and its first tile is the exact image of the
+//! auto camera rendered here, and the chart draws every configuration once
+//! where its time and error put it, and rings and labels exactly the
+//! frontier.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -76,7 +77,6 @@ fn tradeoff_demo_outputs_agree_with_recomputed_truths() {
         "tradeoff.csv",
         "errors.txt",
         "pareto.svg",
-        "pareto.png",
         "montage.png",
     ] {
         assert!(out.join(f).is_file(), "{f} missing");
@@ -136,24 +136,102 @@ fn tradeoff_demo_outputs_agree_with_recomputed_truths() {
     // The exact image is never beaten on error, so it is on the frontier.
     assert_eq!(rows[0].s("pareto"), "true");
 
-    // The chart labels exactly the frontier points.
+    // The chart: one point per configuration, ringed exactly on the
+    // frontier, placed by its time (left to right) and error (bottom to
+    // top), and the frontier's names as its labels.
     let svg = std::fs::read_to_string(out.join("pareto.svg")).unwrap();
-    assert!(svg.starts_with("<svg"));
-    // The contents of the <text> elements.
-    let texts: Vec<&str> = svg
-        .split("<text")
+    assert!(
+        svg.starts_with("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"1100\" height=\"700\"")
+    );
+    assert!(!out.join("pareto.png").exists(), "the chart is SVG only");
+    let label_of = |r: &Row| match r.s("reconstruction") {
+        "none" => "L0 p1".to_string(),
+        "nearest" => format!("L0 p{} n", r.u("block")),
+        _ => format!("L0 p{} b", r.u("block")),
+    };
+    // (config, x, y, ringed) of every <g class="point">.
+    let points: Vec<(String, f64, f64, bool)> = svg
+        .split("<g class=\"point\" data-config=\"")
         .skip(1)
-        .filter_map(|t| Some(t.split_once('>')?.1.split_once("</text>")?.0.trim()))
+        .map(|g| {
+            let (name, rest) = g.split_once('"').unwrap();
+            let xy = rest.split_once("translate(").unwrap().1;
+            let (x, y) = xy.split_once(')').unwrap().0.split_once(' ').unwrap();
+            let body = g.split_once("</g>").unwrap().0;
+            let ring = body.contains("class=\"ring\"");
+            (
+                name.to_string(),
+                x.parse().unwrap(),
+                y.parse().unwrap(),
+                ring,
+            )
+        })
         .collect();
-    assert!(texts.contains(&"L0 P1"), "{texts:?}");
-    for r in &rows {
-        let label = match r.s("reconstruction") {
-            "none" => "L0 P1".to_string(),
-            "nearest" => format!("L0 P{} N", r.u("block")),
-            _ => format!("L0 P{} B", r.u("block")),
-        };
-        let shown = texts.contains(&label.as_str());
-        assert_eq!(shown, r.s("pareto") == "true", "{label}");
+    assert_eq!(points.len(), rows.len(), "one point per configuration");
+    let drawn: Vec<&(String, f64, f64, bool)> = rows
+        .iter()
+        .map(|r| {
+            let label = label_of(r);
+            let mut of = points.iter().filter(|p| p.0 == label);
+            let p = of.next().unwrap_or_else(|| panic!("{label} not drawn"));
+            assert!(of.next().is_none(), "{label} drawn twice");
+            assert_eq!(p.3, r.s("pareto") == "true", "{label}: ring");
+            p
+        })
+        .collect();
+    for (i, a) in rows.iter().enumerate() {
+        for (j, b) in rows.iter().enumerate() {
+            if a.f("time_ms_median") < b.f("time_ms_median") {
+                assert!(
+                    drawn[i].1 <= drawn[j].1,
+                    "{} right of {}",
+                    drawn[i].0,
+                    drawn[j].0
+                );
+            }
+            if a.f("mae_mean_pct") < b.f("mae_mean_pct") {
+                assert!(
+                    drawn[i].2 >= drawn[j].2,
+                    "{} above {}",
+                    drawn[i].0,
+                    drawn[j].0
+                );
+            }
+        }
+    }
+    // The exact image (no error) is lowest, the largest error highest.
+    let ys: Vec<f64> = drawn.iter().map(|p| p.2).collect();
+    assert!(ys.iter().all(|&y| y <= drawn[0].2) && ys.iter().any(|&y| y < drawn[0].2));
+    let labels: Vec<&str> = svg
+        .split("<text class=\"label\"")
+        .skip(1)
+        .filter_map(|t| Some(t.split_once('>')?.1.split_once("</text>")?.0))
+        .collect();
+    let mut want: Vec<String> = rows
+        .iter()
+        .filter(|r| r.s("pareto") == "true")
+        .map(label_of)
+        .collect();
+    let mut got: Vec<String> = labels.iter().map(|l| l.to_string()).collect();
+    want.sort();
+    got.sort();
+    assert_eq!(got, want, "the labels are the frontier's");
+    // The staircase visits every frontier point.
+    let stairs = svg
+        .split_once("<polyline class=\"frontier\" points=\"")
+        .unwrap()
+        .1
+        .split_once('"')
+        .unwrap()
+        .0;
+    for p in drawn.iter().filter(|p| p.3) {
+        assert!(
+            stairs
+                .split(' ')
+                .any(|v| v == format!("{:.1},{:.1}", p.1, p.2)),
+            "{} not on the staircase",
+            p.0
+        );
     }
 
     // The error table: replay's set (level 0, blocks 1..=9) accepts it, and
@@ -174,9 +252,7 @@ fn tradeoff_demo_outputs_agree_with_recomputed_truths() {
         );
     }
 
-    // The pictures.
-    let chart = image::open(out.join("pareto.png")).unwrap();
-    assert_eq!((chart.width(), chart.height()), (1100, 700));
+    // The montage.
     let montage = image::open(out.join("montage.png")).unwrap().to_rgb8();
     // Exact, p = 3 nearest, p = 9 nearest, p = 9 bilinear (no coarse level).
     assert_eq!(montage.width(), 4 * w);

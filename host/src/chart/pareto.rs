@@ -219,7 +219,10 @@ fn shape(m: Marker, r: f64, paint: Paint, class: &str) -> String {
             // as the square and the circle.
             let r = r + 1.0;
             let (x, y) = (r * 0.866, r / 2.0);
-            format!(r#"<path {class}d="M0,{:.1}L{x:.1},{y:.1}L{:.1},{y:.1}Z" {style}/>"#, -r, -x)
+            format!(
+                r#"<path {class}d="M0,{:.1}L{x:.1},{y:.1}L{:.1},{y:.1}Z" {style}/>"#,
+                -r, -x
+            )
         }
     }
 }
@@ -284,7 +287,12 @@ fn legend(s: &mut String, level_names: &[(usize, String)]) {
     )];
     for (level, name) in level_names {
         items.push((
-            shape(Marker::Nearest, POINT, Paint::Fill(series_colour(*level)), ""),
+            shape(
+                Marker::Nearest,
+                POINT,
+                Paint::Fill(series_colour(*level)),
+                "",
+            ),
             name.clone(),
         ));
     }
@@ -392,14 +400,24 @@ mod tests {
         let labels: Vec<&str> = svg
             .split(r#"<text class="label""#)
             .skip(1)
-            .map(|t| t.split_once('>').unwrap().1.split_once("</text>").unwrap().0)
+            .map(|t| {
+                t.split_once('>')
+                    .unwrap()
+                    .1
+                    .split_once("</text>")
+                    .unwrap()
+                    .0
+            })
             .collect();
         assert_eq!(labels.len(), 3);
         for l in ["L0 p1", "L0 p3 b", "L1 p9 b"] {
             assert!(labels.contains(&l), "{l}: {labels:?}");
         }
         // The staircase joins the three frontier points: 3 + 2 corners.
-        let stairs = svg.split(r#"<polyline class="frontier" points=""#).nth(1).unwrap();
+        let stairs = svg
+            .split(r#"<polyline class="frontier" points=""#)
+            .nth(1)
+            .unwrap();
         let n = stairs.split_once('"').unwrap().0.split(' ').count();
         assert_eq!(n, 5);
     }

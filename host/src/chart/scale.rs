@@ -204,7 +204,10 @@ mod tests {
         let t = LogScale::new(1.6, 86.0, 0.0, 1.0).ticks();
         assert!(close(&t, &[2.0, 5.0, 10.0, 20.0, 50.0]), "{t:?}");
         let t = LogScale::new(0.5, 200.0, 0.0, 1.0).ticks();
-        assert!(close(&t, &[0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0]), "{t:?}");
+        assert!(
+            close(&t, &[0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0]),
+            "{t:?}"
+        );
         // Over more than three decades: the powers of ten only.
         let t = LogScale::new(0.05, 900.0, 0.0, 1.0).ticks();
         assert!(close(&t, &[0.1, 1.0, 10.0, 100.0]), "{t:?}");

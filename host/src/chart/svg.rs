@@ -46,7 +46,9 @@ mod tests {
     #[test]
     fn documents_are_whole_and_white() {
         let d = document(960.0, 30.5, "<g/>");
-        assert!(d.starts_with(r#"<svg xmlns="http://www.w3.org/2000/svg" width="960" height="30.5""#));
+        assert!(
+            d.starts_with(r#"<svg xmlns="http://www.w3.org/2000/svg" width="960" height="30.5""#)
+        );
         assert!(d.contains(r##"<rect width="960" height="30.5" fill="#ffffff"/><g/>"##));
         assert!(d.ends_with("</svg>\n"));
     }

@@ -1,19 +1,13 @@
-//! A 5 x 7 pixel font for the PNG outputs of `tetcast tradeoff`.
+//! A 5 x 7 pixel font for the montage labels of `tetcast tradeoff`.
 //!
-//! plotters draws text into bitmaps only through a system font (font-kit and
-//! fontconfig) or a font file registered with its `ab_glyph` feature; this
-//! project builds with no system library and ships no font file. So the
-//! PNGs get their text from this table of hand-drawn glyphs: upper-case
-//! letters, digits and the punctuation the labels use (lower case is drawn
-//! as upper case, anything else as `?`). [`PixelText`] wraps any plotters
-//! backend and draws its text with these glyphs, so the same chart code
-//! serves the SVG (real `<text>`) and the PNG; [`draw_text`] writes the
-//! montage's labels straight into an RGB buffer.
-
-use plotters_backend::text_anchor::{HPos, VPos};
-use plotters_backend::{
-    BackendColor, BackendCoord, BackendStyle, BackendTextStyle, DrawingBackend, DrawingErrorKind,
-};
+//! The montage is a PNG, so its labels are pixels: drawing them from a
+//! font file would need a system font (font-kit and fontconfig) or one
+//! shipped with the binary, and this project uses neither. So they come
+//! from this table of hand-drawn glyphs: upper-case letters, digits and the
+//! punctuation the labels use (lower case is drawn as upper case, anything
+//! else as `?`). [`draw_text`] writes them straight into an RGB buffer.
+//! (The Pareto chart is SVG, whose text needs no font: see
+//! [`crate::chart`].)
 
 /// Glyph width in font pixels.
 pub const GLYPH_W: i32 = 5;
@@ -91,7 +85,7 @@ pub fn text_width(text: &str, scale: i32) -> i32 {
 
 /// Call `put(x, y)` for every lit pixel of `text` at `scale`, with the top
 /// left of the first glyph at `(0, 0)`.
-pub fn for_each_pixel(text: &str, scale: i32, mut put: impl FnMut(i32, i32)) {
+fn for_each_pixel(text: &str, scale: i32, mut put: impl FnMut(i32, i32)) {
     for (k, c) in text.chars().enumerate() {
         let g = glyph(c);
         let x0 = k as i32 * ADVANCE * scale;
@@ -128,145 +122,6 @@ pub fn draw_text(
             }
         }
     });
-}
-
-/// The glyph scale for a plotters font size in pixels: capitals of a font
-/// of size s are about 0.7 s tall, so s / 10 font pixels per glyph pixel.
-pub fn scale_for(size: f64) -> i32 {
-    ((size / 10.0).round() as i32).max(1)
-}
-
-/// A plotters backend whose text is drawn with the pixel font; everything
-/// else goes to the wrapped backend unchanged.
-pub struct PixelText<B>(pub B);
-
-impl<B: DrawingBackend> DrawingBackend for PixelText<B> {
-    type ErrorType = B::ErrorType;
-
-    fn get_size(&self) -> (u32, u32) {
-        self.0.get_size()
-    }
-
-    fn ensure_prepared(&mut self) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.ensure_prepared()
-    }
-
-    fn present(&mut self) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.present()
-    }
-
-    fn draw_pixel(
-        &mut self,
-        point: BackendCoord,
-        color: BackendColor,
-    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.draw_pixel(point, color)
-    }
-
-    fn draw_line<S: BackendStyle>(
-        &mut self,
-        from: BackendCoord,
-        to: BackendCoord,
-        style: &S,
-    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.draw_line(from, to, style)
-    }
-
-    fn draw_rect<S: BackendStyle>(
-        &mut self,
-        upper_left: BackendCoord,
-        bottom_right: BackendCoord,
-        style: &S,
-        fill: bool,
-    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.draw_rect(upper_left, bottom_right, style, fill)
-    }
-
-    fn draw_path<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
-        &mut self,
-        path: I,
-        style: &S,
-    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.draw_path(path, style)
-    }
-
-    fn draw_circle<S: BackendStyle>(
-        &mut self,
-        center: BackendCoord,
-        radius: u32,
-        style: &S,
-        fill: bool,
-    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.draw_circle(center, radius, style, fill)
-    }
-
-    fn fill_polygon<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
-        &mut self,
-        vert: I,
-        style: &S,
-    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.fill_polygon(vert, style)
-    }
-
-    fn blit_bitmap(
-        &mut self,
-        pos: BackendCoord,
-        size: (u32, u32),
-        src: &[u8],
-    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.blit_bitmap(pos, size, src)
-    }
-
-    fn draw_text<T: BackendTextStyle>(
-        &mut self,
-        text: &str,
-        style: &T,
-        pos: BackendCoord,
-    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        let color = style.color();
-        if color.alpha == 0.0 {
-            return Ok(());
-        }
-        let scale = scale_for(style.size());
-        let (tw, th) = (text_width(text, scale), GLYPH_H * scale);
-        let anchor = style.anchor();
-        let dx = match anchor.h_pos {
-            HPos::Left => 0,
-            HPos::Right => -tw,
-            HPos::Center => -tw / 2,
-        };
-        let dy = match anchor.v_pos {
-            VPos::Top => 0,
-            VPos::Center => -th / 2,
-            VPos::Bottom => -th,
-        };
-        let trans = style.transform();
-        let (w, h) = self.get_size();
-        let mut points = Vec::new();
-        for_each_pixel(text, scale, |x, y| {
-            let (x, y) = trans.transform(x + dx, y + dy);
-            let (x, y) = (pos.0 + x, pos.1 + y);
-            if x >= 0 && y >= 0 && (x as u32) < w && (y as u32) < h {
-                points.push((x, y));
-            }
-        });
-        for p in points {
-            self.0.draw_pixel(p, color)?;
-        }
-        Ok(())
-    }
-
-    fn estimate_text_size<T: BackendTextStyle>(
-        &self,
-        text: &str,
-        style: &T,
-    ) -> Result<(u32, u32), DrawingErrorKind<Self::ErrorType>> {
-        let scale = scale_for(style.size());
-        Ok((
-            text_width(text, scale).max(0) as u32,
-            (GLYPH_H * scale) as u32,
-        ))
-    }
 }
 
 #[cfg(test)]

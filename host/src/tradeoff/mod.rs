@@ -5,7 +5,7 @@
 //! measured on a few views for time and for error against the exact image,
 //! which is level 0 at p = 1 of the same view. The output is the analogue
 //! of the paper's Table 4 with levels added, the Pareto chart of error
-//! against time, a montage of one view at a few configurations (the
+//! against time (SVG), a montage of one view at a few configurations (the
 //! paper's Figures 6 and 7) and the error table the scheduler loads.
 //!
 //! Why it looks as it does:
@@ -46,6 +46,7 @@
 mod font;
 mod plot;
 
+use crate::chart;
 use crate::cli::MeshArgs;
 use crate::load::load;
 use crate::render::{parse_size, tf_arg, write_png};
@@ -791,37 +792,35 @@ pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
     put("tradeoff.csv", csv(&rows).as_bytes())?;
     put("errors.txt", error_table(&info, &rows).as_bytes())?;
 
-    let points: Vec<plot::ChartPoint> = rows
+    let points: Vec<chart::Point> = rows
         .iter()
-        .map(|r| plot::ChartPoint {
+        .map(|r| chart::Point {
             time_ms: r.time_ms,
             error_pct: r.mae_mean_pct,
             level: r.config.level,
             marker: match r.config.recon {
-                Recon::None => plot::Marker::Exact,
-                Recon::Nearest => plot::Marker::Nearest,
-                Recon::Bilinear => plot::Marker::Bilinear,
+                Recon::None => chart::Marker::Exact,
+                Recon::Nearest => chart::Marker::Nearest,
+                Recon::Bilinear => chart::Marker::Bilinear,
             },
-            label: r.config.label().to_uppercase(),
+            label: r.config.label(),
             frontier: r.pareto,
         })
         .collect();
     let level_names: Vec<(usize, String)> = levels
         .iter()
-        .map(|&l| (l, format!("LEVEL {l}: {} CELLS", mesh_of(l).tets().len())))
+        .map(|&l| (l, format!("level {l}: {} cells", mesh_of(l).tets().len())))
         .collect();
     let title = format!(
-        "{}: ERROR AGAINST TIME, {w}X{h}, {}",
+        "{}: error against time, {w}x{h}, {}",
         Path::new(&loaded.name)
             .file_name()
-            .map_or(loaded.name.clone(), |s| s.to_string_lossy().into_owned())
-            .to_uppercase(),
-        n_views(a.views).to_uppercase()
+            .map_or(loaded.name.clone(), |s| s.to_string_lossy().into_owned()),
+        n_views(a.views)
     );
-    let (svg, png) = (a.out.join("pareto.svg"), a.out.join("pareto.png"));
-    plot::write_charts(&svg, &png, &title, &points, &level_names)?;
+    let svg = a.out.join("pareto.svg");
+    plot::write_chart(&svg, &title, &points, &level_names)?;
     written.push(svg);
-    written.push(png);
 
     let tiles: Vec<(Vec<[u8; 3]>, Vec<String>)> = selected
         .iter()
