@@ -236,68 +236,54 @@ fn marks(s: &mut String, f: &[Frame], l: &Layout) {
     }
 }
 
-/// The legend, one line across the top right.
+/// The legend, one line across the top right: each item a swatch at `lx`
+/// and its label after it.
 fn legend(s: &mut String) {
-    let mut lx = W - MR - 470.0;
     let ly = 14.0;
-    let item = |s: &mut String, lx: &mut f64, swatch: String, label: &str| {
-        s.push_str(&swatch);
+    let line = |l: f64, paint: String| {
+        format!(
+            r##"<line x1="{l:.1}" y1="{ly}" x2="{:.1}" y2="{ly}" {paint}/>"##,
+            l + 18.0
+        )
+    };
+    let items: [(&str, &dyn Fn(f64) -> String); 5] = [
+        ("measured", &|l| {
+            line(l, format!(r#"stroke="{ACTUAL}" stroke-width="2""#))
+        }),
+        ("predicted", &|l| {
+            line(
+                l,
+                format!(r#"stroke="{PREDICTED}" stroke-width="2" stroke-dasharray="4 3""#),
+            )
+        }),
+        ("budget", &|l| {
+            line(
+                l,
+                format!(r#"stroke="{MISS}" stroke-width="1.5" stroke-dasharray="6 4""#),
+            )
+        }),
+        ("miss", &|l| {
+            format!(
+                r##"<circle cx="{:.1}" cy="{ly}" r="3.5" fill="{MISS}"/>"##,
+                l + 9.0
+            )
+        }),
+        ("camera still", &|l| {
+            format!(
+                r##"<rect x="{l:.1}" y="{:.1}" width="18" height="10" fill="#e6ecf7" stroke="#bbb"/>"##,
+                ly - 5.0
+            )
+        }),
+    ];
+    let mut lx = W - MR - 470.0;
+    for (label, swatch) in items {
+        s.push_str(&swatch(lx));
         let _ = write!(
             s,
             r##"<text x="{:.1}" y="{:.1}" font-size="11" fill="#333">{label}</text>"##,
-            *lx + 22.0,
+            lx + 22.0,
             ly + 4.0
         );
-        *lx += 22.0 + 7.0 * label.len() as f64 + 14.0;
-    };
-    let l = lx;
-    item(
-        s,
-        &mut lx,
-        format!(
-            r##"<line x1="{l:.1}" y1="{ly}" x2="{:.1}" y2="{ly}" stroke="{ACTUAL}" stroke-width="2"/>"##,
-            l + 18.0
-        ),
-        "measured",
-    );
-    let l = lx;
-    item(
-        s,
-        &mut lx,
-        format!(
-            r##"<line x1="{l:.1}" y1="{ly}" x2="{:.1}" y2="{ly}" stroke="{PREDICTED}" stroke-width="2" stroke-dasharray="4 3"/>"##,
-            l + 18.0
-        ),
-        "predicted",
-    );
-    let l = lx;
-    item(
-        s,
-        &mut lx,
-        format!(
-            r##"<line x1="{l:.1}" y1="{ly}" x2="{:.1}" y2="{ly}" stroke="{MISS}" stroke-width="1.5" stroke-dasharray="6 4"/>"##,
-            l + 18.0
-        ),
-        "budget",
-    );
-    let l = lx;
-    item(
-        s,
-        &mut lx,
-        format!(
-            r##"<circle cx="{:.1}" cy="{ly}" r="3.5" fill="{MISS}"/>"##,
-            l + 9.0
-        ),
-        "miss",
-    );
-    let l = lx;
-    item(
-        s,
-        &mut lx,
-        format!(
-            r##"<rect x="{l:.1}" y="{:.1}" width="18" height="10" fill="#e6ecf7" stroke="#bbb"/>"##,
-            ly - 5.0
-        ),
-        "camera still",
-    );
+        lx += 22.0 + 7.0 * label.len() as f64 + 14.0;
+    }
 }

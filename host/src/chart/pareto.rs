@@ -340,27 +340,8 @@ mod tests {
         }
     }
 
-    /// The translate of every `<g class="point">`, with its config.
-    fn placed(svg: &str) -> Vec<(String, f64, f64, bool)> {
-        svg.split(r#"<g class="point" data-config=""#)
-            .skip(1)
-            .map(|g| {
-                let (name, rest) = g.split_once('"').unwrap();
-                let xy = rest.split_once("translate(").unwrap().1;
-                let (x, y) = xy.split_once(')').unwrap().0.split_once(' ').unwrap();
-                let body = g.split_once("</g>").unwrap().0;
-                (
-                    name.to_string(),
-                    x.parse().unwrap(),
-                    y.parse().unwrap(),
-                    body.contains(r#"class="ring""#),
-                )
-            })
-            .collect()
-    }
-
     #[test]
-    fn every_point_drawn_once_and_the_frontier_ringed_and_named() {
+    fn every_point_drawn_once_where_it_belongs_and_the_frontier_ringed_and_named() {
         let points = [
             pt(50.0, 0.0, 0, Marker::Exact, "L0 p1", true),
             pt(8.0, 0.7, 0, Marker::Bilinear, "L0 p3 b", true),
@@ -374,28 +355,28 @@ mod tests {
             &[(0, "level 0".into()), (1, "level 1".into())],
         );
         assert!(svg.starts_with("<svg xmlns=") && svg.ends_with("</svg>\n"));
-        assert!(svg.contains("demo &amp; co") && svg.contains("L1 p9 &lt;n&gt;"));
-        let got = placed(&svg);
-        assert_eq!(got.len(), points.len());
+        assert!(svg.contains("demo &amp; co"));
+        assert_eq!(svg.matches(r#"<g class="point""#).count(), points.len());
+        assert_eq!(svg.matches(r#"class="ring""#).count(), 3);
+        // Each point once, at the pixel of its time and error, in its
+        // level's colour, ringed exactly when on the frontier.
+        let a = Axes::new(&points);
         for p in &points {
-            let g: Vec<_> = got.iter().filter(|g| g.0 == esc(&p.label)).collect();
-            assert_eq!(g.len(), 1, "{}", p.label);
-            assert_eq!(g[0].3, p.frontier, "{}: ring", p.label);
-        }
-        // Longer times further right, larger errors higher up.
-        for p in &points {
-            for q in &points {
-                let (a, b) = (
-                    got.iter().find(|g| g.0 == esc(&p.label)).unwrap(),
-                    got.iter().find(|g| g.0 == esc(&q.label)).unwrap(),
-                );
-                if p.time_ms < q.time_ms {
-                    assert!(a.1 < b.1, "{} {}", p.label, q.label);
-                }
-                if p.error_pct < q.error_pct {
-                    assert!(a.2 > b.2, "{} {}", p.label, q.label);
-                }
-            }
+            let (x, y) = a.at(p);
+            let head = format!(
+                r#"<g class="point" data-config="{}" transform="translate({x:.1} {y:.1})">"#,
+                esc(&p.label)
+            );
+            assert_eq!(svg.matches(&head).count(), 1, "{}", p.label);
+            let body = svg
+                .split_once(&head)
+                .unwrap()
+                .1
+                .split_once("</g>")
+                .unwrap()
+                .0;
+            assert!(body.contains(series_colour(p.level)), "{}", p.label);
+            assert_eq!(body.contains(r#"class="ring""#), p.frontier, "{}", p.label);
         }
         let labels: Vec<&str> = svg
             .split(r#"<text class="label""#)
@@ -409,10 +390,7 @@ mod tests {
                     .0
             })
             .collect();
-        assert_eq!(labels.len(), 3);
-        for l in ["L0 p1", "L0 p3 b", "L1 p9 b"] {
-            assert!(labels.contains(&l), "{l}: {labels:?}");
-        }
+        assert_eq!(labels, ["L1 p9 b", "L0 p3 b", "L0 p1"], "fastest first");
         // The staircase joins the three frontier points: 3 + 2 corners.
         let stairs = svg
             .split(r#"<polyline class="frontier" points=""#)

@@ -169,22 +169,13 @@ mod tests {
 
     #[test]
     fn scales_map_ends_and_midpoints() {
-        let y = Scale {
-            d0: 0.0,
-            d1: 40.0,
-            r0: 258.0,
-            r1: 34.0,
-        };
+        let scale = |d0, d1, r0, r1| Scale { d0, d1, r0, r1 };
+        let y = scale(0.0, 40.0, 258.0, 34.0);
         assert_eq!(y.map(0.0), 258.0);
         assert_eq!(y.map(40.0), 34.0);
         assert_eq!(y.map(20.0), 146.0);
-        let flat = Scale {
-            d0: 1.0,
-            d1: 1.0,
-            r0: 5.0,
-            r1: 9.0,
-        };
-        assert_eq!(flat.map(1.0), 5.0);
+        // An empty data interval maps to the start.
+        assert_eq!(scale(1.0, 1.0, 5.0, 9.0).map(1.0), 5.0);
     }
 
     #[test]
@@ -201,16 +192,19 @@ mod tests {
         let close = |a: &[f64], b: &[f64]| {
             a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-9 * y)
         };
-        let t = LogScale::new(1.6, 86.0, 0.0, 1.0).ticks();
-        assert!(close(&t, &[2.0, 5.0, 10.0, 20.0, 50.0]), "{t:?}");
-        let t = LogScale::new(0.5, 200.0, 0.0, 1.0).ticks();
-        assert!(
-            close(&t, &[0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0]),
-            "{t:?}"
-        );
-        // Over more than three decades: the powers of ten only.
-        let t = LogScale::new(0.05, 900.0, 0.0, 1.0).ticks();
-        assert!(close(&t, &[0.1, 1.0, 10.0, 100.0]), "{t:?}");
+        let cases: [((f64, f64), &[f64]); 3] = [
+            ((1.6, 86.0), &[2.0, 5.0, 10.0, 20.0, 50.0]),
+            (
+                (0.5, 200.0),
+                &[0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0],
+            ),
+            // Over more than three decades: the powers of ten only.
+            ((0.05, 900.0), &[0.1, 1.0, 10.0, 100.0]),
+        ];
+        for ((lo, hi), want) in cases {
+            let t = LogScale::new(lo, hi, 0.0, 1.0).ticks();
+            assert!(close(&t, want), "{lo} {hi}: {t:?}");
+        }
         assert!(LogScale::new(0.0, 1.0, 0.0, 1.0).ticks().is_empty());
     }
 }
