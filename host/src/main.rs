@@ -7,6 +7,7 @@
 //! `tetcast-core` and is driven from the subcommands.
 
 mod args;
+mod chart;
 mod cli;
 mod frame;
 mod info;

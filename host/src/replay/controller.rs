@@ -29,12 +29,9 @@ pub fn build_controller(
                     .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?,
             )
         }
-        ControllerKind::VtkRule => {
-            Box::new(
-                VtkRule::new(set, errors, budget, 0)
-                    .map_err(|e| anyhow::anyhow!("vtk-rule: {e}"))?,
-            )
-        }
+        ControllerKind::VtkRule => Box::new(
+            VtkRule::new(set, errors, budget, 0).map_err(|e| anyhow::anyhow!("vtk-rule: {e}"))?,
+        ),
         ControllerKind::Fixed(l, p) => {
             if usize::from(l) >= set.levels().len() {
                 bail!(

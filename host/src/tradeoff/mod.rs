@@ -5,7 +5,7 @@
 //! measured on a few views for time and for error against the exact image,
 //! which is level 0 at p = 1 of the same view. The output is the analogue
 //! of the paper's Table 4 with levels added, the Pareto chart of error
-//! against time, a montage of one view at a few configurations (the
+//! against time (SVG), a montage of one view at a few configurations (the
 //! paper's Figures 6 and 7) and the error table the scheduler loads.
 //!
 //! Why it looks as it does:
@@ -50,6 +50,7 @@ mod table;
 use table::{csv, error_table, markdown, median, n_views, psnr_text, rows, Measured, Row, RunInfo};
 
 use crate::args::{check_threads, parse_size, tf_arg};
+use crate::chart;
 use crate::cli::{MeshArgs, TradeoffArgs};
 use crate::load::{load, Loaded};
 use crate::output::{write_file, write_png};
@@ -517,45 +518,44 @@ fn measure(
     })
 }
 
-/// The Pareto charts (SVG and PNG) of `rows`.
-fn write_charts(
+/// The Pareto chart (SVG) of `rows`.
+fn write_chart(
     a: &TradeoffArgs,
     lv: &Levels,
     rows: &[Row],
     (w, h): (u32, u32),
-) -> anyhow::Result<[PathBuf; 2]> {
-    let points: Vec<plot::ChartPoint> = rows
+) -> anyhow::Result<PathBuf> {
+    let points: Vec<chart::Point> = rows
         .iter()
-        .map(|r| plot::ChartPoint {
+        .map(|r| chart::Point {
             time_ms: r.time_ms,
             error_pct: r.mae_mean_pct,
             level: r.config.level,
             marker: match r.config.recon {
-                Recon::None => plot::Marker::Exact,
-                Recon::Nearest => plot::Marker::Nearest,
-                Recon::Bilinear => plot::Marker::Bilinear,
+                Recon::None => chart::Marker::Exact,
+                Recon::Nearest => chart::Marker::Nearest,
+                Recon::Bilinear => chart::Marker::Bilinear,
             },
-            label: r.config.label().to_uppercase(),
+            label: r.config.label(),
             frontier: r.pareto,
         })
         .collect();
     let level_names: Vec<(usize, String)> = lv
         .levels
         .iter()
-        .map(|&l| (l, format!("LEVEL {l}: {} CELLS", lv.mesh(l).tets().len())))
+        .map(|&l| (l, format!("level {l}: {} cells", lv.mesh(l).tets().len())))
         .collect();
     let name = &lv.loaded.name;
     let title = format!(
-        "{}: ERROR AGAINST TIME, {w}X{h}, {}",
+        "{}: error against time, {w}x{h}, {}",
         Path::new(name)
             .file_name()
-            .map_or(name.clone(), |s| s.to_string_lossy().into_owned())
-            .to_uppercase(),
-        n_views(a.views).to_uppercase()
+            .map_or(name.clone(), |s| s.to_string_lossy().into_owned()),
+        n_views(a.views)
     );
-    let (svg, png) = (a.out.join("pareto.svg"), a.out.join("pareto.png"));
-    plot::write_charts(&svg, &png, &title, &points, &level_names)?;
-    Ok([svg, png])
+    let svg = a.out.join("pareto.svg");
+    plot::write_chart(&svg, &title, &points, &level_names)?;
+    Ok(svg)
 }
 
 /// The montage of the selected configurations on view 0.
@@ -631,7 +631,7 @@ pub fn run(a: &TradeoffArgs) -> anyhow::Result<()> {
         write_file(&p, text.as_bytes())?;
         written.push(p);
     }
-    written.extend(write_charts(a, &lv, &rows, plan.size)?);
+    written.push(write_chart(a, &lv, &rows, plan.size)?);
     let selected = montage_configs(&lv.levels, &plan.blocks);
     written.push(write_montage(a, &m, &selected, plan.size)?);
 
