@@ -1,8 +1,8 @@
 //! # tetcast-core
 //!
-//! The mesh model, the readers and writers for real data, and the embedded
-//! demo scene. Later layers (the ray caster, levels of detail) build on the
-//! flat arrays defined here.
+//! The mesh model, the readers and writers for real data, the embedded demo
+//! scene, the exact ray caster with its image-space modes ([`render`]), and
+//! levels of detail ([`lod`]), all built on the flat arrays defined here.
 //!
 //! ## Why the data looks the way it does
 //! The frame's hot loop walks a ray from cell to cell through
