@@ -320,7 +320,7 @@ mod tests {
             let mut best: Option<(f64, u32)> = None;
             for (i, q) in centres.iter().enumerate() {
                 let d2 = (0..3).map(|a| (p[a] - q[a]).powi(2)).sum::<f64>();
-                if d2 < r * r && best.map_or(true, |b| d2 < b.0) {
+                if d2 < r * r && best.is_none_or(|b| d2 < b.0) {
                     best = Some((d2, i as u32));
                 }
             }

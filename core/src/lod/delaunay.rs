@@ -559,7 +559,7 @@ impl Delaunay {
             }
         }
         edges.sort_unstable_by_key(|e| e.0);
-        debug_assert!(edges.len() % 2 == 0);
+        debug_assert!(edges.len().is_multiple_of(2));
         for pair in edges.chunks_exact(2) {
             debug_assert_eq!(pair[0].0, pair[1].0, "cavity boundary is not closed");
             self.tn[pair[0].1 as usize][pair[0].2 as usize] = pair[1].1;
