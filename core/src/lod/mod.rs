@@ -11,7 +11,9 @@
 //!    within 1% (or the closest count the greedy scheme can give; reported).
 //! 2. **Boundary** ([`surface`]): kept exactly ("interior only", the default)
 //!    or simplified with quadric error metrics that carry the fields as
-//!    attributes ("simplify both", the paper's Figure 8 option).
+//!    attributes ("simplify both", the paper's Figure 8 option; the
+//!    `simplify` module, built with the `simplify` feature; without it,
+//!    asking for it is [`LodError::SimplifyOff`]).
 //! 3. **Concave vertices and ghosts**: a boundary vertex that is not on the
 //!    convex hull of the boundary points gets a ghost vertex outside, along
 //!    its area-weighted outward normal, `ghost_offset x diagonal` away. The
@@ -46,6 +48,8 @@ pub mod cache;
 pub mod cluster;
 pub mod delaunay;
 pub mod inside;
+#[cfg(feature = "simplify")]
+pub mod simplify;
 pub mod surface;
 
 use crate::mesh::{Field, Mesh, MeshError, MeshParts};
@@ -102,6 +106,9 @@ pub enum LodError {
     /// Boundary simplification failed.
     #[error("boundary simplification: {0}")]
     Surface(String),
+    /// Boundary simplification was asked for, and this build has none.
+    #[error("boundary simplification needs the `simplify` feature, which this build leaves out")]
+    SimplifyOff,
 }
 
 /// A stage of the build, for progress reports.
@@ -500,6 +507,10 @@ struct Context<'a> {
 
 impl<'a> Context<'a> {
     fn new(mesh: &'a Mesh, opts: &'a LodOptions) -> Result<Self, LodError> {
+        // Before any work: without the feature no level could be built.
+        if opts.simplify_boundary && !cfg!(feature = "simplify") {
+            return Err(LodError::SimplifyOff);
+        }
         let pts: Vec<[f64; 3]> = mesh
             .positions()
             .iter()
@@ -612,7 +623,7 @@ impl<'a> Context<'a> {
         // 2. Boundary.
         stage(Stage::Boundary);
         let surf = if self.opts.simplify_boundary {
-            surface::simplify(mesh, percent).map_err(LodError::Surface)?
+            simplified_boundary(mesh, percent)?
         } else {
             surface::Surface::of_mesh(mesh)
         };
@@ -744,10 +755,45 @@ impl<'a> Context<'a> {
     }
 }
 
+/// `mesh`'s boundary simplified by `percent`.
+#[cfg(feature = "simplify")]
+fn simplified_boundary(mesh: &Mesh, percent: f64) -> Result<surface::Surface, LodError> {
+    simplify::boundary(mesh, percent).map_err(LodError::Surface)
+}
+
+/// Without the `simplify` feature there is no simplifier ([`Context::new`]
+/// refuses such options first).
+#[cfg(not(feature = "simplify"))]
+fn simplified_boundary(_: &Mesh, _: f64) -> Result<surface::Surface, LodError> {
+    Err(LodError::SimplifyOff)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::demo::{demo_mesh_sized, DemoSize};
+
+    #[cfg(not(feature = "simplify"))]
+    #[test]
+    fn boundary_simplification_without_the_feature_is_a_typed_error() {
+        let m = demo_mesh_sized(DemoSize::Small).unwrap();
+        let opts = LodOptions {
+            levels: vec![50.0],
+            simplify_boundary: true,
+            ..LodOptions::default()
+        };
+        let e = build_pyramid(&m, &opts, &mut |_| {}).unwrap_err();
+        assert!(matches!(e, LodError::SimplifyOff), "{e}");
+        assert!(e.to_string().contains("`simplify` feature"), "{e}");
+        let e = build_level(&m, 50.0, &opts).unwrap_err();
+        assert!(matches!(e, LodError::SimplifyOff), "{e}");
+        // Keeping the boundary needs no simplifier.
+        let kept = LodOptions {
+            simplify_boundary: false,
+            ..opts
+        };
+        assert!(build_level(&m, 50.0, &kept).is_ok());
+    }
 
     #[test]
     fn small_demo_pyramid() {
