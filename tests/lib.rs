@@ -9,12 +9,18 @@
 //! - [`grid`]: synthetic structured grids whose chords are analytic.
 //! - [`compare`]: tolerances, the reference per pixel, and a tally.
 //! - [`bin`]: the `tetcast` binary, for tests that run the host.
+//! - [`corpus_dir`]: files kept in the repository (`tests/corpus`).
 //!
 //! Nothing here calls the renderer's geometry or optics; the only shared
 //! inputs are the mesh's arrays, the transfer function's points and the
 //! camera's parameters.
 
 #![warn(missing_docs)]
+
+/// The folder of the test files kept in the repository (`tests/corpus`).
+pub fn corpus_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("corpus")
+}
 
 /// The real-data folder named by `TETCAST_DATA` (an empty value counts as
 /// unset). Tests skip, saying so, when it is `None`; when it is set, a

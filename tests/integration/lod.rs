@@ -255,6 +255,8 @@ fn demo_ghosts_lie_outside_the_mesh() {
     }
 }
 
+// The host's `simplify` feature turns on core's.
+#[cfg(feature = "simplify")]
 #[test]
 fn demo_simplified_boundary_levels_render() {
     let m = small();

@@ -22,9 +22,7 @@ fn data_dir() -> Option<PathBuf> {
 }
 
 fn corpus(name: &str) -> Vec<u8> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("corpus")
-        .join(name);
+    let p = tetcast_tests::corpus_dir().join(name);
     std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
