@@ -22,6 +22,7 @@ mod report;
 mod schema;
 mod summary;
 mod tradeoff;
+#[cfg(feature = "view")]
 mod view;
 
 use clap::Parser;
@@ -49,7 +50,12 @@ fn run(args: cli::Cli) -> anyhow::Result<()> {
         cli::Command::Replay(a) => replay::run(&a),
         cli::Command::Report(a) => report::run(&a),
         cli::Command::Tradeoff(a) => tradeoff::run(&a),
+        #[cfg(feature = "view")]
         cli::Command::View(a) => view::run(&a),
+        #[cfg(not(feature = "view"))]
+        cli::Command::View(_) => anyhow::bail!(
+            "tetcast view: this build leaves the viewer out (its `view` feature, on by default, is off)"
+        ),
     }
 }
 

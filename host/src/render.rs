@@ -96,12 +96,7 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
         Renderer::new(&loaded.mesh, opts).with_context(|| format!("preparing {}", loaded.name))?;
     let stats = match (args.block, args.deadline_ms) {
         (Some(_), Some(_)) => bail!("--block and --deadline-ms are alternatives; give one"),
-        (Some(p), None) if adaptive => {
-            let a = tetcast_core::render::adaptive::render_adaptive(
-                &mut r, &scene, w, h, p, background,
-            )?;
-            a.frame
-        }
+        (Some(p), None) if adaptive => adaptive_frame(&mut r, &scene, (w, h), p, background)?,
         (None, _) if adaptive => {
             bail!("--reconstruct adaptive needs --block P (2..=9): the ray budget")
         }
@@ -173,4 +168,29 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// An adaptive frame of `p`'s ray budget (`--reconstruct adaptive`).
+#[cfg(feature = "adaptive")]
+fn adaptive_frame(
+    r: &mut Renderer,
+    scene: &Scene,
+    (w, h): (u32, u32),
+    p: u32,
+    background: [f32; 3],
+) -> anyhow::Result<FrameStats> {
+    let a = tetcast_core::render::adaptive::render_adaptive(r, scene, w, h, p, background)?;
+    Ok(a.frame)
+}
+
+/// Without the `adaptive` feature there is no adaptive frame to make.
+#[cfg(not(feature = "adaptive"))]
+fn adaptive_frame(
+    _: &mut Renderer,
+    _: &Scene,
+    _: (u32, u32),
+    _: u32,
+    _: [f32; 3],
+) -> anyhow::Result<FrameStats> {
+    bail!("--reconstruct adaptive: this build leaves adaptive sampling out (its `adaptive` feature, on by default, is off)")
 }

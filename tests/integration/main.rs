@@ -8,6 +8,8 @@ mod readers;
 mod render;
 mod report;
 mod tradeoff;
+// The viewer is the host's `view` feature (on by default).
+#[cfg(feature = "view")]
 mod view;
 
 /// The support library finds the binary Cargo built for these tests.

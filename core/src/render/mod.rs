@@ -54,6 +54,7 @@
 //! | `reconstruct` | nearest and bilinear reconstruction, the fill of cut tiles |
 //! | `renderer` | [`Renderer`]: its buffers and a frame's steps in order |
 
+#[cfg(feature = "adaptive")]
 pub mod adaptive;
 pub mod camera;
 pub mod metrics;
