@@ -51,7 +51,11 @@ pub fn tet_count(dims: [usize; 3]) -> usize {
 
 /// The five tetrahedra of cell `(i, j, k)`, central one first.
 pub fn cell_tets(dims: [usize; 3], i: usize, j: usize, k: usize) -> [[VertId; 4]; 5] {
-    let table = if (i + j + k) % 2 == 0 { &EVEN } else { &ODD };
+    let table = if (i + j + k).is_multiple_of(2) {
+        &EVEN
+    } else {
+        &ODD
+    };
     table.map(|tet| tet.map(|(a, b, c)| VertId(point_id(dims, i + a, j + b, k + c) as u32)))
 }
 

@@ -249,10 +249,10 @@ impl ErrorModel {
                 continue;
             };
             let b = f64::from(o.block);
-            if b <= p_eff && below.map_or(true, |(bb, _)| b > bb) {
+            if b <= p_eff && below.is_none_or(|(bb, _)| b > bb) {
                 below = Some((b, e));
             }
-            if b >= p_eff && above.map_or(true, |(ba, _)| b < ba) {
+            if b >= p_eff && above.is_none_or(|(ba, _)| b < ba) {
                 above = Some((b, e));
             }
         }

@@ -85,7 +85,7 @@ pub(crate) fn choose(k: &Knowledge, st: &mut Choice) -> Pick {
     for i in 0..k.set.len() {
         let e = expected_error(k, i, sigma);
         let better = |(b, eb): (usize, f64)| e < eb || (e == eb && k.pred(i) < k.pred(b));
-        if e.is_finite() && best.map_or(true, better) {
+        if e.is_finite() && best.is_none_or(better) {
             best = Some((i, e));
         }
     }

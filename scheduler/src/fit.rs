@@ -89,7 +89,7 @@ pub(crate) fn choose(k: &Knowledge, st: &mut Choice) -> Pick {
         let mut best: Option<(usize, f64)> = None;
         for i in k.by_error() {
             if let Some(p) = k.preds.get(i) {
-                if best.map_or(true, |(_, b)| b > p) {
+                if best.is_none_or(|(_, b)| b > p) {
                     best = Some((i, p));
                 }
             }

@@ -42,10 +42,10 @@ trait RunningBest<K: PartialOrd> {
 
 impl<K: PartialOrd + Copy> RunningBest<K> for Option<(usize, K)> {
     fn is_none_or_smaller_than(&self, k: K) -> bool {
-        self.map_or(true, |(_, b)| b < k)
+        self.is_none_or(|(_, b)| b < k)
     }
     fn is_none_or_larger_than(&self, k: K) -> bool {
-        self.map_or(true, |(_, b)| b > k)
+        self.is_none_or(|(_, b)| b > k)
     }
 }
 

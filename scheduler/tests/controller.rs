@@ -192,8 +192,7 @@ fn best_fixed(sc: &Scenario, trace: &Trace, max_miss_rate: f64) -> Summary {
     for i in 0..sc.set.len() {
         let mut fixed = FixedConfig::at_index(&sc.set, &sc.errors, sc.budget, i);
         let s = sc.run(&mut fixed, trace, |_| {}).unwrap();
-        if s.miss_rate <= max_miss_rate
-            && best.as_ref().map_or(true, |b| s.mean_error < b.mean_error)
+        if s.miss_rate <= max_miss_rate && best.as_ref().is_none_or(|b| s.mean_error < b.mean_error)
         {
             best = Some(s);
         }

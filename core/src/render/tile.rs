@@ -73,7 +73,7 @@ impl Region<'_> {
         if let Some(mask) = self.mask {
             mask[(j * self.width + i) as usize] != 0
         } else {
-            self.skip == 0 || i % self.skip != 0 || j % self.skip != 0
+            self.skip == 0 || !i.is_multiple_of(self.skip) || !j.is_multiple_of(self.skip)
         }
     }
 

@@ -60,7 +60,7 @@ pub fn place_labels(
                 let outside = b.0 < area.0 || b.1 < area.1 || b.2 > area.2 || b.3 > area.3;
                 let cost = taken.iter().map(|&t| overlap(t, b)).sum::<i64>()
                     + if outside { 1 << 40 } else { 0 };
-                if best.map_or(true, |(c, _, _)| cost < c) {
+                if best.is_none_or(|(c, _, _)| cost < c) {
                     best = Some((cost, r, b));
                 }
                 if cost == 0 {

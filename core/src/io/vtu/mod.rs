@@ -162,7 +162,7 @@ impl<'a> Data<'a> {
 
 /// A binary array must be a whole number of elements.
 fn whole(arr: &Array, len: usize, num: Num) -> Result<(), Fail> {
-    if len % num.size() != 0 {
+    if !len.is_multiple_of(num.size()) {
         return Err((
             arr.at,
             Problem::Value(format!(
