@@ -8,7 +8,6 @@
 //! - [`camera`]: the spec's camera and pixel rays, re-derived.
 //! - [`grid`]: synthetic structured grids whose chords are analytic.
 //! - [`compare`]: tolerances, the reference per pixel, and a tally.
-//! - [`bin`]: the `tetcast` binary, for tests that run the host.
 //! - [`corpus_dir`]: files kept in the repository (`tests/corpus`).
 //!
 //! Nothing here calls the renderer's geometry or optics; the only shared
@@ -31,8 +30,6 @@ pub fn data_dir() -> Option<std::path::PathBuf> {
         .map(std::path::PathBuf::from)
 }
 
-#[path = "support/bin.rs"]
-pub mod bin;
 #[path = "support/camera.rs"]
 pub mod camera;
 #[path = "support/compare.rs"]

@@ -4,8 +4,8 @@
 //! binary so that no other test's allocations can interfere). Allocations
 //! are counted from every thread, the rayon workers included, while the
 //! global `ARMED` flag is set, and each is recorded with its backtrace, so a
-//! failure says what allocated. The tests take `LOCK`, so they never
-//! overlap.
+//! failure says what allocated. It runs without libtest (`harness =
+//! false`), so no harness thread allocates inside a window.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -23,7 +23,6 @@ struct Counting;
 static ARMED: AtomicBool = AtomicBool::new(false);
 /// Armed allocations: size and backtrace.
 static RECORDS: Mutex<Vec<(usize, String)>> = Mutex::new(Vec::new());
-static LOCK: Mutex<()> = Mutex::new(());
 
 thread_local! {
     // Set while this thread records an allocation (which allocates).
@@ -234,11 +233,16 @@ fn report(m: &Measured, what: &str) -> String {
     )
 }
 
-#[test]
+/// No test harness (`harness = false`): libtest's own thread allocates
+/// while a test runs (its "running for over 60 seconds" notice on a loaded
+/// machine, for one), and that must not land in an armed window. So this
+/// binary is a plain program on one thread plus the renderer's workers.
+fn main() {
+    warm_frames_allocate_nothing();
+    println!("alloc: warm frames allocate nothing (lazy and eager): ok");
+}
+
 fn warm_frames_allocate_nothing() {
-    // One test in this binary: the harness starting another test's thread
-    // allocates (its name), and that must not land in an armed window.
-    let _guard = LOCK.lock().unwrap_or_else(|p| p.into_inner());
     // The check means something only if an armed allocation is seen.
     ARMED.store(true, Ordering::SeqCst);
     let v: Vec<u64> = std::hint::black_box(Vec::with_capacity(1000));

@@ -1,7 +1,8 @@
 //! The integration tests: one test binary of the host package (its
 //! `[[test]]` names this file), so that Cargo builds the `tetcast` binary
 //! for the tests that run it; the files stay here, beside the support
-//! library (`tetcast-tests`) they use.
+//! library (`tetcast-tests`) they use. The tests that run the binary take
+//! it from [`tetcast`], with no nested `cargo build`.
 
 mod lod;
 mod readers;
@@ -12,9 +13,8 @@ mod tradeoff;
 #[cfg(feature = "view")]
 mod view;
 
-/// The support library finds the binary Cargo built for these tests.
-#[test]
-fn support_runs_the_binary_cargo_built() {
-    let cargo = std::path::Path::new(env!("CARGO_BIN_EXE_tetcast"));
-    assert_eq!(tetcast_tests::bin::tetcast(), cargo);
+/// The `tetcast` binary Cargo built for these tests (they are a test
+/// target of the host package, so Cargo builds it first and names it here).
+pub fn tetcast() -> &'static std::path::Path {
+    std::path::Path::new(env!("CARGO_BIN_EXE_tetcast"))
 }

@@ -8,12 +8,12 @@
 //! CRC-32 of this file's own) of the size the page states, and no reference
 //! to anything outside the page.
 //!
-//! The tests run the `tetcast` binary ([`tetcast_tests::bin`]).
+//! The tests run the `tetcast` binary ([`crate::tetcast`]).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use tetcast_tests::bin::tetcast;
+use crate::tetcast;
 
 /// Run tetcast with `args`; (success, stdout, stderr).
 fn run(args: &[&str]) -> (bool, String, String) {

@@ -17,7 +17,7 @@ use tetcast_core::render::tf::TransferFunction;
 use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
 use tetcast_scheduler::{ConfigSet, ErrorModel, ErrorTable, LevelInfo};
 
-use tetcast_tests::bin::tetcast;
+use crate::tetcast;
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("tetcast-it-{name}-{}", std::process::id()));

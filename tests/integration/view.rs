@@ -160,7 +160,7 @@ fn scripted_session_matches_an_exact_render_of_its_final_view() {
         println!("view: skipped (no Xvfb on PATH)");
         return;
     };
-    let bin = tetcast_tests::bin::tetcast().to_path_buf();
+    let bin = crate::tetcast().to_path_buf();
     let (_x, display) = start_xvfb(&xvfb);
     let dir = std::env::temp_dir().join(format!("tetcast-view-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
