@@ -136,9 +136,34 @@ fn tradeoff_demo_outputs_agree_with_recomputed_truths() {
     // The exact image is never beaten on error, so it is on the frontier.
     assert_eq!(rows[0].s("pareto"), "true");
 
-    // The chart: one point per configuration, ringed exactly on the
-    // frontier, placed by its time (left to right) and error (bottom to
-    // top), and the frontier's names as its labels.
+    check_chart(&out, &rows);
+
+    // The error table: replay's set (level 0, blocks 1..=9) accepts it, and
+    // it holds the bilinear (and p = 1) errors of the CSV.
+    let text = std::fs::read_to_string(out.join("errors.txt")).unwrap();
+    assert!(text.starts_with('#'));
+    let table = ErrorTable::parse(&text).unwrap();
+    let blocks: Vec<u8> = (1..=9).collect();
+    let set = ConfigSet::grid(w, h, &[LevelInfo::new(cells)], &blocks).unwrap();
+    let model = ErrorModel::from_table(&set, &table).unwrap();
+    for r in rows.iter().filter(|r| r.s("reconstruction") != "nearest") {
+        let i = set.index_of(0, r.u("block") as u8).unwrap();
+        let e = model.error(i).unwrap();
+        assert!(
+            (e - r.f("mae_mean_pct")).abs() < 1e-6,
+            "p = {}",
+            r.u("block")
+        );
+    }
+
+    check_montage(&out, (w, h));
+    std::fs::remove_dir_all(&out).ok();
+}
+
+/// The chart: one point per configuration, ringed exactly on the frontier,
+/// placed by its time (left to right) and error (bottom to top), and the
+/// frontier's names as its labels.
+fn check_chart(out: &Path, rows: &[Row]) {
     let svg = std::fs::read_to_string(out.join("pareto.svg")).unwrap();
     assert!(
         svg.starts_with("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"1100\" height=\"700\"")
@@ -233,26 +258,10 @@ fn tradeoff_demo_outputs_agree_with_recomputed_truths() {
             p.0
         );
     }
+}
 
-    // The error table: replay's set (level 0, blocks 1..=9) accepts it, and
-    // it holds the bilinear (and p = 1) errors of the CSV.
-    let text = std::fs::read_to_string(out.join("errors.txt")).unwrap();
-    assert!(text.starts_with('#'));
-    let table = ErrorTable::parse(&text).unwrap();
-    let blocks: Vec<u8> = (1..=9).collect();
-    let set = ConfigSet::grid(w, h, &[LevelInfo::new(cells)], &blocks).unwrap();
-    let model = ErrorModel::from_table(&set, &table).unwrap();
-    for r in rows.iter().filter(|r| r.s("reconstruction") != "nearest") {
-        let i = set.index_of(0, r.u("block") as u8).unwrap();
-        let e = model.error(i).unwrap();
-        assert!(
-            (e - r.f("mae_mean_pct")).abs() < 1e-6,
-            "p = {}",
-            r.u("block")
-        );
-    }
-
-    // The montage.
+/// The montage: its first tile is the exact frame of the auto camera.
+fn check_montage(out: &Path, (w, h): (u32, u32)) {
     let montage = image::open(out.join("montage.png")).unwrap().to_rgb8();
     // Exact, p = 3 nearest, p = 9 nearest, p = 9 bilinear (no coarse level).
     assert_eq!(montage.width(), 4 * w);
@@ -288,7 +297,6 @@ fn tradeoff_demo_outputs_agree_with_recomputed_truths() {
         }
     }
     assert_eq!(differ, 0, "montage tile 0 differs from the exact frame");
-    std::fs::remove_dir_all(&out).ok();
 }
 
 #[test]

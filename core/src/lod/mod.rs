@@ -655,81 +655,10 @@ impl<'a> Context<'a> {
         all.extend_from_slice(&ghosts);
         let real = nc + nb;
         let del = Delaunay::new(&all)?;
-        // 5. Post-checks.
+        // 5. Post-checks, then the level's own mesh.
         stage(Stage::Cleanup);
-        let mut kept: Vec<[u32; 4]> = Vec::new();
-        for t in del.tets() {
-            if t.iter().any(|&v| v as usize >= real) {
-                st.removed_ghost_tets += 1;
-                continue;
-            }
-            let q = t.map(|v| all[v as usize]);
-            let c = std::array::from_fn(|a| (q[0][a] + q[1][a] + q[2][a] + q[3][a]) * 0.25);
-            if !self.inside.contains(c) {
-                st.removed_hole_tets += 1;
-                continue;
-            }
-            kept.push(t);
-        }
-        if kept.is_empty() {
-            return Err(LodError::EmptyLevel { percent });
-        }
-        // Cells in the builder's slot order are scattered in memory; sort
-        // them along a Morton curve of their centroids so that the walk's
-        // neighbours are close (deterministic: ties by vertex ids).
-        delaunay::sort_spatially(&all, &mut kept);
-        // Compact the used vertices, in point order.
-        let mut new_id = vec![u32::MAX; real];
-        for t in &kept {
-            for &v in t {
-                new_id[v as usize] = 0;
-            }
-        }
-        let mut next = 0u32;
-        let mut old_of = Vec::new();
-        for (v, id) in new_id.iter_mut().enumerate() {
-            if *id == 0 {
-                *id = next;
-                next += 1;
-                old_of.push(v);
-            }
-        }
-        st.unused_vertices = real - old_of.len();
-        let positions = old_of
-            .iter()
-            .map(|&v| {
-                let p = all[v];
-                glam::Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32)
-            })
-            .collect();
-        let fields = mesh
-            .fields()
-            .iter()
-            .enumerate()
-            .map(|(fi, f)| {
-                let values = old_of
-                    .iter()
-                    .map(|&v| {
-                        if v < nc {
-                            clusters.fields[fi][v]
-                        } else {
-                            f.values[surf.vertices[v - nc] as usize]
-                        }
-                    })
-                    .collect();
-                Field::new(f.name.clone(), values)
-            })
-            .collect();
-        let tets = kept
-            .iter()
-            .map(|t| t.map(|v| VertId(new_id[v as usize])))
-            .collect();
-        let mut level = Mesh::new(MeshParts {
-            positions,
-            tets,
-            fields,
-            warnings: Vec::new(),
-        })?;
+        let kept = self.kept_cells(&del, &all, real, &mut st, percent)?;
+        let mut level = level_mesh(mesh, &all, &kept, &clusters, &surf.vertices, &mut st)?;
         if let Some(f) = mesh.active_field() {
             level.select_field(&f.name);
         }
@@ -753,6 +682,107 @@ impl<'a> Context<'a> {
             mesh: level,
         })
     }
+
+    /// The Delaunay cells `del` of the `real` (non-ghost) points of `all`
+    /// whose centroid lies inside the source mesh, counting what goes in
+    /// `st`, sorted along a Morton curve of their centroids.
+    fn kept_cells(
+        &self,
+        del: &Delaunay,
+        all: &[[f64; 3]],
+        real: usize,
+        st: &mut LevelStats,
+        percent: f64,
+    ) -> Result<Vec<[u32; 4]>, LodError> {
+        let mut kept: Vec<[u32; 4]> = Vec::new();
+        for t in del.tets() {
+            if t.iter().any(|&v| v as usize >= real) {
+                st.removed_ghost_tets += 1;
+                continue;
+            }
+            let q = t.map(|v| all[v as usize]);
+            let c = std::array::from_fn(|a| (q[0][a] + q[1][a] + q[2][a] + q[3][a]) * 0.25);
+            if !self.inside.contains(c) {
+                st.removed_hole_tets += 1;
+                continue;
+            }
+            kept.push(t);
+        }
+        if kept.is_empty() {
+            return Err(LodError::EmptyLevel { percent });
+        }
+        // Cells in the builder's slot order are scattered in memory; sort
+        // them along a Morton curve of their centroids so that the walk's
+        // neighbours are close (deterministic: ties by vertex ids).
+        delaunay::sort_spatially(all, &mut kept);
+        Ok(kept)
+    }
+}
+
+/// The mesh of a level: the points of `all` that the cells `kept` use,
+/// compacted in point order (clusters first, then the boundary vertices
+/// `boundary` of `mesh`), with the fields of the clusters and of `mesh`.
+fn level_mesh(
+    mesh: &Mesh,
+    all: &[[f64; 3]],
+    kept: &[[u32; 4]],
+    clusters: &cluster::Clusters,
+    boundary: &[u32],
+    st: &mut LevelStats,
+) -> Result<Mesh, LodError> {
+    let (nc, real) = (clusters.len(), clusters.len() + boundary.len());
+    // Compact the used vertices, in point order.
+    let mut new_id = vec![u32::MAX; real];
+    for t in kept {
+        for &v in t {
+            new_id[v as usize] = 0;
+        }
+    }
+    let mut next = 0u32;
+    let mut old_of = Vec::new();
+    for (v, id) in new_id.iter_mut().enumerate() {
+        if *id == 0 {
+            *id = next;
+            next += 1;
+            old_of.push(v);
+        }
+    }
+    st.unused_vertices = real - old_of.len();
+    let positions = old_of
+        .iter()
+        .map(|&v| {
+            let p = all[v];
+            glam::Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32)
+        })
+        .collect();
+    let fields = mesh
+        .fields()
+        .iter()
+        .enumerate()
+        .map(|(fi, f)| {
+            let values = old_of
+                .iter()
+                .map(|&v| {
+                    if v < nc {
+                        clusters.fields[fi][v]
+                    } else {
+                        f.values[boundary[v - nc] as usize]
+                    }
+                })
+                .collect();
+            Field::new(f.name.clone(), values)
+        })
+        .collect();
+    let tets = kept
+        .iter()
+        .map(|t| t.map(|v| VertId(new_id[v as usize])))
+        .collect();
+    Ok(Mesh::new(MeshParts {
+        positions,
+        tets,
+        fields,
+        warnings: Vec::new(),
+    })?)
 }
 
 /// `mesh`'s boundary simplified by `percent`.
