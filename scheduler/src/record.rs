@@ -103,6 +103,9 @@ pub struct Begun {
 #[derive(Clone, Copy, Debug)]
 pub struct FrameLog {
     shown: Option<usize>,
+    /// Whether the image on screen is all of `shown`'s samples (false after
+    /// a cut frame: then it is partly a coarser grid's).
+    whole: bool,
     error: f64,
     still_since: Option<Ticks>,
     exact_done: bool,
@@ -116,6 +119,7 @@ impl FrameLog {
     pub fn new(errors: &ErrorModel) -> FrameLog {
         FrameLog {
             shown: None,
+            whole: false,
             error: errors.worst(),
             still_since: None,
             exact_done: false,
@@ -181,16 +185,18 @@ impl FrameLog {
         let (kind, config) = match decision {
             Decision::Render(r) => {
                 self.shown = Some(r.index);
-                self.error = if outcome.cut && outcome.rays < r.rays {
-                    errors.cut_error(set, r.index, outcome.rays, r.rays)
-                } else {
+                self.whole = !(outcome.cut && outcome.rays < r.rays);
+                self.error = if self.whole {
                     errors.error(r.index).unwrap_or(self.error)
+                } else {
+                    errors.cut_error(set, r.index, outcome.rays, r.rays)
                 };
                 (FrameKind::Render, r.config)
             }
             Decision::Refine(s) => {
                 if !outcome.cut || outcome.rays >= s.rays {
                     self.shown = Some(s.target_index);
+                    self.whole = true;
                     self.error = errors.error(s.target_index).unwrap_or(self.error);
                 }
                 (FrameKind::Refine, s.target)
@@ -204,10 +210,12 @@ impl FrameLog {
         };
         let mut time_to_exact = None;
         if let Some(since) = self.still_since {
-            let exact = self
-                .shown
-                .and_then(|i| set.config(i))
-                .is_some_and(|c| c.is_exact());
+            // A cut frame of the exact configuration is not the exact image.
+            let exact = self.whole
+                && self
+                    .shown
+                    .and_then(|i| set.config(i))
+                    .is_some_and(|c| c.is_exact());
             let complete = !(matches!(decision, Decision::Render(_)) && outcome.cut);
             if exact && complete && !self.exact_done {
                 self.exact_done = true;
@@ -501,6 +509,43 @@ mod tests {
             error: ms as f64,
             time_to_exact: None,
         }
+    }
+
+    #[test]
+    fn a_cut_frame_of_the_exact_configuration_is_not_the_exact_image() {
+        use crate::{LevelInfo, RenderFrame};
+        let set = ConfigSet::grid(64, 64, &[LevelInfo::new(1000)], &[1, 2]).unwrap();
+        let errors = ErrorModel::default_for(&set);
+        let exact = set.index_of(0, 1).unwrap();
+        let render = |rays| {
+            Decision::Render(RenderFrame {
+                config: Config::new(0, 1),
+                index: exact,
+                rays,
+                predicted: None,
+                probe: false,
+            })
+        };
+        let budget = Ticks::from_millis(10);
+        let mut log = FrameLog::new(&errors);
+        let mut frame = |log: &mut FrameLog, i: u64, moving, d, outcome: Outcome| {
+            let t = Ticks::from_millis(10 * i);
+            log.begin(t, moving, d);
+            log.end(&set, &errors, t + Ticks::from_millis(5), budget, &outcome)
+                .unwrap()
+        };
+        let full = 64 * 64;
+        // Moving, cut after a sixteenth of its rays; then still: the image
+        // is not exact while it stays, whatever the configuration.
+        frame(&mut log, 0, true, render(full), Outcome::cut(full / 16));
+        let idle = frame(&mut log, 1, false, Decision::Idle, Outcome::complete(0));
+        assert_eq!(idle.time_to_exact, None);
+        assert!(idle.error > errors.error(exact).unwrap());
+        // The whole frame is the exact image, stamped once.
+        let whole = frame(&mut log, 2, false, render(full), Outcome::complete(full));
+        assert_eq!(whole.time_to_exact, Some(Ticks::from_millis(15)));
+        let after = frame(&mut log, 3, false, Decision::Idle, Outcome::complete(0));
+        assert_eq!(after.time_to_exact, None);
     }
 
     #[test]

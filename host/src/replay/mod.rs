@@ -336,7 +336,8 @@ fn play<C: FrameClock + Send>(
                 // Idle, or a refinement step not yet complete: the same
                 // image of the same view as the last frame.
                 Some(_) if !show => last_real,
-                Some(_) if block == Some(1) && level == 0 => {
+                // The exact configuration, all traced: the exact image.
+                Some(_) if block == Some(1) && level == 0 && !outcome.cut => {
                     Some(compare(&shown, &shown, BACKGROUND))
                 }
                 Some(x) => {
@@ -459,12 +460,10 @@ mod tests {
         // frame takes 0.1 ms and 2 us a ray (the exact image would take
         // 6.2 ms), and every deadline has passed when the frame begins, so
         // each refinement frame is cut after the items its workers owe, and
-        // the steps span several frames each. Under tetcast-fit the moving
-        // frames have no deadline, so what is shown when the camera stops
-        // is a whole block frame.
+        // the steps span several frames each. Under tetcast (the default)
+        // the moving frames are cut too, so the exact configuration's cut
+        // frame must not count as the exact image.
         let a = replaying(&[
-            "--controller",
-            "tetcast-fit",
             "--path",
             "stop-and-go",
             "--seconds",
