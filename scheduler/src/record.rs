@@ -528,7 +528,7 @@ mod tests {
         };
         let budget = Ticks::from_millis(10);
         let mut log = FrameLog::new(&errors);
-        let mut frame = |log: &mut FrameLog, i: u64, moving, d, outcome: Outcome| {
+        let frame = |log: &mut FrameLog, i: u64, moving, d, outcome: Outcome| {
             let t = Ticks::from_millis(10 * i);
             log.begin(t, moving, d);
             log.end(&set, &errors, t + Ticks::from_millis(5), budget, &outcome)
