@@ -12,8 +12,7 @@
 //! * The JSON is read into the replay's own `Report` (`crate::schema`),
 //!   whose reading is lenient: a report written by an older or newer
 //!   `tetcast replay` still renders.
-//! * The charts draw [`chart::Replay`], which the report fills in
-//!   (`chart_of`): a frame's hit and configuration name are decided here.
+//! * The charts (`crate::chart`) draw the same `Report`.
 
 use crate::chart::{self, esc};
 use crate::cli::ReportArgs;
@@ -24,45 +23,6 @@ use base64::Engine as _;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-
-// ---------------------------------------------------------------- charts
-
-/// The report as its charts draw it.
-fn chart_of(r: &Report) -> chart::Replay {
-    chart::Replay {
-        mesh_name: mesh_name(&r.mesh).to_string(),
-        path: r.path.clone(),
-        controller: r.controller.clone(),
-        hz: r.hz,
-        size: r.size,
-        frames: r
-            .frames
-            .iter()
-            .map(|f| chart::Frame {
-                frame: f.frame,
-                moving: f.moving,
-                kind: f.kind.clone(),
-                level: f.level,
-                block: f.block,
-                predicted_ms: f.predicted_ms,
-                actual_ms: f.actual_ms,
-                budget_ms: f.budget_ms,
-                hit: f.hit(),
-                time_to_exact_ms: f.time_to_exact_ms,
-                config: f.config(),
-            })
-            .collect(),
-    }
-}
-
-/// The mesh's file name without its folder (the folder is the viewer's
-/// machine's business, not the picture's).
-fn mesh_name(mesh: &str) -> &str {
-    Path::new(mesh)
-        .file_name()
-        .and_then(|n| n.to_str())
-        .unwrap_or(mesh)
-}
 
 // ---------------------------------------------------------------- thumbnails
 
@@ -176,13 +136,13 @@ fn page(r: &Report, thumbs: &[(usize, BTreeSet<&'static str>, Thumb)]) -> String
     let _ = write!(
         h,
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>tetcast replay: {} on {}</title><style>{CSS}</style></head><body>",
-        esc(mesh_name(&r.mesh)),
+        esc(r.mesh_file_name()),
         esc(&r.path)
     );
     let _ = write!(
         h,
         "<h1>tetcast replay: {} on {}</h1><p class=\"meta\">{}: controller {}, {} Hz, {}x{}, {} cells. {}</p>",
-        esc(mesh_name(&r.mesh)),
+        esc(r.mesh_file_name()),
         esc(&r.path),
         esc(&r.mesh),
         esc(&r.controller),
@@ -196,9 +156,8 @@ fn page(r: &Report, thumbs: &[(usize, BTreeSet<&'static str>, Thumb)]) -> String
             .join(" / "),
         esc(&r.note)
     );
-    let c = chart_of(r);
-    h.push_str(&chart::frame_time_svg(&c));
-    h.push_str(&chart::timeline_svg(&c));
+    h.push_str(&chart::frame_time_svg(r));
+    h.push_str(&chart::timeline_svg(r));
 
     h.push_str("<h2>Summary</h2><table>");
     row(&mut h, "frames", &s.frames.to_string());
@@ -341,7 +300,7 @@ fn write_report(
     }
     let html = page(rep, &thumbs);
     write_file(out, html.as_bytes())?;
-    write_file(&svg_path, chart::standalone_svg(&chart_of(rep)).as_bytes())?;
+    write_file(&svg_path, chart::standalone_svg(rep).as_bytes())?;
     Ok((svg_path, thumbs.len()))
 }
 

@@ -206,6 +206,17 @@ pub struct Report {
     pub frames: Vec<FrameRow>,
 }
 
+impl Report {
+    /// The mesh's file name without its folder (the folder is the viewer's
+    /// machine's business, not the picture's).
+    pub fn mesh_file_name(&self) -> &str {
+        std::path::Path::new(&self.mesh)
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or(&self.mesh)
+    }
+}
+
 #[cfg(test)]
 impl FrameRow {
     /// For tests: frame `i`, block 3 at a 33.3 ms budget, 10 ms on a hit

@@ -9,9 +9,10 @@
 //! shows can be counted against the report.
 
 use super::colour::{ACTUAL, EXACT, MISS, PREDICTED};
-use super::replay::{runs, x_axis, x_scale, Frame, Replay, ML, MR, W};
+use super::replay::{runs, x_axis, x_scale, ML, MR, W};
 use super::scale::{nice_step, tick_label, ticks, Scale};
 use super::svg::esc;
+use crate::schema::{FrameRow, Report};
 use std::fmt::Write as _;
 
 /// Where things go: the chart's height, margins, scales and budget.
@@ -39,7 +40,7 @@ struct Layout {
 }
 
 impl Layout {
-    fn new(f: &[Frame]) -> Layout {
+    fn new(f: &[FrameRow]) -> Layout {
         let n = f.len();
         let h = 300.0;
         let (mt, mb) = (34.0, 42.0);
@@ -82,7 +83,7 @@ impl Layout {
 }
 
 /// The frame-time chart's content and height.
-pub(super) fn frame_time_parts(r: &Replay) -> (String, f64) {
+pub(super) fn frame_time_parts(r: &Report) -> (String, f64) {
     let f = &r.frames;
     let l = Layout::new(f);
     let mut s = String::new();
@@ -100,7 +101,7 @@ pub(super) fn frame_time_parts(r: &Replay) -> (String, f64) {
 }
 
 /// Shading behind the frames where the camera stood still.
-fn still_shading(s: &mut String, f: &[Frame], l: &Layout) {
+fn still_shading(s: &mut String, f: &[FrameRow], l: &Layout) {
     for (a, b, moving) in runs(f.iter().map(|f| f.moving)) {
         if !moving {
             let x0 = l.xs.map(a as f64 - 0.5);
@@ -146,7 +147,7 @@ fn axes(s: &mut String, n: usize, l: &Layout) {
 
 /// The budget line, the predicted times (broken where there is no
 /// prediction) and the measured times.
-fn lines(s: &mut String, f: &[Frame], l: &Layout) {
+fn lines(s: &mut String, f: &[FrameRow], l: &Layout) {
     if l.budget > 0.0 {
         let y = l.yc(l.budget);
         let _ = write!(
@@ -193,7 +194,7 @@ fn lines(s: &mut String, f: &[Frame], l: &Layout) {
 
 /// Per frame: a caret for a time off the chart, a mark for a miss, a line
 /// for the exact image after a stop.
-fn marks(s: &mut String, f: &[Frame], l: &Layout) {
+fn marks(s: &mut String, f: &[FrameRow], l: &Layout) {
     let (mt, h, mb) = (l.mt, l.h, l.mb);
     for (i, fr) in f.iter().enumerate() {
         let x = l.xs.map(i as f64);
@@ -214,14 +215,14 @@ fn marks(s: &mut String, f: &[Frame], l: &Layout) {
                 fr.actual_ms
             );
         }
-        if !fr.hit {
+        if !fr.hit() {
             let _ = write!(
                 s,
                 r##"<circle class="miss" cx="{x:.1}" cy="{:.1}" r="3.5" fill="{MISS}"><title>frame {}: miss, {:.2} ms, {}</title></circle>"##,
                 l.yc(fr.actual_ms),
                 fr.frame,
                 fr.actual_ms,
-                esc(&fr.config)
+                esc(&fr.config())
             );
         }
         if let Some(ms) = fr.time_to_exact_ms {

@@ -30,5 +30,5 @@ mod svg;
 mod timeline;
 
 pub use pareto::{pareto_svg, Marker, Point};
-pub use replay::{frame_time_svg, standalone_svg, timeline_svg, Frame, Replay};
+pub use replay::{frame_time_svg, standalone_svg, timeline_svg};
 pub use svg::esc;

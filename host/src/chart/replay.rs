@@ -6,59 +6,16 @@
 //! `[i - 0.5, i + 0.5]`), so the frame-time chart and the configuration
 //! timeline line up frame for frame when stacked.
 //!
-//! The charts read [`Replay`], not the report's own rows: whoever reads a
-//! report decides what a frame's hit and configuration are, and the charts
-//! only draw them.
+//! The charts read the replay report's one schema ([`Report`], the type
+//! `replay` writes and `report` reads), so what a frame's hit and
+//! configuration are is decided in one place, `schema`.
 
 use super::frame_time::frame_time_parts;
 use super::scale::{nice_step, tick_label, ticks, Scale};
 use super::svg::{document, esc, FONT};
 use super::timeline::timeline_parts;
+use crate::schema::Report;
 use std::fmt::Write as _;
-
-/// One frame as the replay charts draw it.
-#[derive(Clone, Debug, Default)]
-pub struct Frame {
-    /// Frame number.
-    pub frame: u64,
-    /// The camera moved since the previous frame.
-    pub moving: bool,
-    /// render, refine or idle (others are drawn grey).
-    pub kind: String,
-    /// Level of detail.
-    pub level: u8,
-    /// Block size p.
-    pub block: u8,
-    /// Predicted time, ms.
-    pub predicted_ms: Option<f64>,
-    /// Measured time, ms.
-    pub actual_ms: f64,
-    /// Budget, ms.
-    pub budget_ms: f64,
-    /// Within budget.
-    pub hit: bool,
-    /// Time from the stop to the exact image, on the frame that showed it.
-    pub time_to_exact_ms: Option<f64>,
-    /// The configuration's name ("render p=3", "idle").
-    pub config: String,
-}
-
-/// A replay as its charts draw it.
-#[derive(Clone, Debug, Default)]
-pub struct Replay {
-    /// The mesh's file name (no folder).
-    pub mesh_name: String,
-    /// Camera path.
-    pub path: String,
-    /// Controller.
-    pub controller: String,
-    /// Target frame rate.
-    pub hz: f64,
-    /// Image size.
-    pub size: [u32; 2],
-    /// Every frame.
-    pub frames: Vec<Frame>,
-}
 
 /// Chart width in pixels (both charts).
 pub(super) const W: f64 = 960.0;
@@ -117,7 +74,7 @@ fn wrap(inner: &str, h: f64) -> String {
 }
 
 /// The frame-time chart as one `<svg>` element.
-pub fn frame_time_svg(r: &Replay) -> String {
+pub fn frame_time_svg(r: &Report) -> String {
     let (inner, h) = frame_time_parts(r);
     wrap(&inner, h)
 }
@@ -125,18 +82,22 @@ pub fn frame_time_svg(r: &Replay) -> String {
 /// The configuration timeline as one `<svg>` element: a strip per frame
 /// coloured by block size, then kind, level of detail, camera and misses,
 /// with a legend.
-pub fn timeline_svg(r: &Replay) -> String {
+pub fn timeline_svg(r: &Report) -> String {
     let (inner, h) = timeline_parts(r);
     wrap(&inner, h)
 }
 
 /// Both charts stacked in one standalone SVG document, under a title line.
-pub fn standalone_svg(r: &Replay) -> String {
+pub fn standalone_svg(r: &Report) -> String {
     let (a, ha) = frame_time_parts(r);
     let (b, hb) = timeline_parts(r);
     let head = format!(
         "tetcast replay: {} on {}, {}x{}, {} controller",
-        r.mesh_name, r.path, r.size[0], r.size[1], r.controller
+        r.mesh_file_name(),
+        r.path,
+        r.size[0],
+        r.size[1],
+        r.controller
     );
     let total = 30.0 + ha + hb;
     document(

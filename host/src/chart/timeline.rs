@@ -6,8 +6,9 @@
 //! shows can be counted against the report.
 
 use super::colour::{block_colour, kind_colour, level_colour, MISS, MOVING, STILL};
-use super::replay::{runs, x_axis, x_scale, Frame, Replay, ML};
+use super::replay::{runs, x_axis, x_scale, ML};
 use super::svg::esc;
+use crate::schema::{FrameRow, Report};
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
 
@@ -24,7 +25,7 @@ fn y_of(k: usize) -> f64 {
 }
 
 /// The timeline's content and height.
-pub(super) fn timeline_parts(r: &Replay) -> (String, f64) {
+pub(super) fn timeline_parts(r: &Report) -> (String, f64) {
     let f = &r.frames;
     let n = f.len();
     let axis_y = y_of(ROWS.len()) - GAP + 2.0;
@@ -52,7 +53,7 @@ pub(super) fn timeline_parts(r: &Replay) -> (String, f64) {
 }
 
 /// The five strips.
-fn strips(s: &mut String, f: &[Frame]) {
+fn strips(s: &mut String, f: &[FrameRow]) {
     let xs = x_scale(f.len());
     let band = (xs.r1 - xs.r0) / f.len().max(1) as f64;
     // Block size: one cell per frame (idle frames show the block on screen,
@@ -67,7 +68,7 @@ fn strips(s: &mut String, f: &[Frame]) {
             band,
             block_colour(fr.block),
             fr.frame,
-            esc(&fr.config),
+            esc(&fr.config()),
             fr.level,
             fr.actual_ms
         );
@@ -103,7 +104,7 @@ fn strips(s: &mut String, f: &[Frame]) {
         y_of(4),
         xs.r1 - xs.r0
     );
-    for (i, fr) in f.iter().enumerate().filter(|(_, f)| !f.hit) {
+    for (i, fr) in f.iter().enumerate().filter(|(_, f)| !f.hit()) {
         let _ = write!(
             s,
             r##"<rect x="{:.2}" y="{:.1}" width="{:.2}" height="{ROW_H}" fill="{MISS}"><title>frame {}: {:.2} ms over {:.2} ms</title></rect>"##,
@@ -118,7 +119,7 @@ fn strips(s: &mut String, f: &[Frame]) {
 }
 
 /// The legend: every block size, the kinds, the levels seen, the camera.
-fn legend(s: &mut String, f: &[Frame], legend_y: f64) {
+fn legend(s: &mut String, f: &[FrameRow], legend_y: f64) {
     let mut lx = ML;
     let swatch = |s: &mut String, lx: &mut f64, fill: &str, label: &str| {
         let _ = write!(
