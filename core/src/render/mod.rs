@@ -32,17 +32,18 @@
 //!   bins) grows only between frames and is counted in [`FrameStats::grows`];
 //!   a tile whose entry fragments overflow its fixed buffer falls back to a
 //!   per-pixel scan, counted in [`FrameStats::list_fallbacks`].
-//! - Output is tile-major, so tiles are disjoint `&mut` chunks for rayon and
-//!   the image is bit-identical whatever the thread count.
+//! - Output is tile-major: each (level, tile) item writes only its own
+//!   tile's samples, through one shared writer (`store::SharedOut`), so the
+//!   image is bit-identical whatever the thread count.
 //!
 //! ## Where each part lives
 //! One concept per file, each module below only using the ones above it:
 //!
 //! | module | holds |
 //! |---|---|
+//! | `cells` | the packed cell record and its packed neighbour |
 //! | `types` | [`Scene`], [`RenderOptions`], [`Mode`], the scene enums, [`RenderError`] |
 //! | `stats` | [`FrameStats`] and the per-worker counters |
-//! | `cells` | the packed cell record and its packed neighbour |
 //! | `store` | the tile grid, the tile-major sample store, the tile bits and the sample state between frames |
 //! | `mode` | the mode-to-plan function and the level tables ([`LEVELS`]) |
 //! | `vcache` | the epoch-tagged vertex cache and the frame's constants |

@@ -44,6 +44,13 @@ impl Tiles {
         (ty * self.x + tx) as usize
     }
 
+    /// Where the samples of tile `(tx, ty)` start in a tile-major store of
+    /// this grid.
+    #[inline(always)]
+    pub(crate) fn sample_base(self, tx: u32, ty: u32) -> usize {
+        self.index(tx, ty) * TILE_PX
+    }
+
     /// The position of tile number `tile`.
     #[inline(always)]
     pub(crate) fn coords(self, tile: usize) -> (u32, u32) {
@@ -69,7 +76,7 @@ impl SampleStore {
     /// Where the samples of tile `(tx, ty)` start.
     #[inline(always)]
     pub(crate) fn tile_base(&self, tx: u32, ty: u32) -> usize {
-        self.tiles.index(tx, ty) * TILE_PX
+        self.tiles.sample_base(tx, ty)
     }
 
     /// Where pixel `(i, j)`'s sample lives.
@@ -122,7 +129,7 @@ impl SharedOut<'_> {
     /// Where the samples of tile `(tx, ty)` start ([`SampleStore::tile_base`]).
     #[inline(always)]
     pub(crate) fn tile_base(&self, tx: u32, ty: u32) -> usize {
-        self.tiles.index(tx, ty) * TILE_PX
+        self.tiles.sample_base(tx, ty)
     }
 
     /// Write sample `idx` (a [`SampleStore`] index).
@@ -188,7 +195,8 @@ pub(crate) enum Samples {
     /// Nothing to build on: before the first frame, and after exact, block
     /// and masked frames.
     Stale,
-    /// A progressive refinement (of the last frame's size): the bits record
+    /// A progressive refinement (of the last frame's size, which the frame
+    /// checks against its own before it builds on it): the bits record
     /// the levels of [`LEVELS`](super::LEVELS) traced.
     Progressive,
     /// The last frame was a block anytime frame: the bits record the levels
