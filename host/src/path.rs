@@ -17,7 +17,7 @@
 //! the keyframe's camera is returned exactly, so a held camera never counts
 //! as moving.
 
-use crate::cli::PathArgs;
+use crate::cli::{MotionArgs, PathArgs};
 use crate::load::load;
 use crate::output::write_file;
 use anyhow::{bail, Context};
@@ -233,6 +233,17 @@ pub struct GenParams {
 }
 
 impl GenParams {
+    /// The parameters the user's `motion` options give a path of `kind`
+    /// for images of `size`.
+    pub fn of(motion: &MotionArgs, kind: PathKind, size: [u32; 2]) -> GenParams {
+        GenParams {
+            deg_per_s: motion.deg_per_s,
+            elevation_deg: motion.elevation,
+            seconds: motion.seconds.unwrap_or(kind.default_seconds()),
+            size,
+        }
+    }
+
     fn validate(&self) -> anyhow::Result<()> {
         if !self.deg_per_s.is_finite() || self.deg_per_s.abs() > 36_000.0 {
             bail!(
@@ -343,12 +354,7 @@ pub fn run(a: &PathArgs) -> anyhow::Result<()> {
     let kind = kind_arg(&a.kind)?;
     let (w, h) = crate::args::parse_size(&a.size)?;
     let loaded = load(&a.mesh)?;
-    let params = GenParams {
-        deg_per_s: a.deg_per_s,
-        elevation_deg: a.elevation,
-        seconds: a.seconds.unwrap_or(kind.default_seconds()),
-        size: [w, h],
-    };
+    let params = GenParams::of(&a.motion, kind, [w, h]);
     let path = generate(kind, &Camera::framing(&loaded.mesh), &params)?;
     write_file(&a.out, path.to_json().as_bytes())?;
     println!(

@@ -18,7 +18,7 @@ mod view;
 
 pub use controller::ControllerKind;
 pub use lod::{LodArgs, LodBuildArgs, LodCommand, LodInfoArgs};
-pub use path::PathArgs;
+pub use path::{MotionArgs, PathArgs};
 pub use render::RenderArgs;
 pub use replay::ReplayArgs;
 pub use report::ReportArgs;

@@ -1,7 +1,7 @@
 //! `tetcast replay`: arguments.
 
 use super::controller::{ControllerKind, ControllerParser};
-use super::MeshArgs;
+use super::{MeshArgs, MotionArgs};
 use std::path::PathBuf;
 
 /// `tetcast replay`: arguments.
@@ -45,15 +45,8 @@ pub struct ReplayArgs {
     /// Transfer function JSON, or `auto`.
     #[arg(long)]
     pub tf: Option<String>,
-    /// Generated paths: rotation speed in degrees per second.
-    #[arg(long, default_value_t = 45.0)]
-    pub deg_per_s: f64,
-    /// Generated paths: eye elevation in degrees.
-    #[arg(long, default_value_t = 25.0)]
-    pub elevation: f64,
-    /// Generated paths: length in seconds (default 4; stop-and-go 3).
-    #[arg(long)]
-    pub seconds: Option<f64>,
+    #[command(flatten)]
+    pub motion: MotionArgs,
     /// Transform vertices lazily, only when a ray reaches them (the
     /// default, every vertex up front, is faster here).
     #[arg(long)]

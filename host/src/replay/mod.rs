@@ -134,12 +134,7 @@ fn camera_path(
     Ok(match PathKind::parse(&a.path) {
         Some(pk) => {
             let (w, h) = size.unwrap_or((512, 512));
-            let params = GenParams {
-                deg_per_s: a.deg_per_s,
-                elevation_deg: a.elevation,
-                seconds: a.seconds.unwrap_or(pk.default_seconds()),
-                size: [w, h],
-            };
+            let params = GenParams::of(&a.motion, pk, [w, h]);
             let p = path::generate(pk, &Camera::framing(mesh), &params)?;
             (p, format!("{} ({:.2} s)", a.path, params.seconds))
         }
