@@ -77,12 +77,33 @@ pub fn tf_arg(arg: Option<&str>, loaded: &Loaded) -> anyhow::Result<TransferFunc
     }
 }
 
-/// Check `--hz`: a target frame rate in (0, 1000].
+/// The slowest target rate: a budget of at most 1000 s per frame (a lower
+/// rate's budget would not be a frame budget, and the clock's ticks would
+/// overflow near 1e-10 Hz).
+pub const MIN_HZ: f64 = 1e-3;
+/// The fastest target rate.
+pub const MAX_HZ: f64 = 1000.0;
+
+/// Check `--hz`: a target frame rate in [`MIN_HZ`, `MAX_HZ`].
 pub fn check_hz(hz: f64) -> anyhow::Result<()> {
-    if !(hz.is_finite() && hz > 0.0 && hz <= 1000.0) {
-        bail!("--hz {hz}: must be in (0, 1000]");
+    if !(hz.is_finite() && (MIN_HZ..=MAX_HZ).contains(&hz)) {
+        bail!("--hz {hz}: must be in [{MIN_HZ}, {MAX_HZ}] (a budget of 1 ms to 1000 s per frame)");
     }
     Ok(())
+}
+
+/// The longest `--deadline-ms`: one hour.
+pub const MAX_DEADLINE_MS: f64 = 3_600_000.0;
+
+/// The instant `--deadline-ms ms` after now; `ms` in [0, [`MAX_DEADLINE_MS`]].
+pub fn deadline_after(ms: f64) -> anyhow::Result<std::time::Instant> {
+    if !(ms.is_finite() && (0.0..=MAX_DEADLINE_MS).contains(&ms)) {
+        bail!("--deadline-ms {ms}: must be a number of milliseconds in [0, {MAX_DEADLINE_MS}] (one hour)");
+    }
+    let budget = std::time::Duration::from_secs_f64(ms / 1e3);
+    std::time::Instant::now()
+        .checked_add(budget)
+        .with_context(|| format!("--deadline-ms {ms}: beyond the clock's range"))
 }
 
 /// Check `--threads`: at most four per core (and 64 on any machine).
@@ -123,5 +144,23 @@ mod tests {
         assert!(parse_size("12").is_err());
         assert_eq!(parse_rgb("1,0.5,0").unwrap(), [1.0, 0.5, 0.0]);
         assert!(parse_rgb("1,2,3").is_err());
+    }
+
+    #[test]
+    fn rates_and_deadlines_are_bounded() {
+        for hz in [MIN_HZ, 30.0, MAX_HZ] {
+            check_hz(hz).unwrap();
+        }
+        for hz in [0.0, 1e-12, MIN_HZ / 2.0, 1000.5, f64::NAN, f64::INFINITY] {
+            let e = format!("{:#}", check_hz(hz).unwrap_err());
+            assert!(e.contains("--hz") && e.contains("1000"), "{e}");
+        }
+        let before = std::time::Instant::now();
+        assert!(deadline_after(5.0).unwrap() >= before + std::time::Duration::from_millis(5));
+        assert!(deadline_after(MAX_DEADLINE_MS).is_ok());
+        for ms in [-1.0, 1e22, MAX_DEADLINE_MS * 1.01, f64::NAN] {
+            let e = format!("{:#}", deadline_after(ms).unwrap_err());
+            assert!(e.contains("--deadline-ms") && e.contains("3600000"), "{e}");
+        }
     }
 }

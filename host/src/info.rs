@@ -2,7 +2,7 @@
 
 use crate::cli::{ConvertArgs, InfoArgs};
 use crate::load::load;
-use anyhow::{bail, Context};
+use anyhow::bail;
 use tetcast_core::io;
 
 /// Format an integer with thousands separators, as the paper's tables do.
@@ -75,15 +75,15 @@ pub fn convert(args: &ConvertArgs) -> anyhow::Result<()> {
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase())
         .unwrap_or_default();
-    let result = match ext.as_str() {
-        "vtu" => io::vtu::write(&l.mesh, &args.out),
-        "off" => io::off::write(&l.mesh, &args.out),
+    let bytes = match ext.as_str() {
+        "vtu" => io::vtu::to_bytes(&l.mesh),
+        "off" => io::off::to_bytes(&l.mesh),
         _ => bail!(
             "{}: unknown output format (use .vtu or .off)",
             args.out.display()
         ),
     };
-    result.with_context(|| format!("writing {}", args.out.display()))?;
+    crate::output::write_file(&args.out, &bytes)?;
     println!(
         "wrote {} ({} vertices, {} tetrahedra)",
         args.out.display(),

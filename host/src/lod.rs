@@ -24,6 +24,9 @@ fn parse_levels(s: &str) -> anyhow::Result<Vec<f64>> {
     if v.is_empty() || v.iter().any(|&x| !(x > 0.0 && x < 100.0)) {
         bail!("--levels {s:?}: each level must be in (0, 100)");
     }
+    if v.windows(2).any(|w| w[0] >= w[1]) {
+        bail!("--levels {s:?}: the levels must increase strictly, each simplifying more than the last");
+    }
     Ok(v)
 }
 

@@ -15,11 +15,13 @@ mod load;
 mod lod;
 mod output;
 mod path;
+mod preflight;
 mod pyramid;
 mod render;
 mod replay;
 mod report;
 mod schema;
+mod signal;
 mod summary;
 mod tradeoff;
 #[cfg(feature = "view")]
@@ -29,6 +31,7 @@ use clap::Parser;
 
 fn main() -> std::process::ExitCode {
     reset_sigpipe();
+    signal::install();
     let args = cli::Cli::parse();
     match run(args) {
         Ok(()) => std::process::ExitCode::SUCCESS,
@@ -40,6 +43,7 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(args: cli::Cli) -> anyhow::Result<()> {
+    preflight::check(&args.command)?;
     match args.command {
         cli::Command::Info(a) => info::info(&a),
         cli::Command::Convert(a) => info::convert(&a),

@@ -26,6 +26,13 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 use tetcast_core::render::camera::{Camera, Projection};
 
+/// The most keyframes a path may have (read or generated): 100 000, an
+/// hour of rotation at 138 degrees per second, keyed every 5 degrees.
+pub const MAX_KEYFRAMES: usize = 100_000;
+
+/// The most frames a replay may have: 100 000, 55 minutes at 30 Hz.
+pub const MAX_FRAMES: u64 = 100_000;
+
 /// One keyframe: the camera at time `t` seconds.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -55,6 +62,12 @@ impl CameraPath {
         }
         if self.keyframes.is_empty() {
             bail!("no keyframes");
+        }
+        if self.keyframes.len() > MAX_KEYFRAMES {
+            bail!(
+                "{} keyframes: at most {MAX_KEYFRAMES} are allowed",
+                self.keyframes.len()
+            );
         }
         let mut prev: Option<f64> = None;
         for (i, k) in self.keyframes.iter().enumerate() {
@@ -118,6 +131,19 @@ impl CameraPath {
     /// Time of the last keyframe.
     pub fn end(&self) -> f64 {
         self.keyframes.last().map_or(0.0, |k| k.t)
+    }
+
+    /// The frames of a replay of the path at `hz`: one every `1 / hz`
+    /// seconds, both ends included, at most [`MAX_FRAMES`].
+    pub fn frames_at(&self, hz: f64) -> anyhow::Result<u64> {
+        let span = self.end() - self.start();
+        let n = (span * hz + 1e-9).floor() + 1.0;
+        if !(n <= MAX_FRAMES as f64) {
+            bail!(
+                "the path spans {span} s, {n} frames at {hz} Hz: at most {MAX_FRAMES} frames are allowed (a shorter path or a lower --hz)"
+            );
+        }
+        Ok(n as u64)
     }
 
     /// The camera at time `t` (clamped to the path's time span). A path must
@@ -259,6 +285,16 @@ impl GenParams {
         }
         if !(self.seconds > 0.0 && self.seconds <= 3600.0) {
             bail!("--seconds {}: must be in (0, 3600]", self.seconds);
+        }
+        // Keyframes every 5 degrees of rotation and at least every 1/4 s
+        // (see `generate`), plus one per second for stop-and-go's holds.
+        let keys = self.seconds * (self.deg_per_s.abs() / 5.0).max(4.0) + self.seconds + 2.0;
+        if keys > MAX_KEYFRAMES as f64 {
+            bail!(
+                "--seconds {} at --deg-per-s {}: about {keys:.0} keyframes, but at most {MAX_KEYFRAMES} are allowed (one every 5 degrees)",
+                self.seconds,
+                self.deg_per_s
+            );
         }
         Ok(())
     }
@@ -486,6 +522,53 @@ mod tests {
         );
         assert!(missing.contains("nope.json"), "{missing}");
         std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn frame_counts_are_bounded() {
+        let p = generate(PathKind::Orbit, &base(), &params(4.0)).unwrap();
+        assert_eq!(p.frames_at(30.0).unwrap(), 121);
+        let mut one = p.clone();
+        one.keyframes.truncate(1);
+        assert_eq!(one.frames_at(30.0).unwrap(), 1);
+        for span in [1e5, 1e15, 1e300] {
+            let mut long = p.clone();
+            long.keyframes.last_mut().unwrap().t = span;
+            long.validate().unwrap();
+            let e = format!("{:#}", long.frames_at(30.0).unwrap_err());
+            assert!(e.contains(&MAX_FRAMES.to_string()), "{e}");
+        }
+    }
+
+    #[test]
+    fn keyframe_counts_are_bounded() {
+        // The generator's own estimate is an upper bound on what it makes.
+        for (kind, deg, s) in [
+            (PathKind::Orbit, 45.0, 4.0),
+            (PathKind::StopAndGo, 700.0, 7.5),
+            (PathKind::Orbit, 137.0, 3600.0),
+        ] {
+            let mut p = params(s);
+            p.deg_per_s = deg;
+            let path = generate(kind, &base(), &p).unwrap();
+            let estimate = s * (deg / 5.0_f64).max(4.0) + s + 2.0;
+            assert!(path.keyframes.len() as f64 <= estimate, "{kind:?}");
+        }
+        let mut p = params(3600.0);
+        p.deg_per_s = 36_000.0;
+        let e = format!("{:#}", generate(PathKind::Orbit, &base(), &p).unwrap_err());
+        assert!(e.contains(&MAX_KEYFRAMES.to_string()), "{e}");
+        let k = generate(PathKind::Orbit, &base(), &params(4.0))
+            .unwrap()
+            .keyframes[0];
+        let many = CameraPath {
+            size: [4, 4],
+            keyframes: (0..=MAX_KEYFRAMES)
+                .map(|i| Keyframe { t: i as f64, ..k })
+                .collect(),
+        };
+        let e = format!("{:#}", many.validate().unwrap_err());
+        assert!(e.contains(&MAX_KEYFRAMES.to_string()), "{e}");
     }
 
     #[test]

@@ -17,6 +17,10 @@ use tetcast_core::Mesh;
 /// The cache folder, created if missing.
 pub fn cache_dir() -> anyhow::Result<PathBuf> {
     let dir = if let Some(d) = std::env::var_os("TETCAST_CACHE") {
+        if d.is_empty() {
+            // Not the current folder, which an empty path would mean.
+            bail!("TETCAST_CACHE is set but empty: name the cache folder, or unset it for the default");
+        }
         PathBuf::from(d)
     } else if let Some(d) = std::env::var_os("XDG_CACHE_HOME") {
         PathBuf::from(d).join("tetcast")

@@ -3,7 +3,7 @@
 use crate::args::{camera_arg, check_parent, check_threads, parse_rgb, parse_size, tf_arg};
 use crate::cli::{ReconstructArg, RenderArgs};
 use crate::load::load;
-use crate::output::{write_exr, write_png};
+use crate::output::{encode_exr, encode_png, Batch};
 use anyhow::{bail, Context};
 use tetcast_core::render::metrics::{compare, display8};
 use tetcast_core::render::{
@@ -102,13 +102,7 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
         }
         (Some(p), None) => r.render_mode(&scene, w, h, Mode::Block { p, reconstruct })?,
         (None, Some(ms)) => {
-            if !(ms.is_finite() && ms >= 0.0) {
-                bail!("--deadline-ms {ms}: must be a non-negative number");
-            }
-            let Ok(budget) = std::time::Duration::try_from_secs_f64(ms / 1e3) else {
-                bail!("--deadline-ms {ms}: too large");
-            };
-            let deadline = std::time::Instant::now() + budget;
+            let deadline = crate::args::deadline_after(ms)?;
             let mode = Mode::Anytime {
                 deadline,
                 restart: true,
@@ -140,6 +134,7 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
         println!("exact           {:.2} ms", t.t_total * 1e3);
         println!("error           {err}");
     }
+    let mut out = Batch::default();
     if let Some(png) = &args.png {
         let rgb: Vec<u8> = match quantity {
             Quantity::Color => raw.iter().flat_map(|&p| display8(p, background)).collect(),
@@ -154,12 +149,15 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
                     .collect()
             }
         };
-        write_png(png, w, h, rgb)?;
-        println!("wrote           {}", png.display());
+        out.add(png, &encode_png(w, h, rgb)?)?;
     }
     if let Some(exr) = &args.exr {
-        write_exr(exr, w, h, &raw)?;
-        println!("wrote           {}", exr.display());
+        out.add(exr, &encode_exr(w, h, &raw)?)?;
+    }
+    // Both files are staged before either replaces an older one.
+    out.commit()?;
+    for p in [&args.png, &args.exr].into_iter().flatten() {
+        println!("wrote           {}", p.display());
     }
     if stats.walk_failures > 0 {
         eprintln!(

@@ -16,7 +16,7 @@
 
 use crate::chart::{self, esc};
 use crate::cli::ReportArgs;
-use crate::output::write_file;
+use crate::output::Batch;
 use crate::schema::{FrameRow, Report};
 use anyhow::{bail, Context};
 use base64::Engine as _;
@@ -299,8 +299,11 @@ fn write_report(
         }
     }
     let html = page(rep, &thumbs);
-    write_file(out, html.as_bytes())?;
-    write_file(&svg_path, chart::standalone_svg(rep).as_bytes())?;
+    // The page and its charts are staged before either replaces an older one.
+    let mut files = Batch::default();
+    files.add(out, html.as_bytes())?;
+    files.add(&svg_path, chart::standalone_svg(rep).as_bytes())?;
+    files.commit()?;
     Ok((svg_path, thumbs.len()))
 }
 

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 /// `tetcast render`: arguments.
 #[derive(Args, Debug, Clone)]
+#[command(group(clap::ArgGroup::new("sampling").args(["block", "deadline_ms"])))]
 pub struct RenderArgs {
     #[command(flatten)]
     pub mesh: MeshArgs,
@@ -47,8 +48,9 @@ pub struct RenderArgs {
     /// Trace one ray per PxP block (1..=9) and reconstruct the full image.
     #[arg(long)]
     pub block: Option<u32>,
-    /// Reconstruction of block and anytime frames: nearest or bilinear.
-    #[arg(long, value_enum, default_value_t = ReconstructArg::Nearest)]
+    /// Reconstruction of block and anytime frames: nearest or bilinear
+    /// (so it needs --block or --deadline-ms).
+    #[arg(long, value_enum, default_value_t = ReconstructArg::Nearest, requires = "sampling")]
     pub reconstruct: ReconstructArg,
     /// Anytime frame: trace the progressive hierarchy until T milliseconds
     /// after the frame starts, then reconstruct.

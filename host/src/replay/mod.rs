@@ -71,12 +71,6 @@ const NOTE: &str = "block size p in 1..=9 on each level of detail replayed; cont
 /// The replay's background (frames are composited over black).
 const BACKGROUND: [f32; 3] = [0.0; 3];
 
-/// Frames of a path of `span` seconds at `hz`: one per tick, both ends
-/// included.
-pub fn frame_count(span: f64, hz: f64) -> u64 {
-    (span * hz + 1e-9).floor() as u64 + 1
-}
-
 /// Everything a replay's loop needs, built before it starts.
 struct Replay {
     /// The mesh as the user named it.
@@ -211,7 +205,7 @@ fn prepare(a: &ReplayArgs) -> anyhow::Result<Replay> {
     };
     Ok(Replay {
         name: loaded.name.clone(),
-        frames: frame_count(path.end() - path.start(), a.hz),
+        frames: path.frames_at(a.hz)?,
         path,
         path_name,
         size: (w, h),
@@ -542,12 +536,6 @@ mod tests {
         let e = format!("{:#}", error_model(&f, &set).unwrap_err());
         assert!(e.contains("errors.txt"), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
-    }
-
-    #[test]
-    fn frame_counts() {
-        assert_eq!(frame_count(4.0, 30.0), 121);
-        assert_eq!(frame_count(0.0, 30.0), 1);
     }
 
     #[test]
