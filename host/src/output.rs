@@ -207,9 +207,15 @@ impl Batch {
         Ok(())
     }
 
-    /// Put every staged file in place.
+    /// Put every staged file in place: devices and fifos first (a write
+    /// there may wait for a reader, or fail), then the renames, so that
+    /// either every regular file is replaced or none is.
     pub fn commit(self) -> anyhow::Result<()> {
-        for (shown, s) in self.staged {
+        let (direct, temps): (Vec<_>, Vec<_>) = self
+            .staged
+            .into_iter()
+            .partition(|(_, s)| matches!(s, Staged::Direct { .. }));
+        for (shown, s) in direct.into_iter().chain(temps) {
             let result = match s {
                 Staged::Temp { temp, target } => temp.persist(&target),
                 Staged::Direct { target, bytes } => std::fs::OpenOptions::new()

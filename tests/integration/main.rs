@@ -5,6 +5,7 @@
 //! it from [`tetcast`], with no nested `cargo build`.
 
 mod lod;
+mod outputs;
 mod readers;
 mod render;
 mod report;

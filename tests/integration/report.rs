@@ -15,13 +15,13 @@ use std::process::Command;
 
 use crate::tetcast;
 
-/// Run tetcast with `args`; (success, stdout, stderr).
-fn run(args: &[&str]) -> (bool, String, String) {
+/// Run tetcast with `args` for the test whose folder is `dir`; (success,
+/// stdout, stderr).
+fn run(dir: &Path, args: &[&str]) -> (bool, String, String) {
     // Pyramids (replay has the levels of detail in its loop) go to a
-    // cache of the tests' own, not the user's.
-    let cache = std::env::temp_dir().join("tetcast-tests-cache");
+    // cache of the test's own, not the user's nor another test's.
     let out = Command::new(tetcast())
-        .env("TETCAST_CACHE", cache)
+        .env("TETCAST_CACHE", dir.join("cache"))
         .args(args)
         .output()
         .expect("running tetcast");
@@ -32,8 +32,10 @@ fn run(args: &[&str]) -> (bool, String, String) {
     )
 }
 
+/// A fresh folder of the test's own.
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("tetcast-report-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).expect("temp folder");
     d
 }
@@ -215,33 +217,39 @@ fn check_charts(svg: &str, frames: &[serde_json::Value]) {
 fn replay_report_renders_what_the_json_says() {
     let dir = tmp("replay");
     let (json, frames, html) = (dir.join("r.json"), dir.join("d"), dir.join("r.html"));
-    let (ok, out, err) = run(&[
-        "replay",
-        "demo",
-        "--size",
-        "160x120",
-        "--hz",
-        "30",
-        "--path",
-        "stop-and-go",
-        "--seconds",
-        "1.5",
-        "--threads",
-        "2",
-        "--report",
-        s(&json),
-        "--frames-out",
-        s(&frames),
-    ]);
+    let (ok, out, err) = run(
+        &dir,
+        &[
+            "replay",
+            "demo",
+            "--size",
+            "160x120",
+            "--hz",
+            "30",
+            "--path",
+            "stop-and-go",
+            "--seconds",
+            "1.5",
+            "--threads",
+            "2",
+            "--report",
+            s(&json),
+            "--frames-out",
+            s(&frames),
+        ],
+    );
     assert!(ok, "replay failed: {out}{err}");
-    let (ok, out, err) = run(&[
-        "report",
-        s(&json),
-        "--frames",
-        s(&frames),
-        "--out",
-        s(&html),
-    ]);
+    let (ok, out, err) = run(
+        &dir,
+        &[
+            "report",
+            s(&json),
+            "--frames",
+            s(&frames),
+            "--out",
+            s(&html),
+        ],
+    );
     assert!(ok, "report failed: {out}{err}");
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
@@ -339,7 +347,7 @@ fn hand_written_report_marks_known_misses() {
     let v = synthetic();
     std::fs::write(&json, serde_json::to_string(&v).unwrap()).unwrap();
     let html = dir.join("page.html");
-    let (ok, out, err) = run(&["report", s(&json), "--out", s(&html)]);
+    let (ok, out, err) = run(&dir, &["report", s(&json), "--out", s(&html)]);
     assert!(ok, "{out}{err}");
     let page = std::fs::read_to_string(&html).unwrap();
     let svg = std::fs::read_to_string(dir.join("page.svg")).unwrap();
@@ -375,19 +383,144 @@ fn bad_input_names_the_file() {
     for (name, text, why) in cases {
         let p = dir.join(name);
         std::fs::write(&p, text).unwrap();
-        let (ok, _, err) = run(&["report", s(&p), "--out", s(&out)]);
+        let (ok, _, err) = run(&dir, &["report", s(&p), "--out", s(&out)]);
         assert!(!ok, "{name} accepted");
         assert!(err.contains(s(&p)), "{name}: {err}");
         assert!(err.contains(why), "{name}: {err}");
     }
     let missing = dir.join("missing.json");
-    let (ok, _, err) = run(&["report", s(&missing), "--out", s(&out)]);
+    let (ok, _, err) = run(&dir, &["report", s(&missing), "--out", s(&out)]);
     assert!(!ok && err.contains(s(&missing)), "{err}");
     // A frames folder without the frames the report names.
     let good = dir.join("good.json");
     std::fs::write(&good, serde_json::to_string(&synthetic()).unwrap()).unwrap();
-    let (ok, _, err) = run(&["report", s(&good), "--frames", s(&dir), "--out", s(&out)]);
+    let (ok, _, err) = run(
+        &dir,
+        &["report", s(&good), "--frames", s(&dir), "--out", s(&out)],
+    );
     assert!(!ok && err.contains("frame_00000.png"), "{err}");
     assert!(!out.exists(), "no page written on failure");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The page that loads the report in a frame and, once it has loaded,
+/// writes what a reader sees into its own `#result`: the images and how
+/// many decoded, and the charts drawn at a non-zero size.
+const PROBE: &str = r#"<!doctype html><html><body><pre id="result">not loaded</pre>
+<iframe id="page" src="r.html" width="1000" height="800"></iframe>
+<script>
+document.getElementById('page').addEventListener('load', function () {
+  var d = this.contentDocument;
+  var images = Array.from(d.images);
+  var decoded = images.filter(function (i) { return i.complete && i.naturalWidth > 0; });
+  var charts = Array.from(d.querySelectorAll('svg')).filter(function (c) {
+    var r = c.getBoundingClientRect(); return r.width > 0 && r.height > 0;
+  });
+  document.getElementById('result').textContent =
+    'images ' + images.length + ' decoded ' + decoded.length + ' charts ' + charts.length;
+});
+</script></body></html>"#;
+
+/// Chromium, if one runs here: Debian's `chromium` or `chromium-browser`.
+fn chromium() -> Option<&'static str> {
+    ["chromium", "chromium-browser"].into_iter().find(|b| {
+        Command::new(b)
+            .arg("--version")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|st| st.success())
+    })
+}
+
+/// The page of `replay --html` in headless Chromium: it loads without a
+/// console message or an uncaught exception, every thumbnail decodes, and
+/// both charts are drawn. Chromium is a test-only tool: where CI runs
+/// (`CI` or `TETCAST_DATA` set, as `.ci/run` does) a missing one fails,
+/// elsewhere the test says it skipped.
+#[test]
+fn the_page_renders_in_a_browser() {
+    let Some(browser) = chromium() else {
+        assert!(
+            std::env::var_os("CI").is_none() && std::env::var_os("TETCAST_DATA").is_none(),
+            "browser check: no chromium on PATH (.ci/run installs it)"
+        );
+        println!("browser check: skipped (no chromium on PATH)");
+        return;
+    };
+    let dir = tmp("browser");
+    let (frames, html) = (dir.join("d"), dir.join("r.html"));
+    let (ok, out, err) = run(
+        &dir,
+        &[
+            "replay",
+            "demo",
+            "--size",
+            "64x48",
+            "--seconds",
+            "1",
+            "--no-levels",
+            "--frames-out",
+            s(&frames),
+            "--html",
+            s(&html),
+        ],
+    );
+    assert!(ok, "replay failed: {out}{err}");
+    let page = std::fs::read_to_string(&html).unwrap();
+    let thumbs = elements(&page, "img", "").len();
+    let charts = page.matches("<svg").count();
+    assert!(
+        thumbs > 0 && charts >= 2,
+        "{thumbs} thumbnails, {charts} charts"
+    );
+    let probe = dir.join("probe.html");
+    std::fs::write(&probe, PROBE).unwrap();
+    let (dom, log) = (dir.join("dom.txt"), dir.join("log.txt"));
+    let mut child = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            // The probe reads the framed page's document.
+            "--allow-file-access-from-files",
+            // Console messages and uncaught exceptions go to stderr.
+            "--enable-logging=stderr",
+            "--v=0",
+            "--dump-dom",
+        ])
+        .arg(format!("--user-data-dir={}", s(&dir.join("profile"))))
+        .arg(format!("file://{}", s(&probe)))
+        .stdout(std::fs::File::create(&dom).unwrap())
+        .stderr(std::fs::File::create(&log).unwrap())
+        .spawn()
+        .expect("starting chromium");
+    // A guard against a hung browser, not a measurement.
+    let start = std::time::Instant::now();
+    let status = loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            break st;
+        }
+        if start.elapsed() > std::time::Duration::from_secs(300) {
+            let _ = child.kill();
+            panic!("chromium did not finish in 300 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    let log = std::fs::read_to_string(&log).unwrap();
+    assert!(status.success(), "chromium: {status:?}\n{log}");
+    let console: Vec<&str> = log.lines().filter(|l| l.contains(":CONSOLE")).collect();
+    assert!(console.is_empty(), "console messages: {console:#?}");
+    let dom = std::fs::read_to_string(&dom).unwrap();
+    let want = format!("images {thumbs} decoded {thumbs} charts {charts}");
+    assert!(
+        dom.contains(&want),
+        "want {want:?} in the probe's result:\n{dom}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

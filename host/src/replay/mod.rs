@@ -159,6 +159,8 @@ fn prepare(a: &ReplayArgs) -> anyhow::Result<Replay> {
     let loaded = load(&mesh_args)?;
     let size_arg = a.size.as_deref().map(parse_size).transpose()?;
     let (path, path_name) = camera_path(a, &loaded.mesh, size_arg)?;
+    // Bounded before the levels are built for it.
+    let frames = path.frames_at(a.hz)?;
     let (w, h) = size_arg.unwrap_or((path.size[0], path.size[1]));
     let scene = Scene {
         camera: path.camera_at(path.start()),
@@ -205,7 +207,7 @@ fn prepare(a: &ReplayArgs) -> anyhow::Result<Replay> {
     };
     Ok(Replay {
         name: loaded.name.clone(),
-        frames: path.frames_at(a.hz)?,
+        frames,
         path,
         path_name,
         size: (w, h),
