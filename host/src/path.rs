@@ -27,7 +27,7 @@ use std::path::Path;
 use tetcast_core::render::camera::{Camera, Projection};
 
 /// The most keyframes a path may have (read or generated): 100 000, an
-/// hour of rotation at 138 degrees per second, keyed every 5 degrees.
+/// hour of rotation at 130 degrees per second, keyed every 5 degrees.
 pub const MAX_KEYFRAMES: usize = 100_000;
 
 /// The most frames a replay may have: 100 000, 55 minutes at 30 Hz.
@@ -138,7 +138,8 @@ impl CameraPath {
     pub fn frames_at(&self, hz: f64) -> anyhow::Result<u64> {
         let span = self.end() - self.start();
         let n = (span * hz + 1e-9).floor() + 1.0;
-        if !(n <= MAX_FRAMES as f64) {
+        // NaN (an infinite span at any rate) is refused with the rest.
+        if n.is_nan() || n > MAX_FRAMES as f64 {
             bail!(
                 "the path spans {span} s, {n} frames at {hz} Hz: at most {MAX_FRAMES} frames are allowed (a shorter path or a lower --hz)"
             );
@@ -546,7 +547,7 @@ mod tests {
         for (kind, deg, s) in [
             (PathKind::Orbit, 45.0, 4.0),
             (PathKind::StopAndGo, 700.0, 7.5),
-            (PathKind::Orbit, 137.0, 3600.0),
+            (PathKind::Orbit, 130.0, 3600.0),
         ] {
             let mut p = params(s);
             p.deg_per_s = deg;
