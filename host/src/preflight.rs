@@ -39,6 +39,12 @@ struct Named {
     path: PathBuf,
 }
 
+impl std::fmt::Display for Named {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} {}", self.flag, self.path.display())
+    }
+}
+
 /// A folder an output writes files `PREFIX*SUFFIX` into.
 struct Folder {
     flag: &'static str,
@@ -77,8 +83,14 @@ impl Files {
         }
     }
 
-    /// The mesh and the files that come with it.
-    fn mesh(&mut self, mesh: &str, q: Option<&Path>, lod_file: Option<&Path>) {
+    /// The mesh and the files that come with it, with its `--q` checked.
+    fn mesh(
+        &mut self,
+        mesh: &str,
+        q: Option<&Path>,
+        lod_file: Option<&Path>,
+    ) -> anyhow::Result<()> {
+        check_q(mesh, q)?;
         if mesh != "demo" {
             self.input("the mesh", mesh);
             if reader_of(Path::new(mesh)).is_none() {
@@ -98,10 +110,11 @@ impl Files {
         if let Some(f) = lod_file {
             self.input("--lod-file", f);
         }
+        Ok(())
     }
 
-    fn mesh_args(&mut self, m: &MeshArgs) {
-        self.mesh(&m.mesh, m.q.as_deref(), m.lod_file.as_deref());
+    fn mesh_args(&mut self, m: &MeshArgs) -> anyhow::Result<()> {
+        self.mesh(&m.mesh, m.q.as_deref(), m.lod_file.as_deref())
     }
 }
 
@@ -137,17 +150,13 @@ fn check_q(mesh: &str, q: Option<&Path>) -> anyhow::Result<()> {
 fn files(cmd: &Command) -> anyhow::Result<Files> {
     let mut f = Files::default();
     match cmd {
-        Command::Info(a) => {
-            check_q(&a.mesh.mesh, a.mesh.q.as_deref())?;
-        }
+        Command::Info(a) => f.mesh_args(&a.mesh)?,
         Command::Convert(a) => {
-            check_q(&a.mesh.mesh, a.mesh.q.as_deref())?;
-            f.mesh_args(&a.mesh);
+            f.mesh_args(&a.mesh)?;
             f.output("--out", &a.out);
         }
         Command::Render(a) => {
-            check_q(&a.mesh.mesh, a.mesh.q.as_deref())?;
-            f.mesh_args(&a.mesh);
+            f.mesh_args(&a.mesh)?;
             f.input_arg("--camera", a.camera.as_deref(), &["auto"]);
             f.input_arg("--tf", a.tf.as_deref(), &["auto"]);
             for (flag, p) in [("--png", &a.png), ("--exr", &a.exr)] {
@@ -162,8 +171,7 @@ fn files(cmd: &Command) -> anyhow::Result<Files> {
         }
         Command::Lod(a) => match &a.command {
             LodCommand::Build(b) => {
-                check_q(&b.mesh.mesh, b.mesh.q.as_deref())?;
-                f.mesh_args(&b.mesh);
+                f.mesh_args(&b.mesh)?;
                 if let Some(o) = &b.out {
                     f.output("--out", o);
                 }
@@ -171,13 +179,11 @@ fn files(cmd: &Command) -> anyhow::Result<Files> {
             LodCommand::Info(_) => {}
         },
         Command::Path(a) => {
-            check_q(&a.mesh.mesh, a.mesh.q.as_deref())?;
-            f.mesh_args(&a.mesh);
+            f.mesh_args(&a.mesh)?;
             f.output("--out", &a.out);
         }
         Command::Replay(a) => {
-            check_q(&a.mesh.mesh, a.mesh.q.as_deref())?;
-            f.mesh_args(&a.mesh);
+            f.mesh_args(&a.mesh)?;
             f.input_arg("--path", Some(&a.path), &PATH_KINDS);
             f.input_arg("--tf", a.tf.as_deref(), &["auto"]);
             if let Some(e) = &a.errors {
@@ -207,16 +213,14 @@ fn files(cmd: &Command) -> anyhow::Result<Files> {
             f.output("--out (its charts)", a.out.with_extension("svg"));
         }
         Command::Tradeoff(a) => {
-            check_q(&a.mesh, a.q.as_deref())?;
-            f.mesh(&a.mesh, a.q.as_deref(), a.lod_file.as_deref());
+            f.mesh(&a.mesh, a.q.as_deref(), a.lod_file.as_deref())?;
             f.input_arg("--tf", a.tf.as_deref(), &["auto"]);
             for name in TRADEOFF_FILES {
                 f.output("--out", a.out.join(name));
             }
         }
         Command::View(a) => {
-            check_q(&a.mesh.mesh, a.mesh.q.as_deref())?;
-            f.mesh_args(&a.mesh);
+            f.mesh_args(&a.mesh)?;
             f.input_arg("--camera", a.camera.as_deref(), &["auto"]);
             f.input_arg("--tf", a.tf.as_deref(), &["auto"]);
             f.input_arg("--script", a.script.as_deref(), &["builtin"]);
@@ -286,56 +290,31 @@ pub fn check(cmd: &Command) -> anyhow::Result<()> {
     let mut seen: Vec<(&Named, Identity)> = Vec::new();
     for out in &f.outputs {
         let id = Identity::of(&out.path);
-        for (inp, iid) in &inputs {
-            if id.same(iid) {
-                bail!(
-                    "{} {}: is also {} {} of this command; an output never replaces an input",
-                    out.flag,
-                    out.path.display(),
-                    inp.flag,
-                    inp.path.display()
-                );
-            }
+        if let Some((inp, _)) = inputs.iter().find(|(_, iid)| id.same(iid)) {
+            bail!("{out}: is also {inp} of this command; an output never replaces an input");
         }
-        if !is_char_device(&out.path) {
-            for (other, oid) in &seen {
-                if id.same(oid) {
-                    bail!(
-                        "{} {} and {} {} are the same file; give each output its own",
-                        other.flag,
-                        other.path.display(),
-                        out.flag,
-                        out.path.display()
-                    );
-                }
-            }
+        let shared = !is_char_device(&out.path);
+        if let Some((other, _)) = seen.iter().find(|(_, oid)| shared && id.same(oid)) {
+            bail!("{other} and {out} are the same file; give each output its own");
         }
-        for folder in &f.folders {
-            if id.in_folder(folder) {
-                bail!(
-                    "{} {}: is in {} {}, which gets {}*{} files; put it elsewhere",
-                    out.flag,
-                    out.path.display(),
-                    folder.flag,
-                    folder.dir.display(),
-                    folder.prefix,
-                    folder.suffix
-                );
-            }
+        if let Some(d) = f.folders.iter().find(|d| id.in_folder(d)) {
+            bail!(
+                "{out}: is in {} {}, which gets {}*{} files; put it elsewhere",
+                d.flag,
+                d.dir.display(),
+                d.prefix,
+                d.suffix
+            );
         }
         seen.push((out, id));
     }
-    for folder in &f.folders {
-        for (inp, iid) in &inputs {
-            if iid.in_folder(folder) {
-                bail!(
-                    "{} {}: would overwrite {} {}, an input of this command; put the frames elsewhere",
-                    folder.flag,
-                    folder.dir.display(),
-                    inp.flag,
-                    inp.path.display()
-                );
-            }
+    for d in &f.folders {
+        if let Some((inp, _)) = inputs.iter().find(|(_, iid)| iid.in_folder(d)) {
+            bail!(
+                "{} {}: would overwrite {inp}, an input of this command; put the frames elsewhere",
+                d.flag,
+                d.dir.display()
+            );
         }
     }
     Ok(())

@@ -19,3 +19,12 @@ mod view;
 pub fn tetcast() -> &'static std::path::Path {
     std::path::Path::new(env!("CARGO_BIN_EXE_tetcast"))
 }
+
+/// A fresh, empty temporary folder for the test called `name` (emptied if
+/// an earlier run with the same process id left it).
+pub fn fresh_dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("tetcast-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp folder");
+    d
+}

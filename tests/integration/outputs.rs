@@ -22,12 +22,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-/// A fresh folder of this test's own.
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tetcast-outputs-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp folder");
-    d
+    crate::fresh_dir(&format!("outputs-{name}"))
 }
 
 fn s(p: &Path) -> &str {
@@ -79,6 +75,9 @@ fn temps(dir: &Path) -> Vec<String> {
         .filter(|n| n.ends_with(".tetcast-tmp"))
         .collect()
 }
+
+/// A tiny render of the demo mesh, to which tests add outputs.
+const RENDER: [&str; 4] = ["render", "demo", "--size", "8x8"];
 
 const CAMERA: &str = r#"{"eye": [4, 3, 2], "target": [0, 0, 0], "up": [0, 0, 1],
     "projection": "perspective", "fov_y_deg": 40}"#;
@@ -152,7 +151,7 @@ fn two_outputs_never_share_a_file() {
     // A dangling link to x.png: the two name one file that does not exist.
     let link = dir.join("link.exr");
     std::os::unix::fs::symlink("x.png", &link).unwrap();
-    let r = ["render", "demo", "--size", "8x8"];
+    let r = RENDER;
     for extra in [
         ["--png", s(&x), "--exr", s(&x)],
         ["--png", s(&x), "--exr", s(&link)],
@@ -160,39 +159,25 @@ fn two_outputs_never_share_a_file() {
         let args: Vec<&str> = r.iter().copied().chain(extra).collect();
         refused(&dir, &args, &["the same file"]);
     }
+    let replay = ["replay", "demo", "--no-levels", "--size", "8x8"];
     // The page's charts go to r.svg: a report of that name clashes.
     let (html, svg) = (dir.join("r.html"), dir.join("r.svg"));
     refused(
         &dir,
-        &[
-            "replay",
-            "demo",
-            "--no-levels",
-            "--size",
-            "8x8",
-            "--html",
-            s(&html),
-            "--report",
-            s(&svg),
-        ],
+        &[&replay[..], &["--html", s(&html), "--report", s(&svg)][..]].concat(),
         &["--report", "--html (its charts)", "the same file"],
     );
     // Frames go into --frames-out as frame_*.png.
     let frames = dir.join("frames");
     std::fs::create_dir(&frames).unwrap();
+    let frame = frames.join("frame_00001.png");
     refused(
         &dir,
         &[
-            "replay",
-            "demo",
-            "--no-levels",
-            "--size",
-            "8x8",
-            "--frames-out",
-            s(&frames),
-            "--csv",
-            s(&frames.join("frame_00001.png")),
-        ],
+            &replay[..],
+            &["--frames-out", s(&frames), "--csv", s(&frame)][..],
+        ]
+        .concat(),
         &["--csv", "--frames-out"],
     );
     assert!(!x.exists() && !html.exists() && !svg.exists());
@@ -200,15 +185,10 @@ fn two_outputs_never_share_a_file() {
     ok(
         &dir,
         &[
-            "render",
-            "demo",
-            "--size",
-            "8x8",
-            "--png",
-            "/dev/null",
-            "--exr",
-            "/dev/null",
-        ],
+            &RENDER[..],
+            &["--png", "/dev/null", "--exr", "/dev/null"][..],
+        ]
+        .concat(),
     );
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -227,7 +207,7 @@ fn links_are_written_through_and_devices_in_place() {
     let dir = tmp("kinds");
     let (link, real) = (dir.join("link.png"), dir.join("real.png"));
     std::os::unix::fs::symlink("real.png", &link).unwrap();
-    let r = ["render", "demo", "--size", "8x8"];
+    let r = RENDER;
     ok(&dir, &[&r[..], &["--png", s(&link)][..]].concat());
     assert!(std::fs::symlink_metadata(&link)
         .unwrap()
@@ -336,17 +316,8 @@ fn a_killed_runs_temporary_is_removed_by_the_next() {
     assert_eq!(left.len(), 1, "kill -9 cannot be caught: {left:?}");
     assert!(left[0].contains(&child.id().to_string()), "{left:?}");
     assert_eq!(std::fs::read(&out).unwrap(), b"the old image");
-    ok(
-        &dir,
-        &[
-            "render",
-            "demo",
-            "--size",
-            "8x8",
-            "--png",
-            s(&dir.join("next.png")),
-        ],
-    );
+    let next = dir.join("next.png");
+    ok(&dir, &[&RENDER[..], &["--png", s(&next)][..]].concat());
     assert!(temps(&dir).is_empty(), "{:?}", temps(&dir));
     std::fs::remove_dir_all(&dir).ok();
 }

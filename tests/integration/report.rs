@@ -32,12 +32,8 @@ fn run(dir: &Path, args: &[&str]) -> (bool, String, String) {
     )
 }
 
-/// A fresh folder of the test's own.
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tetcast-report-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp folder");
-    d
+    crate::fresh_dir(&format!("report-{name}"))
 }
 
 fn s(p: &Path) -> &str {
