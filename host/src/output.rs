@@ -138,8 +138,9 @@ fn temp_pid(name: &str) -> Option<u32> {
 }
 
 /// Remove, once per process and folder, the temporaries that processes no
-/// longer alive left in `dir` (a `kill -9` mid-write).
-fn sweep_stale(dir: &Path) {
+/// longer alive left in `dir` (a `kill -9` mid-write; also those of
+/// `tetcast_core::io::write_atomic`, which names them alike).
+pub fn sweep_stale(dir: &Path) {
     {
         let mut swept = SWEPT.lock().unwrap_or_else(|e| e.into_inner());
         if swept.iter().any(|d| d == dir) {

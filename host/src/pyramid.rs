@@ -30,6 +30,9 @@ pub fn cache_dir() -> anyhow::Result<PathBuf> {
         PathBuf::from(".tetcast-cache")
     };
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    // Pyramids are written there by the core's atomic write; a killed
+    // build's temporary goes on the next run.
+    crate::output::sweep_stale(&dir);
     Ok(dir)
 }
 
