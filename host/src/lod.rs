@@ -39,12 +39,13 @@ fn build(a: &LodBuildArgs) -> anyhow::Result<()> {
     };
     lod::check_options(&opts)?;
     let path = match &a.out {
-        Some(p) => p.clone(),
+        // Through a symbolic link to its target (the link stays a link).
+        Some(p) => crate::output::resolve(p).with_context(|| format!("--out {}", p.display()))?,
         None => default_path(&loaded.mesh, &loaded.name, &opts)?,
     };
     let p = build_or_load(&loaded.mesh, &loaded.name, &opts, &path)?;
     print_table(&p);
-    println!("file: {}", path.display());
+    println!("file: {}", a.out.as_ref().unwrap_or(&path).display());
     Ok(())
 }
 

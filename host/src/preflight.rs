@@ -146,6 +146,19 @@ fn check_q(mesh: &str, q: Option<&Path>) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Refuse an output that exists and is not a regular file, for the one
+/// written by the core's atomic write (a pyramid), which would rename over
+/// a device or a fifo.
+fn regular_only(flag: &str, p: &Path) -> anyhow::Result<()> {
+    if std::fs::metadata(p).is_ok_and(|m| !m.is_file()) {
+        bail!(
+            "{flag} {}: exists and is not a regular file; a pyramid goes to a regular file only",
+            p.display()
+        );
+    }
+    Ok(())
+}
+
 /// The files of `cmd`, with its `--q` checked.
 fn files(cmd: &Command) -> anyhow::Result<Files> {
     let mut f = Files::default();
@@ -173,6 +186,7 @@ fn files(cmd: &Command) -> anyhow::Result<Files> {
             LodCommand::Build(b) => {
                 f.mesh_args(&b.mesh)?;
                 if let Some(o) = &b.out {
+                    regular_only("--out", o)?;
                     f.output("--out", o);
                 }
             }

@@ -242,6 +242,16 @@ fn links_are_written_through_and_devices_in_place() {
         &[&r[..], &["--png", s(&dir)][..]].concat(),
         &["folder"],
     );
+    // A pyramid is renamed into place by the core: never over a device.
+    refused(
+        &dir,
+        &["lod", "build", "demo", "--out", "/dev/null"],
+        &["--out", "not a regular file"],
+    );
+    assert!(std::fs::metadata("/dev/null")
+        .unwrap()
+        .file_type()
+        .is_char_device());
     assert!(temps(&dir).is_empty(), "{:?}", temps(&dir));
     std::fs::remove_dir_all(&dir).ok();
 }
