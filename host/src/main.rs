@@ -7,10 +7,13 @@
 //! `tetcast-core` and is driven from the subcommands.
 
 mod args;
+mod calibrate;
 mod chart;
 mod cli;
+mod font;
 mod frame;
 mod info;
+mod levels;
 mod load;
 mod lod;
 mod output;

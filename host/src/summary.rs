@@ -100,8 +100,9 @@ impl ReplaySummary {
         }
     }
 
-    /// Print the summary, one line each (`tetcast replay`).
-    pub fn print(&self) {
+    /// Print the summary, one line each (`tetcast replay`); `expected`
+    /// prints an expected error in the error model's unit.
+    pub fn print(&self, expected: impl Fn(f64) -> String) {
         let s = self;
         println!("frames          {}", s.frames);
         println!(
@@ -126,8 +127,8 @@ impl ReplaySummary {
             s.switches
         );
         println!(
-            "error estimate  {:.4} mean (error model)",
-            s.mean_error_estimate
+            "expected error  {} (mean of the frames shown)",
+            expected(s.mean_error_estimate)
         );
         for stop in &s.stops {
             match stop.exact_after_ms {

@@ -3,18 +3,22 @@
 //!
 //! Drag with the left button to orbit, turn the wheel to zoom, `f` to cycle
 //! the mesh's fields, `t` the transfer-function presets, `+`/`-` or `1`..`9`
-//! (10 to 90 Hz) to change the target rate, `r` to reset the view, `h` for
-//! help, `q` or Esc to quit. The window title shows the frame rate, the block
-//! size p on screen, and the frames over budget so far.
+//! (10 to 90 Hz) to change the target rate, `r` to reset the view, `o` to
+//! switch the overlay off and on, `h` for help, `q` or Esc to quit. The
+//! overlay (`view::overlay`, off with `--no-overlay`) and the window title
+//! show the frame rate, the target, the level and block size p on screen,
+//! and the frames over budget so far.
 //!
 //! Each frame asks the scheduler (`tetcast_scheduler::Scheduler`, blocks
-//! 1..=9 on the mesh as loaded) what to draw, given whether anything changed
-//! since the last frame:
+//! 1..=9 on every level of detail, as under replay: `crate::levels`, one
+//! renderer per level, and the calibrated error model of
+//! `crate::calibrate` unless `--errors` says otherwise) what to draw, given
+//! whether anything changed since the last frame:
 //!
-//! * `Render(config)`: a block frame cut at its deadline,
-//!   `Mode::BlockAnytime { p, Bilinear }`, as under replay's `tetcast`
-//!   controller: the scheduler picks p by expected error to hold the rate
-//!   while the view moves (levels of detail are not in the viewer's loop).
+//! * `Render(config)`: a block frame of the configuration's level cut at
+//!   its deadline, `Mode::BlockAnytime { p, Bilinear }`, as under replay's
+//!   `tetcast` controller: the scheduler picks level and p by expected
+//!   error to hold the rate while the view moves.
 //! * `Refine(step)`: the camera is still; the step's target block is traced
 //!   as a block anytime run, cut at the deadline and resumed on the next
 //!   frames, and shown when complete, coarse to exact over a few frames.
@@ -22,11 +26,14 @@
 //!
 //! The mapping is replay's own (`crate::frame`).
 //!
-//! The scheduler is told the render time only; input, the blit and pacing
-//! to the target rate are outside it. Frames render inside one
-//! `Renderer::session`, so rendering allocates nothing per frame; the window
-//! lives on that session's worker thread because minifb's window may not
-//! cross threads. Key presses arrive through minifb's key callback (a tap
+//! The scheduler is told the render time only; input, the blit, the
+//! overlay and pacing to the target rate are outside it. Frames of level 0
+//! render inside its renderer's `Renderer::session`, so they allocate
+//! nothing; frames of the other levels enter their own renderer's pool from
+//! outside, as under replay. The window lives on that session's worker
+//! thread because minifb's window may not cross threads. The calibrated
+//! errors are of the initial field and transfer function; after `f` or `t`
+//! the scheduler keeps ranking by them. Key presses arrive through minifb's key callback (a tap
 //! between two frames is not lost), pointer and wheel are polled; neither
 //! allocates. The title (a C string for X) is rebuilt four times a second.
 //!
@@ -44,17 +51,21 @@
 
 mod grab;
 mod orbit;
+mod overlay;
 mod script;
 
 use crate::args::{camera_arg, check_hz, check_parent, parse_size, tf_arg};
 use crate::cli::ViewArgs;
-use crate::frame::{render_decision, FrameResult, BLOCKS, DEADLINE_FRACTION};
-use crate::load::{load, Loaded};
+use crate::frame::{render_decision, FrameResult};
+use crate::levels::LoopMeshes;
+use crate::load::Loaded;
 use crate::output::{write_file, write_png};
 use crate::path::{CameraPath, Keyframe};
+use crate::replay::{choose_errors, tetcast_params, Errors};
 use anyhow::{bail, Context};
 use minifb::{Key, MouseButton, MouseMode, Window, WindowOptions};
 use orbit::Orbit;
+use overlay::{Overlay, OverlayInfo};
 use script::{Player, Script};
 use std::cell::Cell;
 use std::path::Path;
@@ -64,10 +75,7 @@ use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::display8;
 use tetcast_core::render::tf::TransferFunction;
 use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
-use tetcast_scheduler::{
-    ConfigSet, ControllerParams, Decision, ErrorModel, LevelInfo, MonotonicClock, Rule, Scheduler,
-    Ticks,
-};
+use tetcast_scheduler::{ConfigSet, Decision, MonotonicClock, Scheduler, Ticks};
 
 /// Target rates the `+` and `-` keys step through, Hz.
 const RATES: [f64; 12] = [
@@ -95,6 +103,8 @@ pub enum Action {
     Rate(u8),
     /// Back to the initial camera.
     Reset,
+    /// Switch the overlay off or on.
+    Overlay,
     /// Print the keys.
     Help,
     /// End the session.
@@ -110,6 +120,7 @@ impl Action {
             "plus" | "+" => Action::RateUp,
             "minus" | "-" => Action::RateDown,
             "r" => Action::Reset,
+            "o" => Action::Overlay,
             "h" => Action::Help,
             "q" | "esc" => Action::Quit,
             d if d.len() == 1 && ("1"..="9").contains(&d) => Action::Rate(d.as_bytes()[0] - b'0'),
@@ -119,7 +130,7 @@ impl Action {
 }
 
 /// Keys and what they do.
-const KEYS: [(Key, Action); 19] = [
+const KEYS: [(Key, Action); 20] = [
     (Key::F, Action::NextField),
     (Key::T, Action::NextTf),
     (Key::Equal, Action::RateUp),
@@ -127,6 +138,7 @@ const KEYS: [(Key, Action); 19] = [
     (Key::Minus, Action::RateDown),
     (Key::NumPadMinus, Action::RateDown),
     (Key::R, Action::Reset),
+    (Key::O, Action::Overlay),
     (Key::H, Action::Help),
     (Key::Q, Action::Quit),
     (Key::Escape, Action::Quit),
@@ -145,7 +157,7 @@ const KEYS: [(Key, Action); 19] = [
 const _: () = assert!(KEYS.len() <= 32);
 
 const HELP: &str = "keys: drag = orbit, wheel = zoom, f = next field, t = next transfer function, \
-+/- or 1..9 = target rate (10..90 Hz), r = reset view, q/Esc = quit";
++/- or 1..9 = target rate (10..90 Hz), r = reset view, o = overlay, q/Esc = quit";
 
 /// Most actions kept per frame (more key presses in one frame are dropped).
 const MAX_ACTIONS: usize = 8;
@@ -355,12 +367,24 @@ struct Finish {
     field: Option<String>,
     preset: String,
     tf: TransferFunction,
-    /// Block size of the image on screen, and whether it is of the final
-    /// scene (false: the view changed after it was rendered).
-    shown: Option<(u8, bool)>,
+    /// The image on screen, if any.
+    shown: Option<Shown>,
+    /// Frames that put up a new image, per level.
+    levels_shown: Vec<u64>,
     screenshot: Option<(Vec<u8>, &'static str)>,
     path: CameraPath,
     hz: f64,
+}
+
+/// The image on screen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Shown {
+    /// Its level of detail and block size.
+    level: usize,
+    block: u8,
+    /// Whether it is of the current scene (false: the view changed after
+    /// it was rendered).
+    current: bool,
 }
 
 /// Open the window, with a clear error where there is no X display.
@@ -397,23 +421,28 @@ fn check_args(a: &ViewArgs) -> anyhow::Result<(u32, u32)> {
     Ok((w, h))
 }
 
-/// The scheduler of a `w x h` view of `cells` cells at `hz`: as replay's
-/// `tetcast` controller, block frames cut at the deadline, chosen by
-/// expected error.
-fn scheduler(w: u32, h: u32, cells: u64, hz: f64) -> anyhow::Result<Scheduler> {
-    let set = ConfigSet::grid(w, h, &[LevelInfo::new(cells.max(1))], &BLOCKS)
-        .map_err(|e| anyhow::anyhow!("configurations for {w}x{h}: {e}"))?;
-    let errors = ErrorModel::default_for(&set);
-    let mut params = ControllerParams::new(Ticks::from_secs_f64(1.0 / hz));
-    params.rule = Rule::ExpectedError;
-    params.deadline_fraction = DEADLINE_FRACTION;
-    Scheduler::new(set, errors, params).map_err(|e| anyhow::anyhow!("scheduler: {e}"))
+/// The scheduler of a view over `set` at `hz`: as replay's `tetcast`
+/// controller, block frames cut at the deadline, chosen by expected error.
+fn scheduler(set: &ConfigSet, errors: &Errors, hz: f64) -> anyhow::Result<Scheduler> {
+    let params = tetcast_params(Ticks::from_secs_f64(1.0 / hz));
+    Scheduler::new(set.clone(), errors.model.clone(), params)
+        .map_err(|e| anyhow::anyhow!("scheduler: {e}"))
+}
+
+/// Show the frame `r` just rendered: its image converted into the window's
+/// `0RGB` buffer (the one place the viewer reads the renderer's image).
+fn blit(r: &Renderer, fb: &mut [u32]) {
+    for (d, &px) in fb.iter_mut().zip(r.image()) {
+        let [cr, cg, cb] = display8(px, BACKGROUND);
+        *d = u32::from(cr) << 16 | u32::from(cg) << 8 | u32::from(cb);
+    }
 }
 
 /// What the user turns: the mesh and its fields, the transfer-function
 /// presets, the scene and the target rate.
 struct Controls {
-    loaded: Loaded,
+    /// The mesh and its levels (each with every field).
+    meshes: LoopMeshes,
     user_tf: Option<(String, TransferFunction)>,
     presets: Presets,
     preset_idx: usize,
@@ -424,8 +453,9 @@ struct Controls {
 }
 
 impl Controls {
-    /// The controls at the start of a session of `a` on `loaded`.
-    fn new(a: &ViewArgs, loaded: Loaded, (w, h): (u32, u32)) -> anyhow::Result<Controls> {
+    /// The controls at the start of a session of `a` on `meshes`.
+    fn new(a: &ViewArgs, meshes: LoopMeshes, (w, h): (u32, u32)) -> anyhow::Result<Controls> {
+        let loaded = &meshes.loaded;
         let camera = camera_arg(a.camera.as_deref(), &loaded)?;
         camera
             .view(w, h)
@@ -434,7 +464,7 @@ impl Controls {
             None | Some("auto") => None,
             Some(p) => Some((p.to_string(), tf_arg(Some(p), &loaded)?)),
         };
-        let presets = Presets::new(&loaded, user_tf.as_ref())?;
+        let presets = Presets::new(loaded, user_tf.as_ref())?;
         let fields: Vec<String> = loaded
             .mesh
             .field_names()
@@ -454,7 +484,7 @@ impl Controls {
             eps: None,
         };
         Ok(Controls {
-            loaded,
+            meshes,
             user_tf,
             presets,
             preset_idx: 0,
@@ -465,12 +495,13 @@ impl Controls {
         })
     }
 
-    /// Do `act` (other than quit, reset and help); whether the scene
-    /// changed.
+    /// Do `act` (other than quit, reset, overlay and help) with the
+    /// renderers of level 0 (`r`) and the others (`coarser`); whether the
+    /// scene changed.
     fn apply(
         &mut self,
         act: Action,
-        r: &mut Renderer,
+        (r, coarser): (&mut Renderer, &mut [Renderer]),
         sched: &mut Scheduler,
     ) -> anyhow::Result<bool> {
         match act {
@@ -482,14 +513,20 @@ impl Controls {
             Action::NextField if self.fields.len() > 1 => {
                 self.field_idx = (self.field_idx + 1) % self.fields.len();
                 let name = &self.fields[self.field_idx];
-                self.loaded.mesh.select_field(name);
-                if let Some(f) = self.loaded.mesh.active_field() {
-                    r.set_scalars(&f.values)
-                        .with_context(|| format!("field {name}"))?;
+                self.meshes.loaded.mesh.select_field(name);
+                for m in &mut self.meshes.levels {
+                    m.select_field(name);
+                }
+                let renderers = std::iter::once(r).chain(coarser.iter_mut());
+                for (l, (r, m)) in renderers.zip(self.meshes.meshes()).enumerate() {
+                    if let Some(f) = m.active_field() {
+                        r.set_scalars(&f.values)
+                            .with_context(|| format!("field {name}, level {l}"))?;
+                    }
                 }
                 // The presets follow the field's range; a --tf file stays
                 // as given.
-                self.presets = Presets::new(&self.loaded, self.user_tf.as_ref())?;
+                self.presets = Presets::new(&self.meshes.loaded, self.user_tf.as_ref())?;
                 self.scene.tf = self.presets.items[self.preset_idx].1.clone();
                 Ok(true)
             }
@@ -503,7 +540,9 @@ impl Controls {
                 }
                 Ok(false)
             }
-            Action::NextField | Action::Quit | Action::Reset | Action::Help => Ok(false),
+            Action::NextField | Action::Quit | Action::Reset | Action::Overlay | Action::Help => {
+                Ok(false)
+            }
         }
     }
 
@@ -564,17 +603,19 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
     {
         bail!("no X display: DISPLAY is not set (tetcast view needs X11; without a screen, run it under Xvfb)");
     }
-    let mut controls = Controls::new(a, load(&a.mesh)?, (w, h))?;
-    let loaded = &controls.loaded;
-    let mut sched = scheduler(w, h, loaded.mesh.tets().len() as u64, a.hz)?;
+    let meshes = LoopMeshes::load(&a.mesh, a.no_levels)?;
+    let mut controls = Controls::new(a, meshes, (w, h))?;
     let opts = RenderOptions {
         threads: a.threads,
         max_width: w,
         max_height: h,
         ..RenderOptions::default()
     };
-    let mut r =
-        Renderer::new(&loaded.mesh, opts).with_context(|| format!("preparing {}", loaded.name))?;
+    let lm = &controls.meshes;
+    let mut renderers = lm.renderers(opts)?;
+    let set = lm.config_set((w, h))?;
+    let errors = choose_errors(&a.errors, &set, &mut renderers, &controls.scene, lm)?;
+    let mut sched = scheduler(&set, &errors, a.hz)?;
     let end_frame = match (&script, a.frames) {
         (_, Some(n)) => Some(n),
         (Some(s), None) => Some(s.end(a.hz)),
@@ -583,22 +624,29 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
     let scripted = script.is_some();
     let player = script.map(Player::new);
     println!(
-        "view            {}, {w}x{h}, {} Hz, {}",
-        controls.loaded.name,
+        "view            {}, {w}x{h}, {} Hz, {} levels of detail, {}",
+        controls.meshes.loaded.name,
         a.hz,
+        renderers.len(),
         if scripted {
             "scripted"
         } else {
             "drag = orbit, wheel = zoom, f/t = field/transfer function, +/- = rate, q = quit"
         }
     );
+    println!("error model     {}", errors.what);
     let session = Session {
         size: (w, h),
         end_frame,
         player,
         want_shot: a.screenshot.is_some(),
+        overlay: !a.no_overlay,
     };
-    let f = r.session(|r| session.run(r, &mut sched, &mut controls))?;
+    let (first, coarser) = renderers.split_at_mut(1);
+    let Some(r) = first.first_mut() else {
+        bail!("no mesh to view");
+    };
+    let f = r.session(|r| session.run((r, coarser), &mut sched, &mut controls))?;
     print_finish(&f);
     write_outputs(a, f, (w, h))
 }
@@ -612,6 +660,8 @@ struct Session {
     player: Option<Player>,
     /// Read the window back at the end.
     want_shot: bool,
+    /// Start with the overlay on.
+    overlay: bool,
 }
 
 impl Session {
@@ -619,12 +669,12 @@ impl Session {
     /// the window closes: input, the scheduled frame, the title, pacing.
     fn run(
         mut self,
-        r: &mut Renderer,
+        (r, coarser): (&mut Renderer, &mut [Renderer]),
         sched: &mut Scheduler,
         c: &mut Controls,
     ) -> anyhow::Result<Finish> {
         let (w, h) = self.size;
-        let name = c.loaded.name.clone();
+        let name = c.meshes.loaded.name.clone();
         let mut window = open_window(&format!("tetcast view: {name}"), w, h)?;
         window.set_target_fps(0);
         let keys = KeyPresses::default();
@@ -641,7 +691,9 @@ impl Session {
         let mut prev_cam: Option<Camera> = None;
         let mut prev_down = false;
         let mut prev_pos: Option<(f64, f64)> = None;
-        let mut shown: Option<(u8, bool)> = None;
+        let mut shown: Option<Shown> = None;
+        let mut levels_shown = vec![0u64; coarser.len() + 1];
+        let mut overlay = Overlay::new(self.overlay, (w, h));
         let mut last_kind = "";
         let (mut misses, mut frames) = (0u64, 0u64);
         let mut title = TitleClock::new();
@@ -668,8 +720,9 @@ impl Session {
                 match act {
                     Action::Quit => quit = true,
                     Action::Reset => orbit.reset(),
+                    Action::Overlay => overlay.on = !overlay.on,
                     Action::Help => println!("{HELP}"),
-                    _ => scene_changed |= c.apply(act, r, sched)?,
+                    _ => scene_changed |= c.apply(act, (&mut *r, &mut *coarser), sched)?,
                 }
                 changed_title = true;
             }
@@ -681,7 +734,7 @@ impl Session {
             prev_cam = Some(c.scene.camera);
             if moving {
                 if let Some(s) = shown.as_mut() {
-                    s.1 = false;
+                    s.current = false;
                 }
             }
 
@@ -691,7 +744,14 @@ impl Session {
             let frame = render_decision(
                 &decision,
                 start,
-                |_| Ok(&mut *r),
+                |level| match level {
+                    0 => Ok(&mut *r),
+                    l => coarser.get_mut(l - 1).with_context(|| {
+                        format!(
+                            "frame {frames}: the scheduler chose level {l}, which is not loaded"
+                        )
+                    }),
+                },
                 &c.scene,
                 (w, h),
                 || format!("frame {frames}"),
@@ -701,12 +761,19 @@ impl Session {
                 .end(&clock, outcome)
                 .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?;
             misses += u64::from(rec.missed());
-            if let Some(p) = frame.plan.map(|p| p.block).filter(|_| show) {
-                for (d, &px) in fb.iter_mut().zip(r.image()) {
-                    let [cr, cg, cb] = display8(px, BACKGROUND);
-                    *d = u32::from(cr) << 16 | u32::from(cg) << 8 | u32::from(cb);
-                }
-                shown = Some((p, true));
+            if let Some(plan) = frame.plan.filter(|_| show) {
+                let rl = match plan.level {
+                    0 => &*r,
+                    l => &coarser[l - 1],
+                };
+                blit(rl, &mut fb);
+                overlay.image_replaced();
+                shown = Some(Shown {
+                    level: plan.level,
+                    block: plan.block,
+                    current: true,
+                });
+                levels_shown[plan.level] += 1;
             }
             let kind = match decision {
                 Decision::Render(_) => "moving",
@@ -715,6 +782,16 @@ impl Session {
             };
             changed_title |= kind != last_kind;
             last_kind = kind;
+            overlay.draw(
+                &mut fb,
+                &OverlayInfo {
+                    fps: title.fps,
+                    hz: c.hz,
+                    shown: shown.map(|s| (s.level, s.block)),
+                    misses,
+                    frames: frames + 1,
+                },
+            );
             window
                 .update_with_buffer(&fb, w as usize, h as usize)
                 .context("showing the frame")?;
@@ -727,12 +804,12 @@ impl Session {
             frames += 1;
             vt += 1.0 / c.hz;
 
-            // The title: frame rate, p on screen, misses.
+            // The title: frame rate, level and p on screen, misses.
             title.frame();
             if title.due(changed_title) {
-                let p = shown.map_or(0, |s| s.0);
+                let (l, p) = shown.map_or((0, 0), |s| (s.level, s.block));
                 window.set_title(&format!(
-                    "tetcast view: {name} | {:.1} fps | p={p} {kind} | misses {misses}/{frames} | {} Hz | {} | tf {}",
+                    "tetcast view: {name} | {:.1} fps | L{l} p={p} {kind} | misses {misses}/{frames} | {} Hz | {} | tf {}",
                     title.fps,
                     c.hz,
                     c.field(),
@@ -764,6 +841,7 @@ impl Session {
             preset: c.preset().to_string(),
             tf: c.scene.tf.clone(),
             shown,
+            levels_shown,
             screenshot,
             path: recorder.finish(w, h),
             hz: c.hz,
@@ -786,10 +864,32 @@ fn print_finish(f: &Finish) {
         "final camera    {}",
         serde_json::to_string(&f.camera).unwrap_or_default()
     );
+    let used: Vec<String> = (f.levels_shown.iter().enumerate())
+        .filter(|(_, &n)| n > 0)
+        .map(|(l, n)| format!("L{l} {n}"))
+        .collect();
+    println!(
+        "levels shown    {} (frames that put up a new image)",
+        used.join(", ")
+    );
     match f.shown {
-        Some((1, true)) => println!("final image     exact (p = 1)"),
-        Some((p, true)) => println!("final image     block p = {p} (not yet refined)"),
-        Some((p, false)) => println!("final image     block p = {p} of an earlier view"),
+        Some(Shown {
+            level: 0,
+            block: 1,
+            current: true,
+        }) => println!("final image     exact (p = 1)"),
+        Some(Shown {
+            level,
+            block,
+            current,
+        }) => println!(
+            "final image     level {level}, block p = {block} {}",
+            if current {
+                "(not yet refined)"
+            } else {
+                "of an earlier view"
+            }
+        ),
         None => println!("final image     none"),
     }
 }

@@ -11,11 +11,19 @@
 //! script's end) and differ from the initial view. The recorded camera path
 //! must replay under `tetcast replay`.
 //!
-//! The test needs `Xvfb` on `PATH`; without it (as on CI) it prints that it
-//! skipped and passes. It builds the `tetcast` binary with the profile the
-//! test binary was built with (cargo does not hand other packages' binaries
-//! to integration tests), then starts its own Xvfb on a free display
-//! (`-displayfd`), so it never touches a display already in use.
+//! With the overlay on, the same holds outside the overlay's corner, and
+//! the corner holds its white text; at 1920x1080 the session must show
+//! images of more than one level of detail (coarse ones while the view
+//! moves) with the overlay up.
+//!
+//! The tests need `Xvfb` on `PATH` (Debian's `xvfb` package; `.ci/run`
+//! installs it). Where CI says so (`CI` set, as CI runs `.ci/run`) a
+//! missing Xvfb fails the test; elsewhere the test prints that it skipped
+//! and passes. Each test starts its own Xvfb on a free display
+//! (`-displayfd`), so it never touches a display already in use, and runs
+//! the `tetcast` binary cargo built for the tests ([`crate::tetcast`]),
+//! with the levels of detail and the calibrated error model cached in a
+//! temporary folder of the tests', never the user's.
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -43,16 +51,37 @@ fn on_path(prog: &str) -> Option<PathBuf> {
         .find(|p| p.is_file())
 }
 
-/// Start Xvfb on a display it picks itself; returns the guard and
-/// `:N`.
-fn start_xvfb(xvfb: &Path) -> (Xvfb, String) {
+/// Xvfb on `PATH`, or `None` (the test then skips) where CI has not said
+/// it must be there.
+fn xvfb_or_skip(test: &str) -> Option<PathBuf> {
+    let found = on_path("Xvfb");
+    let ci = std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false" && v != "0");
+    match found {
+        None if ci => panic!(
+            "{test}: no Xvfb on PATH, and CI is set: CI must run the viewer's test              (.ci/run installs Debian's xvfb package with apt-get)"
+        ),
+        None => println!("{test}: skipped (no Xvfb on PATH; install Debian's xvfb to run it)"),
+        Some(_) => {}
+    }
+    found
+}
+
+/// The tests' cache folder for pyramids and calibrated error models,
+/// shared with the other integration tests.
+fn cache() -> PathBuf {
+    std::env::temp_dir().join("tetcast-tests-cache")
+}
+
+/// Start Xvfb on a display it picks itself, with a screen of `screen`
+/// (`WxH`); returns the guard and `:N`.
+fn start_xvfb(xvfb: &Path, screen: &str) -> (Xvfb, String) {
     let mut child = Command::new(xvfb)
         .args([
             "-displayfd",
             "1",
             "-screen",
             "0",
-            "320x240x24",
+            &format!("{screen}x24"),
             "-nolisten",
             "tcp",
         ])
@@ -154,36 +183,55 @@ fn diff(a: &[u8], b: &[u8]) -> (u8, f64) {
     (max, sum as f64 / a.len().max(1) as f64)
 }
 
-#[test]
-fn scripted_session_matches_an_exact_render_of_its_final_view() {
-    let Some(xvfb) = on_path("Xvfb") else {
-        println!("view: skipped (no Xvfb on PATH)");
-        return;
-    };
-    let bin = crate::tetcast().to_path_buf();
-    let (_x, display) = start_xvfb(&xvfb);
-    let dir = std::env::temp_dir().join(format!("tetcast-view-{}", std::process::id()));
+/// What a scripted session of `tetcast view demo` left behind.
+struct Session {
+    dir: PathBuf,
+    stdout: String,
+}
+
+impl Session {
+    fn path(&self, name: &str) -> String {
+        self.dir.join(name).to_string_lossy().into_owned()
+    }
+}
+
+/// Run `tetcast view demo` at `w x h` under its own Xvfb with `script` and
+/// `extra` arguments, saving the screenshot, final camera, transfer
+/// function and recording into a fresh folder `tag`.
+fn view_session(
+    xvfb: &Path,
+    tag: &str,
+    (w, h): (u32, u32),
+    script: &str,
+    extra: &[&str],
+) -> Session {
+    let (_x, display) = start_xvfb(xvfb, &format!("{}x{}", w.max(320), h.max(240)));
+    let dir = std::env::temp_dir().join(format!("tetcast-view-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let (w, h) = (96u32, 72u32);
-    let size = format!("{w}x{h}");
-    // The built-in script drags a third of the window, zooms one notch and
-    // changes the transfer function at frame 18; press `f` too, so the
-    // final field is not the initial one. Then 40 still frames.
-    let script = dir.join("s.txt");
-    std::fs::write(
-        &script,
-        "0 move 0.3 0.5\n2 drag 0.30 0.50 0.62 0.42 10\n16 wheel 1\n18 key t\n19 key f\n60 quit\n",
-    )
-    .unwrap();
-    let p = |name: &str| dir.join(name).to_string_lossy().into_owned();
-    let out = Command::new(&bin)
-        .args(["view", "demo", "--size", &size, "--hz", "30", "--script"])
-        .arg(&script)
-        .args(["--screenshot", &p("shot.ppm")])
-        .args(["--camera-out", &p("cam.json")])
-        .args(["--tf-out", &p("tf.json")])
-        .args(["--record", &p("rec.json")])
+    let s = Session {
+        dir,
+        stdout: String::new(),
+    };
+    let file = s.dir.join("s.txt");
+    std::fs::write(&file, script).unwrap();
+    let out = Command::new(crate::tetcast())
+        .args([
+            "view",
+            "demo",
+            "--size",
+            &format!("{w}x{h}"),
+            "--hz",
+            "30",
+            "--script",
+        ])
+        .arg(&file)
+        .args(["--screenshot", &s.path("shot.ppm")])
+        .args(["--camera-out", &s.path("cam.json")])
+        .args(["--tf-out", &s.path("tf.json")])
+        .args(["--record", &s.path("rec.json")])
+        .args(extra)
         .env("DISPLAY", &display)
+        .env("TETCAST_CACHE", cache())
         .output()
         .expect("running tetcast view");
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
@@ -193,26 +241,66 @@ fn scripted_session_matches_an_exact_render_of_its_final_view() {
         "tetcast view failed:\n{stdout}\n{stderr}"
     );
     println!("{stdout}");
-    assert_eq!(report_value(&stdout, "final image"), "exact (p = 1)");
     assert_eq!(
         report_value(&stdout, "screenshot"),
-        format!("{} (from the X server)", p("shot.ppm"))
+        format!("{} (from the X server)", s.path("shot.ppm"))
     );
+    Session { stdout, ..s }
+}
+
+/// The final camera and transfer function a session wrote, and the demo
+/// mesh with its final field selected.
+fn final_state(s: &Session) -> (tetcast_core::Mesh, Camera, TransferFunction) {
+    let mut mesh = tetcast_core::demo::demo_mesh().expect("demo mesh");
+    let field = report_value(&s.stdout, "final field").to_string();
+    assert!(mesh.select_field(&field), "{field}");
+    let cam_text = std::fs::read_to_string(s.dir.join("cam.json")).unwrap();
+    let camera = Camera::from_json(&cam_text).expect("final camera JSON");
+    let tf = TransferFunction::from_json(&std::fs::read_to_string(s.dir.join("tf.json")).unwrap())
+        .expect("final transfer function JSON");
+    (mesh, camera, tf)
+}
+
+/// Pure white pixels of an RGB8 image in the rectangle `x0..x1, y0..y1`.
+fn white_in(rgb: &[u8], w: u32, (x0, x1): (u32, u32), (y0, y1): (u32, u32)) -> usize {
+    (y0..y1)
+        .flat_map(|y| (x0..x1).map(move |x| 3 * (y * w + x) as usize))
+        .filter(|&i| rgb[i..i + 3] == [255, 255, 255])
+        .count()
+}
+
+#[test]
+fn scripted_session_matches_an_exact_render_of_its_final_view() {
+    let Some(xvfb) = xvfb_or_skip("view") else {
+        return;
+    };
+    let (w, h) = (96u32, 72u32);
+    // The built-in script drags a third of the window, zooms one notch and
+    // changes the transfer function at frame 18; press `f` too, so the
+    // final field is not the initial one. Then 40 still frames.
+    let script =
+        "0 move 0.3 0.5\n2 drag 0.30 0.50 0.62 0.42 10\n16 wheel 1\n18 key t\n19 key f\n60 quit\n";
+    let s = view_session(&xvfb, "exact", (w, h), script, &["--no-overlay"]);
+    let stdout = &s.stdout;
+    assert_eq!(report_value(stdout, "final image"), "exact (p = 1)");
     assert!(
-        report_value(&stdout, "frames").starts_with("60 "),
+        report_value(stdout, "frames").starts_with("60 "),
         "{stdout}"
     );
 
     // The truth: the core's exact frame of the final state.
-    let mut mesh = tetcast_core::demo::demo_mesh().expect("demo mesh");
-    let initial_field = mesh.active_field().unwrap().name.clone();
-    let field = report_value(&stdout, "final field").to_string();
-    assert_ne!(field, initial_field, "`f` changes the field");
-    assert!(mesh.select_field(&field), "{field}");
-    let cam_text = std::fs::read_to_string(dir.join("cam.json")).unwrap();
-    let camera = Camera::from_json(&cam_text).expect("final camera JSON");
-    let tf = TransferFunction::from_json(&std::fs::read_to_string(dir.join("tf.json")).unwrap())
-        .expect("final transfer function JSON");
+    let (mesh, camera, tf) = final_state(&s);
+    let initial_field = tetcast_core::demo::demo_mesh()
+        .unwrap()
+        .active_field()
+        .unwrap()
+        .name
+        .clone();
+    assert_ne!(
+        mesh.active_field().unwrap().name,
+        initial_field,
+        "`f` changes the field"
+    );
     let initial = Camera::framing(&mesh);
     assert_ne!(camera, initial, "the drag moved the camera");
     // The drag turned about the centre: the target stayed, the distance
@@ -224,7 +312,7 @@ fn scripted_session_matches_an_exact_render_of_its_final_view() {
     };
     assert!((dist(&camera) / dist(&initial) - 0.9).abs() < 1e-9);
 
-    let (sw, sh, shot) = read_ppm(&dir.join("shot.ppm"));
+    let (sw, sh, shot) = read_ppm(&s.dir.join("shot.ppm"));
     assert_eq!((sw, sh), (w, h));
     let want = truth(&mesh, camera, &tf, w, h);
     let (max, mean) = diff(&shot, &want);
@@ -248,16 +336,16 @@ fn scripted_session_matches_an_exact_render_of_its_final_view() {
     );
 
     // The recorded path replays: 60 frames at 30 Hz (1.97 s).
-    let rep = Command::new(&bin)
+    let rep = Command::new(crate::tetcast())
         .args([
             "replay",
             "demo",
             "--no-levels",
             "--path",
-            &p("rec.json"),
-            "--size",
-            &size,
+            &s.path("rec.json"),
         ])
+        .args(["--size", &format!("{w}x{h}")])
+        .env("TETCAST_CACHE", cache())
         .output()
         .expect("running tetcast replay");
     let rout = String::from_utf8_lossy(&rep.stdout).into_owned();
@@ -267,5 +355,93 @@ fn scripted_session_matches_an_exact_render_of_its_final_view() {
         String::from_utf8_lossy(&rep.stderr)
     );
     assert_eq!(report_value(&rout, "frames"), "60", "{rout}");
+    std::fs::remove_dir_all(&s.dir).ok();
+}
+
+/// The overlay is drawn in its corner and nowhere else (the rest of the
+/// window is the exact image of the final view), and the levels of detail
+/// are in the loop: with an error table that prefers coarse levels to
+/// coarse blocks of level 0, the moving view at 90 Hz shows coarse levels
+/// (level 0 at p = 1 is far from fitting in 11 ms), and at 10 Hz the still
+/// view refines to the exact image of level 0.
+#[test]
+fn the_overlay_covers_its_corner_and_the_view_moves_through_levels() {
+    let Some(xvfb) = xvfb_or_skip("view overlay") else {
+        return;
+    };
+    let (w, h) = (240u32, 160u32);
+    let dir = std::env::temp_dir().join(format!("tetcast-view-table-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let table = dir.join("errors.txt");
+    let mut text = String::from("# level block error\n");
+    for l in 0..9u8 {
+        for p in 1..=9u8 {
+            let e = match (l, p) {
+                (0, 1) => 0.0,
+                (0, p) => 50.0 + f64::from(p),
+                (l, p) => f64::from(l) + f64::from(p) / 10.0,
+            };
+            text.push_str(&format!("{l} {p} {e}\n"));
+        }
+    }
+    std::fs::write(&table, text).unwrap();
+    let script = "0 key 9\n0 move 0.3 0.5\n2 drag 0.30 0.50 0.62 0.42 20\n24 key 1\n60 quit\n";
+    let tf = table.to_string_lossy().into_owned();
+    let s = view_session(&xvfb, "overlay", (w, h), script, &["--errors", &tf]);
+    let levels = report_value(&s.stdout, "levels shown");
+    let coarse = levels
+        .split(" (")
+        .next()
+        .unwrap_or("")
+        .split(", ")
+        .any(|l| l.starts_with('L') && !l.starts_with("L0 "));
+    assert!(coarse, "no coarse level shown while moving: {levels}");
+    assert_eq!(report_value(&s.stdout, "final image"), "exact (p = 1)");
+    let (mesh, camera, tf) = final_state(&s);
+    let (_, _, shot) = read_ppm(&s.dir.join("shot.ppm"));
+    let want = truth(&mesh, camera, &tf, w, h);
+    // Three lines of 7-pixel glyphs with 3-pixel gaps and a 3-pixel
+    // margin: 36 rows at the font's size on a window this narrow.
+    let rows = 36;
+    let split = 3 * (rows * w) as usize;
+    let (max, _) = diff(&shot[split..], &want[split..]);
+    assert!(max <= 1, "below the overlay: max difference {max}");
+    let white = white_in(&shot, w, (0, w), (0, rows));
+    let white_truth = white_in(&want, w, (0, w), (0, rows));
+    assert!(
+        white > 150 && white_truth == 0,
+        "{white} white pixels in the overlay's corner (the image has {white_truth})"
+    );
+    std::fs::remove_dir_all(&s.dir).ok();
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `tetcast view demo --size 1920x1080`, with the calibrated error model:
+/// the overlay is up in its corner, at twice the font's size, and the
+/// session shows images of the levels the scheduler chose.
+#[test]
+fn full_hd_view_shows_the_overlay() {
+    let Some(xvfb) = xvfb_or_skip("view 1080p") else {
+        return;
+    };
+    let (w, h) = (1920u32, 1080u32);
+    let script = "0 move 0.3 0.5\n2 drag 0.30 0.50 0.62 0.42 20\n45 quit\n";
+    let s = view_session(&xvfb, "1080p", (w, h), script, &[]);
+    assert!(
+        report_value(&s.stdout, "error model").starts_with("calibrated"),
+        "{}",
+        s.stdout
+    );
+    let levels = report_value(&s.stdout, "levels shown");
+    assert!(levels.starts_with('L'), "no image shown: {levels}");
+    let (sw, sh, shot) = read_ppm(&s.dir.join("shot.ppm"));
+    assert_eq!((sw, sh), (w, h));
+    // At twice the font's size from 1024 pixels wide: 72 rows.
+    let white = white_in(&shot, w, (0, 480), (0, 72));
+    let elsewhere = white_in(&shot, w, (0, w), (72, h));
+    assert!(
+        white > 600 && elsewhere < white / 10,
+        "{white} white pixels in the overlay's corner, {elsewhere} elsewhere"
+    );
+    std::fs::remove_dir_all(&s.dir).ok();
 }

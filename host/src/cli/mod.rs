@@ -20,7 +20,7 @@ pub use controller::ControllerKind;
 pub use lod::{LodArgs, LodBuildArgs, LodCommand, LodInfoArgs};
 pub use path::{MotionArgs, PathArgs};
 pub use render::RenderArgs;
-pub use replay::ReplayArgs;
+pub use replay::{ErrorsArg, ReplayArgs};
 pub use report::ReportArgs;
 pub use tradeoff::TradeoffArgs;
 pub use values::{OpticsArg, QuantityArg, ReconstructArg};

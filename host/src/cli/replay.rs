@@ -60,9 +60,36 @@ pub struct ReplayArgs {
     /// when missing) is in the loop, with block sizes 1..=9 on each.
     #[arg(long)]
     pub no_levels: bool,
-    /// The error model: a `level block error` table (from `tetcast
-    /// tradeoff`); entries for levels or blocks not replayed are ignored.
-    /// Default: the monotone default ordering.
-    #[arg(long)]
-    pub errors: Option<PathBuf>,
+    /// The error model: `calibrated` (measured on first use of the mesh
+    /// and transfer function at a reduced size, cached beside the levels of
+    /// detail), a `level block error` table file (from `tetcast tradeoff`;
+    /// entries for levels or blocks not replayed are ignored), or `default`
+    /// (the monotone default ordering, a ranking without unit). A file
+    /// named `calibrated` or `default`: give it as ./calibrated.
+    #[arg(long, default_value = "calibrated", value_parser = ErrorsArg::parse)]
+    pub errors: ErrorsArg,
+}
+
+/// Where the error model the controller chooses by comes from
+/// (`--errors`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ErrorsArg {
+    /// Measured on first use and cached.
+    Calibrated,
+    /// The monotone default ordering.
+    Default,
+    /// A table file.
+    File(PathBuf),
+}
+
+impl ErrorsArg {
+    /// Parse `calibrated`, `default` or a file name.
+    pub fn parse(s: &str) -> Result<ErrorsArg, String> {
+        Ok(match s {
+            "" => return Err("give calibrated, default or a table file".into()),
+            "calibrated" => ErrorsArg::Calibrated,
+            "default" => ErrorsArg::Default,
+            f => ErrorsArg::File(PathBuf::from(f)),
+        })
+    }
 }

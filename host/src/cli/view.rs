@@ -1,6 +1,6 @@
 //! `tetcast view`: arguments.
 
-use super::MeshArgs;
+use super::{ErrorsArg, MeshArgs};
 use std::path::PathBuf;
 
 /// `tetcast view`: arguments.
@@ -44,4 +44,18 @@ pub struct ViewArgs {
     /// Worker threads (0: all cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// Leave the levels of detail out of the loop: view the mesh as loaded
+    /// (or its --lod N level) only. By default every level of the mesh's
+    /// pyramid (from --lod-file, else the cache folder, built there when
+    /// missing) is in the loop, as under `tetcast replay`.
+    #[arg(long)]
+    pub no_levels: bool,
+    /// The error model the scheduler chooses by, as for `tetcast replay`:
+    /// calibrated, default or a table file.
+    #[arg(long, default_value = "calibrated", value_parser = ErrorsArg::parse)]
+    pub errors: ErrorsArg,
+    /// Start without the overlay (frame rate, target, p, level, misses);
+    /// `o` toggles it.
+    #[arg(long)]
+    pub no_overlay: bool,
 }

@@ -1,14 +1,83 @@
 //! The controllers a replay can run under (`--controller`) and the error
-//! model they choose by (`--errors`).
+//! model they choose by (`--errors`: calibrated by default, see
+//! [`crate::calibrate`]; also the viewer's).
 
-use crate::cli::ControllerKind;
+use crate::calibrate::calibrate;
+use crate::cli::{ControllerKind, ErrorsArg};
 use crate::frame::DEADLINE_FRACTION;
+use crate::levels::LoopMeshes;
 use anyhow::{bail, Context};
 use std::path::Path;
+use tetcast_core::render::{Renderer, Scene};
 use tetcast_scheduler::{
     ConfigSet, ControllerParams, ErrorModel, ErrorTable, FixedConfig, FrameController, Rule,
     Scheduler, Ticks, VtkRule,
 };
+
+/// The parameters of the `tetcast` controller (the expected-error rule,
+/// block frames cut at the deadline) for `budget`: replay's and the
+/// viewer's.
+pub fn tetcast_params(budget: Ticks) -> ControllerParams {
+    let mut p = ControllerParams::new(budget);
+    p.rule = Rule::ExpectedError;
+    p.deadline_fraction = DEADLINE_FRACTION;
+    p
+}
+
+/// The error model a loop chooses by, with what to print about it.
+pub struct Errors {
+    /// The model, aligned with the loop's configurations.
+    pub model: ErrorModel,
+    /// Where it came from, for the printout.
+    pub what: String,
+    /// Its unit is that of `render --compare-exact`, the mean absolute RGB
+    /// difference in percent (calibrated and `tetcast tradeoff` tables);
+    /// false for the default ordering, a ranking without unit.
+    pub percent: bool,
+}
+
+impl Errors {
+    /// An expected error, as printed.
+    pub fn show(&self, e: f64) -> String {
+        if self.percent {
+            format!("{e:.3}% mean abs RGB")
+        } else {
+            format!("{e:.4} (default ordering, no unit)")
+        }
+    }
+}
+
+/// The error model `arg` names for `set`: calibrated (measured on the
+/// loop's `renderers` over `meshes` with `scene`'s transfer function, or
+/// read from its cache), a table file, or the default ordering.
+pub fn choose_errors(
+    arg: &ErrorsArg,
+    set: &ConfigSet,
+    renderers: &mut [Renderer],
+    scene: &Scene,
+    meshes: &LoopMeshes,
+) -> anyhow::Result<Errors> {
+    Ok(match arg {
+        ErrorsArg::Default => Errors {
+            model: ErrorModel::default_for(set),
+            what: "the default ordering".into(),
+            percent: false,
+        },
+        ErrorsArg::File(f) => Errors {
+            model: error_model(f, set)?,
+            what: format!("table {}", f.display()),
+            percent: true,
+        },
+        ErrorsArg::Calibrated => {
+            let cal = calibrate(renderers, scene, meshes, (set.width(), set.height()))?;
+            Errors {
+                model: cal.model(set)?,
+                what: cal.describe(),
+                percent: true,
+            }
+        }
+    })
+}
 
 /// Build the controller `kind` over `set` for `budget`.
 pub fn build_controller(
@@ -19,11 +88,10 @@ pub fn build_controller(
 ) -> anyhow::Result<Box<dyn FrameController + Send>> {
     Ok(match kind {
         ControllerKind::Tetcast | ControllerKind::TetcastFit => {
-            let mut p = ControllerParams::new(budget);
-            if kind == ControllerKind::Tetcast {
-                p.rule = Rule::ExpectedError;
-                p.deadline_fraction = DEADLINE_FRACTION;
-            }
+            let p = match kind {
+                ControllerKind::Tetcast => tetcast_params(budget),
+                _ => ControllerParams::new(budget),
+            };
             Box::new(
                 Scheduler::new(set.clone(), errors.clone(), p)
                     .map_err(|e| anyhow::anyhow!("scheduler: {e}"))?,

@@ -14,9 +14,9 @@
 //!
 //! The knobs are the block size p in 1..=9 and (unless `--no-levels`) the
 //! level of detail: level 0 is the mesh as loaded, the others come from its
-//! pyramid, one renderer each (all built before the loop). The error model
-//! is the `--errors` table from `tetcast tradeoff`, else the default
-//! ordering. Frames of level 0 run inside its renderer's session; frames of
+//! pyramid, one renderer each (all built before the loop, `crate::levels`).
+//! The error model is calibrated on first use (`crate::calibrate`), or the
+//! `--errors` table from `tetcast tradeoff`, or the default ordering. Frames of level 0 run inside its renderer's session; frames of
 //! other levels enter their own renderer's pool from outside, which costs
 //! rayon an allocation every 63 of them. Scheduler decisions map to frames
 //! as follows:
@@ -47,12 +47,12 @@ mod clock;
 mod controller;
 
 pub use clock::{FrameClock, WallClock};
-pub use controller::{build_controller, error_model};
+pub use controller::{build_controller, choose_errors, tetcast_params, Errors};
 
 use crate::args::{check_hz, check_parent, parse_size, tf_arg};
 use crate::cli::ReplayArgs;
-use crate::frame::{render_decision, FrameResult, BLOCKS};
-use crate::load::{load, Loaded};
+use crate::frame::{render_decision, FrameResult};
+use crate::levels::LoopMeshes;
 use crate::output::{write_file, write_png};
 use crate::path::{self, CameraPath, GenParams, PathKind};
 use crate::schema::{FrameRow, ReplaySummary, Report};
@@ -64,7 +64,7 @@ use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::{compare, display8, ImageError};
 use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
 use tetcast_core::Mesh;
-use tetcast_scheduler::{ConfigSet, ErrorModel, FrameController, LevelInfo, Ticks};
+use tetcast_scheduler::{FrameController, Ticks};
 
 const NOTE: &str = "block size p in 1..=9 on each level of detail replayed; controller tetcast cuts block frames at its deadline, the others never cut moving frames; refinement steps are cut at the deadline and resumed, the image on screen staying until a step completes";
 
@@ -94,6 +94,8 @@ struct Replay {
     /// error model (it keeps the record of the frames shown).
     budget: Ticks,
     controller: Box<dyn FrameController + Send>,
+    /// The error model it chooses by, and how to print its numbers.
+    errors: Errors,
     /// Cells of each level replayed (level 0 first).
     cells: Vec<u64>,
     /// One renderer per level, level 0 first.
@@ -121,7 +123,7 @@ pub fn run_with<C: FrameClock + Send>(a: &ReplayArgs, clock: C) -> anyhow::Resul
     bar.finish_and_clear();
     let rows = rows?;
     let summary = ReplaySummary::from_frames(&rows);
-    summary.print();
+    summary.print(|e| rp.errors.show(e));
     write_outputs(&rp, a, summary, rows)
 }
 
@@ -142,27 +144,11 @@ fn camera_path(
     })
 }
 
-/// The meshes replayed: level 0 is the mesh as loaded; unless
-/// --no-levels (or --lod N, which replays that one level), the pyramid's
-/// levels follow it.
-fn level_meshes(a: &ReplayArgs, loaded: &Loaded, levels: bool) -> anyhow::Result<Vec<Mesh>> {
-    if !levels {
-        return Ok(Vec::new());
-    }
-    let p = crate::pyramid::load_pyramid(&loaded.mesh, &loaded.name, a.mesh.lod_file.as_deref())?;
-    Ok(p.levels.into_iter().map(|l| l.mesh).collect())
-}
-
 /// Load, build the path, the scene, the configurations, the controller
 /// and the renderers: everything before the first frame.
 fn prepare(a: &ReplayArgs) -> anyhow::Result<Replay> {
-    let mut mesh_args = a.mesh.clone();
-    let levels = !a.no_levels && a.mesh.lod == 0;
-    if levels {
-        // --lod-file names the pyramid of the levels, not one level.
-        mesh_args.lod_file = None;
-    }
-    let loaded = load(&mesh_args)?;
+    let lm = LoopMeshes::load(&a.mesh, a.no_levels)?;
+    let loaded = &lm.loaded;
     let size_arg = a.size.as_deref().map(parse_size).transpose()?;
     let (path, path_name) = camera_path(a, &loaded.mesh, size_arg)?;
     let (w, h) = size_arg.unwrap_or((path.size[0], path.size[1]));
@@ -176,20 +162,7 @@ fn prepare(a: &ReplayArgs) -> anyhow::Result<Replay> {
     if let Some(dir) = &a.frames_out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let pyramid = level_meshes(a, &loaded, levels)?;
-    let meshes: Vec<&Mesh> = std::iter::once(&loaded.mesh).chain(&pyramid).collect();
-    let infos: Vec<LevelInfo> = meshes
-        .iter()
-        .map(|m| LevelInfo::new((m.tets().len() as u64).max(1)))
-        .collect();
-    let set = ConfigSet::grid(w, h, &infos, &BLOCKS)
-        .map_err(|e| anyhow::anyhow!("configurations for {w}x{h}: {e}"))?;
-    let errors = match &a.errors {
-        Some(f) => error_model(f, &set)?,
-        None => ErrorModel::default_for(&set),
-    };
-    let budget = Ticks::from_secs_f64(1.0 / a.hz);
-    let controller = build_controller(a.controller, &set, &errors, budget)?;
+    let set = lm.config_set((w, h))?;
     let opts = RenderOptions {
         lazy: a.lazy,
         threads: a.threads,
@@ -197,13 +170,10 @@ fn prepare(a: &ReplayArgs) -> anyhow::Result<Replay> {
         max_height: h,
         ..RenderOptions::default()
     };
-    let mut renderers = Vec::with_capacity(meshes.len());
-    for (l, m) in meshes.iter().enumerate() {
-        renderers.push(
-            Renderer::new(m, opts)
-                .with_context(|| format!("preparing level {l} of {}", loaded.name))?,
-        );
-    }
+    let mut renderers = lm.renderers(opts)?;
+    let errors = choose_errors(&a.errors, &set, &mut renderers, &scene, &lm)?;
+    let budget = Ticks::from_secs_f64(1.0 / a.hz);
+    let controller = build_controller(a.controller, &set, &errors.model, budget)?;
     let exact = if a.check_exact {
         Some(Renderer::new(&loaded.mesh, opts).context("preparing the exact renderer")?)
     } else {
@@ -216,9 +186,10 @@ fn prepare(a: &ReplayArgs) -> anyhow::Result<Replay> {
         path_name,
         size: (w, h),
         scene,
-        cells: infos.iter().map(|l| l.cells).collect(),
+        cells: lm.cells(),
         budget,
         controller,
+        errors,
         renderers,
         exact,
     })
@@ -245,6 +216,7 @@ fn print_header(rp: &Replay, a: &ReplayArgs) {
     } else {
         println!("                block size 1..=9 on one level of detail");
     }
+    println!("                error model: {}", rp.errors.what);
 }
 
 /// A progress bar on a terminal, else a hidden one.
@@ -408,7 +380,10 @@ fn write_outputs(
 
 #[cfg(test)]
 mod tests {
+    use super::controller::error_model;
     use super::*;
+    use crate::frame::BLOCKS;
+    use tetcast_scheduler::{ConfigSet, LevelInfo};
 
     fn args(extra: &[&str]) -> ReplayArgs {
         use clap::Parser;

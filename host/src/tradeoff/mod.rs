@@ -43,15 +43,16 @@
 //!   configuration replay renders: bilinear for p > 1, the p = 1 frame
 //!   otherwise, in the text form of `tetcast_scheduler::ErrorTable`.
 
-mod font;
 mod plot;
 mod table;
 
+pub use table::mean_mae_pct;
 use table::{csv, error_table, markdown, median, n_views, psnr_text, rows, Measured, Row, RunInfo};
 
 use crate::args::{check_threads, parse_size, tf_arg};
 use crate::chart;
 use crate::cli::{MeshArgs, TradeoffArgs};
+use crate::font;
 use crate::load::{load, Loaded};
 use crate::output::{write_file, write_png};
 use anyhow::{bail, Context};
@@ -60,7 +61,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tetcast_core::lod::Pyramid;
 use tetcast_core::render::camera::Camera;
-use tetcast_core::render::metrics::{compare, display8};
+use tetcast_core::render::metrics::{compare, display8, ImageError};
 use tetcast_core::render::{
     Mode, OpticsKind, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
 };
@@ -122,7 +123,7 @@ impl Recon {
         }
     }
 
-    fn mode(self, p: u32) -> Mode {
+    pub fn mode(self, p: u32) -> Mode {
         match self {
             Recon::None => Mode::Exact,
             Recon::Nearest => Mode::Block {
@@ -491,11 +492,7 @@ fn measure(
                     continue;
                 }
                 // The last round: the image. Level 0 at p = 1 comes first.
-                r.copy_rows(&mut image);
-                if c.level == 0 && c.p == 1 {
-                    reference.copy_from_slice(&image);
-                }
-                m.errors.push(compare(&reference, &image, BACKGROUND));
+                m.errors.push(frame_error(r, c, &mut reference, &mut image));
                 if v == 0 && selected.contains(&c) {
                     shots.push((c, image.clone()));
                 }
@@ -516,6 +513,23 @@ fn measure(
         shots,
         threads,
     })
+}
+
+/// The error of the frame `r` just rendered of configuration `c`, against
+/// `reference`, the exact image of the same view; the frame's image is left
+/// in `image`. Level 0 at p = 1 is the exact image: it becomes `reference`,
+/// so it must be rendered before the view's other configurations.
+pub fn frame_error(
+    r: &Renderer,
+    c: Config,
+    reference: &mut [[f32; 4]],
+    image: &mut [[f32; 4]],
+) -> ImageError {
+    r.copy_rows(image);
+    if c.level == 0 && c.p == 1 {
+        reference.copy_from_slice(image);
+    }
+    compare(reference, image, BACKGROUND)
 }
 
 /// The Pareto chart (SVG) of `rows`.

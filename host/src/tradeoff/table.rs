@@ -57,6 +57,19 @@ pub(super) fn median(v: &[f64]) -> f64 {
     }
 }
 
+/// The mean over `errors` (one per view) of the mean absolute error per
+/// RGB channel, in percent of full scale (zero for no views).
+pub fn mean_mae_pct(errors: &[ImageError]) -> [f64; 3] {
+    let n = errors.len().max(1) as f64;
+    let mut mae = [0.0; 3];
+    for e in errors {
+        for (acc, v) in mae.iter_mut().zip(e.mae) {
+            *acc += v * 100.0 / n;
+        }
+    }
+    mae
+}
+
 /// Aggregate measurements into rows (in the same order) and mark the
 /// frontier. `measured` must hold the exact configuration (level 0, p = 1).
 pub fn rows(measured: &[Measured]) -> Vec<Row> {
@@ -68,12 +81,7 @@ pub fn rows(measured: &[Measured]) -> Vec<Row> {
         .iter()
         .map(|m| {
             let n = m.errors.len().max(1) as f64;
-            let mut mae = [0.0; 3];
-            for e in &m.errors {
-                for (acc, v) in mae.iter_mut().zip(e.mae) {
-                    *acc += v * 100.0 / n;
-                }
-            }
+            let mae = mean_mae_pct(&m.errors);
             let rmse = (m.errors.iter().map(|e| e.rmse * e.rmse).sum::<f64>() / n).sqrt();
             let time_ms = median(&m.times_ms);
             Row {

@@ -15,7 +15,7 @@
 //! ```
 //!
 //! Actions: `move X Y`, `down`, `up` (the left button), `drag X0 Y0 X1 Y1 N`,
-//! `wheel NOTCHES`, `key NAME` (one of `f`, `t`, `r`, `plus`, `minus`,
+//! `wheel NOTCHES`, `key NAME` (one of `f`, `t`, `r`, `o`, `plus`, `minus`,
 //! `1`..`9`, `q`, `esc`), `quit`. Events are expanded into per-frame input
 //! up front, so playing a script allocates nothing.
 
@@ -142,7 +142,7 @@ impl Script {
                     }
                     let Some(a) = Action::from_name(args[0]) else {
                         bail!(
-                            "{}: unknown key {:?} (use f, t, r, plus, minus, 1..9, q or esc)",
+                            "{}: unknown key {:?} (use f, t, r, o, plus, minus, 1..9, q or esc)",
                             at(),
                             args[0]
                         );

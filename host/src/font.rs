@@ -1,12 +1,14 @@
-//! A 5 x 7 pixel font for the montage labels of `tetcast tradeoff`.
+//! A 5 x 7 pixel font for text that has to be pixels: the montage labels
+//! of `tetcast tradeoff` and the overlay of `tetcast view`.
 //!
-//! The montage is a PNG, so its labels are pixels: drawing them from a
-//! font file would need a system font (font-kit and fontconfig) or one
-//! shipped with the binary, and this project uses neither. So they come
-//! from this table of hand-drawn glyphs: upper-case letters, digits and the
-//! punctuation the labels use (lower case is drawn as upper case, anything
-//! else as `?`). [`draw_text`] writes them straight into an RGB buffer.
-//! (The Pareto chart is SVG, whose text needs no font: see
+//! The montage is a PNG and the viewer's window a framebuffer, so their
+//! text is pixels: drawing it from a font file would need a system font
+//! (font-kit and fontconfig) or one shipped with the binary, and this
+//! project uses neither. So it comes from this table of hand-drawn glyphs:
+//! upper-case letters, digits and the punctuation the labels use (lower
+//! case is drawn as upper case, anything else as `?`). [`draw_text`] writes
+//! them straight into an RGB8 buffer, [`draw_text_xrgb`] into the viewer's
+//! `0RGB` words. (The Pareto chart is SVG, whose text needs no font: see
 //! [`crate::chart`].)
 
 /// Glyph width in font pixels.
@@ -103,23 +105,55 @@ fn for_each_pixel(text: &str, scale: i32, mut put: impl FnMut(i32, i32)) {
     }
 }
 
-/// Draw `text` into a row-major RGB8 buffer of `w x h` with its top left at
-/// `(x, y)`; pixels outside the buffer are skipped.
-pub fn draw_text(
-    rgb: &mut [u8],
+/// Call `put(i)` with the row-major index of every lit pixel of `text` at
+/// `scale` in a `w x h` image, its top left at `(x, y)`; pixels outside the
+/// image are skipped.
+fn for_each_index(
     (w, h): (u32, u32),
     (x, y): (i32, i32),
     text: &str,
     scale: i32,
-    color: [u8; 3],
+    mut put: impl FnMut(usize),
 ) {
     for_each_pixel(text, scale, |px, py| {
         let (px, py) = (x + px, y + py);
         if px >= 0 && py >= 0 && (px as u32) < w && (py as u32) < h {
-            let i = 3 * (py as usize * w as usize + px as usize);
-            if let Some(p) = rgb.get_mut(i..i + 3) {
-                p.copy_from_slice(&color);
-            }
+            put(py as usize * w as usize + px as usize);
+        }
+    });
+}
+
+/// Draw `text` into a row-major RGB8 buffer of `w x h` with its top left at
+/// `(x, y)`; pixels outside the buffer are skipped.
+pub fn draw_text(
+    rgb: &mut [u8],
+    size: (u32, u32),
+    at: (i32, i32),
+    text: &str,
+    scale: i32,
+    color: [u8; 3],
+) {
+    for_each_index(size, at, text, scale, |i| {
+        if let Some(p) = rgb.get_mut(3 * i..3 * i + 3) {
+            p.copy_from_slice(&color);
+        }
+    });
+}
+
+/// Draw `text` into a row-major buffer of `0RGB` words (the viewer's
+/// window) of `w x h` with its top left at `(x, y)`; pixels outside the
+/// buffer are skipped.
+pub fn draw_text_xrgb(
+    fb: &mut [u32],
+    size: (u32, u32),
+    at: (i32, i32),
+    text: &str,
+    scale: i32,
+    color: u32,
+) {
+    for_each_index(size, at, text, scale, |i| {
+        if let Some(p) = fb.get_mut(i) {
+            *p = color;
         }
     });
 }
@@ -155,5 +189,19 @@ mod tests {
         // The last lit column of "1" is its base's column 3.
         assert_eq!(xmax, ADVANCE * 3 + 3 * 3 + 2);
         assert_eq!(text_width("W1", 3), (2 * ADVANCE - 1) * 3);
+    }
+
+    #[test]
+    fn both_buffers_get_the_same_pixels() {
+        let (w, h) = (30u32, 12u32);
+        let mut rgb = vec![0u8; (w * h * 3) as usize];
+        let mut fb = vec![0u32; (w * h) as usize];
+        // Partly outside on the right: clipped alike.
+        draw_text(&mut rgb, (w, h), (20, 1), "P=9", 1, [255, 255, 255]);
+        draw_text_xrgb(&mut fb, (w, h), (20, 1), "P=9", 1, 0x00ff_ffff);
+        let lit_rgb: Vec<bool> = rgb.chunks(3).map(|p| p[0] == 255).collect();
+        let lit_fb: Vec<bool> = fb.iter().map(|&p| p == 0x00ff_ffff).collect();
+        assert_eq!(lit_rgb, lit_fb);
+        assert!(lit_fb.iter().any(|&l| l));
     }
 }

@@ -1,0 +1,96 @@
+//! The levels of detail of a scheduled loop, shared by `tetcast replay` and
+//! `tetcast view`: the meshes (the mesh as loaded, then its pyramid's
+//! levels), the configurations the controller chooses from, and one
+//! renderer per level, all made before the first frame.
+//!
+//! Both loops render the same knobs, so they are built here once: a viewer
+//! that built its levels differently from replay would be scheduled on a
+//! different set than the one replay measures.
+
+use crate::cli::MeshArgs;
+use crate::frame::BLOCKS;
+use crate::load::{load, Loaded};
+use crate::pyramid::{default_path, load_pyramid};
+use anyhow::Context;
+use std::path::PathBuf;
+use tetcast_core::lod::LodOptions;
+use tetcast_core::render::{RenderOptions, Renderer};
+use tetcast_core::Mesh;
+use tetcast_scheduler::{ConfigSet, LevelInfo};
+
+/// The meshes of a loop.
+pub struct LoopMeshes {
+    /// The mesh as loaded (level 0).
+    pub loaded: Loaded,
+    /// Levels 1.. of its pyramid (empty without levels).
+    pub levels: Vec<Mesh>,
+    /// The pyramid's file: the one named by --lod-file, else the one in
+    /// the cache folder (which need not exist when the levels are left
+    /// out). The calibrated error table is cached beside it.
+    pub pyramid_file: PathBuf,
+}
+
+impl LoopMeshes {
+    /// Load the mesh `args` names and, unless `no_levels` (or `--lod N`,
+    /// which renders that one level), its pyramid: from `--lod-file`,
+    /// else the cache folder, built there when missing.
+    pub fn load(args: &MeshArgs, no_levels: bool) -> anyhow::Result<LoopMeshes> {
+        let with_levels = !no_levels && args.lod == 0;
+        let mut mesh_args = args.clone();
+        if with_levels {
+            // --lod-file names the pyramid of the levels, not one level.
+            mesh_args.lod_file = None;
+        }
+        let loaded = load(&mesh_args)?;
+        let cached = || default_path(&loaded.mesh, &loaded.name, &LodOptions::default());
+        let (levels, pyramid_file) = if with_levels {
+            let file = match &args.lod_file {
+                Some(f) => f.clone(),
+                None => cached()?,
+            };
+            let p = load_pyramid(&loaded.mesh, &loaded.name, args.lod_file.as_deref())?;
+            (p.levels.into_iter().map(|l| l.mesh).collect(), file)
+        } else {
+            (Vec::new(), cached()?)
+        };
+        Ok(LoopMeshes {
+            loaded,
+            levels,
+            pyramid_file,
+        })
+    }
+
+    /// Every level's mesh, level 0 first.
+    pub fn meshes(&self) -> Vec<&Mesh> {
+        std::iter::once(&self.loaded.mesh)
+            .chain(&self.levels)
+            .collect()
+    }
+
+    /// Cells of each level, level 0 first (at least 1 each).
+    pub fn cells(&self) -> Vec<u64> {
+        self.meshes()
+            .iter()
+            .map(|m| (m.tets().len() as u64).max(1))
+            .collect()
+    }
+
+    /// The configurations of a `w x h` loop: blocks 1..=9 on every level.
+    pub fn config_set(&self, (w, h): (u32, u32)) -> anyhow::Result<ConfigSet> {
+        let infos: Vec<LevelInfo> = self.cells().into_iter().map(LevelInfo::new).collect();
+        ConfigSet::grid(w, h, &infos, &BLOCKS)
+            .map_err(|e| anyhow::anyhow!("configurations for {w}x{h}: {e}"))
+    }
+
+    /// One renderer per level, level 0 first.
+    pub fn renderers(&self, opts: RenderOptions) -> anyhow::Result<Vec<Renderer>> {
+        let mut renderers = Vec::with_capacity(self.levels.len() + 1);
+        for (l, m) in self.meshes().into_iter().enumerate() {
+            renderers.push(
+                Renderer::new(m, opts)
+                    .with_context(|| format!("preparing level {l} of {}", self.loaded.name))?,
+            );
+        }
+        Ok(renderers)
+    }
+}
