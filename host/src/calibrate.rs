@@ -323,7 +323,9 @@ pub fn calibrate(
     let frames = 2 * u64::from(VIEWS) * (levels * BLOCKS.len()) as u64;
     let [(w0, h0), (w1, h1)] = sizes;
     eprintln!(
-        "tetcast: calibrating the error model of {name}: {frames} frames at {w0}x{h0} and          {w1}x{h1} ({VIEWS} views x {levels} levels x blocks 1..=9), once for this mesh and          transfer function"
+        "tetcast: calibrating the error model of {name}: {frames} frames at {w0}x{h0} and \
+         {w1}x{h1} ({VIEWS} views x {levels} levels x blocks 1..=9), once for this mesh and \
+         transfer function"
     );
     let bar = progress(name, frames);
     let base = Camera::framing(&meshes.loaded.mesh);

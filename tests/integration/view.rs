@@ -58,7 +58,7 @@ fn xvfb_or_skip(test: &str) -> Option<PathBuf> {
     let ci = std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false" && v != "0");
     match found {
         None if ci => panic!(
-            "{test}: no Xvfb on PATH, and CI is set: CI must run the viewer's test              (.ci/run installs Debian's xvfb package with apt-get)"
+            "{test}: no Xvfb on PATH, and CI is set: CI must run the viewer's test (.ci/run installs Debian's xvfb package with apt-get)"
         ),
         None => println!("{test}: skipped (no Xvfb on PATH; install Debian's xvfb to run it)"),
         Some(_) => {}
@@ -373,8 +373,10 @@ fn the_overlay_covers_its_corner_and_the_view_moves_through_levels() {
     let dir = std::env::temp_dir().join(format!("tetcast-view-table-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let table = dir.join("errors.txt");
+    // Levels 0..=5 (the demo's pyramid has 5; a table holds at most 64
+    // entries).
     let mut text = String::from("# level block error\n");
-    for l in 0..9u8 {
+    for l in 0..6u8 {
         for p in 1..=9u8 {
             let e = match (l, p) {
                 (0, 1) => 0.0,

@@ -145,7 +145,9 @@ mod tests {
     use super::*;
 
     fn image(w: u32, h: u32) -> Vec<u32> {
-        (0..w * h).map(|i| 0x0080_4020 ^ i.wrapping_mul(2_654_435_761)).collect()
+        (0..w * h)
+            .map(|i| 0x0080_4020 ^ i.wrapping_mul(2_654_435_761))
+            .collect()
     }
 
     #[test]
