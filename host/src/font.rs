@@ -143,6 +143,7 @@ pub fn draw_text(
 /// Draw `text` into a row-major buffer of `0RGB` words (the viewer's
 /// window) of `w x h` with its top left at `(x, y)`; pixels outside the
 /// buffer are skipped.
+#[cfg(any(feature = "view", test))]
 pub fn draw_text_xrgb(
     fb: &mut [u32],
     size: (u32, u32),

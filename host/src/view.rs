@@ -456,13 +456,13 @@ impl Controls {
     /// The controls at the start of a session of `a` on `meshes`.
     fn new(a: &ViewArgs, meshes: LoopMeshes, (w, h): (u32, u32)) -> anyhow::Result<Controls> {
         let loaded = &meshes.loaded;
-        let camera = camera_arg(a.camera.as_deref(), &loaded)?;
+        let camera = camera_arg(a.camera.as_deref(), loaded)?;
         camera
             .view(w, h)
             .with_context(|| format!("camera for a {w}x{h} view"))?;
         let user_tf = match a.tf.as_deref() {
             None | Some("auto") => None,
-            Some(p) => Some((p.to_string(), tf_arg(Some(p), &loaded)?)),
+            Some(p) => Some((p.to_string(), tf_arg(Some(p), loaded)?)),
         };
         let presets = Presets::new(loaded, user_tf.as_ref())?;
         let fields: Vec<String> = loaded

@@ -47,7 +47,9 @@ mod clock;
 mod controller;
 
 pub use clock::{FrameClock, WallClock};
-pub use controller::{build_controller, choose_errors, tetcast_params, Errors};
+pub use controller::{build_controller, choose_errors, Errors};
+#[cfg(feature = "view")]
+pub use controller::tetcast_params;
 
 use crate::args::{check_hz, check_parent, parse_size, tf_arg};
 use crate::cli::ReplayArgs;
@@ -154,7 +156,7 @@ fn prepare(a: &ReplayArgs) -> anyhow::Result<Replay> {
     let (w, h) = size_arg.unwrap_or((path.size[0], path.size[1]));
     let scene = Scene {
         camera: path.camera_at(path.start()),
-        tf: tf_arg(a.tf.as_deref(), &loaded)?,
+        tf: tf_arg(a.tf.as_deref(), loaded)?,
         optics: OpticsKind::EmissionAbsorption,
         quantity: Quantity::Color,
         eps: None,
