@@ -48,9 +48,10 @@
 use crate::frame::BLOCKS;
 use crate::levels::LoopMeshes;
 use crate::output::write_file;
+use crate::pyramid::progress_bar;
 use crate::tradeoff::{frame_error, level_configs, mean_mae_pct, views, Recon};
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 use std::path::{Path, PathBuf};
 use tetcast_core::lod::Fnv;
 use tetcast_core::render::camera::Camera;
@@ -222,20 +223,6 @@ fn table_text(name: &str, size: (u32, u32), levels: usize, table: &ErrorTable) -
     s
 }
 
-/// A progress bar on stderr (hidden where stderr is not a terminal).
-fn progress(name: &str, frames: u64) -> ProgressBar {
-    let bar = ProgressBar::new(frames);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} {prefix} [{bar:30}] {pos}/{len} frames {msg} ({elapsed})",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    bar.set_prefix(format!("calibrating {name}"));
-    bar
-}
-
 /// Measure the table at `size`: every level (`renderers`, level 0 first)
 /// at blocks 1..=9 on [`VIEWS`] views of `base`, with `scene`'s transfer
 /// function; `rays` counts the rays traced.
@@ -327,7 +314,7 @@ pub fn calibrate(
          {w1}x{h1} ({VIEWS} views x {levels} levels x blocks 1..=9), once for this mesh and \
          transfer function"
     );
-    let bar = progress(name, frames);
+    let bar = progress_bar(format!("calibrating {name}"), frames, " frames");
     let base = Camera::framing(&meshes.loaded.mesh);
     let mut rays = 0;
     let full = measure(renderers, scene, &base, sizes[0], &bar, &mut rays)?;

@@ -39,6 +39,23 @@ pub fn default_path(mesh: &Mesh, name: &str, opts: &LodOptions) -> anyhow::Resul
     Ok(cache_dir()?.join(format!("{stem}-{key:016x}.lod")))
 }
 
+/// The progress bar of a slow first use (building a pyramid, calibrating
+/// an error model): `prefix`, a bar of `len` steps counted in `unit`, the
+/// message and the time taken, on stderr (hidden where that is not a
+/// terminal).
+pub fn progress_bar(prefix: String, len: u64, unit: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    let template =
+        format!("{{spinner}} {{prefix}} [{{bar:30}}] {{pos}}/{{len}}{unit} {{msg}} ({{elapsed}})");
+    bar.set_style(
+        ProgressStyle::with_template(&template)
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(prefix);
+    bar
+}
+
 pub fn build_or_load(
     mesh: &Mesh,
     name: &str,
@@ -46,13 +63,7 @@ pub fn build_or_load(
     path: &Path,
 ) -> anyhow::Result<Pyramid> {
     let stages = 6u64;
-    let bar = ProgressBar::new(opts.levels.len() as u64 * stages);
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} {prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    bar.set_prefix(format!("lod {name}"));
+    let bar = progress_bar(format!("lod {name}"), opts.levels.len() as u64 * stages, "");
     let mut on = |p: Progress| {
         let step = match p.stage {
             Stage::Prepare => 0,

@@ -47,9 +47,9 @@ mod clock;
 mod controller;
 
 pub use clock::{FrameClock, WallClock};
-pub use controller::{build_controller, choose_errors, Errors};
 #[cfg(feature = "view")]
 pub use controller::tetcast_params;
+pub use controller::{build_controller, choose_errors, Errors};
 
 use crate::args::{check_hz, check_parent, parse_size, tf_arg};
 use crate::cli::ReplayArgs;
