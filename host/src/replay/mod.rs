@@ -16,9 +16,10 @@
 //! level of detail: level 0 is the mesh as loaded, the others come from its
 //! pyramid, one renderer each (all built before the loop, `crate::levels`).
 //! The error model is calibrated on first use (`crate::calibrate`), or the
-//! `--errors` table from `tetcast tradeoff`, or the default ordering. Frames of level 0 run inside its renderer's session; frames of
-//! other levels enter their own renderer's pool from outside, which costs
-//! rayon an allocation every 63 of them. Scheduler decisions map to frames
+//! `--errors` table from `tetcast tradeoff`, or the default ordering.
+//! Frames of level 0 run inside its renderer's session; frames of other
+//! levels enter their own renderer's pool from outside, which costs rayon
+//! an allocation every 63 of them. Scheduler decisions map to frames
 //! as follows:
 //!
 //! * `Render(config)`: a block frame, `Mode::Block { p, Bilinear }`
