@@ -6,13 +6,16 @@
 //! samples before any tile gets finer ones, and a deadline is checked
 //! between items, never inside one: a cut frame is a set of whole items,
 //! recorded in the tile bits. Each worker locks its own scratch once per
-//! frame. What always completes before the deadline is looked at is the
+//! frame and counts what it does in counters of its own, summed when the
+//! workers are done: the scratch is shared by every renderer on the same
+//! workers (`pool.rs`), the counters belong to the frame. What always completes before the deadline is looked at is the
 //! plan's [`Floor`]: the first level (a full, coarse image), or in a run
 //! one item per worker (so a run always ends).
 
 use super::mode::{Floor, Plan};
 use super::optics::Optics;
 use super::plucker::Proj;
+use super::stats::Counters;
 use super::store::{SharedOut, TileBits};
 use super::tile::{Scratch, TileCtx};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
@@ -26,6 +29,8 @@ pub(crate) struct Traced {
     /// Seconds past the deadline at which the last worker stopped (0 with
     /// no deadline, or when the work ended before it).
     pub(crate) overrun: f64,
+    /// What the workers did.
+    pub(crate) counters: Counters,
 }
 
 /// Trace the items of `plan` over the frame's tiles (call inside the
@@ -46,7 +51,8 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
     let cut = AtomicBool::new(false);
     let last_stop = AtomicU64::new(0);
     use rayon::prelude::*;
-    (0..scratch.len()).into_par_iter().for_each(|_| {
+    let counters = (0..scratch.len()).into_par_iter().map(|_| {
+        let mut counters = Counters::default();
         let idx = rayon::current_thread_index().unwrap_or(0) % scratch.len();
         let mut guard = match scratch[idx].lock() {
             Ok(g) => g,
@@ -80,7 +86,7 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
             owed = false;
             let (tx, ty) = ctx.tiles.coords(tile);
             let pixels = plan.pixels(li);
-            ctx.tile::<P, O, LAZY>((tx, ty), pixels, optics, &mut guard, out);
+            ctx.tile::<P, O, LAZY>((tx, ty), pixels, optics, &mut guard, out, &mut counters);
             if let Some(b) = bit {
                 bits.mark(tile, b);
             }
@@ -89,9 +95,15 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
             let over = Instant::now().saturating_duration_since(d).as_nanos() as u64;
             last_stop.fetch_max(over, Ordering::Relaxed);
         }
+        counters
+    });
+    let counters = counters.reduce(Counters::default, |mut a, b| {
+        a.add(&b);
+        a
     });
     Traced {
         cut: cut.load(Ordering::Relaxed),
         overrun: last_stop.load(Ordering::Relaxed) as f64 * 1e-9,
+        counters,
     }
 }

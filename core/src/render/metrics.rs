@@ -17,7 +17,27 @@ pub fn display(px: [f32; 4], bg: [f32; 3]) -> [f32; 3] {
 /// 8-bit display value, as PNG output writes it: `round(255 * P)`.
 #[inline]
 pub fn display8(px: [f32; 4], bg: [f32; 3]) -> [u8; 3] {
-    display(px, bg).map(|v| (v * 255.0).round() as u8)
+    display(px, bg).map(round255)
+}
+
+/// 8-bit display value with an opaque alpha, `[r, g, b, 255]`: what
+/// [`Renderer::display_image`](super::Renderer::display_image) holds.
+#[inline]
+pub fn display_rgba8(px: [f32; 4], bg: [f32; 3]) -> [u8; 4] {
+    let [r, g, b] = display8(px, bg);
+    [r, g, b, 255]
+}
+
+/// `(255 v).round() as u8` for `v` in `[0, 1]` (or NaN), without a call to
+/// `roundf` (x86-64 has no rounding instruction in its baseline): for
+/// `x = 255 v >= 0`, rounding half away from zero is `floor(x + 0.5)`, and
+/// in f64 `x + 0.5` is exact wherever it decides the result (an f32 below
+/// 256 has at most 24 significant bits; only a tiny `x` is inexact, and
+/// its sum stays in `[0.5, 1)`); `as u8` truncates, which for a
+/// non-negative value is the floor, and sends NaN to 0 as `round` does.
+#[inline(always)]
+fn round255(v: f32) -> u8 {
+    (f64::from(v * 255.0) + 0.5) as u8
 }
 
 /// How far an image is from the exact one.
@@ -133,5 +153,23 @@ mod tests {
             [0.5, 0.25, 1.0]
         );
         assert_eq!(display8([0.0, 0.0, 0.0, 0.5], [1.0; 3]), [128; 3]);
+        assert_eq!(display_rgba8([0.25, 0.5, 1.0, 1.0], [1.0; 3]), [64, 128, 255, 255]);
+    }
+
+    #[test]
+    fn the_fast_rounding_is_rounding() {
+        let truth = |v: f32| (v * 255.0).round() as u8;
+        // Every f32 in [0, 1] on a stride, and the few ulps around each
+        // value where 255 v is a half-integer (the ties and their
+        // neighbours).
+        let one = 1.0f32.to_bits();
+        let strided = (0..=one).step_by(97).map(f32::from_bits);
+        let ties = (0..255u32).flat_map(|k| {
+            let t = ((k as f32 + 0.5) / 255.0).to_bits();
+            (t - 16..=t + 16).map(f32::from_bits)
+        });
+        for v in strided.chain(ties).chain([0.0, 1.0, f32::NAN]) {
+            assert_eq!(round255(v), truth(v), "{v:e}");
+        }
     }
 }

@@ -67,6 +67,7 @@ mod cells;
 mod frame;
 mod mode;
 mod near;
+mod pool;
 mod project;
 mod reconstruct;
 mod renderer;
@@ -81,7 +82,10 @@ pub use mode::{Level, LEVELS};
 pub use renderer::Renderer;
 pub use stats::FrameStats;
 pub use store::TILE;
-pub use types::{Mode, OpticsKind, Quantity, Reconstruct, RenderError, RenderOptions, Scene};
+pub use pool::Workers;
+pub use types::{
+    Mode, OpticsKind, Output, Quantity, Reconstruct, RenderError, RenderOptions, Scene,
+};
 
 #[cfg(test)]
 mod tests;

@@ -5,9 +5,26 @@
 //! centred on the samples); bilinear blends the four samples around the
 //! pixel on premultiplied values. Beyond the last sample row or column the
 //! nearest edge sample holds. With `step = 1` both are the identity, so a
-//! block 1 frame is the exact frame bit for bit. Rows are independent and
-//! rebuilt in parallel.
+//! block 1 frame is the exact frame bit for bit.
+//!
+//! ## Why it looks like this
+//! This is the one pass over every pixel of a frame, so its cost per pixel
+//! is the frame's `c`:
+//! - It writes straight into what is asked for ([`Target`]): the raw
+//!   `(C, A)` image, the 8-bit display image over the background, or both,
+//!   each pixel's display value made from the same `f32` value the raw
+//!   image holds, so the two agree bit for bit with
+//!   [`display8`](super::metrics::display8) of the raw image. The kind of
+//!   target and of reconstruction is decided once per frame; each row then
+//!   runs straight (generic over the row's [`Row`] writer).
+//! - Rows are independent and rebuilt in parallel, each walking the store's
+//!   tiles left to right; bilinear loads its four samples once per sample
+//!   interval, not once per pixel, and `step = 1` copies the tile's row.
+//! - A *blank* tile ([`blank_tiles`]), one whose every pixel reads only
+//!   samples of tiles no ray could enter, is one fill with the empty ray's
+//!   value: a frame of empty screen costs a memory fill.
 
+use super::metrics::display_rgba8;
 use super::store::{SampleStore, TileBits, Tiles, TILE};
 use super::types::Reconstruct;
 
@@ -73,57 +90,221 @@ pub(crate) fn fill_unfinished_tiles(
     }
 }
 
-/// Rebuild the `w x h` image `display` (row-major) from the samples on the
-/// `step` grid (call inside the renderer's pool).
-pub(crate) fn reconstruct(
-    store: &SampleStore,
-    display: &mut [[f32; 4]],
-    (w, h): (u32, u32),
-    step: u32,
-    recon: Reconstruct,
+/// Where a frame's reconstruction writes: row-major images of the frame's
+/// size.
+pub(crate) enum Target<'a> {
+    /// The raw `(C, A)` image.
+    Raw(&'a mut [[f32; 4]]),
+    /// The 8-bit display image over the background.
+    Display(&'a mut [[u8; 4]], [f32; 3]),
+    /// Both.
+    Both(&'a mut [[f32; 4]], &'a mut [[u8; 4]], [f32; 3]),
+}
+
+/// One row of a [`Target`].
+trait Row {
+    /// Pixel `i` is `v`.
+    fn put(&mut self, i: usize, v: [f32; 4]);
+    /// Pixels `lo..hi` are the empty ray's value.
+    fn blank(&mut self, lo: usize, hi: usize);
+}
+
+struct RawRow<'r> {
+    px: &'r mut [[f32; 4]],
+    empty: [f32; 4],
+}
+
+impl Row for RawRow<'_> {
+    #[inline(always)]
+    fn put(&mut self, i: usize, v: [f32; 4]) {
+        self.px[i] = v;
+    }
+    #[inline(always)]
+    fn blank(&mut self, lo: usize, hi: usize) {
+        self.px[lo..hi].fill(self.empty);
+    }
+}
+
+struct DisplayRow<'r> {
+    px: &'r mut [[u8; 4]],
+    bg: [f32; 3],
+    empty: [u8; 4],
+}
+
+impl Row for DisplayRow<'_> {
+    #[inline(always)]
+    fn put(&mut self, i: usize, v: [f32; 4]) {
+        self.px[i] = display_rgba8(v, self.bg);
+    }
+    #[inline(always)]
+    fn blank(&mut self, lo: usize, hi: usize) {
+        self.px[lo..hi].fill(self.empty);
+    }
+}
+
+struct BothRow<'r>(RawRow<'r>, DisplayRow<'r>);
+
+impl Row for BothRow<'_> {
+    #[inline(always)]
+    fn put(&mut self, i: usize, v: [f32; 4]) {
+        self.0.put(i, v);
+        self.1.put(i, v);
+    }
+    #[inline(always)]
+    fn blank(&mut self, lo: usize, hi: usize) {
+        self.0.blank(lo, hi);
+        self.1.blank(lo, hi);
+    }
+}
+
+/// The tiles of the frame's grid whose pixels are all the empty ray's
+/// value: `blank[t]` when no tile within `reach` pixels of tile `t` (in
+/// either direction, on either axis) can be entered by a ray, `empty(t)`
+/// saying which cannot. `reach` is how far a pixel's value may come from:
+/// the reconstruction's spacing, or for a cut frame whose unfinished tiles
+/// were filled from the coarser grids, the sum of the three spacings. `tmp`
+/// is scratch of the same length.
+pub(crate) fn blank_tiles(
+    tiles: Tiles,
+    reach: u32,
+    empty: impl Fn(usize) -> bool,
+    tmp: &mut [bool],
+    blank: &mut [bool],
 ) {
-    let q = step;
-    let (last_i, last_j) = ((w - 1) / q * q, (h - 1) / q * q);
+    let r = reach.div_ceil(TILE) as i64;
+    let (nx, ny) = (i64::from(tiles.x), i64::from(tiles.y));
+    let at = |x: i64, y: i64| (y * nx + x) as usize;
+    // Along the rows, then down the columns of that.
+    for y in 0..ny {
+        for x in 0..nx {
+            tmp[at(x, y)] = ((x - r).max(0)..=(x + r).min(nx - 1)).all(|u| empty(at(u, y)));
+        }
+    }
+    for y in 0..ny {
+        for x in 0..nx {
+            blank[at(x, y)] = ((y - r).max(0)..=(y + r).min(ny - 1)).all(|v| tmp[at(x, v)]);
+        }
+    }
+}
+
+/// How a frame is rebuilt: from the samples on the `step` grid, by
+/// `recon`, with the tiles `blank` says are blank ([`blank_tiles`], on
+/// the frame's tile grid) given the empty ray's value `empty`.
+#[derive(Clone, Copy)]
+pub(crate) struct Rebuild<'b> {
+    pub(crate) step: u32,
+    pub(crate) recon: Reconstruct,
+    pub(crate) blank: &'b [bool],
+    pub(crate) empty: [f32; 4],
+}
+
+/// Rebuild the `w x h` image into `target` (call inside the renderer's
+/// pool).
+pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32), how: Rebuild) {
     use rayon::prelude::*;
-    display[..(w * h) as usize]
-        .par_chunks_mut(w as usize)
-        .enumerate()
-        .for_each(|(j, row)| {
-            let j = j as u32;
-            if q == 1 {
-                for (i, px) in row.iter_mut().enumerate() {
-                    *px = store.get(i as u32, j);
-                }
-                return;
+    let n = (w * h) as usize;
+    let w = w as usize;
+    let empty = how.empty;
+    match target {
+        Target::Raw(raw) => raw[..n].par_chunks_mut(w).enumerate().for_each(|(j, px)| {
+            row(store, how, (w as u32, h), j as u32, &mut RawRow { px, empty });
+        }),
+        Target::Display(disp, bg) => {
+            let empty = display_rgba8(empty, bg);
+            disp[..n].par_chunks_mut(w).enumerate().for_each(|(j, px)| {
+                row(store, how, (w as u32, h), j as u32, &mut DisplayRow { px, bg, empty });
+            })
+        }
+        Target::Both(raw, disp, bg) => {
+            let empty8 = display_rgba8(empty, bg);
+            raw[..n]
+                .par_chunks_mut(w)
+                .zip(disp[..n].par_chunks_mut(w))
+                .enumerate()
+                .for_each(|(j, (a, b))| {
+                    let mut out = BothRow(
+                        RawRow { px: a, empty },
+                        DisplayRow {
+                            px: b,
+                            bg,
+                            empty: empty8,
+                        },
+                    );
+                    row(store, how, (w as u32, h), j as u32, &mut out);
+                })
+        }
+    }
+}
+
+/// Row `j` of the `w x h` image, tile by tile.
+#[inline(always)]
+fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, out: &mut R) {
+    let q = how.step;
+    let tiles = Tiles::of(w, h);
+    let (last_i, last_j) = ((w - 1) / q * q, (h - 1) / q * q);
+    let ty = j / TILE;
+    for tx in 0..tiles.x {
+        let (x0, x1) = (tx * TILE, ((tx + 1) * TILE).min(w));
+        if how.blank[tiles.index(tx, ty)] {
+            out.blank(x0 as usize, x1 as usize);
+            continue;
+        }
+        if q == 1 {
+            let src = store.tile_row(tx, ty, j % TILE);
+            for i in x0..x1 {
+                out.put(i as usize, src[(i - x0) as usize]);
             }
-            match recon {
-                Reconstruct::Nearest => {
-                    let sj = ((j + q / 2) / q * q).min(last_j);
-                    for (i, px) in row.iter_mut().enumerate() {
-                        let si = ((i as u32 + q / 2) / q * q).min(last_i);
-                        *px = store.get(si, sj);
-                    }
+            continue;
+        }
+        match how.recon {
+            Reconstruct::Nearest => {
+                let sj = ((j + q / 2) / q * q).min(last_j);
+                for i in x0..x1 {
+                    let si = ((i + q / 2) / q * q).min(last_i);
+                    out.put(i as usize, store.get(si, sj));
                 }
-                Reconstruct::Bilinear => {
-                    let j0 = (j / q * q).min(last_j);
-                    let j1 = (j0 + q).min(last_j);
-                    let fy = if j1 > j0 {
-                        (j - j0) as f32 / q as f32
-                    } else {
-                        0.0
-                    };
-                    for (i, px) in row.iter_mut().enumerate() {
-                        let i = i as u32;
-                        let i0 = (i / q * q).min(last_i);
-                        let i1 = (i0 + q).min(last_i);
+            }
+            Reconstruct::Bilinear => {
+                // `j <= h - 1`, so `j / q * q <= last_j`: no clamp.
+                let j0 = j / q * q;
+                let j1 = (j0 + q).min(last_j);
+                let fy = if j1 > j0 {
+                    (j - j0) as f32 / q as f32
+                } else {
+                    0.0
+                };
+                let mut i = x0;
+                while i < x1 {
+                    // The pixels up to the next sample column share their
+                    // four samples.
+                    let i0 = i / q * q;
+                    let i1 = (i0 + q).min(last_i);
+                    let end = (i0 + q).min(x1);
+                    let (a, b) = (store.get(i0, j0), store.get(i1, j0));
+                    let (c, d) = (store.get(i0, j1), store.get(i1, j1));
+                    let (mut ab, mut cd) = ([0.0f32; 4], [0.0f32; 4]);
+                    for ch in 0..4 {
+                        ab[ch] = b[ch] - a[ch];
+                        cd[ch] = d[ch] - c[ch];
+                    }
+                    while i < end {
+                        // As `bilinear`, operation for operation.
                         let fx = if i1 > i0 {
                             (i - i0) as f32 / q as f32
                         } else {
                             0.0
                         };
-                        *px = bilinear(store, (i0, i1), (j0, j1), fx, fy);
+                        let mut o = [0.0f32; 4];
+                        for ch in 0..4 {
+                            let top = a[ch] + ab[ch] * fx;
+                            let bot = c[ch] + cd[ch] * fx;
+                            o[ch] = top + (bot - top) * fy;
+                        }
+                        out.put(i as usize, o);
+                        i += 1;
                     }
                 }
             }
-        });
+        }
+    }
 }

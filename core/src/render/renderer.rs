@@ -6,27 +6,41 @@
 //! projection and near cells (skipped when a run continues on the view it
 //! projected), the item loop (`frame.rs`) over the mode's [`Plan`], the
 //! reconstruction, and the statistics. Every step reuses the renderer's
-//! buffers, so a warm frame allocates nothing.
+//! buffers, so a warm frame allocates nothing. The threads and their
+//! scratch are the process's [`Workers`], shared with every other renderer
+//! of the same thread count.
+//!
+//! ## What a frame shows
+//! The reconstruction writes what [`Renderer::set_output`] asks for: the
+//! raw `(C, A)` image ([`Renderer::image`], the default), the 8-bit RGBA
+//! display image over a background ([`Renderer::display_image`], what a
+//! window shows), or both. A viewer asks for the display image alone, so a
+//! frame makes no full-size `f32` image at all; outputs that read raw
+//! values (EXR, comparisons, diagnostic quantities) ask for the raw one.
 
 use super::camera::View;
 use super::cells::{self, BFace, CellRec, MAX_CELLS};
 use super::frame::{trace_items, Traced};
 use super::mode::{plan, Finish, Plan, LEVELS};
+use super::metrics::display_rgba8;
 use super::near::{eye_on_skeleton, Near};
 use super::optics::{self, Optics};
 use super::plucker::{self, Ortho, Persp, Proj};
+use super::pool::Workers;
 use super::project::Bins;
-use super::reconstruct::{fill_unfinished_tiles, reconstruct};
+use super::reconstruct::{blank_tiles, fill_unfinished_tiles, reconstruct, Rebuild, Target};
 use super::stats::{Counters, FrameStats};
 use super::store::{Projected, Run, SampleStore, Samples, TileBits, Tiles};
 use super::tf::TransferFunction;
-use super::tile::{Scratch, TileCtx};
-use super::types::{Mode, OpticsKind, Quantity, Reconstruct, RenderError, RenderOptions, Scene};
+use super::tile::TileCtx;
+use super::types::{
+    Mode, OpticsKind, Output, Quantity, Reconstruct, RenderError, RenderOptions, Scene,
+};
 use super::vcache::{FrameK, VertexCache};
 use super::walk::Walker;
 use crate::mesh::Mesh;
 use glam::DVec3;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// An exact ray caster for one mesh, owning every buffer a frame needs.
@@ -45,8 +59,20 @@ pub struct Renderer {
     pub(super) grows_pending: u64,
     /// The traced samples, tile-major.
     pub(super) sample_store: SampleStore,
-    /// The reconstructed image, row-major: what [`Renderer::image`] returns.
-    pub(super) display: Vec<[f32; 4]>,
+    /// The reconstructed raw image, row-major: what [`Renderer::image`]
+    /// returns (empty unless the output asks for it).
+    pub(super) raw: Vec<[f32; 4]>,
+    /// The reconstructed display image, row-major: what
+    /// [`Renderer::display_image`] returns (empty unless asked for).
+    pub(super) rgba: Vec<[u8; 4]>,
+    /// What the reconstruction writes.
+    pub(super) output: Output,
+    /// The empty ray's value of the last frame, which the blank tiles hold.
+    pub(super) empty: [f32; 4],
+    /// Per tile of the frame, whether the reconstruction may fill it with
+    /// the empty value, and scratch to compute it.
+    pub(super) blank: Vec<bool>,
+    pub(super) blank_tmp: Vec<bool>,
     /// Pixels to trace in [`Mode::Masked`] frames, row-major.
     pub(super) mask: Vec<u8>,
     /// Per tile of the frame, the levels of its plan traced.
@@ -55,8 +81,7 @@ pub struct Renderer {
     pub(super) held: Samples,
     pub(super) width: u32,
     pub(super) height: u32,
-    pub(super) scratch: Vec<Mutex<Scratch>>,
-    pub(super) pool: Arc<rayon::ThreadPool>,
+    pub(super) workers: Arc<Workers>,
 }
 
 impl Renderer {
@@ -70,16 +95,7 @@ impl Renderer {
         let bfaces = cells::boundary_faces(mesh);
         let pos: Vec<DVec3> = mesh.positions().iter().map(|p| p.as_dvec3()).collect();
         let (lo, hi) = mesh.bounds();
-        let threads = if opts.threads == 0 {
-            std::thread::available_parallelism().map_or(1, |n| n.get())
-        } else {
-            opts.threads
-        };
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .map(Arc::new)
-            .map_err(|e| RenderError::Threads(e.to_string()))?;
+        let workers = Workers::shared(opts.threads)?;
         let capacity = Tiles::of(opts.max_width, opts.max_height);
         let ntiles = capacity.count();
         let pixels = (opts.max_width * opts.max_height) as usize;
@@ -99,14 +115,18 @@ impl Renderer {
             epoch: 0,
             opts,
             sample_store: SampleStore::new(capacity),
-            display: vec![[0.0; 4]; pixels],
+            raw: vec![[0.0; 4]; pixels],
+            rgba: Vec::new(),
+            output: Output::Raw,
+            empty: [0.0; 4],
+            blank: vec![false; ntiles],
+            blank_tmp: vec![false; ntiles],
             mask: vec![0; pixels],
             tile_bits: TileBits::new(ntiles),
             held: Samples::Stale,
             width: 0,
             height: 0,
-            scratch: (0..threads).map(|_| Mutex::new(Scratch::new())).collect(),
-            pool,
+            workers,
         })
     }
 
@@ -130,14 +150,51 @@ impl Renderer {
     /// rendered inside a session start on a worker, whose own deque is reused,
     /// so a warm session allocates nothing at all. Frame loops (replay, the
     /// viewer) run their frames inside one session.
+    /// Frames of other renderers on the same [`Workers`] (every renderer
+    /// of the same thread count) start on a worker too, so a loop over
+    /// several levels of detail runs inside one session of any of them, or
+    /// inside [`Workers::install`].
     pub fn session<R: Send>(&mut self, f: impl FnOnce(&mut Renderer) -> R + Send) -> R {
-        let pool = Arc::clone(&self.pool);
-        pool.install(|| f(self))
+        let workers = Arc::clone(&self.workers);
+        workers.install(|| f(self))
+    }
+
+    /// The workers this renderer's frames run on.
+    pub fn workers(&self) -> Arc<Workers> {
+        Arc::clone(&self.workers)
     }
 
     /// Number of worker threads.
     pub fn threads(&self) -> usize {
-        self.scratch.len()
+        self.workers.threads()
+    }
+
+    /// Ask the next frames to make `output`: the raw image, the display
+    /// image, or both. Between frames only: it allocates an image that was
+    /// not made before (to the renderer's capacity) and frees one no
+    /// longer asked for. Until the next frame the images are those of the
+    /// last frame made under the old output (an image newly asked for is
+    /// blank).
+    pub fn set_output(&mut self, output: Output) {
+        let pixels = (self.opts.max_width * self.opts.max_height) as usize;
+        if output.raw() != self.output.raw() {
+            self.raw = if output.raw() {
+                vec![[0.0; 4]; pixels]
+            } else {
+                Vec::new()
+            };
+        }
+        match output.display() {
+            None => self.rgba = Vec::new(),
+            Some(_) if self.rgba.len() != pixels => self.rgba = vec![[0, 0, 0, 255]; pixels],
+            Some(_) => {}
+        }
+        self.output = output;
+    }
+
+    /// What frames make ([`Renderer::set_output`]).
+    pub fn output(&self) -> Output {
+        self.output
     }
 
     /// Width and height of the last frame.
@@ -147,18 +204,32 @@ impl Renderer {
 
     /// Raw value `(C, A)` (or the quantity in R) of pixel `(i, j)` of the last
     /// frame, after reconstruction.
-    /// Outside the frame it is transparent black.
+    /// Outside the frame, or when the output makes no raw image, it is
+    /// transparent black.
     #[inline]
     pub fn pixel(&self, i: u32, j: u32) -> [f32; 4] {
         if i >= self.width || j >= self.height {
             return [0.0; 4];
         }
-        self.display[(j * self.width + i) as usize]
+        self.raw
+            .get((j * self.width + i) as usize)
+            .copied()
+            .unwrap_or([0.0; 4])
     }
 
-    /// The last frame, row-major, `width * height` raw values.
+    /// The last frame, row-major, `width * height` raw values; empty when
+    /// the output makes no raw image ([`Renderer::set_output`]).
     pub fn image(&self) -> &[[f32; 4]] {
-        &self.display[..(self.width * self.height) as usize]
+        let n = (self.width * self.height) as usize;
+        self.raw.get(..n).unwrap_or(&[])
+    }
+
+    /// The last frame as shown: row-major, `width * height` 8-bit RGBA
+    /// pixels over the output's background ([`Output`]); empty when the
+    /// output makes no display image.
+    pub fn display_image(&self) -> &[[u8; 4]] {
+        let n = (self.width * self.height) as usize;
+        self.rgba.get(..n).unwrap_or(&[])
     }
 
     /// Copy the last frame into `out` in row-major order (`out.len()` must be
@@ -204,11 +275,18 @@ impl Renderer {
         }
     }
 
-    /// Write a reconstructed pixel of the last frame's image.
+    /// Write a reconstructed pixel of the last frame's images (raw value
+    /// `v`; the display image, if made, gets its display value).
     pub fn set_pixel(&mut self, i: u32, j: u32, v: [f32; 4]) {
+        if i >= self.width || j >= self.height {
+            return;
+        }
         let idx = (j * self.width + i) as usize;
-        if let Some(p) = self.display.get_mut(idx) {
+        if let Some(p) = self.raw.get_mut(idx) {
             *p = v;
+        }
+        if let (Some(p), Some(bg)) = (self.rgba.get_mut(idx), self.output.display()) {
+            *p = display_rgba8(v, bg);
         }
     }
 
@@ -370,18 +448,12 @@ impl Renderer {
         let traced = self.trace::<P, O, LAZY>(k, tf, optics, &plan, tiles);
         stats.cut = traced.cut;
         stats.overrun = traced.overrun;
+        counters.add(&traced.counters);
         // Reconstruction from the finest complete grid.
         let t_rec = Instant::now();
+        self.empty = optics.finish(&optics.start());
         stats.step = self.finish(&plan, tiles, traced.cut);
         stats.t_reconstruct = t_rec.elapsed().as_secs_f64();
-        for s in &self.scratch {
-            let mut g = match s.lock() {
-                Ok(g) => g,
-                Err(p) => p.into_inner(),
-            };
-            counters.add(&g.counters);
-            g.counters = Counters::default();
-        }
         let t2 = Instant::now();
         stats.pixels = view.width as u64 * view.height as u64;
         stats.rays_traced = counters.rays_traced;
@@ -467,14 +539,14 @@ impl Renderer {
     fn project<P: Proj, const LAZY: bool>(&mut self, k: &FrameK, counters: &mut Counters) {
         if !LAZY {
             let vcache = &self.vcache;
-            self.pool.install(|| vcache.transform_all(k));
+            self.workers.install(|| vcache.transform_all(k));
             counters.verts = self.vcache.len() as u64;
             counters.cells = self.cells.len() as u64;
         }
         let diag = (self.hi - self.lo).length();
         let (bins, grows) = (&mut self.bins, &mut self.grows_pending);
         let (bfaces, vcache) = (&self.bfaces, &self.vcache);
-        self.pool
+        self.workers
             .install(|| bins.project::<P, LAZY>(bfaces, vcache, k, diag, counters, grows));
         self.near.find::<P, LAZY>(
             &self.cells,
@@ -509,8 +581,8 @@ impl Renderer {
             tiles,
         };
         let out = self.sample_store.writer();
-        let (scratch, bits) = (&self.scratch, &self.tile_bits);
-        self.pool
+        let (scratch, bits) = (&self.workers.scratch, &self.tile_bits);
+        self.workers
             .install(|| trace_items::<P, O, LAZY>(&ctx, scratch, plan, bits, optics, &out))
     }
 
@@ -522,6 +594,9 @@ impl Renderer {
             return 0;
         };
         let (w, h) = (self.width, self.height);
+        // How far a pixel's value may come from: a filled tile's samples
+        // come from the 2p and 4p grids (reconstruct::blank_tiles).
+        let mut reach = 0;
         let step = match levels.finish {
             Finish::Grid(p) => p,
             Finish::Finest => (0..LEVELS.len())
@@ -537,24 +612,74 @@ impl Renderer {
                 let store = &mut self.sample_store;
                 fill_unfinished_tiles(store, &self.tile_bits, (w, h), 2 * p, 1);
                 fill_unfinished_tiles(store, &self.tile_bits, (w, h), p, 2);
+                reach = 6 * p;
                 p
             }
         };
         if step > 0 {
-            self.reconstruct(step, levels.recon);
+            self.reconstruct_frame(tiles, step, reach + step, levels.recon);
         } else {
             // Not even the coarsest level finished: a blank frame, counted.
-            self.display.iter_mut().for_each(|p| *p = [0.0; 4]);
+            let n = (w * h) as usize;
+            if let Some(raw) = self.raw.get_mut(..n) {
+                raw.fill([0.0; 4]);
+            }
+            if let (Some(px), Some(bg)) = (self.rgba.get_mut(..n), self.output.display()) {
+                px.fill(display_rgba8([0.0; 4], bg));
+            }
         }
         step
     }
 
-    /// Rebuild the full image from the samples on the `step` grid.
+    /// Rebuild the full image from the samples on the `step` grid, each
+    /// pixel's value coming from at most `reach` pixels away, into the
+    /// images the output asks for.
+    fn reconstruct_frame(&mut self, tiles: Tiles, step: u32, reach: u32, recon: Reconstruct) {
+        let n = tiles.count();
+        let blank = &mut self.blank[..n];
+        if self.near.cells.is_empty() {
+            let bins = &self.bins;
+            let empty = |t: usize| bins.faces(t).is_empty();
+            blank_tiles(tiles, reach, empty, &mut self.blank_tmp[..n], blank);
+        } else {
+            // A ray may start inside the mesh anywhere.
+            blank.fill(false);
+        }
+        self.rebuild(step, recon);
+    }
+
+    /// Rebuild the last frame from the samples on the `step` grid as they
+    /// stand, no tile blank (tests that set samples by hand).
+    #[cfg(test)]
     pub(super) fn reconstruct(&mut self, step: u32, recon: Reconstruct) {
+        let n = Tiles::of(self.width, self.height).count();
+        self.blank[..n].fill(false);
+        self.rebuild(step, recon);
+    }
+
+    /// Rebuild from the `step` grid, the tiles `self.blank` marks given the
+    /// empty value.
+    fn rebuild(&mut self, step: u32, recon: Reconstruct) {
         let (w, h) = (self.width, self.height);
-        let (store, display) = (&self.sample_store, &mut self.display);
-        self.pool
-            .install(|| reconstruct(store, display, (w, h), step, recon));
+        let mut empty = self.empty;
+        if recon == Reconstruct::Bilinear && step > 1 {
+            // What blending equal samples gives (`x + 0`: -0 becomes +0).
+            empty = empty.map(|x| x + 0.0);
+        }
+        let how = Rebuild {
+            step,
+            recon,
+            blank: &self.blank,
+            empty,
+        };
+        let store = &self.sample_store;
+        let target = match (self.output, &mut self.raw, &mut self.rgba) {
+            (Output::Raw, raw, _) => Target::Raw(raw),
+            (Output::Display { background }, _, rgba) => Target::Display(rgba, background),
+            (Output::Both { background }, raw, rgba) => Target::Both(raw, rgba, background),
+        };
+        self.workers
+            .install(|| reconstruct(store, target, (w, h), how));
     }
 }
 

@@ -85,6 +85,13 @@ impl SampleStore {
         self.tile_base(i / TILE, j / TILE) + ((j % TILE) * TILE + (i % TILE)) as usize
     }
 
+    /// The samples of row `r` (in `0..TILE`) of tile `(tx, ty)`.
+    #[inline]
+    pub(crate) fn tile_row(&self, tx: u32, ty: u32, r: u32) -> &[[f32; 4]] {
+        let b = self.tile_base(tx, ty) + (r * TILE) as usize;
+        &self.data[b..b + TILE as usize]
+    }
+
     /// The sample at pixel `(i, j)`.
     #[inline]
     pub(crate) fn get(&self, i: u32, j: u32) -> [f32; 4] {

@@ -12,6 +12,12 @@
 //!   and the buffer is reused by every item the worker takes.
 //! - A tile whose fragments overflow the buffer is scanned per pixel
 //!   instead, counted in [`FrameStats::list_fallbacks`](super::FrameStats).
+//! - A tile no face's box meets, with the eye outside the mesh, can be
+//!   entered by no ray: its traced pixels get the empty ray's value
+//!   (`finish` of `start`, what the walk returns for a ray with no entry)
+//!   without lists, rays or walks, so an empty tile costs a store per
+//!   sample. Its rays still count as traced: the frame's samples are
+//!   what the scheduler's ray counts and a run's `rays_left` count.
 
 use super::cells::BFace;
 use super::mode::Pixels;
@@ -30,8 +36,6 @@ pub(crate) struct Scratch {
     frags: Vec<Frag>,
     sorted: Vec<Frag>,
     count: Vec<u32>,
-    /// What the worker's items did, summed after the frame.
-    pub(crate) counters: Counters,
 }
 
 impl Scratch {
@@ -40,7 +44,6 @@ impl Scratch {
             frags: Vec::with_capacity(TILE_PX * FRAGS_PER_PIXEL),
             sorted: vec![Frag::default(); TILE_PX * FRAGS_PER_PIXEL],
             count: vec![0; TILE_PX + 1],
-            counters: Counters::default(),
         }
     }
 }
@@ -82,6 +85,20 @@ impl Region<'_> {
     fn local(&self, i: u32, j: u32) -> usize {
         ((j - self.y0) * TILE + (i - self.x0)) as usize
     }
+
+    /// Give every traced pixel `v` (its index in the tile); returns how many.
+    fn fill(&self, v: [f32; 4], write: impl Fn(usize, [f32; 4])) -> u64 {
+        let mut n = 0;
+        for j in (self.first(self.y0)..self.y1).step_by(self.step as usize) {
+            for i in (self.first(self.x0)..self.x1).step_by(self.step as usize) {
+                if self.traced(i, j) {
+                    write(self.local(i, j), v);
+                    n += 1;
+                }
+            }
+        }
+        n
+    }
 }
 
 /// What the tile workers of one frame share.
@@ -95,7 +112,8 @@ pub(crate) struct TileCtx<'a> {
 }
 
 impl TileCtx<'_> {
-    /// Trace `pixels` in tile `(tx, ty)` into `out`.
+    /// Trace `pixels` in tile `(tx, ty)` into `out`, adding what it did to
+    /// `counters`.
     pub(crate) fn tile<P: Proj, O: Optics, const LAZY: bool>(
         &self,
         (tx, ty): (u32, u32),
@@ -103,6 +121,7 @@ impl TileCtx<'_> {
         optics: O,
         sc: &mut Scratch,
         out: &SharedOut,
+        counters: &mut Counters,
     ) {
         let out_base = out.tile_base(tx, ty);
         let (w, h) = (self.walker.k.view.width, self.walker.k.view.height);
@@ -122,11 +141,17 @@ impl TileCtx<'_> {
             width: w,
         };
         let bin = self.bins.faces(self.tiles.index(tx, ty));
+        if bin.is_empty() && self.walker.near.cells.is_empty() {
+            // No ray of this tile meets the mesh (module doc).
+            let empty = optics.finish(&optics.start());
+            counters.rays_traced += reg.fill(empty, |lp, v| out.write(out_base + lp, v));
+            return;
+        }
         let mut counted = 0u64;
         let overflow = self.fragments::<P, LAZY>(&reg, bin, sc, &mut counted);
         if overflow {
             sc.count.iter_mut().for_each(|c| *c = 0);
-            sc.counters.fallbacks += 1;
+            counters.fallbacks += 1;
         } else {
             lists(sc);
         }
@@ -142,7 +167,7 @@ impl TileCtx<'_> {
             |lp, v| out.write(out_base + lp, v),
         );
         c.verts += counted;
-        sc.counters.add(&c);
+        counters.add(&c);
     }
 
     /// Step 1: the entry fragments of every (face, traced pixel) pair in the

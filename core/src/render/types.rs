@@ -43,6 +43,48 @@ pub enum Reconstruct {
     Bilinear,
 }
 
+/// What a frame's reconstruction writes ([`Renderer::set_output`](super::Renderer::set_output)).
+///
+/// The display image is what a window shows: 8-bit RGBA, row-major, each
+/// pixel `[r, g, b, 255]` with `r = round(255 clamp(C + (1 - A) bg))`
+/// ([`display_rgba8`](super::metrics::display_rgba8)), bit for bit what
+/// [`display8`](super::metrics::display8) makes of the raw image. The raw
+/// image is the `(C, A)` values (or the quantity in R) that EXR output,
+/// image comparison and the diagnostics read. A frame makes only what is
+/// asked for: a frame loop that shows its frames asks for the display
+/// image alone and never touches an `f32` image of the full size.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Output {
+    /// The raw image only ([`Renderer::image`](super::Renderer::image)); the default.
+    Raw,
+    /// The display image only ([`Renderer::display_image`](super::Renderer::display_image)), over
+    /// `background`.
+    Display {
+        /// Background RGB in `[0, 1]`.
+        background: [f32; 3],
+    },
+    /// Both images.
+    Both {
+        /// Background RGB of the display image.
+        background: [f32; 3],
+    },
+}
+
+impl Output {
+    /// Whether frames make the raw image.
+    pub fn raw(self) -> bool {
+        !matches!(self, Output::Display { .. })
+    }
+
+    /// The display image's background, when frames make it.
+    pub fn display(self) -> Option<[f32; 3]> {
+        match self {
+            Output::Raw => None,
+            Output::Display { background } | Output::Both { background } => Some(background),
+        }
+    }
+}
+
 /// What one call to [`Renderer::render_mode`](super::Renderer::render_mode) traces.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Mode {
