@@ -7,7 +7,7 @@ use crate::output::{write_exr, write_png};
 use anyhow::{bail, Context};
 use tetcast_core::render::metrics::{compare, display8};
 use tetcast_core::render::{
-    FrameStats, Mode, OpticsKind, Quantity, RenderOptions, Renderer, Scene,
+    FrameStats, Mode, OpticsKind, Output, Quantity, RenderOptions, Renderer, Scene,
 };
 
 /// Peak resident set size of this process so far, in MiB (Linux), or `None`.
@@ -94,6 +94,16 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
     let reconstruct = args.reconstruct.reconstruct();
     let mut r =
         Renderer::new(&loaded.mesh, opts).with_context(|| format!("preparing {}", loaded.name))?;
+    // The frame makes only the images the outputs read: the PNG of a colour
+    // frame is its display image; the EXR, the comparison and the
+    // diagnostic quantities read raw values.
+    let needs_raw = args.exr.is_some() || args.compare_exact || quantity != Quantity::Color;
+    let png_shown = args.png.is_some() && quantity == Quantity::Color && !args.compare_exact;
+    r.set_output(match (needs_raw, png_shown) {
+        (false, _) => Output::Display { background },
+        (true, true) => Output::Both { background },
+        (true, false) => Output::Raw,
+    });
     let stats = match (args.block, args.deadline_ms) {
         (Some(_), Some(_)) => bail!("--block and --deadline-ms are alternatives; give one"),
         (Some(p), None) if adaptive => adaptive_frame(&mut r, &scene, (w, h), p, background)?,
@@ -132,8 +142,7 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
             stats.overrun * 1e3
         );
     }
-    let mut raw = vec![[0f32; 4]; (w * h) as usize];
-    r.copy_rows(&mut raw);
+    let raw = r.image().to_vec();
     if args.compare_exact {
         let t = r.render(&scene, w, h)?;
         let err = compare(r.image(), &raw, background);
@@ -142,6 +151,11 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
     }
     if let Some(png) = &args.png {
         let rgb: Vec<u8> = match quantity {
+            Quantity::Color if png_shown => r
+                .display_image()
+                .iter()
+                .flat_map(|p| [p[0], p[1], p[2]])
+                .collect(),
             Quantity::Color => raw.iter().flat_map(|&p| display8(p, background)).collect(),
             _ => {
                 // Diagnostics: grey scale normalised by the frame's maximum.

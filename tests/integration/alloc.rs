@@ -6,17 +6,25 @@
 //! global `ARMED` flag is set, and each is recorded with its backtrace, so a
 //! failure says what allocated. It runs without libtest (`harness =
 //! false`), so no harness thread allocates inside a window.
+//!
+//! Three loops are measured: every mode on varied small views (lazy and
+//! eager), every mode at 1920x1080 making the raw and the display image,
+//! and a replay-like loop over three levels of detail, one renderer each
+//! on the process's shared workers, switching level and block size from
+//! frame to frame.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 use tetcast_core::demo::{demo_mesh_sized, DemoSize};
+use tetcast_core::lod::{build_level, LodOptions};
 use tetcast_core::render::camera::{Camera, Projection};
 use tetcast_core::render::tf::TransferFunction;
 use tetcast_core::render::{
-    Mode, OpticsKind, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
+    Mode, OpticsKind, Output, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
 };
+use tetcast_core::Mesh;
 
 struct Counting;
 
@@ -129,11 +137,8 @@ struct Measured {
     allocs: Vec<(usize, String)>,
 }
 
-/// Build a renderer for the Small demo, render every view once to warm it,
-/// then render the views again, four rounds in varying order, with the
-/// counter armed.
-fn measure(lazy: bool) -> Measured {
-    let mesh = demo_mesh_sized(DemoSize::Small).unwrap();
+/// The bounds of `mesh` and its automatic transfer function.
+fn bounds_tf(mesh: &Mesh) -> ([f64; 3], [f64; 3], TransferFunction) {
     let (lo, hi) = mesh.bounds();
     let (lo, hi) = (
         [lo.x as f64, lo.y as f64, lo.z as f64],
@@ -141,6 +146,37 @@ fn measure(lazy: bool) -> Measured {
     );
     let (slo, shi) = mesh.active_field().and_then(|f| f.range()).unwrap();
     let tf = TransferFunction::auto(slo as f64, shi as f64, mesh.diagonal() as f64);
+    (lo, hi, tf)
+}
+
+/// The colour scene of `camera`.
+fn scene(camera: Camera, tf: &TransferFunction) -> Scene {
+    Scene {
+        camera,
+        tf: tf.clone(),
+        optics: OpticsKind::EmissionAbsorption,
+        quantity: Quantity::Color,
+        eps: None,
+    }
+}
+
+/// Armed frames' results: growths and walk failures must be zero.
+type Checked = Vec<Result<(u64, u64), ()>>;
+
+fn check(stats: &Checked) {
+    for st in stats {
+        let (grows, failures) = st.expect("render");
+        assert_eq!(failures, 0);
+        assert_eq!(grows, 0, "a warm frame grew a buffer");
+    }
+}
+
+/// Build a renderer for the Small demo, render every view once to warm it,
+/// then render the views again, four rounds in varying order, with the
+/// counter armed.
+fn measure(lazy: bool) -> Measured {
+    let mesh = demo_mesh_sized(DemoSize::Small).unwrap();
+    let (lo, hi, tf) = bounds_tf(&mesh);
     let persp = |fov| Projection::Perspective { fov_y_deg: fov };
     let ortho = |h| Projection::Orthographic { height: h };
     use OpticsKind as O;
@@ -212,11 +248,171 @@ fn measure(lazy: bool) -> Measured {
         ARMED.store(false, Ordering::SeqCst);
     });
     let allocs = std::mem::take(&mut *RECORDS.lock().unwrap());
-    for st in &stats {
-        let (grows, failures) = st.expect("render");
-        assert_eq!(failures, 0);
-        assert_eq!(grows, 0, "a warm frame grew a buffer");
+    check(&stats);
+    Measured {
+        frames: stats.len(),
+        allocs,
     }
+}
+
+/// Every mode at 1920x1080, making both images, on a view of the Small
+/// demo from afar (a few rays, the frame's full-size work all the same)
+/// and on one looking away from it (nothing to trace).
+fn measure_1080p() -> Measured {
+    let mesh = demo_mesh_sized(DemoSize::Small).unwrap();
+    let (lo, hi, tf) = bounds_tf(&mesh);
+    let near = Camera::auto(lo, hi);
+    let far = |k: f64| Camera {
+        eye: std::array::from_fn(|a| near.target[a] + (near.eye[a] - near.target[a]) * k),
+        ..near
+    };
+    let away = Camera {
+        target: far(2.0).eye,
+        ..far(1.5)
+    };
+    let (w, h) = (1920, 1080);
+    let mut r = Renderer::new(
+        &mesh,
+        RenderOptions {
+            threads: 2,
+            max_width: w,
+            max_height: h,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    r.set_output(Output::Both {
+        background: [0.1, 0.2, 0.3],
+    });
+    let scenes = [scene(far(6.0), &tf), scene(away, &tf)];
+    r.session(|r| {
+        for (k, s) in scenes.iter().enumerate() {
+            for m in 0..MODES {
+                r.render_mode(s, w, h, mode(k + m)).unwrap();
+            }
+        }
+    });
+    let mut stats = Vec::with_capacity(2 * MODES + 3);
+    r.session(|r| {
+        ARMED.store(true, Ordering::SeqCst);
+        for m in 0..MODES {
+            for (k, s) in scenes.iter().enumerate() {
+                let st = r.render_mode(s, w, h, mode(k + m + 1));
+                stats.push(st.map(|st| (st.grows, st.walk_failures)).map_err(|_| ()));
+            }
+        }
+        for m in [5, 6, 6] {
+            let st = r.render_mode(&scenes[0], w, h, mode(m));
+            stats.push(st.map(|st| (st.grows, st.walk_failures)).map_err(|_| ()));
+        }
+        ARMED.store(false, Ordering::SeqCst);
+    });
+    let allocs = std::mem::take(&mut *RECORDS.lock().unwrap());
+    check(&stats);
+    Measured {
+        frames: stats.len(),
+        allocs,
+    }
+}
+
+/// A replay's loop: three levels of detail of the Small demo (the mesh, and
+/// levels of 50 and 25 % of its vertices), one renderer each on the shared
+/// workers, making the display image; the frames switch level, block size
+/// and kind (block, exact, cut block anytime frames, runs) on a moving
+/// and then a still camera, all inside one session.
+fn measure_levels() -> Measured {
+    let mesh = demo_mesh_sized(DemoSize::Small).unwrap();
+    let opts = LodOptions::default();
+    let levels: Vec<Mesh> = [50.0, 25.0]
+        .iter()
+        .map(|&pc| build_level(&mesh, pc, &opts).unwrap().mesh)
+        .collect();
+    let (lo, hi, tf) = bounds_tf(&mesh);
+    let (w, h) = (96, 80);
+    let ro = RenderOptions {
+        threads: 2,
+        max_width: w,
+        max_height: h,
+        ..Default::default()
+    };
+    let mut rs: Vec<Renderer> = std::iter::once(&mesh)
+        .chain(&levels)
+        .map(|m| Renderer::new(m, ro).unwrap())
+        .collect();
+    for r in &mut rs {
+        r.set_output(Output::Display {
+            background: [0.0; 3],
+        });
+    }
+    let workers = rs[0].workers();
+    assert!(
+        rs.iter()
+            .all(|r| std::sync::Arc::ptr_eq(&r.workers(), &workers)),
+        "the levels' renderers do not share one pool"
+    );
+    let base = Camera::auto(lo, hi);
+    // A short orbit, then the last view held.
+    let cams: Vec<Camera> = (0..12)
+        .map(|i| {
+            let a = (i.min(8) as f64) * 0.15;
+            let d = [base.eye[0] - base.target[0], base.eye[1] - base.target[1]];
+            let mut eye = base.eye;
+            eye[0] = base.target[0] + d[0] * a.cos() - d[1] * a.sin();
+            eye[1] = base.target[1] + d[0] * a.sin() + d[1] * a.cos();
+            Camera { eye, ..base }
+        })
+        .collect();
+    let scenes: Vec<Scene> = cams.iter().map(|&c| scene(c, &tf)).collect();
+    // Frame i: (level, mode).
+    let frame = |i: usize| -> (usize, Mode) {
+        let now = std::time::Instant::now();
+        let p = [9u32, 4, 6, 2, 3, 1, 8, 5, 7][i % 9];
+        let level = (i * 7 + i / 3) % 3;
+        let m = match i % 4 {
+            0 => Mode::Block {
+                p,
+                reconstruct: Reconstruct::Bilinear,
+            },
+            1 if p == 1 => Mode::Exact,
+            1 => Mode::Block {
+                p,
+                reconstruct: Reconstruct::Nearest,
+            },
+            2 => Mode::BlockAnytime {
+                p,
+                deadline: now,
+                reconstruct: Reconstruct::Bilinear,
+                resume: false,
+            },
+            _ => Mode::BlockAnytime {
+                p: p.min(4),
+                deadline: now,
+                reconstruct: Reconstruct::Bilinear,
+                resume: true,
+            },
+        };
+        (level, m)
+    };
+    let n = 36;
+    let run = |rs: &mut [Renderer], stats: &mut Checked| {
+        for i in 0..n {
+            let (level, m) = frame(i);
+            let s = &scenes[i % scenes.len()];
+            let st = rs[level].render_mode(s, w, h, m);
+            stats.push(st.map(|st| (st.grows, st.walk_failures)).map_err(|_| ()));
+        }
+    };
+    let mut warm = Vec::with_capacity(n);
+    workers.install(|| run(&mut rs, &mut warm));
+    let mut stats = Vec::with_capacity(n);
+    workers.install(|| {
+        ARMED.store(true, Ordering::SeqCst);
+        run(&mut rs, &mut stats);
+        ARMED.store(false, Ordering::SeqCst);
+    });
+    let allocs = std::mem::take(&mut *RECORDS.lock().unwrap());
+    check(&warm);
+    check(&stats);
     Measured {
         frames: stats.len(),
         allocs,
@@ -239,7 +435,7 @@ fn report(m: &Measured, what: &str) -> String {
 /// binary is a plain program on one thread plus the renderer's workers.
 fn main() {
     warm_frames_allocate_nothing();
-    println!("alloc: warm frames allocate nothing (lazy and eager): ok");
+    println!("alloc: warm frames allocate nothing (lazy and eager; at 1920x1080; over three levels of detail): ok");
 }
 
 fn warm_frames_allocate_nothing() {
@@ -258,4 +454,8 @@ fn warm_frames_allocate_nothing() {
             report(&m, &format!("lazy = {lazy}"))
         );
     }
+    let m = measure_1080p();
+    assert!(m.allocs.is_empty(), "{}", report(&m, "1920x1080"));
+    let m = measure_levels();
+    assert!(m.allocs.is_empty(), "{}", report(&m, "levels of detail"));
 }

@@ -27,7 +27,8 @@
 //! - The kernel is generic over the projection and the optical model, and
 //!   over lazy or eager transformation, so each combination is compiled
 //!   straight, with no per-step branching on scene options.
-//! - Every buffer lives in [`Renderer`], sized at construction; a frame
+//! - Every buffer lives in [`Renderer`], sized at construction, and the
+//!   threads with their scratch in the process's [`Workers`]; a frame
 //!   allocates nothing once warm. Capacity that a view could exceed (face
 //!   bins) grows only between frames and is counted in [`FrameStats::grows`];
 //!   a tile whose entry fragments overflow its fixed buffer falls back to a
@@ -35,6 +36,12 @@
 //! - Output is tile-major: each (level, tile) item writes only its own
 //!   tile's samples, through one shared writer (`store::SharedOut`), so the
 //!   image is bit-identical whatever the thread count.
+//! - Per pixel a frame does one thing, the reconstruction, written
+//!   straight into the images asked for ([`Output`]): a viewer shows
+//!   [`Renderer::display_image`] (8-bit RGBA over a background) and never
+//!   makes the `f32` image [`Renderer::image`], which EXR output and
+//!   comparisons ask for. Tiles no ray can enter cost a store per sample
+//!   and a fill.
 //!
 //! ## Where each part lives
 //! One concept per file, each module below only using the ones above it:
@@ -51,8 +58,9 @@
 //! | `near` | the cells holding ray origins when the eye is inside |
 //! | `walk` | entry test, the cell-to-cell walk and the ray's integration |
 //! | `tile` | one (level, tile) item: fragments, entry lists, per-thread scratch |
+//! | `pool` | [`Workers`]: the process's thread pool and scratch, shared by renderers |
 //! | `frame` | the item loop (deadline, floor, tile bits) |
-//! | `reconstruct` | nearest and bilinear reconstruction, the fill of cut tiles |
+//! | `reconstruct` | nearest and bilinear reconstruction into the raw and display images, blank tiles, the fill of cut tiles |
 //! | `renderer` | [`Renderer`]: its buffers and a frame's steps in order |
 
 #[cfg(feature = "adaptive")]
@@ -79,10 +87,10 @@ mod vcache;
 mod walk;
 
 pub use mode::{Level, LEVELS};
+pub use pool::Workers;
 pub use renderer::Renderer;
 pub use stats::FrameStats;
 pub use store::TILE;
-pub use pool::Workers;
 pub use types::{
     Mode, OpticsKind, Output, Quantity, Reconstruct, RenderError, RenderOptions, Scene,
 };

@@ -207,12 +207,24 @@ pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32
     let empty = how.empty;
     match target {
         Target::Raw(raw) => raw[..n].par_chunks_mut(w).enumerate().for_each(|(j, px)| {
-            row(store, how, (w as u32, h), j as u32, &mut RawRow { px, empty });
+            row(
+                store,
+                how,
+                (w as u32, h),
+                j as u32,
+                &mut RawRow { px, empty },
+            );
         }),
         Target::Display(disp, bg) => {
             let empty = display_rgba8(empty, bg);
             disp[..n].par_chunks_mut(w).enumerate().for_each(|(j, px)| {
-                row(store, how, (w as u32, h), j as u32, &mut DisplayRow { px, bg, empty });
+                row(
+                    store,
+                    how,
+                    (w as u32, h),
+                    j as u32,
+                    &mut DisplayRow { px, bg, empty },
+                );
             })
         }
         Target::Both(raw, disp, bg) => {

@@ -21,8 +21,8 @@
 use super::camera::View;
 use super::cells::{self, BFace, CellRec, MAX_CELLS};
 use super::frame::{trace_items, Traced};
-use super::mode::{plan, Finish, Plan, LEVELS};
 use super::metrics::display_rgba8;
+use super::mode::{plan, Finish, Plan, LEVELS};
 use super::near::{eye_on_skeleton, Near};
 use super::optics::{self, Optics};
 use super::plucker::{self, Ortho, Persp, Proj};

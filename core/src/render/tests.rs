@@ -579,3 +579,212 @@ impl Renderer {
         (o.x, o.y)
     }
 }
+
+// ---------------------------------------------------------------------------
+// The display image, blank tiles and the shared workers (issue 13's frame
+// cost, issue 15's shared pool).
+
+/// Every kind of frame the renderer makes: exact, block (nearest and
+/// bilinear, every p), block anytime cut at once (its unfinished tiles
+/// filled), a refinement step and an anytime frame.
+fn every_mode() -> Vec<Mode> {
+    let mut modes = vec![Mode::Exact];
+    for p in 2..=9 {
+        for reconstruct in [Reconstruct::Nearest, Reconstruct::Bilinear] {
+            modes.push(Mode::Block { p, reconstruct });
+        }
+        modes.push(Mode::BlockAnytime {
+            p,
+            deadline: Instant::now(),
+            reconstruct: Reconstruct::Bilinear,
+            resume: false,
+        });
+    }
+    modes.push(Mode::Refine {
+        restart: true,
+        reconstruct: Reconstruct::Bilinear,
+    });
+    modes.push(Mode::Anytime {
+        deadline: Instant::now(),
+        restart: true,
+        reconstruct: Reconstruct::Nearest,
+    });
+    modes
+}
+
+/// Views of the unit grid where the mesh covers a small part of the frame
+/// (most tiles blank, some next to the mesh), all of it, none of it, and
+/// one from inside (no tile may be blank).
+fn display_views() -> Vec<Camera> {
+    let far = Camera {
+        eye: [6.0, 4.5, 3.5],
+        ..persp()
+    };
+    // From `far`, straight away from the grid's centre.
+    let away = Camera {
+        target: [11.5, 8.5, 6.5],
+        ..far
+    };
+    let inside = Camera {
+        eye: [0.45, 0.55, 0.5],
+        target: [1.0, 0.2, 0.9],
+        ..persp()
+    };
+    vec![far, persp(), away, inside]
+}
+
+#[test]
+fn the_display_image_is_the_raw_image_displayed_and_blank_tiles_change_nothing() {
+    // A frame narrower and lower than the capacity, not a multiple of the
+    // tile size.
+    let (w, h) = (83, 61);
+    let opts = RenderOptions {
+        max_width: 100,
+        max_height: 72,
+        threads: 2,
+        ..Default::default()
+    };
+    let mut r = Renderer::new(&grid(5), opts).unwrap();
+    let bg = [0.2, 0.5, 0.9];
+    r.set_output(Output::Both { background: bg });
+    for cam in display_views() {
+        let sc = ea_scene(cam);
+        for mode in every_mode() {
+            let st = r.render_mode(&sc, w, h, mode).unwrap();
+            let what = format!("{cam:?} {mode:?}");
+            let shown: Vec<[u8; 4]> = r.display_image().to_vec();
+            assert_eq!(shown.len(), (w * h) as usize, "{what}");
+            let want: Vec<[u8; 4]> = r
+                .image()
+                .iter()
+                .map(|&p| metrics::display_rgba8(p, bg))
+                .collect();
+            assert!(shown == want, "{what}: display image != display8(raw)");
+            // The same samples rebuilt with no tile blank: the same bits.
+            let fast = bits(&r);
+            let recon = match mode {
+                Mode::Block { reconstruct, .. } => reconstruct,
+                Mode::Anytime { reconstruct, .. } | Mode::Refine { reconstruct, .. } => reconstruct,
+                _ => Reconstruct::Bilinear,
+            };
+            if st.step > 0 {
+                r.reconstruct(st.step, recon);
+                assert!(bits(&r) == fast, "{what}: blank tiles changed the image");
+            }
+        }
+    }
+}
+
+#[test]
+fn frames_make_only_the_images_asked_for() {
+    let (w, h) = (40, 30);
+    let opts = RenderOptions {
+        max_width: w,
+        max_height: h,
+        ..Default::default()
+    };
+    let mut raw = Renderer::new(&grid(3), opts).unwrap();
+    let mut shown = Renderer::new(&grid(3), opts).unwrap();
+    let bg = [1.0, 1.0, 1.0];
+    shown.set_output(Output::Display { background: bg });
+    let sc = ea_scene(persp());
+    let mode = Mode::Block {
+        p: 3,
+        reconstruct: Reconstruct::Bilinear,
+    };
+    let a = raw.render_mode(&sc, w, h, mode).unwrap();
+    let b = shown.render_mode(&sc, w, h, mode).unwrap();
+    assert_eq!((a.rays_traced, a.segments), (b.rays_traced, b.segments));
+    assert!(raw.display_image().is_empty());
+    assert!(shown.image().is_empty());
+    assert_eq!(shown.pixel(5, 5), [0.0; 4]);
+    let want: Vec<[u8; 4]> = raw
+        .image()
+        .iter()
+        .map(|&p| metrics::display_rgba8(p, bg))
+        .collect();
+    assert!(shown.display_image() == want.as_slice());
+    // Asked for again, the raw image is made again.
+    shown.set_output(Output::Raw);
+    shown.render_mode(&sc, w, h, mode).unwrap();
+    assert!(shown.image() == raw.image());
+}
+
+#[test]
+fn an_empty_frame_walks_nothing_and_shows_the_background() {
+    let (w, h) = (64, 48);
+    let opts = RenderOptions {
+        max_width: w,
+        max_height: h,
+        ..Default::default()
+    };
+    let mut r = Renderer::new(&grid(4), opts).unwrap();
+    let bg = [0.25, 0.5, 0.75];
+    r.set_output(Output::Both { background: bg });
+    let away = display_views()[2];
+    for mode in every_mode() {
+        let st = r.render_mode(&ea_scene(away), w, h, mode).unwrap();
+        assert_eq!((st.rays_hit, st.entries, st.segments), (0, 0, 0));
+        assert!(r.image().iter().all(|&p| p == [0.0; 4]), "{mode:?}");
+        let bg8 = metrics::display_rgba8([0.0; 4], bg);
+        assert!(r.display_image().iter().all(|&p| p == bg8), "{mode:?}");
+    }
+}
+
+#[test]
+fn renderers_of_one_thread_count_share_one_pool() {
+    let opts = |threads| RenderOptions {
+        max_width: 16,
+        max_height: 16,
+        threads,
+        ..Default::default()
+    };
+    let m = grid(2);
+    let a = Renderer::new(&m, opts(3)).unwrap();
+    let b = Renderer::new(&grid(3), opts(3)).unwrap();
+    let c = Renderer::new(&m, opts(1)).unwrap();
+    assert!(std::sync::Arc::ptr_eq(&a.workers(), &b.workers()));
+    assert!(!std::sync::Arc::ptr_eq(&a.workers(), &c.workers()));
+    assert_eq!((a.threads(), c.threads()), (3, 1));
+}
+
+#[test]
+fn frames_of_renderers_sharing_workers_at_once_count_only_their_own() {
+    // Two renderers on the same workers render from two threads at once;
+    // each frame's statistics are those it has rendered alone.
+    let opts = RenderOptions {
+        max_width: 48,
+        max_height: 48,
+        threads: 2,
+        ..Default::default()
+    };
+    let (m1, m2) = (grid(4), grid(3));
+    let sc = ea_scene(persp());
+    let alone = |m: &Mesh| {
+        let mut r = Renderer::new(m, opts).unwrap();
+        r.render(&sc, 48, 48).unwrap()
+    };
+    let (s1, s2) = (alone(&m1), alone(&m2));
+    let mut r1 = Renderer::new(&m1, opts).unwrap();
+    let mut r2 = Renderer::new(&m2, opts).unwrap();
+    std::thread::scope(|s| {
+        let a = s.spawn(|| {
+            (0..4)
+                .map(|_| r1.render(&sc, 48, 48).unwrap())
+                .collect::<Vec<_>>()
+        });
+        let b = s.spawn(|| {
+            (0..4)
+                .map(|_| r2.render(&sc, 48, 48).unwrap())
+                .collect::<Vec<_>>()
+        });
+        for (got, want) in [(a.join().unwrap(), s1), (b.join().unwrap(), s2)] {
+            for g in got {
+                assert_eq!(
+                    (g.rays_hit, g.segments, g.entries),
+                    (want.rays_hit, want.segments, want.entries)
+                );
+            }
+        }
+    });
+}

@@ -16,10 +16,14 @@
 //! level of detail: level 0 is the mesh as loaded, the others come from its
 //! pyramid, one renderer each (all built before the loop). The error model
 //! is the `--errors` table from `tetcast tradeoff`, else the default
-//! ordering. Frames of level 0 run inside its renderer's session; frames of
-//! other levels enter their own renderer's pool from outside, which costs
-//! rayon an allocation every 63 of them. Scheduler decisions map to frames
-//! as follows:
+//! ordering. The renderers of every level (and the exact one) share the
+//! process's workers ([`Workers`](tetcast_core::render::Workers)): one
+//! pool and one set of per-thread scratch, and the whole loop runs inside
+//! one session on them, so a warm frame of any level allocates nothing.
+//! Each frame makes the 8-bit display image a viewer would show
+//! ([`Output::Display`]), and the raw image too only when `--check-exact`
+//! or `--frames-out` reads it. Scheduler decisions map to frames as
+//! follows:
 //!
 //! * `Render(config)`: a block frame, `Mode::Block { p, Bilinear }`
 //!   (p = 1: the exact image);
@@ -62,7 +66,7 @@ use std::io::IsTerminal;
 use std::path::Path;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::{compare, display8, ImageError};
-use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
+use tetcast_core::render::{OpticsKind, Output, Quantity, RenderOptions, Renderer, Scene};
 use tetcast_core::Mesh;
 use tetcast_scheduler::{ConfigSet, ErrorModel, FrameController, LevelInfo, Ticks};
 
@@ -197,12 +201,23 @@ fn prepare(a: &ReplayArgs) -> anyhow::Result<Replay> {
         max_height: h,
         ..RenderOptions::default()
     };
+    // What the frames make: the display image, and the raw one that the
+    // comparison and the frame files read.
+    let output = if a.check_exact || a.frames_out.is_some() {
+        Output::Both {
+            background: BACKGROUND,
+        }
+    } else {
+        Output::Display {
+            background: BACKGROUND,
+        }
+    };
     let mut renderers = Vec::with_capacity(meshes.len());
     for (l, m) in meshes.iter().enumerate() {
-        renderers.push(
-            Renderer::new(m, opts)
-                .with_context(|| format!("preparing level {l} of {}", loaded.name))?,
-        );
+        let mut r = Renderer::new(m, opts)
+            .with_context(|| format!("preparing level {l} of {}", loaded.name))?;
+        r.set_output(output);
+        renderers.push(r);
     }
     let exact = if a.check_exact {
         Some(Renderer::new(&loaded.mesh, opts).context("preparing the exact renderer")?)
@@ -262,7 +277,8 @@ fn progress_bar(n: u64) -> ProgressBar {
     }
 }
 
-/// The frame loop, inside level 0's render session: each frame is decided
+/// The frame loop, inside one render session on the workers every level
+/// shares: each frame is decided
 /// by the controller, rendered, timed on `clock`, and accounted; the rows
 /// are the records of every frame.
 fn play<C: FrameClock + Send>(
