@@ -12,8 +12,9 @@
 //! Criterion times each case with few samples (3840x2160 exact frames are
 //! timed once, in the table only); the table's times are medians of a few
 //! warm frames in the same process. Every frame runs inside one render
-//! session, as a frame loop's do. `-- --test` (criterion's test mode) runs
-//! every case once at small sizes, to check that the bench runs.
+//! session, as a frame loop's do. `-- --test` (criterion's test mode), or
+//! `cargo test --bench frame_cost`, runs every case once at small sizes,
+//! to check that the bench runs.
 
 use criterion::Criterion;
 use std::time::{Duration, Instant};
@@ -96,7 +97,10 @@ fn fit(rows: &[Row]) -> Option<[f64; 3]> {
 }
 
 fn main() {
-    let test = std::env::args().any(|a| a == "--test");
+    // Criterion's test mode: `-- --test`, or a run without `--bench` (as
+    // `cargo test --bench frame_cost` makes).
+    let args: Vec<String> = std::env::args().collect();
+    let test = args.iter().any(|a| a == "--test") || !args.iter().any(|a| a == "--bench");
     let mut c = Criterion::default()
         .sample_size(10)
         .warm_up_time(Duration::from_millis(300))

@@ -20,6 +20,11 @@
 //! - Rows are independent and rebuilt in parallel, each walking the store's
 //!   tiles left to right; bilinear loads its four samples once per sample
 //!   interval, not once per pixel, and `step = 1` copies the tile's row.
+//! - On x86-64 the blend and the display value are computed on the four
+//!   channels at once with SSE2 (part of the x86-64 baseline), operation
+//!   for operation the scalar `f32` and `f64` arithmetic of `bilinear` and
+//!   [`display_rgba8`] (no fused multiply-add, the same roundings), so the
+//!   image is the same bit for bit; elsewhere the scalar code runs.
 //! - A *blank* tile ([`blank_tiles`]), one whose every pixel reads only
 //!   samples of tiles no ray could enter, is one fill with the empty ray's
 //!   value: a frame of empty screen costs a memory fill.
@@ -134,7 +139,7 @@ struct DisplayRow<'r> {
 impl Row for DisplayRow<'_> {
     #[inline(always)]
     fn put(&mut self, i: usize, v: [f32; 4]) {
-        self.px[i] = display_rgba8(v, self.bg);
+        self.px[i] = display4(v, self.bg);
     }
     #[inline(always)]
     fn blank(&mut self, lo: usize, hi: usize) {
@@ -248,6 +253,85 @@ pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32
     }
 }
 
+/// [`display_rgba8`], the four channels at once (module doc).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn display4(px: [f32; 4], bg: [f32; 3]) -> [u8; 4] {
+    use std::arch::x86_64::*;
+    let bg = [bg[0], bg[1], bg[2], 0.0];
+    // SAFETY: SSE2 is in the x86-64 baseline; the loads read whole
+    // `[f32; 4]`s.
+    let rgb = unsafe {
+        let p = _mm_loadu_ps(px.as_ptr());
+        let b = _mm_loadu_ps(bg.as_ptr());
+        let a = _mm_shuffle_ps::<0xFF>(p, p);
+        // c + (1 - A) bg
+        let v = _mm_add_ps(p, _mm_mul_ps(_mm_sub_ps(_mm_set1_ps(1.0), a), b));
+        // clamp to [0, 1]: a NaN or -0 becomes +0, which rounds as they do.
+        let v = _mm_min_ps(_mm_max_ps(v, _mm_setzero_ps()), _mm_set1_ps(1.0));
+        let x = _mm_mul_ps(v, _mm_set1_ps(255.0));
+        // (f64(x) + 0.5) truncated, as `round255`.
+        let half = _mm_set1_pd(0.5);
+        let lo = _mm_cvttpd_epi32(_mm_add_pd(_mm_cvtps_pd(x), half));
+        let hi = _mm_cvttpd_epi32(_mm_add_pd(_mm_cvtps_pd(_mm_movehl_ps(x, x)), half));
+        let n = _mm_unpacklo_epi64(lo, hi);
+        let bytes = _mm_packus_epi16(_mm_packs_epi32(n, n), _mm_setzero_si128());
+        _mm_cvtsi128_si32(bytes) as u32
+    };
+    let [r, g, b, _] = rgb.to_le_bytes();
+    [r, g, b, 255]
+}
+
+/// [`display_rgba8`] (no SIMD here).
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn display4(px: [f32; 4], bg: [f32; 3]) -> [u8; 4] {
+    display_rgba8(px, bg)
+}
+
+/// The bilinear blend `top + (bot - top) fy` of `top = a + ab fx` and
+/// `bot = c + cd fx`, as `bilinear` computes it, the four channels at once.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn blend4(s: &[[f32; 4]; 4], fx: f32, fy: f32) -> [f32; 4] {
+    use std::arch::x86_64::*;
+    let mut o = [0.0f32; 4];
+    // SAFETY: SSE2 is in the x86-64 baseline; loads and the store are of
+    // whole `[f32; 4]`s.
+    unsafe {
+        let (fx, fy) = (_mm_set1_ps(fx), _mm_set1_ps(fy));
+        let top = _mm_add_ps(
+            _mm_loadu_ps(s[0].as_ptr()),
+            _mm_mul_ps(_mm_loadu_ps(s[1].as_ptr()), fx),
+        );
+        let bot = _mm_add_ps(
+            _mm_loadu_ps(s[2].as_ptr()),
+            _mm_mul_ps(_mm_loadu_ps(s[3].as_ptr()), fx),
+        );
+        let v = _mm_add_ps(top, _mm_mul_ps(_mm_sub_ps(bot, top), fy));
+        _mm_storeu_ps(o.as_mut_ptr(), v);
+    }
+    o
+}
+
+/// The bilinear blend (no SIMD here).
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn blend4(s: &[[f32; 4]; 4], fx: f32, fy: f32) -> [f32; 4] {
+    let [a, ab, c, cd] = s;
+    let mut o = [0.0f32; 4];
+    for ch in 0..4 {
+        let top = a[ch] + ab[ch] * fx;
+        let bot = c[ch] + cd[ch] * fx;
+        o[ch] = top + (bot - top) * fy;
+    }
+    o
+}
+
+/// Spacings up to this have their bilinear fractions tabled per row (the
+/// modes' spacings are at most 9).
+const FX_TABLE: usize = 16;
+
 /// Row `j` of the `w x h` image, tile by tile.
 #[inline(always)]
 fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, out: &mut R) {
@@ -285,6 +369,13 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
                 } else {
                     0.0
                 };
+                // `fx` of the pixel `k` past its sample column, as
+                // `bilinear` computes it (`k / q`), without a division per
+                // pixel.
+                let mut fxs = [0.0f32; FX_TABLE];
+                for (k, f) in fxs.iter_mut().enumerate().take(q as usize) {
+                    *f = k as f32 / q as f32;
+                }
                 let mut i = x0;
                 while i < x1 {
                     // The pixels up to the next sample column share their
@@ -301,18 +392,15 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
                     }
                     while i < end {
                         // As `bilinear`, operation for operation.
-                        let fx = if i1 > i0 {
-                            (i - i0) as f32 / q as f32
-                        } else {
+                        let k = (i - i0) as usize;
+                        let fx = if i1 == i0 {
                             0.0
+                        } else if k < FX_TABLE {
+                            fxs[k]
+                        } else {
+                            k as f32 / q as f32
                         };
-                        let mut o = [0.0f32; 4];
-                        for ch in 0..4 {
-                            let top = a[ch] + ab[ch] * fx;
-                            let bot = c[ch] + cd[ch] * fx;
-                            o[ch] = top + (bot - top) * fy;
-                        }
-                        out.put(i as usize, o);
+                        out.put(i as usize, blend4(&[a, ab, c, cd], fx, fy));
                         i += 1;
                     }
                 }

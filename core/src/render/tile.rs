@@ -312,7 +312,10 @@ fn lists(sc: &mut Scratch) {
     }
     let mut start = 0usize;
     for &end in counts.iter().take(TILE_PX) {
-        insertion_sort(&mut sc.sorted[start..end as usize]);
+        // Most lists of a coarse grid's tile are empty, or one entry long.
+        if end as usize > start + 1 {
+            insertion_sort(&mut sc.sorted[start..end as usize]);
+        }
         start = end as usize;
     }
 }
