@@ -22,7 +22,8 @@ use tetcast_core::lod::{build_level, LodOptions};
 use tetcast_core::render::camera::{Camera, Projection};
 use tetcast_core::render::tf::TransferFunction;
 use tetcast_core::render::{
-    Mode, OpticsKind, Output, Quantity, Reconstruct, RenderOptions, Renderer, Scene,
+    FrameStats, Mode, OpticsKind, Output, Quantity, Reconstruct, RenderError, RenderOptions,
+    Renderer, Scene,
 };
 use tetcast_core::Mesh;
 
@@ -171,6 +172,28 @@ fn check(stats: &Checked) {
     }
 }
 
+/// Record a frame's result.
+fn push(stats: &mut Checked, st: Result<FrameStats, RenderError>) {
+    stats.push(st.map(|st| (st.grows, st.walk_failures)).map_err(|_| ()));
+}
+
+/// A block anytime run started and continued twice on one view.
+fn run_on(r: &mut Renderer, (s, w, h): (&Scene, u32, u32), stats: &mut Checked) {
+    for m in [5, 6, 6] {
+        push(stats, r.render_mode(s, w, h, mode(m)));
+    }
+}
+
+/// The armed allocations, after the frames' results are checked.
+fn measured(stats: &Checked) -> Measured {
+    let allocs = std::mem::take(&mut *RECORDS.lock().unwrap());
+    check(stats);
+    Measured {
+        frames: stats.len(),
+        allocs,
+    }
+}
+
 /// Build a renderer for the Small demo, render every view once to warm it,
 /// then render the views again, four rounds in varying order, with the
 /// counter armed.
@@ -235,24 +258,14 @@ fn measure(lazy: bool) -> Measured {
         for round in 0..rounds {
             for k in 0..scenes.len() {
                 let (s, w, h) = &scenes[(k * (round + 1) + round) % scenes.len()];
-                let st = r.render_mode(s, *w, *h, mode(k + round));
-                stats.push(st.map(|st| (st.grows, st.walk_failures)).map_err(|_| ()));
+                push(&mut stats, r.render_mode(s, *w, *h, mode(k + round)));
             }
         }
-        // A block anytime run started and continued twice on one view.
         let (s, w, h) = &scenes[0];
-        for m in [5, 6, 6] {
-            let st = r.render_mode(s, *w, *h, mode(m));
-            stats.push(st.map(|st| (st.grows, st.walk_failures)).map_err(|_| ()));
-        }
+        run_on(r, (s, *w, *h), &mut stats);
         ARMED.store(false, Ordering::SeqCst);
     });
-    let allocs = std::mem::take(&mut *RECORDS.lock().unwrap());
-    check(&stats);
-    Measured {
-        frames: stats.len(),
-        allocs,
-    }
+    measured(&stats)
 }
 
 /// Every mode at 1920x1080, making both images, on a view of the Small
@@ -297,22 +310,13 @@ fn measure_1080p() -> Measured {
         ARMED.store(true, Ordering::SeqCst);
         for m in 0..MODES {
             for (k, s) in scenes.iter().enumerate() {
-                let st = r.render_mode(s, w, h, mode(k + m + 1));
-                stats.push(st.map(|st| (st.grows, st.walk_failures)).map_err(|_| ()));
+                push(&mut stats, r.render_mode(s, w, h, mode(k + m + 1)));
             }
         }
-        for m in [5, 6, 6] {
-            let st = r.render_mode(&scenes[0], w, h, mode(m));
-            stats.push(st.map(|st| (st.grows, st.walk_failures)).map_err(|_| ()));
-        }
+        run_on(r, (&scenes[0], w, h), &mut stats);
         ARMED.store(false, Ordering::SeqCst);
     });
-    let allocs = std::mem::take(&mut *RECORDS.lock().unwrap());
-    check(&stats);
-    Measured {
-        frames: stats.len(),
-        allocs,
-    }
+    measured(&stats)
 }
 
 /// A replay's loop: three levels of detail of the Small demo (the mesh, and
@@ -398,8 +402,7 @@ fn measure_levels() -> Measured {
         for i in 0..n {
             let (level, m) = frame(i);
             let s = &scenes[i % scenes.len()];
-            let st = rs[level].render_mode(s, w, h, m);
-            stats.push(st.map(|st| (st.grows, st.walk_failures)).map_err(|_| ()));
+            push(stats, rs[level].render_mode(s, w, h, m));
         }
     };
     let mut warm = Vec::with_capacity(n);
@@ -410,13 +413,8 @@ fn measure_levels() -> Measured {
         run(&mut rs, &mut stats);
         ARMED.store(false, Ordering::SeqCst);
     });
-    let allocs = std::mem::take(&mut *RECORDS.lock().unwrap());
     check(&warm);
-    check(&stats);
-    Measured {
-        frames: stats.len(),
-        allocs,
-    }
+    measured(&stats)
 }
 
 fn report(m: &Measured, what: &str) -> String {

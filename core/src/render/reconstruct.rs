@@ -132,7 +132,8 @@ impl Row for RawRow<'_> {
 
 struct DisplayRow<'r> {
     px: &'r mut [[u8; 4]],
-    bg: [f32; 3],
+    /// The background, 0 in the alpha lane.
+    bg: [f32; 4],
     empty: [u8; 4],
 }
 
@@ -228,7 +229,11 @@ pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32
                     how,
                     (w as u32, h),
                     j as u32,
-                    &mut DisplayRow { px, bg, empty },
+                    &mut DisplayRow {
+                        px,
+                        bg: [bg[0], bg[1], bg[2], 0.0],
+                        empty,
+                    },
                 );
             })
         }
@@ -243,7 +248,7 @@ pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32
                         RawRow { px: a, empty },
                         DisplayRow {
                             px: b,
-                            bg,
+                            bg: [bg[0], bg[1], bg[2], 0.0],
                             empty: empty8,
                         },
                     );
@@ -253,12 +258,12 @@ pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32
     }
 }
 
-/// [`display_rgba8`], the four channels at once (module doc).
+/// [`display_rgba8`] over `bg` (0 in the alpha lane), the four channels
+/// at once (module doc).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn display4(px: [f32; 4], bg: [f32; 3]) -> [u8; 4] {
+fn display4(px: [f32; 4], bg: [f32; 4]) -> [u8; 4] {
     use std::arch::x86_64::*;
-    let bg = [bg[0], bg[1], bg[2], 0.0];
     // SAFETY: SSE2 is in the x86-64 baseline; the loads read whole
     // `[f32; 4]`s.
     let rgb = unsafe {
@@ -285,8 +290,8 @@ fn display4(px: [f32; 4], bg: [f32; 3]) -> [u8; 4] {
 /// [`display_rgba8`] (no SIMD here).
 #[cfg(not(target_arch = "x86_64"))]
 #[inline(always)]
-fn display4(px: [f32; 4], bg: [f32; 3]) -> [u8; 4] {
-    display_rgba8(px, bg)
+fn display4(px: [f32; 4], bg: [f32; 4]) -> [u8; 4] {
+    display_rgba8(px, [bg[0], bg[1], bg[2]])
 }
 
 /// The bilinear blend `top + (bot - top) fy` of `top = a + ab fx` and
@@ -390,6 +395,7 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
                         ab[ch] = b[ch] - a[ch];
                         cd[ch] = d[ch] - c[ch];
                     }
+                    let s4 = [a, ab, c, cd];
                     while i < end {
                         // As `bilinear`, operation for operation.
                         let k = (i - i0) as usize;
@@ -400,7 +406,7 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
                         } else {
                             k as f32 / q as f32
                         };
-                        out.put(i as usize, blend4(&[a, ab, c, cd], fx, fy));
+                        out.put(i as usize, blend4(&s4, fx, fy));
                         i += 1;
                     }
                 }
