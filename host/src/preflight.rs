@@ -15,7 +15,7 @@
 //! Folders of outputs (`replay --frames-out`, `tradeoff --out`) are
 //! claimed by the names written into them.
 
-use crate::cli::{Command, LodCommand, MeshArgs};
+use crate::cli::{Command, ErrorsArg, LodCommand, MeshArgs};
 use crate::output::{is_char_device, resolve};
 use anyhow::bail;
 use std::path::{Path, PathBuf};
@@ -200,7 +200,7 @@ fn files(cmd: &Command) -> anyhow::Result<Files> {
             f.mesh_args(&a.mesh)?;
             f.input_arg("--path", Some(&a.path), &PATH_KINDS);
             f.input_arg("--tf", a.tf.as_deref(), &["auto"]);
-            if let Some(e) = &a.errors {
+            if let ErrorsArg::File(e) = &a.errors {
                 f.input("--errors", e);
             }
             for (flag, p) in [("--report", &a.report), ("--csv", &a.csv)] {
@@ -238,6 +238,9 @@ fn files(cmd: &Command) -> anyhow::Result<Files> {
             f.input_arg("--camera", a.camera.as_deref(), &["auto"]);
             f.input_arg("--tf", a.tf.as_deref(), &["auto"]);
             f.input_arg("--script", a.script.as_deref(), &["builtin"]);
+            if let ErrorsArg::File(e) = &a.errors {
+                f.input("--errors", e);
+            }
             for (flag, p) in [
                 ("--record", &a.record),
                 ("--screenshot", &a.screenshot),

@@ -17,10 +17,14 @@
 //! pyramid, one renderer each (all built before the loop, `crate::levels`).
 //! The error model is calibrated on first use (`crate::calibrate`), or the
 //! `--errors` table from `tetcast tradeoff`, or the default ordering.
-//! Frames of level 0 run inside its renderer's session; frames of other
-//! levels enter their own renderer's pool from outside, which costs rayon
-//! an allocation every 63 of them. Scheduler decisions map to frames
-//! as follows:
+//! The renderers of every level (and the exact one) share the
+//! process's workers ([`Workers`](tetcast_core::render::Workers)): one
+//! pool and one set of per-thread scratch, and the whole loop runs inside
+//! one session on them, so a warm frame of any level allocates nothing.
+//! Each frame makes the 8-bit display image a viewer would show
+//! ([`Output::Display`]), and the raw image too only when `--check-exact`
+//! or `--frames-out` reads it. Scheduler decisions map to frames as
+//! follows:
 //!
 //! * `Render(config)`: a block frame, `Mode::Block { p, Bilinear }`
 //!   (p = 1: the exact image);
@@ -65,7 +69,7 @@ use std::io::IsTerminal;
 use std::path::Path;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::{compare, display8, ImageError};
-use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
+use tetcast_core::render::{OpticsKind, Output, Quantity, RenderOptions, Renderer, Scene};
 use tetcast_core::Mesh;
 use tetcast_scheduler::{FrameController, Ticks};
 
@@ -170,9 +174,24 @@ fn prepare(a: &ReplayArgs) -> anyhow::Result<Replay> {
         ..RenderOptions::default()
     };
     let mut renderers = lm.renderers(opts)?;
+    // The calibration reads the raw image (the renderers' default output).
     let errors = choose_errors(&a.errors, &set, &mut renderers, &scene, &lm)?;
     let budget = Ticks::from_secs_f64(1.0 / a.hz);
     let controller = build_controller(a.controller, &set, &errors.model, budget)?;
+    // What the frames make: the display image, and the raw one that the
+    // comparison and the frame files read.
+    let output = if a.check_exact || a.frames_out.is_some() {
+        Output::Both {
+            background: BACKGROUND,
+        }
+    } else {
+        Output::Display {
+            background: BACKGROUND,
+        }
+    };
+    for r in &mut renderers {
+        r.set_output(output);
+    }
     let exact = if a.check_exact {
         Some(Renderer::new(&loaded.mesh, opts).context("preparing the exact renderer")?)
     } else {
@@ -233,7 +252,8 @@ fn progress_bar(n: u64) -> ProgressBar {
     }
 }
 
-/// The frame loop, inside level 0's render session: each frame is decided
+/// The frame loop, inside one render session on the workers every level
+/// shares: each frame is decided
 /// by the controller, rendered, timed on `clock`, and accounted; the rows
 /// are the records of every frame.
 fn play<C: FrameClock + Send>(
