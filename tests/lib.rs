@@ -43,6 +43,8 @@ pub mod silhouette;
 #[path = "support/vec.rs"]
 pub mod vec;
 
-pub use compare::{Excluded, Reference, Tally, COLOR_TOL, SILHOUETTE_REL, THICKNESS_REL};
+pub use compare::{
+    Excluded, Reference, Tally, COLOR_TOL, SILHOUETTE_REL, THICKNESS_DIAG, THICKNESS_REL,
+};
 pub use reference::{integrate, RefMesh, RefOptics, RefTf, Seg};
 pub use vec::{Rng, V3};

@@ -23,6 +23,17 @@
 //!   from mesh generators that emit a few of them renderable. The count is in
 //!   [`MeshReport::dropped_repeated`] and a line is added to
 //!   [`MeshReport::warnings`].
+//! - **Repeated tetrahedra** (the same four vertex ids twice, in any order)
+//!   are *dropped with a warning* too, keeping the first: left in, the two
+//!   copies would share all four faces and make every face interior. They
+//!   show in the topology (a cell whose four neighbours are one cell, or a
+//!   face of three cells), so a mesh without them pays one scan. The count
+//!   is in [`MeshReport::dropped_duplicate`].
+//! - **Coordinates** must be finite, and the bounding box's diagonal must be
+//!   a finite `f32` (coordinates near `3e38` overflow it, and every scale
+//!   taken from it with them).
+//! - **Field values** may be non-finite in a mesh (`info` counts them); the
+//!   field that is rendered must not be ([`Field::check_finite`]).
 //! - **A face shared by more than two tetrahedra** is an error
 //!   ([`MeshError::NonManifold`]).
 
@@ -58,6 +69,25 @@ impl Field {
         }
     }
 
+    /// The number of NaN and infinite values.
+    pub fn non_finite(&self) -> usize {
+        self.values.iter().filter(|v| !v.is_finite()).count()
+    }
+
+    /// Check that every value is finite, naming the first point that is not:
+    /// the field about to be rendered, where one NaN spreads to whole rays.
+    pub fn check_finite(&self) -> Result<(), MeshError> {
+        match self.values.iter().position(|v| !v.is_finite()) {
+            Some(vertex) => Err(MeshError::NonFiniteField {
+                name: self.name.clone(),
+                vertex,
+                value: self.values[vertex],
+                count: self.non_finite(),
+            }),
+            None => Ok(()),
+        }
+    }
+
     /// Minimum and maximum over finite values, or `None` when there is none.
     pub fn range(&self) -> Option<(f32, f32)> {
         let mut it = self.values.iter().copied().filter(|v| v.is_finite());
@@ -82,9 +112,27 @@ pub struct MeshParts {
 /// Errors from [`Mesh::new`].
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum MeshError {
-    /// The mesh has no tetrahedra (after dropping degenerate ones).
+    /// The mesh has no tetrahedra.
     #[error("the mesh has no tetrahedra")]
     Empty,
+    /// Every tetrahedron repeats a vertex id, so none is left.
+    #[error("all {0} tetrahedra repeat a vertex id (a cell needs four distinct vertices), so none is left")]
+    AllRepeated(usize),
+    /// The bounding box is too large for single precision.
+    #[error("the bounding box's diagonal {0:.3e} is beyond single precision (f32 max 3.4e38): scale the coordinates down")]
+    Extent(f64),
+    /// A field to be rendered holds a NaN or infinite value.
+    #[error("field {name:?} is {value} at point {vertex} ({count} non-finite values in all): the rendered field must be finite")]
+    NonFiniteField {
+        /// Field name.
+        name: String,
+        /// The first point.
+        vertex: usize,
+        /// Its value.
+        value: f32,
+        /// How many values are not finite.
+        count: usize,
+    },
     /// More vertices or tetrahedra than the `u32` tables can name.
     #[error("too many {what}: {count} (the limit is {} tetrahedra and {} vertices)", MAX_TETS - 1, u32::MAX - 1)]
     TooLarge {
@@ -147,6 +195,8 @@ pub struct MeshReport {
     pub reoriented: usize,
     /// Tetrahedra that repeated a vertex id, dropped.
     pub dropped_repeated: usize,
+    /// Tetrahedra with the same four vertices as an earlier one, dropped.
+    pub dropped_duplicate: usize,
     /// Human-readable warnings, from the reader and from validation.
     pub warnings: Vec<String>,
 }
@@ -278,6 +328,11 @@ impl Mesh {
                 });
             }
         }
+        let (lo, hi) = bounds(&positions);
+        let diagonal = (hi.as_dvec3() - lo.as_dvec3()).length();
+        if nv > 0 && diagonal > f32::MAX as f64 {
+            return Err(MeshError::Extent(diagonal));
+        }
         for f in &fields {
             if f.values.len() != nv {
                 return Err(MeshError::FieldLength {
@@ -318,10 +373,13 @@ impl Mesh {
             ));
         }
         if kept.is_empty() {
-            return Err(MeshError::Empty);
+            return Err(match report.dropped_repeated {
+                0 => MeshError::Empty,
+                n => MeshError::AllRepeated(n),
+            });
         }
         // Orientation by the exact predicate.
-        let signs: Vec<i8> = kept
+        let mut signs: Vec<i8> = kept
             .iter()
             .map(|t| {
                 let v = orient(
@@ -339,34 +397,49 @@ impl Mesh {
                 }
             })
             .collect();
-        let positive = signs.iter().filter(|&&s| s > 0).count();
-        let negative = signs.iter().filter(|&&s| s < 0).count();
-        let flip_flat = negative > positive;
-        report.inverted = positive.min(negative);
-        report.reoriented = negative;
-        let mut zero_volume = vec![false; kept.len()];
-        for (i, t) in kept.iter_mut().enumerate() {
-            let flip = match signs[i] {
-                1 => false,
-                -1 => true,
-                _ => {
-                    report.zero_volume += 1;
-                    zero_volume[i] = true;
-                    flip_flat
-                }
-            };
-            if flip {
+        let flip_flat =
+            signs.iter().filter(|&&s| s < 0).count() > signs.iter().filter(|&&s| s > 0).count();
+        let mut zero_volume: Vec<bool> = signs.iter().map(|&s| s == 0).collect();
+        for (t, &s) in kept.iter_mut().zip(&signs) {
+            if s < 0 || (s == 0 && flip_flat) {
                 t.swap(2, 3);
             }
         }
-        let topology = build_topology(nv, &kept).map_err(|e| match e {
+        let in_input = |e: MeshError, input_index: &[u32]| match e {
             MeshError::NonManifold { face, count, first } => MeshError::NonManifold {
                 face,
                 count,
                 first: first.iter().map(|&t| input_index[t] as usize).collect(),
             },
             other => other,
-        })?;
+        };
+        // Repeated cells show in the topology: twins (a cell whose four
+        // neighbours are one cell) or, with three copies, a face of three.
+        let topology = match build_topology(nv, &kept) {
+            Ok(t) if !has_twins(&t) => t,
+            first => {
+                let keep = first_copies(&kept);
+                let dropped = keep.iter().filter(|&&k| !k).count();
+                if dropped == 0 {
+                    first.map_err(|e| in_input(e, &input_index))?
+                } else {
+                    retain_by(&mut kept, &keep);
+                    retain_by(&mut input_index, &keep);
+                    retain_by(&mut signs, &keep);
+                    retain_by(&mut zero_volume, &keep);
+                    report.dropped_duplicate = dropped;
+                    report.warnings.push(format!(
+                        "dropped {dropped} tetrahedra that repeat an earlier one (the same four vertex ids)"
+                    ));
+                    build_topology(nv, &kept).map_err(|e| in_input(e, &input_index))?
+                }
+            }
+        };
+        let positive = signs.iter().filter(|&&s| s > 0).count();
+        let negative = signs.iter().filter(|&&s| s < 0).count();
+        report.inverted = positive.min(negative);
+        report.reoriented = negative;
+        report.zero_volume = zero_volume.iter().filter(|&&z| z).count();
         Ok(Mesh {
             positions,
             tets: kept,
@@ -469,10 +542,7 @@ impl Mesh {
 
     /// Axis-aligned bounding box `(min, max)`.
     pub fn bounds(&self) -> (Vec3, Vec3) {
-        self.positions.iter().fold(
-            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-            |(lo, hi), &p| (lo.min(p), hi.max(p)),
-        )
+        bounds(&self.positions)
     }
 
     /// Length of the bounding-box diagonal.
@@ -505,6 +575,46 @@ impl Mesh {
             .map(|t| self.tet_volume(TetId(t as u32)))
             .sum()
     }
+}
+
+/// Whether some cell shares all four faces with one other cell (the two have
+/// the same vertices).
+fn has_twins(t: &Topology) -> bool {
+    t.tet_neighbors
+        .iter()
+        .any(|n| n[0].get().is_some() && n.iter().all(|&m| m == n[0]))
+}
+
+/// Per cell, whether it is the first with its set of four vertex ids.
+fn first_copies(tets: &[[VertId; 4]]) -> Vec<bool> {
+    let key = |t: &[VertId; 4]| {
+        let mut k = t.map(|v| v.0);
+        k.sort_unstable();
+        k
+    };
+    let mut order: Vec<u32> = (0..tets.len() as u32).collect();
+    order.sort_unstable_by_key(|&i| (key(&tets[i as usize]), i));
+    let mut keep = vec![true; tets.len()];
+    for w in order.windows(2) {
+        if key(&tets[w[0] as usize]) == key(&tets[w[1] as usize]) {
+            keep[w[1] as usize] = false;
+        }
+    }
+    keep
+}
+
+/// Keep the items of `v` whose `keep` is true.
+fn retain_by<T>(v: &mut Vec<T>, keep: &[bool]) {
+    let mut k = keep.iter();
+    v.retain(|_| k.next().copied().unwrap_or(true));
+}
+
+/// The axis-aligned bounding box of `positions`.
+fn bounds(positions: &[Vec3]) -> (Vec3, Vec3) {
+    positions.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    )
 }
 
 /// Build the face topology of positively oriented tetrahedra over `nv`
@@ -680,6 +790,33 @@ mod tests {
     }
 
     #[test]
+    fn repeated_tet_dropped_in_any_order() {
+        for copies in [1, 2] {
+            let mut p = two_tets();
+            for _ in 0..copies {
+                p.tets.push([v(3), v(1), v(0), v(2)]); // tet 0, reordered
+            }
+            let m = Mesh::new(p).unwrap();
+            assert_eq!(m.tet_count(), 2);
+            assert_eq!(m.report().dropped_duplicate, copies);
+            assert_eq!(m.topology().boundary_faces.len(), 6);
+            assert!(m.report().warnings[0].contains(&copies.to_string()));
+        }
+    }
+
+    #[test]
+    fn non_finite_field_is_named_and_counted() {
+        let mut p = two_tets();
+        p.fields[0].values[3] = f32::NAN;
+        p.fields[0].values[4] = f32::INFINITY;
+        let m = Mesh::new(p).unwrap();
+        let f = &m.fields()[0];
+        assert_eq!(f.non_finite(), 2);
+        let e = f.check_finite().unwrap_err().to_string();
+        assert!(e.contains("point 3") && e.contains("NaN") && e.contains("2 non-finite"), "{e}");
+    }
+
+    #[test]
     fn bad_input_errors() {
         let mut p = two_tets();
         p.tets.push([v(0), v(1), v(2), v(9)]);
@@ -698,6 +835,13 @@ mod tests {
         assert!(matches!(Mesh::new(p), Err(MeshError::FieldLength { .. })));
         let p = MeshParts::default();
         assert_eq!(Mesh::new(p).unwrap_err(), MeshError::Empty);
+        let mut p = two_tets();
+        p.tets = vec![[v(0), v(0), v(1), v(2)]];
+        assert_eq!(Mesh::new(p).unwrap_err(), MeshError::AllRepeated(1));
+        let mut p = two_tets();
+        p.positions[4] = Vec3::splat(3e38);
+        p.positions[0] = Vec3::splat(-3e38);
+        assert!(matches!(Mesh::new(p), Err(MeshError::Extent(_))));
     }
 
     #[test]

@@ -43,14 +43,19 @@ pub fn parse_rgb(s: &str) -> anyhow::Result<[f32; 3]> {
 
 /// The camera a user named: `auto` or a JSON file.
 pub fn camera_arg(arg: Option<&str>, loaded: &Loaded) -> anyhow::Result<Camera> {
-    match arg {
-        None | Some("auto") => Ok(Camera::framing(&loaded.mesh)),
+    let (camera, name) = match arg {
+        None | Some("auto") => (Camera::framing(&loaded.mesh), "auto"),
         Some(path) => {
-            let text =
-                std::fs::read_to_string(path).with_context(|| format!("reading camera {path}"))?;
-            Camera::from_json(&text).with_context(|| format!("camera {path}"))
+            let text = tetcast_core::io::read_text(Path::new(path)).context("reading the camera")?;
+            let camera = Camera::from_json(&text).with_context(|| format!("camera {path}"))?;
+            (camera, path)
         }
-    }
+    };
+    let (lo, hi) = loaded.mesh.bounds();
+    camera
+        .check_resolves(lo.as_dvec3().to_array(), hi.as_dvec3().to_array())
+        .with_context(|| format!("camera {name} on {}", loaded.name))?;
+    Ok(camera)
 }
 
 /// The transfer function a user named: `auto` or a JSON file.
@@ -70,8 +75,8 @@ pub fn tf_arg(arg: Option<&str>, loaded: &Loaded) -> anyhow::Result<TransferFunc
             ))
         }
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading transfer function {path}"))?;
+            let text = tetcast_core::io::read_text(Path::new(path))
+                .context("reading the transfer function")?;
             TransferFunction::from_json(&text).with_context(|| path.to_string())
         }
     }

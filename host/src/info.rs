@@ -1,7 +1,7 @@
 //! `tetcast info` and `tetcast convert`.
 
 use crate::cli::{ConvertArgs, InfoArgs};
-use crate::load::load;
+use crate::load::load_any;
 use anyhow::{bail, Context};
 use tetcast_core::io;
 
@@ -19,7 +19,7 @@ pub fn thousands(n: usize) -> String {
 }
 
 pub fn info(args: &InfoArgs) -> anyhow::Result<()> {
-    let l = load(&args.mesh)?;
+    let l = load_any(&args.mesh)?;
     let m = &l.mesh;
     let t = m.topology();
     let r = m.report();
@@ -42,6 +42,12 @@ pub fn info(args: &InfoArgs) -> anyhow::Result<()> {
             thousands(r.dropped_repeated)
         );
     }
+    if r.dropped_duplicate > 0 {
+        println!(
+            "dropped         {} (repeated tetrahedron)",
+            thousands(r.dropped_duplicate)
+        );
+    }
     println!(
         "bounds          [{:.6}, {:.6}, {:.6}] .. [{:.6}, {:.6}, {:.6}]",
         lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
@@ -58,9 +64,16 @@ pub fn info(args: &InfoArgs) -> anyhow::Result<()> {
         } else {
             " "
         };
+        let bad = match f.non_finite() {
+            0 => String::new(),
+            n => format!(" ({} non-finite)", thousands(n)),
+        };
         match f.range() {
-            Some((a, b)) => println!("field {mark}        {:<20} [{a:.6e}, {b:.6e}]", f.name),
-            None => println!("field {mark}        {:<20} (no finite values)", f.name),
+            Some((a, b)) => println!(
+                "field {mark}        {:<20} [{a:.6e}, {b:.6e}]{bad}",
+                f.name
+            ),
+            None => println!("field {mark}        {:<20} (no finite values){bad}", f.name),
         }
     }
     println!("load time       {:.1} ms", l.load_time.as_secs_f64() * 1e3);
@@ -68,7 +81,7 @@ pub fn info(args: &InfoArgs) -> anyhow::Result<()> {
 }
 
 pub fn convert(args: &ConvertArgs) -> anyhow::Result<()> {
-    let l = load(&args.mesh)?;
+    let l = load_any(&args.mesh)?;
     let ext = args
         .out
         .extension()

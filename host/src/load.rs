@@ -13,8 +13,20 @@ pub struct Loaded {
     pub load_time: Duration,
 }
 
-/// Load `args.mesh` (a file or `demo`) and select `args.field`.
+/// Load `args.mesh` (a file or `demo`) to render: [`load_any`], and the
+/// active field (the one rendered) must be finite everywhere.
 pub fn load(args: &MeshArgs) -> anyhow::Result<Loaded> {
+    let loaded = load_any(args)?;
+    if let Some(f) = loaded.mesh.active_field() {
+        f.check_finite()
+            .with_context(|| format!("{}: cannot render", loaded.name))?;
+    }
+    Ok(loaded)
+}
+
+/// Load `args.mesh` (a file or `demo`) and select `args.field`, whatever
+/// its values (for `info` and `convert`, which render nothing).
+pub fn load_any(args: &MeshArgs) -> anyhow::Result<Loaded> {
     let start = Instant::now();
     let mut mesh = if args.mesh == "demo" {
         tetcast_core::demo::demo_mesh().context("building the embedded demo mesh")?

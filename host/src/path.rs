@@ -99,8 +99,7 @@ impl CameraPath {
 
     /// Read a path file; errors name the file and the problem.
     pub fn read(path: &Path) -> anyhow::Result<CameraPath> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("reading camera path {}", path.display()))?;
+        let text = tetcast_core::io::read_text(path).context("reading the camera path")?;
         Self::from_json(&text).with_context(|| format!("camera path {}", path.display()))
     }
 

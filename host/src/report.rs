@@ -323,7 +323,7 @@ pub fn read_report(text: &str, what: &str) -> anyhow::Result<Report> {
 /// Run `tetcast report`.
 pub fn run(a: &ReportArgs) -> anyhow::Result<()> {
     let what = a.report.display().to_string();
-    let text = std::fs::read_to_string(&a.report).with_context(|| format!("reading {what}"))?;
+    let text = tetcast_core::io::read_text(&a.report).context("reading the report")?;
     let rep = read_report(&text, &what)?;
     let (svg, n) = write_report(&rep, &what, a.frames.as_deref(), &a.out)?;
     println!(

@@ -78,7 +78,7 @@ impl ErrorTable {
             let level: u8 = first.parse().map_err(|_| bad)?;
             let block: u8 = parts.next().ok_or(bad)?.parse().map_err(|_| bad)?;
             let error: f64 = parts.next().ok_or(bad)?.parse().map_err(|_| bad)?;
-            if parts.next().is_some() {
+            if parts.next().is_some() || !(error.is_finite() && error >= 0.0) {
                 return Err(bad);
             }
             table.push(level, block, error)?;

@@ -11,14 +11,34 @@ use tetcast_core::Mesh;
 pub const COLOR_TOL: f64 = 2e-3;
 /// Relative tolerance on thickness (image model).
 pub const THICKNESS_REL: f64 = 1e-5;
+/// The thickness tolerance's floor, relative to the bounding-box diagonal
+/// (image model: grazing rays, since inputs are `f32`).
+pub const THICKNESS_DIAG: f64 = 1e-7;
 /// Distance from a silhouette edge, relative to the bounding-box diagonal,
 /// inside which pixels are not compared (image model).
 pub const SILHOUETTE_REL: f64 = 1e-6;
 
-/// Whether `got` is the thickness `want` to the image model's tolerance
-/// (relative, with a floor of `1e-12 diag` for rounding at zero).
+/// Whether `got` is the thickness `want` to the image model's tolerance:
+/// `1e-5` relative, or `1e-7` of the bounding-box diagonal where that is
+/// larger.
 pub fn thickness_ok(got: f64, want: f64, diag: f64) -> bool {
-    (got - want).abs() <= THICKNESS_REL * want.abs() + 1e-12 * diag
+    (got - want).abs() <= (THICKNESS_REL * want.abs()).max(THICKNESS_DIAG * diag)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thickness_tolerance_is_the_larger_of_the_two() {
+        // A long ray: relative.
+        assert!(thickness_ok(1.0 + 0.9e-5, 1.0, 1.0));
+        assert!(!thickness_ok(1.0 + 1.1e-5, 1.0, 1.0));
+        // A grazing ray: 1e-7 of the diagonal, not 1e-5 of its length.
+        assert!(thickness_ok(1e-3 + 0.9e-7, 1e-3, 1.0));
+        assert!(!thickness_ok(1e-3 + 1.1e-7, 1e-3, 1.0));
+        assert!(thickness_ok(0.9e-7, 0.0, 1.0));
+    }
 }
 
 /// Why a pixel is not compared.

@@ -44,6 +44,12 @@ pub enum Problem {
         /// Bytes present.
         len: u64,
     },
+    /// The input is larger than tetcast reads from it.
+    #[error("too large: more than {limit} bytes (the most tetcast reads from such an input)")]
+    TooLarge {
+        /// The limit in bytes.
+        limit: u64,
+    },
     /// A header or count that cannot be right (absurd dimensions, counts the
     /// file cannot hold, unknown keywords).
     #[error("bad header: {0}")]

@@ -1,13 +1,163 @@
-//! Whole files in and out: reading a file into memory, building the mesh of
-//! a parsed file, and writing outputs atomically.
+//! Whole files in and out: reading a file into memory with a bound on its
+//! size, building the mesh of a parsed file, and writing outputs atomically.
+//!
+//! Every input goes through one of two readers here, so none can grow
+//! without bound on a device or a pipe (`/dev/zero`, `/dev/urandom`):
+//! - [`read_text`] for the small text inputs (camera, transfer function,
+//!   path, report, error table): at most [`TEXT_LIMIT`] bytes, no NUL byte
+//!   (text never holds one, so binary data fails on its first block), a
+//!   leading UTF-8 byte-order mark dropped, and UTF-8 checked;
+//! - [`read_mesh`] for meshes: the format's header is judged on the first
+//!   [`HEAD`] bytes before the rest is read, and a file that is not a regular
+//!   file (whose size is not known up front) is read up to [`STREAM_LIMIT`].
 
-use super::error::{At, Problem, ReadError};
+use super::error::{At, Fail, Problem, ReadError};
 use crate::mesh::{Mesh, MeshParts};
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
-/// Read a whole file, mapping the I/O error to a [`ReadError`].
-pub fn read_file(path: &Path) -> Result<Vec<u8>, ReadError> {
-    std::fs::read(path).map_err(|e| ReadError::new(path, At::File, Problem::Io(e)))
+/// The most a text input may hold: 64 MiB, far beyond any camera, transfer
+/// function, path or report tetcast writes.
+pub const TEXT_LIMIT: u64 = 64 << 20;
+
+/// The most a mesh may hold when it is not a regular file (a pipe or a
+/// device): 4 GiB.
+pub const STREAM_LIMIT: u64 = 4 << 30;
+
+/// The bytes of a mesh file its header is judged on before the rest is read.
+pub(crate) const HEAD: u64 = 4096;
+
+fn io_error(path: &Path, e: std::io::Error) -> ReadError {
+    ReadError::new(path, At::File, Problem::Io(e))
+}
+
+/// Append up to `limit - out.len()` more bytes of `r` to `out`, in blocks;
+/// `check` sees each new block (with its offset) as it arrives. Returns
+/// whether the end of the input was reached.
+fn read_into(
+    r: &mut impl Read,
+    out: &mut Vec<u8>,
+    limit: u64,
+    check: &dyn Fn(&[u8], usize) -> Result<(), Fail>,
+) -> Result<bool, Result<Fail, std::io::Error>> {
+    let mut block = [0u8; 1 << 16];
+    loop {
+        let room = limit.saturating_sub(out.len() as u64);
+        if room == 0 {
+            // One byte more says whether the input ends here.
+            let mut one = [0u8; 1];
+            return loop {
+                match r.read(&mut one) {
+                    Ok(n) => break Ok(n == 0),
+                    Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                    Err(e) => break Err(Err(e)),
+                }
+            };
+        }
+        let want = block.len().min(usize::try_from(room).unwrap_or(usize::MAX));
+        let n = match r.read(&mut block[..want]) {
+            Ok(0) => return Ok(true),
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(Err(e)),
+        };
+        let new = &block[..n];
+        check(new, out.len()).map_err(Ok)?;
+        out.extend_from_slice(new);
+    }
+}
+
+/// Read a text input whole: at most [`TEXT_LIMIT`] bytes of UTF-8 without a
+/// NUL byte; a leading byte-order mark is dropped. Errors name the file and,
+/// for bad bytes, their offset.
+pub fn read_text(path: &Path) -> Result<String, ReadError> {
+    let mut f = std::fs::File::open(path).map_err(|e| io_error(path, e))?;
+    let mut bytes = Vec::new();
+    let no_nul = |block: &[u8], at: usize| match block.iter().position(|&b| b == 0) {
+        Some(i) => Err((
+            At::Byte((at + i) as u64),
+            Problem::Syntax("a NUL byte: this is binary data, not text".into()),
+        )),
+        None => Ok(()),
+    };
+    let ended = read_into(&mut f, &mut bytes, TEXT_LIMIT, &no_nul).map_err(|e| match e {
+        Ok((at, p)) => ReadError::new(path, at, p),
+        Err(e) => io_error(path, e),
+    })?;
+    if !ended {
+        return Err(ReadError::new(
+            path,
+            At::File,
+            Problem::TooLarge { limit: TEXT_LIMIT },
+        ));
+    }
+    let body = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&bytes);
+    let skipped = bytes.len() - body.len();
+    match std::str::from_utf8(body) {
+        Ok(s) => Ok(s.to_owned()),
+        Err(e) => Err(ReadError::new(
+            path,
+            At::Byte((skipped + e.valid_up_to()) as u64),
+            Problem::Syntax("not UTF-8 text".into()),
+        )),
+    }
+}
+
+/// The first [`HEAD`] bytes of a file (fewer if it is shorter).
+pub(crate) fn read_head(path: &Path) -> Result<Vec<u8>, ReadError> {
+    let mut f = std::fs::File::open(path).map_err(|e| io_error(path, e))?;
+    let mut bytes = Vec::new();
+    read_into(&mut f, &mut bytes, HEAD, &|_, _| Ok(())).map_err(|e| match e {
+        Ok((at, p)) => ReadError::new(path, at, p),
+        Err(e) => io_error(path, e),
+    })?;
+    Ok(bytes)
+}
+
+/// Read a mesh file whole, after `head` has judged its first [`HEAD`] bytes
+/// (the format's signature or header), so that a file of another kind fails
+/// before it is read. A regular file is read to its end; anything else (a
+/// pipe, a device) up to [`STREAM_LIMIT`] bytes.
+pub(crate) fn read_mesh(
+    path: &Path,
+    head: impl Fn(&[u8]) -> Result<(), Fail>,
+) -> Result<Vec<u8>, ReadError> {
+    let mut f = std::fs::File::open(path).map_err(|e| io_error(path, e))?;
+    let meta = f.metadata().map_err(|e| io_error(path, e))?;
+    if meta.is_dir() {
+        return Err(io_error(
+            path,
+            std::io::Error::other("it is a folder, not a file"),
+        ));
+    }
+    let regular = meta.is_file();
+    let mut bytes = Vec::new();
+    let map = |e: Result<Fail, std::io::Error>| match e {
+        Ok((at, p)) => ReadError::new(path, at, p),
+        Err(e) => io_error(path, e),
+    };
+    let ended = read_into(&mut f, &mut bytes, HEAD, &|_, _| Ok(())).map_err(map)?;
+    head(&bytes).map_err(|(at, p)| ReadError::new(path, at, p))?;
+    if ended {
+        return Ok(bytes);
+    }
+    if regular {
+        // The size is known: read the rest in one go.
+        let rest = usize::try_from(meta.len()).unwrap_or(0).saturating_sub(bytes.len());
+        bytes.reserve(rest);
+        f.read_to_end(&mut bytes).map_err(|e| io_error(path, e))?;
+        return Ok(bytes);
+    }
+    if !read_into(&mut f, &mut bytes, STREAM_LIMIT, &|_, _| Ok(())).map_err(map)? {
+        return Err(ReadError::new(
+            path,
+            At::File,
+            Problem::TooLarge {
+                limit: STREAM_LIMIT,
+            },
+        ));
+    }
+    Ok(bytes)
 }
 
 /// Validate parsed arrays into a [`Mesh`]; a rejection is an error about the
@@ -45,6 +195,38 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn temp(name: &str) -> PathBuf {
+        std::env::temp_dir().join(format!("tetcast-file-{}-{name}", std::process::id()))
+    }
+
+    #[test]
+    fn text_drops_a_bom_and_refuses_binary() {
+        let p = temp("bom.json");
+        std::fs::write(&p, b"\xEF\xBB\xBF{}").unwrap();
+        assert_eq!(read_text(&p).unwrap(), "{}");
+        std::fs::write(&p, b"{\"a\": 1}\0").unwrap();
+        let e = read_text(&p).unwrap_err().to_string();
+        assert!(e.contains("byte 8") && e.contains("NUL"), "{e}");
+        std::fs::write(&p, b"{\"\xFF\"}").unwrap();
+        let e = read_text(&p).unwrap_err().to_string();
+        assert!(e.contains("byte 2") && e.contains("UTF-8"), "{e}");
+        std::fs::remove_file(&p).unwrap();
+    }
+
+    #[test]
+    fn bounded_reads_stop_at_the_limit() {
+        // A reader that never ends, like /dev/zero.
+        let mut zeros = std::io::repeat(0);
+        let mut out = Vec::new();
+        let ended = read_into(&mut zeros, &mut out, 100_000, &|_, _| Ok(()));
+        assert!(matches!(ended, Ok(false)));
+        assert_eq!(out.len(), 100_000);
+        let mut short: &[u8] = b"abc";
+        let mut out = Vec::new();
+        assert!(matches!(read_into(&mut short, &mut out, 3, &|_, _| Ok(())), Ok(true)));
+        assert_eq!(out, b"abc");
+    }
 
     #[test]
     fn atomic_write_replaces_and_leaves_no_temp() {

@@ -31,7 +31,7 @@ pub mod vtk;
 pub mod vtu;
 
 pub use error::{At, Problem, ReadError};
-pub use file::{read_file, write_atomic};
+pub use file::{read_text, write_atomic, STREAM_LIMIT, TEXT_LIMIT};
 
 /// Options for [`load`].
 #[derive(Clone, Debug, Default)]
@@ -41,18 +41,60 @@ pub struct LoadOptions {
     pub q: Option<PathBuf>,
 }
 
-/// Load a mesh, choosing the reader by extension: `.vtk`, `.vtu`, `.off`,
-/// otherwise PLOT3D XYZ.
+/// The mesh formats [`load`] reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// VTK legacy (`.vtk`).
+    Vtk,
+    /// VTK XML unstructured grid (`.vtu`).
+    Vtu,
+    /// The OFF tetrahedral text format (`.off`).
+    Off,
+    /// PLOT3D XYZ (and Q), binary.
+    Plot3d,
+}
+
+impl Format {
+    /// The format an extension names, if it names one (PLOT3D files have no
+    /// fixed extension).
+    pub fn of_extension(path: &Path) -> Option<Format> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "vtk" => Some(Format::Vtk),
+            "vtu" => Some(Format::Vtu),
+            "off" => Some(Format::Off),
+            _ => None,
+        }
+    }
+
+    /// The format the first bytes of a file look like: the VTK signature
+    /// line, markup, text (OFF), or else binary (PLOT3D).
+    pub fn sniff(head: &[u8]) -> Format {
+        if vtk::signed(head) {
+            Format::Vtk
+        } else if vtu::signed(head) {
+            Format::Vtu
+        } else if !head.is_empty() && off::textual(head) {
+            Format::Off
+        } else {
+            Format::Plot3d
+        }
+    }
+}
+
+/// Load a mesh, choosing the reader by extension (`.vtk`, `.vtu`, `.off`)
+/// or, for any other name, by the file's first bytes ([`Format::sniff`]):
+/// VTK content under another name is read as VTK, not as PLOT3D
+/// dimensions.
 pub fn load(path: &Path, opts: &LoadOptions) -> Result<Mesh, ReadError> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(|e| e.to_ascii_lowercase())
-        .unwrap_or_default();
-    match ext.as_str() {
-        "vtk" => vtk::load(path),
-        "vtu" => vtu::load(path),
-        "off" => off::load(path),
-        _ => plot3d::load(path, opts.q.as_deref()),
+    let format = match Format::of_extension(path) {
+        Some(f) => f,
+        None => Format::sniff(&file::read_head(path)?),
+    };
+    match format {
+        Format::Vtk => vtk::load(path),
+        Format::Vtu => vtu::load(path),
+        Format::Off => off::load(path),
+        Format::Plot3d => plot3d::load(path, opts.q.as_deref()),
     }
 }

@@ -25,7 +25,7 @@
 //! file back gives the same `f32`s.
 
 use super::error::{At, Fail, Problem, ReadError};
-use super::file::{build_mesh, read_file, write_atomic};
+use super::file::{build_mesh, read_mesh, write_atomic};
 use crate::ids::VertId;
 use crate::mesh::{Field, Mesh, MeshParts};
 use glam::Vec3;
@@ -37,9 +37,31 @@ pub const FIELD: &str = "scalar";
 
 /// Read and validate a `.off` file.
 pub fn load(path: &Path) -> Result<Mesh, ReadError> {
-    let bytes = read_file(path)?;
+    let bytes = read_mesh(path, head)?;
     let parts = parse(path, &bytes)?;
     build_mesh(path, parts)
+}
+
+/// Whether `bytes` look like text: no control characters but whitespace.
+pub(crate) fn textual(bytes: &[u8]) -> bool {
+    head(bytes).is_ok()
+}
+
+/// Judge the first bytes of a file: an OFF file is text.
+pub(crate) fn head(bytes: &[u8]) -> Result<(), Fail> {
+    match bytes
+        .iter()
+        .position(|&c| c < 0x20 && !matches!(c, b'\n' | b'\r' | b'\t' | 0x0b | 0x0c))
+    {
+        Some(i) => Err((
+            At::Byte(i as u64),
+            Problem::Header(format!(
+                "not an OFF text file: control byte 0x{:02x}",
+                bytes[i]
+            )),
+        )),
+        None => Ok(()),
+    }
 }
 
 /// Lines with their numbers, comments stripped, blank lines skipped.

@@ -32,8 +32,8 @@
 //! The grid is split with [`structured::split`], the split pinned by the
 //! image model.
 
-use super::error::{At, Problem, ReadError};
-use super::file::{build_mesh, read_file};
+use super::error::{At, Fail, Problem, ReadError};
+use super::file::{build_mesh, read_mesh};
 use crate::mesh::{Field, Mesh, MeshParts};
 use crate::structured;
 use glam::Vec3;
@@ -183,6 +183,42 @@ fn looks_like_iblank(bytes: &[u8], n: usize, big: bool) -> bool {
     })
 }
 
+/// The error for header words that are a grid in neither byte order.
+fn not_a_grid(bytes: &[u8]) -> Fail {
+    let shown: Vec<String> = [true, false]
+        .iter()
+        .filter_map(|&big| dims_raw(bytes, big).map(|d| (big, d)))
+        .map(|(big, d)| {
+            format!(
+                "{} x {} x {} ({})",
+                d[0],
+                d[1],
+                d[2],
+                if big { "big-endian" } else { "little-endian" }
+            )
+        })
+        .collect();
+    (
+        At::Byte(0),
+        Problem::Header(format!(
+            "dimensions {} are not a grid tetcast can hold (at least 2 points per side, fewer than 2^32 points and tetrahedra)",
+            shown.join(" or ")
+        )),
+    )
+}
+
+/// Judge the first bytes of an XYZ file: its dimensions, in either byte
+/// order (a file too short for them is left to the parser to report).
+pub(crate) fn head(bytes: &[u8]) -> Result<(), Fail> {
+    let valid = [true, false]
+        .iter()
+        .any(|&big| dims_raw(bytes, big).and_then(valid_dims).is_some());
+    if bytes.len() >= 12 && !valid {
+        return Err(not_a_grid(bytes));
+    }
+    Ok(())
+}
+
 fn layout(path: &Path, bytes: &[u8]) -> Result<Layout, ReadError> {
     let len = bytes.len();
     if len < 12 {
@@ -196,12 +232,10 @@ fn layout(path: &Path, bytes: &[u8]) -> Result<Layout, ReadError> {
         ));
     }
     let mut candidates = Vec::new();
-    let mut shapes = Vec::new();
     for big in [true, false] {
         let Some(raw) = dims_raw(bytes, big) else {
             continue;
         };
-        shapes.push((big, raw));
         let Some((dims, n)) = valid_dims(raw) else {
             continue;
         };
@@ -243,26 +277,8 @@ fn layout(path: &Path, bytes: &[u8]) -> Result<Layout, ReadError> {
             },
         ));
     }
-    let shown: Vec<String> = shapes
-        .iter()
-        .map(|(big, d)| {
-            format!(
-                "{} x {} x {} ({})",
-                d[0],
-                d[1],
-                d[2],
-                if *big { "big-endian" } else { "little-endian" }
-            )
-        })
-        .collect();
-    Err(err(
-        path,
-        At::Byte(0),
-        Problem::Header(format!(
-            "dimensions {} are not a grid tetcast can hold (at least 2 points per side, fewer than 2^32 points and tetrahedra)",
-            shown.join(" or ")
-        )),
-    ))
+    let (at, problem) = not_a_grid(bytes);
+    Err(err(path, at, problem))
 }
 
 /// Parse an XYZ file held in memory: positions, tetrahedra, `iblank`.
@@ -315,6 +331,25 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<MeshParts, ReadError> {
     parse_grid(path, bytes).map(|g| g.parts)
 }
 
+/// The byte order of a Q file whose header matches the grid's `dims`.
+fn q_order(bytes: &[u8], dims: [usize; 3]) -> Result<bool, Fail> {
+    let want = dims.map(|d| i32::try_from(d).unwrap_or(-1));
+    match (dims_raw(bytes, true), dims_raw(bytes, false)) {
+        (Some(b), _) if b == want => Ok(true),
+        (_, Some(l)) if l == want => Ok(false),
+        (b, _) => {
+            let b = b.unwrap_or_default();
+            Err((
+                At::Byte(0),
+                Problem::Header(format!(
+                    "Q dimensions {} x {} x {} do not match the grid's {} x {} x {} in either byte order",
+                    b[0], b[1], b[2], dims[0], dims[1], dims[2]
+                )),
+            ))
+        }
+    }
+}
+
 /// Parse a Q file held in memory for a grid of `dims` points.
 pub fn parse_q(path: &Path, bytes: &[u8], dims: [usize; 3]) -> Result<Solution, ReadError> {
     let len = bytes.len();
@@ -328,22 +363,7 @@ pub fn parse_q(path: &Path, bytes: &[u8], dims: [usize; 3]) -> Result<Solution, 
             },
         ));
     }
-    let want = dims.map(|d| i32::try_from(d).unwrap_or(-1));
-    let big = match (dims_raw(bytes, true), dims_raw(bytes, false)) {
-        (Some(b), _) if b == want => true,
-        (_, Some(l)) if l == want => false,
-        (b, _) => {
-            let b = b.unwrap_or_default();
-            return Err(err(
-                path,
-                At::Byte(0),
-                Problem::Header(format!(
-                    "Q dimensions {} x {} x {} do not match the grid's {} x {} x {} in either byte order",
-                    b[0], b[1], b[2], dims[0], dims[1], dims[2]
-                )),
-            ));
-        }
-    };
+    let big = q_order(bytes, dims).map_err(|(at, p)| err(path, at, p))?;
     let n = dims[0].saturating_mul(dims[1]).saturating_mul(dims[2]);
     let needed = 28u64.saturating_add((n as u64).saturating_mul(20));
     if (len as u64) < needed {
@@ -438,15 +458,23 @@ pub fn parse_with_q(
     q: Option<(&Path, &[u8])>,
 ) -> Result<MeshParts, ReadError> {
     let grid = parse_grid(xyz_path, xyz)?;
+    let sol = match q {
+        Some((qp, qb)) => Some(parse_q(qp, qb, grid.dims)?),
+        None => None,
+    };
+    Ok(merge(grid, sol))
+}
+
+/// A grid's parts with a solution's fields first.
+fn merge(grid: Grid, sol: Option<Solution>) -> MeshParts {
     let mut parts = grid.parts;
-    if let Some((qp, qb)) = q {
-        let sol = parse_q(qp, qb, grid.dims)?;
+    if let Some(sol) = sol {
         let mut fields = sol.fields;
         fields.append(&mut parts.fields);
         parts.fields = fields;
         parts.warnings.extend(sol.warnings);
     }
-    Ok(parts)
+    parts
 }
 
 /// Where a Q file for `xyz` would be: the file name with its last `xyz`
@@ -489,18 +517,25 @@ pub fn q_candidates(xyz: &Path) -> Vec<PathBuf> {
 /// that exists). Without a Q file the geometry is loaded alone, with a
 /// warning.
 pub fn load(path: &Path, q: Option<&Path>) -> Result<Mesh, ReadError> {
-    let xyz = read_file(path)?;
+    let xyz = read_mesh(path, head)?;
+    let grid = parse_grid(path, &xyz)?;
+    drop(xyz);
     let q_path = match q {
         Some(q) => Some(q.to_path_buf()),
         None => q_candidates(path).into_iter().find(|p| p.is_file()),
     };
     let parts = match &q_path {
         Some(qp) => {
-            let qb = read_file(qp)?;
-            parse_with_q(path, &xyz, Some((qp, &qb)))?
+            let dims = grid.dims;
+            let qb = read_mesh(qp, |h| match h.len() >= 12 {
+                true => q_order(h, dims).map(|_| ()),
+                false => Ok(()),
+            })?;
+            let sol = parse_q(qp, &qb, dims)?;
+            merge(grid, Some(sol))
         }
         None => {
-            let mut parts = parse_with_q(path, &xyz, None)?;
+            let mut parts = merge(grid, None);
             let looked: Vec<String> = q_candidates(path)
                 .iter()
                 .map(|p| p.display().to_string())

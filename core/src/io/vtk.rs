@@ -34,7 +34,7 @@
 
 use super::cells::tetrahedralize;
 use super::error::{At, Fail, Problem, ReadError};
-use super::file::{build_mesh, read_file};
+use super::file::{build_mesh, read_mesh};
 use super::num::{decode_f64, decode_i64, field_from, parse_float, parse_int, Num};
 use crate::mesh::{Field, Mesh, MeshParts};
 use glam::Vec3;
@@ -42,9 +42,34 @@ use std::path::Path;
 
 /// Read and validate a `.vtk` file.
 pub fn load(path: &Path) -> Result<Mesh, ReadError> {
-    let bytes = read_file(path)?;
+    let bytes = read_mesh(path, head)?;
     let parts = parse(path, &bytes)?;
     build_mesh(path, parts)
+}
+
+/// Whether `bytes` start like a legacy VTK file.
+pub(crate) fn signed(bytes: &[u8]) -> bool {
+    let first = bytes.split(|&c| c == b'\n').next().unwrap_or(&[]);
+    String::from_utf8_lossy(first)
+        .trim_start()
+        .to_ascii_lowercase()
+        .starts_with("# vtk datafile")
+}
+
+/// Judge the first bytes of a file: the signature line.
+pub(crate) fn head(bytes: &[u8]) -> Result<(), Fail> {
+    if bytes.is_empty() {
+        return Err((At::File, Problem::Syntax("empty file".into())));
+    }
+    if !signed(bytes) {
+        return Err((
+            At::Line(1),
+            Problem::Header(
+                "not a VTK legacy file: expected \"# vtk DataFile Version x.x\"".into(),
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The legacy type keyword's element type.
@@ -230,11 +255,13 @@ impl<'a> Cur<'a> {
         kind: &str,
         parse: impl Fn(&[u8]) -> Option<T>,
     ) -> Result<Vec<T>, Fail> {
-        if count > self.rest() / 2 + 1 {
+        let room = self.rest() / 2 + 1;
+        if count > room {
             return Err((
                 self.kw,
                 Problem::Header(format!(
-                    "{what} declares {count} values, but only {} bytes remain",
+                    "{what} declares {count} values, but the file ends too soon: \
+                     its last {} bytes hold at most {room} numbers",
                     self.rest()
                 )),
             ));
@@ -351,22 +378,8 @@ fn parse_inner(bytes: &[u8]) -> Result<MeshParts, Fail> {
         binary: false,
         kw: At::Line(1),
     };
-    let first = c
-        .raw_line()
-        .ok_or((At::File, Problem::Syntax("empty file".into())))?;
-    let first = String::from_utf8_lossy(first);
-    if !first
-        .trim_start()
-        .to_ascii_lowercase()
-        .starts_with("# vtk datafile")
-    {
-        return Err((
-            At::Line(1),
-            Problem::Header(
-                "not a VTK legacy file: expected \"# vtk DataFile Version x.x\"".into(),
-            ),
-        ));
-    }
+    head(bytes)?;
+    let _ = c.raw_line();
     if c.raw_line().is_none() {
         return Err((
             At::Line(2),

@@ -7,6 +7,11 @@
 //! leave `(x, y, 0)` along `(0, 0, 1)`. Both are lines through the homogeneous
 //! point `(x, y, 1)` once a vertex is written as `(X, Y, W)` with `W = Z`
 //! (perspective) or `W = 1` (orthographic); see [`super::plucker`].
+//!
+//! The JSON is read through a plain mirror of it ([`CameraJson`]) that
+//! refuses unknown fields (`fovy` is a typo, not an extension) and checks
+//! the length of each coordinate list, so every mistake is named; the
+//! camera itself serializes as it always did.
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -29,6 +34,7 @@ pub enum Projection {
 
 /// A camera exactly as the image model's JSON defines it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "CameraJson")]
 pub struct Camera {
     /// Eye position.
     pub eye: [f64; 3],
@@ -39,6 +45,74 @@ pub struct Camera {
     /// Projection and its parameter.
     #[serde(flatten)]
     pub projection: Projection,
+}
+
+/// The camera JSON as written: every field the image model defines and no
+/// other, coordinates as lists so that a wrong length is named.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraJson {
+    eye: Vec<f64>,
+    target: Vec<f64>,
+    up: Vec<f64>,
+    projection: ProjectionKind,
+    #[serde(default)]
+    fov_y_deg: Option<f64>,
+    #[serde(default)]
+    height: Option<f64>,
+}
+
+/// The `projection` tag.
+#[derive(Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum ProjectionKind {
+    Perspective,
+    Orthographic,
+}
+
+/// `[x, y, z]` from a list that must hold three numbers.
+fn point(name: &str, v: &[f64]) -> Result<[f64; 3], String> {
+    match *v {
+        [x, y, z] => Ok([x, y, z]),
+        _ => Err(format!(
+            "{name} must be three numbers [x, y, z], got {}",
+            v.len()
+        )),
+    }
+}
+
+impl TryFrom<CameraJson> for Camera {
+    type Error = String;
+
+    fn try_from(j: CameraJson) -> Result<Camera, String> {
+        let field = |what: &str| what.to_string();
+        let projection = match (j.projection, j.fov_y_deg, j.height) {
+            (ProjectionKind::Perspective, Some(fov_y_deg), None) => {
+                Projection::Perspective { fov_y_deg }
+            }
+            (ProjectionKind::Orthographic, None, Some(height)) => {
+                Projection::Orthographic { height }
+            }
+            (ProjectionKind::Perspective, _, Some(_)) => {
+                return Err(field("height is for orthographic cameras; a perspective camera has fov_y_deg"))
+            }
+            (ProjectionKind::Perspective, None, None) => {
+                return Err(field("a perspective camera needs fov_y_deg"))
+            }
+            (ProjectionKind::Orthographic, Some(_), _) => {
+                return Err(field("fov_y_deg is for perspective cameras; an orthographic camera has height"))
+            }
+            (ProjectionKind::Orthographic, None, None) => {
+                return Err(field("an orthographic camera needs height"))
+            }
+        };
+        Ok(Camera {
+            eye: point("eye", &j.eye)?,
+            target: point("target", &j.target)?,
+            up: point("up", &j.up)?,
+            projection,
+        })
+    }
 }
 
 /// Errors from camera validation.
@@ -53,7 +127,37 @@ pub enum CameraError {
     /// The JSON did not parse.
     #[error("camera JSON: {0}")]
     Json(String),
+    /// The eye is so far from the mesh, for its size, that double precision
+    /// cannot tell its points apart in camera coordinates.
+    #[error(
+        "the eye is {distance:.3e} from a mesh {diagonal:.3e} across: at that distance \
+         double precision cannot resolve the mesh in camera coordinates \
+         (bring the eye within {limit:.3e} of it)"
+    )]
+    Unresolvable {
+        /// Distance from the eye to the centre of the mesh's bounding box.
+        distance: f64,
+        /// The mesh's bounding-box diagonal.
+        diagonal: f64,
+        /// The largest distance that resolves it.
+        limit: f64,
+    },
+    /// The mesh is smaller than the renderer's arithmetic resolves.
+    #[error(
+        "the mesh is {0:.3e} across: below {MIN_DIAGONAL:e} the frame's arithmetic \
+         cannot resolve it (scale the coordinates up)"
+    )]
+    TooSmall(f64),
 }
+
+/// The smallest bounding-box diagonal a frame resolves: the renderer's
+/// error bounds have absolute floors, below which its rays miss a mesh of
+/// `1e-17` with nothing said.
+pub const MIN_DIAGONAL: f64 = 1e-12;
+
+/// Camera coordinates must resolve the mesh to this fraction of its
+/// diagonal: the image model's thickness floor.
+const RESOLUTION: f64 = 1e-7;
 
 /// A camera resolved for one image size: orthonormal basis and pixel mapping.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -99,7 +203,12 @@ impl Camera {
         if f.length() == 0.0 {
             return Err(CameraError::Degenerate("eye equals target"));
         }
-        let r = f.normalize().cross(DVec3::from(self.up));
+        if DVec3::from(self.up) == DVec3::ZERO {
+            return Err(CameraError::Degenerate(
+                "up is [0, 0, 0]: it must be a non-zero vector",
+            ));
+        }
+        let r = f.normalize().cross(self.up_dir());
         if r.length() < 1e-12 {
             return Err(CameraError::Degenerate(
                 "up is parallel to the view direction",
@@ -116,6 +225,46 @@ impl Camera {
         }
     }
 
+    /// The up hint, scaled to unit size when it is so small or large that
+    /// its cross product would underflow or overflow (a hint of ordinary
+    /// size is used as it is, so the basis is what it always was).
+    fn up_dir(&self) -> DVec3 {
+        let up = DVec3::from(self.up);
+        let m = up.abs().max_element();
+        if (1e-100..=1e100).contains(&m) {
+            up
+        } else {
+            (up / m).normalize()
+        }
+    }
+
+    /// Check that a frame of this camera can resolve a mesh in the box
+    /// `lo..hi`. Camera coordinates are differences from the eye in `f64`,
+    /// rounded to about `2^-52` of the eye's and the mesh's magnitudes and
+    /// of their distance; that must stay below [`RESOLUTION`] of the mesh's
+    /// diagonal, or the frame is black or wrong with nothing said (an
+    /// orthographic eye `1e30` away from a unit mesh).
+    pub fn check_resolves(&self, lo: [f64; 3], hi: [f64; 3]) -> Result<(), CameraError> {
+        let (lo, hi) = (DVec3::from(lo), DVec3::from(hi));
+        let eye = DVec3::from(self.eye);
+        let diagonal = (hi - lo).length();
+        let distance = (eye - (lo + hi) / 2.0).length();
+        if !(diagonal >= MIN_DIAGONAL) {
+            return Err(CameraError::TooSmall(diagonal));
+        }
+        // |eye| is at most |centre| + distance.
+        let mesh = ((lo + hi) / 2.0).length() + lo.abs().max(hi.abs()).length();
+        let rounding = (eye.length() + mesh + distance) * f64::EPSILON;
+        if rounding <= RESOLUTION * diagonal {
+            return Ok(());
+        }
+        Err(CameraError::Unresolvable {
+            distance,
+            diagonal,
+            limit: (RESOLUTION * diagonal / f64::EPSILON - 2.0 * mesh).max(0.0) / 2.0,
+        })
+    }
+
     /// Resolve for a `width x height` image.
     pub fn view(&self, width: u32, height: u32) -> Result<View, CameraError> {
         self.validate()?;
@@ -124,7 +273,7 @@ impl Camera {
         }
         let eye = DVec3::from(self.eye);
         let f = (DVec3::from(self.target) - eye).normalize();
-        let r = f.cross(DVec3::from(self.up)).normalize();
+        let r = f.cross(self.up_dir()).normalize();
         let u = r.cross(f);
         let (b, perspective) = match self.projection {
             Projection::Perspective { fov_y_deg } => ((fov_y_deg.to_radians() / 2.0).tan(), true),
@@ -156,7 +305,10 @@ impl Camera {
         let lo = DVec3::from(lo);
         let hi = DVec3::from(hi);
         let c = (lo + hi) / 2.0;
-        let radius = ((hi - lo).length() / 2.0).max(1e-9);
+        // A floor only for a box of no size: a tiny mesh (1e-30 across) is
+        // framed at its own scale, not from 1e-9 away.
+        let radius = (hi - lo).length() / 2.0;
+        let radius = if radius > 0.0 { radius } else { 1e-9 };
         let fov = 30.0f64;
         let dist = radius / (fov.to_radians() / 2.0).sin() * 0.92;
         let dir = DVec3::new(1.0, 0.8, 0.6).normalize();

@@ -36,9 +36,13 @@ pub enum TfError {
     },
 }
 
+/// The JSON as written: its two fields and no other (a misspelt
+/// `opacity_unit_distance` is an error, not a different function), points as
+/// lists so that a wrong length is named.
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct TfJson {
-    points: Vec<[f64; 5]>,
+    points: Vec<Vec<f64>>,
     #[serde(default)]
     opacity_unit_distance: Option<f64>,
 }
@@ -112,11 +116,22 @@ impl TransferFunction {
     /// `opacity_unit_distance` is given.
     pub fn from_json(text: &str) -> Result<Self, TfError> {
         let j: TfJson = serde_json::from_str(text).map_err(|e| TfError::Json(e.to_string()))?;
+        let mut pts = Vec::with_capacity(j.points.len());
+        for (index, p) in j.points.iter().enumerate() {
+            match **p {
+                [s, r, g, b, tau] => pts.push([s, r, g, b, tau]),
+                _ => {
+                    return Err(TfError::Value {
+                        index,
+                        what: format!("has {} numbers; a point is [s, r, g, b, tau]", p.len()),
+                    })
+                }
+            }
+        }
         if let Some(d) = j.opacity_unit_distance {
             if !(d > 0.0 && d.is_finite()) {
                 return Err(TfError::UnitDistance(d));
             }
-            let mut pts = j.points.clone();
             for (i, p) in pts.iter_mut().enumerate() {
                 if !(0.0..1.0).contains(&p[4]) {
                     return Err(TfError::Value {
@@ -126,10 +141,8 @@ impl TransferFunction {
                 }
                 p[4] = -(1.0 - p[4]).ln() / d;
             }
-            Self::from_points(&pts)
-        } else {
-            Self::from_points(&j.points)
         }
+        Self::from_points(&pts)
     }
 
     /// Build from `[s, r, g, b, tau]` points.
@@ -204,7 +217,9 @@ impl TransferFunction {
         } else {
             (lo - 0.5, lo + 0.5)
         };
-        let k = 12.0 / diag.max(1e-12);
+        // Scaled by the mesh's own size however small (a mesh 1e-30 across
+        // is not black); a box of no or no finite size gets unit scale.
+        let k = 12.0 / if diag > 0.0 && diag.is_finite() { diag } else { 1.0 };
         let at = |f: f64| lo + (hi - lo) * f;
         let pts = [
             [at(0.0), 0.20, 0.35, 1.00, 0.02 * k],

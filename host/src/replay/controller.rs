@@ -51,8 +51,7 @@ pub fn build_controller(
 /// (from `tetcast tradeoff`): entries for configurations not in `set` are
 /// left out, and every configuration of `set` must have one.
 pub fn error_model(file: &Path, set: &ConfigSet) -> anyhow::Result<ErrorModel> {
-    let text =
-        std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
+    let text = tetcast_core::io::read_text(file).context("reading the error table")?;
     let table = ErrorTable::parse(&text).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
     let mut kept = ErrorTable::new();
     for e in &table.entries {

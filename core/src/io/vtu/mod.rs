@@ -48,7 +48,7 @@ pub use write::{to_bytes, write};
 use self::base64::{payload, Framing, Src, B64};
 use super::cells::{tetrahedralize, CellSplit};
 use super::error::{At, Fail, Problem, ReadError};
-use super::file::{build_mesh, read_file};
+use super::file::{build_mesh, read_mesh};
 use super::num::{decode_f64, decode_i64, field_from, parse_float, parse_int, Num};
 use crate::ids::VertId;
 use crate::mesh::{Field, Mesh, MeshParts};
@@ -59,9 +59,30 @@ use std::path::Path;
 
 /// Read and validate a `.vtu` file.
 pub fn load(path: &Path) -> Result<Mesh, ReadError> {
-    let bytes = read_file(path)?;
+    let bytes = read_mesh(path, head)?;
     let parts = parse(path, &bytes)?;
     build_mesh(path, parts)
+}
+
+/// Whether `bytes` start like XML: `<` after any whitespace (and a
+/// byte-order mark).
+pub(crate) fn signed(bytes: &[u8]) -> bool {
+    let b = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    b.iter().find(|c| !c.is_ascii_whitespace()) == Some(&b'<')
+}
+
+/// Judge the first bytes of a file: markup, not binary data.
+pub(crate) fn head(bytes: &[u8]) -> Result<(), Fail> {
+    if bytes.iter().all(|c| c.is_ascii_whitespace()) {
+        return Err(syntax(At::File, "empty file"));
+    }
+    if !signed(bytes) {
+        return Err((
+            At::Byte(0),
+            Problem::Header("not a VTK XML file: it does not start with '<'".into()),
+        ));
+    }
+    Ok(())
 }
 
 /// Parse a `.vtu` file held in memory.
