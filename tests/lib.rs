@@ -8,6 +8,7 @@
 //! - [`camera`]: the spec's camera and pixel rays, re-derived.
 //! - [`grid`]: synthetic structured grids whose chords are analytic.
 //! - [`compare`]: tolerances, the reference per pixel, and a tally.
+//! - [`mutate`]: mutations of JSON inputs for the property tests.
 //! - [`corpus_dir`]: files kept in the repository (`tests/corpus`).
 //!
 //! Nothing here calls the renderer's geometry or optics; the only shared
@@ -36,6 +37,8 @@ pub mod camera;
 pub mod compare;
 #[path = "support/grid.rs"]
 pub mod grid;
+#[path = "support/mutate.rs"]
+pub mod mutate;
 #[path = "support/reference.rs"]
 pub mod reference;
 #[path = "support/silhouette.rs"]

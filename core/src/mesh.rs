@@ -813,7 +813,10 @@ mod tests {
         let f = &m.fields()[0];
         assert_eq!(f.non_finite(), 2);
         let e = f.check_finite().unwrap_err().to_string();
-        assert!(e.contains("point 3") && e.contains("NaN") && e.contains("2 non-finite"), "{e}");
+        assert!(
+            e.contains("point 3") && e.contains("NaN") && e.contains("2 non-finite"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -46,7 +46,8 @@ pub fn camera_arg(arg: Option<&str>, loaded: &Loaded) -> anyhow::Result<Camera> 
     let (camera, name) = match arg {
         None | Some("auto") => (Camera::framing(&loaded.mesh), "auto"),
         Some(path) => {
-            let text = tetcast_core::io::read_text(Path::new(path)).context("reading the camera")?;
+            let text =
+                tetcast_core::io::read_text(Path::new(path)).context("reading the camera")?;
             let camera = Camera::from_json(&text).with_context(|| format!("camera {path}"))?;
             (camera, path)
         }

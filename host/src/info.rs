@@ -69,10 +69,7 @@ pub fn info(args: &InfoArgs) -> anyhow::Result<()> {
             n => format!(" ({} non-finite)", thousands(n)),
         };
         match f.range() {
-            Some((a, b)) => println!(
-                "field {mark}        {:<20} [{a:.6e}, {b:.6e}]{bad}",
-                f.name
-            ),
+            Some((a, b)) => println!("field {mark}        {:<20} [{a:.6e}, {b:.6e}]{bad}", f.name),
             None => println!("field {mark}        {:<20} (no finite values){bad}", f.name),
         }
     }

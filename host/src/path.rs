@@ -488,6 +488,42 @@ mod tests {
     }
 
     #[test]
+    fn mutated_paths_are_errors_or_valid() {
+        use proptest::test_runner::{TestCaseError, TestRunner};
+        use tetcast_tests::mutate::{apply, config, damage, edits};
+        let base: serde_json::Value = serde_json::from_str(
+            r#"{"size": [32, 16], "keyframes": [
+            {"t": 0, "camera": {"eye": [0, 0, 5], "target": [0, 0, 0], "up": [0, 1, 0],
+                                "projection": "perspective", "fov_y_deg": 30}},
+            {"t": 2, "camera": {"eye": [5, 0, 0], "target": [0, 0, 0], "up": [0, 1, 0],
+                                "projection": "perspective", "fov_y_deg": 40}}]}"#,
+        )
+        .unwrap();
+        let mut runner = TestRunner::new(config());
+        let result = runner.run(&(edits(), damage()), |(edits, damage)| {
+            let text = apply(&base, &edits, damage);
+            let Ok(p) = CameraPath::from_json(&text) else {
+                return Ok(());
+            };
+            let end = p.keyframes.last().map_or(0.0, |k| k.t);
+            for t in [0.0, end / 3.0, end] {
+                let c = p.camera_at(t);
+                let v = c
+                    .view(p.size[0], p.size[1])
+                    .map_err(|e| TestCaseError::fail(format!("{text}: t = {t}: {e}")))?;
+                let finite = [v.eye, v.r, v.u, v.f].iter().all(|d| d.is_finite());
+                if !(finite && v.a.is_finite() && v.b.is_finite()) {
+                    return Err(TestCaseError::fail(format!("{text}: t = {t}: {v:?}")));
+                }
+            }
+            Ok(())
+        });
+        if let Err(e) = result {
+            panic!("{e}");
+        }
+    }
+
+    #[test]
     fn bad_generator_parameters_are_refused() {
         let mut p = params(4.0);
         p.elevation_deg = 90.0;

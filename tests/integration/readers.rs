@@ -15,6 +15,7 @@ use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use tetcast_core::io::{self, off, plot3d, vtk, vtu, At, ReadError};
 use tetcast_core::{Mesh, MeshParts};
+use tetcast_tests::mutate::config;
 
 /// The real data folder from `TETCAST_DATA`, or `None` (tests then skip).
 fn data_dir() -> Option<PathBuf> {
@@ -551,7 +552,7 @@ fn malformed_off() {
         k,
         "flat_only.off",
         b"4 1\n0 0 0 0\n1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 1 2\n",
-        &["no tetrahedra"],
+        &["all 1 tetrahedra repeat a vertex id"],
     );
     must_fail(k, "noise.off", &noise(2000, 5), &["corpus/noise.off"]);
 }
@@ -582,20 +583,6 @@ fn mutate(seed: &[u8], ops: &[(u8, u32, u8)]) -> Vec<u8> {
 
 fn ops() -> impl Strategy<Value = Ops> {
     proptest::collection::vec((any::<u8>(), any::<u32>(), any::<u8>()), 1..6)
-}
-
-fn config() -> ProptestConfig {
-    // 256 cases per parser by default (CI has 2 cores); PROPTEST_CASES
-    // raises it for a longer local run.
-    let cases = std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(256);
-    ProptestConfig {
-        cases,
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
 }
 
 proptest! {

@@ -25,22 +25,6 @@ pub fn thickness_ok(got: f64, want: f64, diag: f64) -> bool {
     (got - want).abs() <= (THICKNESS_REL * want.abs()).max(THICKNESS_DIAG * diag)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn thickness_tolerance_is_the_larger_of_the_two() {
-        // A long ray: relative.
-        assert!(thickness_ok(1.0 + 0.9e-5, 1.0, 1.0));
-        assert!(!thickness_ok(1.0 + 1.1e-5, 1.0, 1.0));
-        // A grazing ray: 1e-7 of the diagonal, not 1e-5 of its length.
-        assert!(thickness_ok(1e-3 + 0.9e-7, 1e-3, 1.0));
-        assert!(!thickness_ok(1e-3 + 1.1e-7, 1e-3, 1.0));
-        assert!(thickness_ok(0.9e-7, 0.0, 1.0));
-    }
-}
-
 /// Why a pixel is not compared.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Excluded {

@@ -33,7 +33,8 @@ fn io_error(path: &Path, e: std::io::Error) -> ReadError {
 
 /// Append up to `limit - out.len()` more bytes of `r` to `out`, in blocks;
 /// `check` sees each new block (with its offset) as it arrives. Returns
-/// whether the end of the input was reached.
+/// whether the end of the input was reached; when it was not, one byte
+/// beyond the limit has been appended.
 fn read_into(
     r: &mut impl Read,
     out: &mut Vec<u8>,
@@ -44,11 +45,17 @@ fn read_into(
     loop {
         let room = limit.saturating_sub(out.len() as u64);
         if room == 0 {
-            // One byte more says whether the input ends here.
+            // One byte more says whether the input ends here; it is kept,
+            // so a caller can read on.
             let mut one = [0u8; 1];
             return loop {
                 match r.read(&mut one) {
-                    Ok(n) => break Ok(n == 0),
+                    Ok(0) => break Ok(true),
+                    Ok(_) => {
+                        check(&one, out.len()).map_err(Ok)?;
+                        out.push(one[0]);
+                        break Ok(false);
+                    }
                     Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
                     Err(e) => break Err(Err(e)),
                 }
@@ -72,6 +79,11 @@ fn read_into(
 /// for bad bytes, their offset.
 pub fn read_text(path: &Path) -> Result<String, ReadError> {
     let mut f = std::fs::File::open(path).map_err(|e| io_error(path, e))?;
+    let meta = f.metadata().map_err(|e| io_error(path, e))?;
+    let too_large = ReadError::new(path, At::File, Problem::TooLarge { limit: TEXT_LIMIT });
+    if meta.is_file() && meta.len() > TEXT_LIMIT {
+        return Err(too_large);
+    }
     let mut bytes = Vec::new();
     let no_nul = |block: &[u8], at: usize| match block.iter().position(|&b| b == 0) {
         Some(i) => Err((
@@ -85,11 +97,7 @@ pub fn read_text(path: &Path) -> Result<String, ReadError> {
         Err(e) => io_error(path, e),
     })?;
     if !ended {
-        return Err(ReadError::new(
-            path,
-            At::File,
-            Problem::TooLarge { limit: TEXT_LIMIT },
-        ));
+        return Err(too_large);
     }
     let body = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&bytes);
     let skipped = bytes.len() - body.len();
@@ -143,7 +151,9 @@ pub(crate) fn read_mesh(
     }
     if regular {
         // The size is known: read the rest in one go.
-        let rest = usize::try_from(meta.len()).unwrap_or(0).saturating_sub(bytes.len());
+        let rest = usize::try_from(meta.len())
+            .unwrap_or(0)
+            .saturating_sub(bytes.len());
         bytes.reserve(rest);
         f.read_to_end(&mut bytes).map_err(|e| io_error(path, e))?;
         return Ok(bytes);
@@ -221,10 +231,13 @@ mod tests {
         let mut out = Vec::new();
         let ended = read_into(&mut zeros, &mut out, 100_000, &|_, _| Ok(()));
         assert!(matches!(ended, Ok(false)));
-        assert_eq!(out.len(), 100_000);
+        assert_eq!(out.len(), 100_001);
         let mut short: &[u8] = b"abc";
         let mut out = Vec::new();
-        assert!(matches!(read_into(&mut short, &mut out, 3, &|_, _| Ok(())), Ok(true)));
+        assert!(matches!(
+            read_into(&mut short, &mut out, 3, &|_, _| Ok(())),
+            Ok(true)
+        ));
         assert_eq!(out, b"abc");
     }
 

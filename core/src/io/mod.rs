@@ -5,18 +5,21 @@
 //! [`ReadError`] naming the file, the position (byte offset or line) and the
 //! problem. None panics on any input, and none allocates more than the file can
 //! justify: a declared count is checked against the bytes that remain before
-//! anything is reserved for it.
+//! anything is reserved for it. Nor is any file read without a bound: a
+//! mesh's header is judged on its first block before the rest is read, and
+//! text inputs stop at [`TEXT_LIMIT`] (see `file`).
 //!
 //! # Layout
 //! Imports point down only:
-//! - [`ReadError`] with [`At`] and [`Problem`] (`error`), and whole-file
+//! - [`ReadError`] with [`At`] and [`Problem`] (`error`), and bounded
 //!   reading and atomic writing (`file`), at the bottom;
 //! - the shared parts of the VTK readers: number decoding (`num`) and the
 //!   splitting of VTK cells into tetrahedra ([`cells`]);
 //! - the readers, one per format: [`plot3d`], [`vtk`], [`vtu`] (a folder:
 //!   markup walk, encoded-data decoding, writer) and [`off`];
 //! - this facade, which re-exports the error and file helpers and picks a
-//!   reader by extension ([`load`]).
+//!   reader by extension or, for other names, by content ([`Format`],
+//!   [`load`]).
 
 use crate::mesh::Mesh;
 use std::path::{Path, PathBuf};

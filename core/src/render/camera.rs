@@ -94,13 +94,17 @@ impl TryFrom<CameraJson> for Camera {
                 Projection::Orthographic { height }
             }
             (ProjectionKind::Perspective, _, Some(_)) => {
-                return Err(field("height is for orthographic cameras; a perspective camera has fov_y_deg"))
+                return Err(field(
+                    "height is for orthographic cameras; a perspective camera has fov_y_deg",
+                ))
             }
             (ProjectionKind::Perspective, None, None) => {
                 return Err(field("a perspective camera needs fov_y_deg"))
             }
             (ProjectionKind::Orthographic, Some(_), _) => {
-                return Err(field("fov_y_deg is for perspective cameras; an orthographic camera has height"))
+                return Err(field(
+                    "fov_y_deg is for perspective cameras; an orthographic camera has height",
+                ))
             }
             (ProjectionKind::Orthographic, None, None) => {
                 return Err(field("an orthographic camera needs height"))

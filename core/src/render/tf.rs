@@ -219,7 +219,12 @@ impl TransferFunction {
         };
         // Scaled by the mesh's own size however small (a mesh 1e-30 across
         // is not black); a box of no or no finite size gets unit scale.
-        let k = 12.0 / if diag > 0.0 && diag.is_finite() { diag } else { 1.0 };
+        let k = 12.0
+            / if diag > 0.0 && diag.is_finite() {
+                diag
+            } else {
+                1.0
+            };
         let at = |f: f64| lo + (hi - lo) * f;
         let pts = [
             [at(0.0), 0.20, 0.35, 1.00, 0.02 * k],
