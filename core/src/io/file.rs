@@ -27,6 +27,9 @@ pub const STREAM_LIMIT: u64 = 4 << 30;
 /// The bytes of a mesh file its header is judged on before the rest is read.
 pub(crate) const HEAD: u64 = 4096;
 
+/// A judge of each block read, given with its offset.
+type Check = dyn Fn(&[u8], usize) -> Result<(), Fail>;
+
 fn io_error(path: &Path, e: std::io::Error) -> ReadError {
     ReadError::new(path, At::File, Problem::Io(e))
 }
@@ -39,7 +42,7 @@ fn read_into(
     r: &mut impl Read,
     out: &mut Vec<u8>,
     limit: u64,
-    check: &dyn Fn(&[u8], usize) -> Result<(), Fail>,
+    check: &Check,
 ) -> Result<bool, Result<Fail, std::io::Error>> {
     let mut block = [0u8; 1 << 16];
     loop {

@@ -253,7 +253,7 @@ impl Camera {
         let eye = DVec3::from(self.eye);
         let diagonal = (hi - lo).length();
         let distance = (eye - (lo + hi) / 2.0).length();
-        if !(diagonal >= MIN_DIAGONAL) {
+        if diagonal.is_nan() || diagonal < MIN_DIAGONAL {
             return Err(CameraError::TooSmall(diagonal));
         }
         // |eye| is at most |centre| + distance.
