@@ -775,6 +775,11 @@ fn check_grid_view(
         if let Some((lo, hi)) = want_c {
             tot.exact += (lo == hi) as usize;
             let c = crossings[n];
+            // Rays through vertices and along edges: the walk counts the
+            // segments of positive length only (image-model.md), which are
+            // the pieces of the perturbed ray that do not vanish with the
+            // perturbation, `lo`.
+            let hi = if cross == Cross::Perturbed { lo } else { hi };
             if !(c >= lo as f32 && c <= hi as f32) {
                 errs.push(format!(
                     "pixel ({i},{j}) ray {o:?} + t {d:?}: crossings {c}, want {lo}..={hi}"
@@ -1258,6 +1263,18 @@ fn constant_medium_closed_form() {
                 [c[0] * tau * l, c[1] * tau * l, c[2] * tau * l, 0.0]
             };
             check_analytic("constant", &g, &m, &tf, OpticsKind::Emission, &em);
+        }
+        // Spec-legal extinctions so large that every ray is opaque within a
+        // hair of its entry (issue 15, class 5): finite, and the closed form.
+        for tau in [1e7, 1e12] {
+            let c = [0.3, 0.3, 0.9];
+            let tf = TransferFunction::from_points(&[[0.0, c[0], c[1], c[2], tau]]).unwrap();
+            let ea = |iv: &[(f64, f64)], _: V3, _: V3| {
+                let a = 1.0 - (-tau * iv.iter().map(|(a, b)| b - a).sum::<f64>()).exp();
+                [c[0] * a, c[1] * a, c[2] * a, a]
+            };
+            let n = check_analytic("opaque", &g, &m, &tf, OpticsKind::EmissionAbsorption, &ea);
+            assert!(n > 1000, "{n}");
         }
     }
 }

@@ -19,9 +19,10 @@
 //! `J = int_0^1 exp(-(a u + b u^2)) du` with `a = tau0 l`, `b = (tau1 - tau0) l / 2`
 //! is evaluated by a short series about the piece's midpoint (see
 //! `j_series`), accurate to 3e-8 while the piece's steepest optical slope
-//! `m = l max(tau0, tau1)` is at most 1. Thicker pieces are cut into
-//! `ceil(m)` sub-pieces; once the optical depth passes 50 the rest is below
-//! `exp(-50)` and is skipped. The common thin case `m <= 1/16` takes the
+//! `m = l max(tau0, tau1)` is at most 1. Thicker pieces keep only their
+//! prefix of optical depth 60 (the rest is hidden below `exp(-60)`), cut
+//! into at most 121 sub-pieces of slope at most 1 (`ea_thick`), so any
+//! finite extinction gives a finite colour. The common thin case `m <= 1/16` takes the
 //! same series through fewer terms, written out as polynomials in `a` and
 //! `b` with no `sqrt` (`ea_thin_small`, within 3e-8). Each piece is exact to better than 1e-7, inside
 //! the 1e-5 the issue asks; the unit tests check it against quadrature.
@@ -253,7 +254,7 @@ pub fn ea_piece(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64) -> ([f
     if m <= 1.0 {
         ea_thin(tau0, tau1, c0, c1, l, m)
     } else {
-        ea_thick(tau0, tau1, c0, c1, l, m)
+        ea_thick(tau0, tau1, c0, c1, l)
     }
 }
 
@@ -302,18 +303,59 @@ fn ea_thin_small(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64) -> ([
     (c, t)
 }
 
-/// A piece of optical slope above 1: sub-pieces of slope at most 1,
-/// composited front to back, stopping once the rest is below `exp(-50)`.
+/// Optical depth past which the rest of a piece is dropped: its
+/// transmittance is below `exp(-60)`, far under `f32` resolution.
+const OPAQUE_DEPTH: f64 = 60.0;
+
+/// A piece of optical slope above 1: only its prefix of optical depth up to
+/// [`OPAQUE_DEPTH`] is integrated (what lies behind it is hidden to below
+/// `exp(-60)`), cut into sub-pieces of slope at most 1, composited front to
+/// back.
+///
+/// With `D(x) = tau0 x + q x^2`, `q = (tau1 - tau0) / (2 l)`, the prefix
+/// ends at the root `x*` of `D(x*) = 60`, taken in its cancellation-free
+/// form `x* = 120 / (tau0 + sqrt(tau0^2 + 240 q))`. The prefix's slope
+/// `x* max tau` is at most `2 D(x*) = 120` whatever `tau0`, `tau1` and `l`
+/// (`tau` is linear), so at most 120 sub-pieces: a thick piece is bounded
+/// work and finite for every finite extinction, where cutting the whole
+/// piece into `ceil(m)` sub-pieces took up to `m` of them and, capped, fed
+/// the series slopes beyond its range (NaN colour for `tau` of `1e7`).
 #[cold]
 #[inline(never)]
-fn ea_thick(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64, m: f64) -> ([f64; 3], f64) {
-    let k = m.ceil().min(1.0e6) as usize;
+fn ea_thick(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64) -> ([f64; 3], f64) {
+    // The whole piece's optical depth, and where its prefix ends (as a
+    // fraction `u_end` of the piece).
+    let depth = 0.5 * (tau0 + tau1) * l;
+    let (u_end, cut) = if depth <= OPAQUE_DEPTH {
+        (1.0, false)
+    } else {
+        // Scaled by the larger extinction so nothing overflows: with
+        // `tau = tmax (a0 + (a1 - a0) x / l)`, `x*/l = y` solves
+        // `A y + B y^2 = 60 / (tmax l)` with `A = a0`, `B = (a1 - a0) / 2`.
+        let tmax = tau0.max(tau1);
+        let (a0, a1) = (tau0 / tmax, tau1 / tmax);
+        let rhs = OPAQUE_DEPTH / tmax / l;
+        let (a, b) = (a0, 0.5 * (a1 - a0));
+        let disc = (a * a + 4.0 * b * rhs).max(0.0);
+        let y = 2.0 * rhs / (a + disc.sqrt());
+        (if y.is_finite() { y.clamp(0.0, 1.0) } else { 0.0 }, true)
+    };
+    let lerp = |x: f64, y: f64, u: f64| x + (y - x) * u;
+    let len = l * u_end;
+    let tau_end = lerp(tau0, tau1, u_end);
+    let slope = len * tau0.max(tau_end);
+    if !(slope > 0.0) || !slope.is_finite() || len <= 0.0 {
+        // Opaque at once (a prefix too short to resolve): the colour where
+        // the ray enters.
+        return (c0, 0.0);
+    }
+    let k = slope.ceil().clamp(1.0, 2.0 * OPAQUE_DEPTH + 1.0) as usize;
     let mut acc = [0.0; 3];
     let mut trans = 1.0;
-    let lerp = |x: f64, y: f64, u: f64| x + (y - x) * u;
+    let sub = len / k as f64;
     for i in 0..k {
-        let u0 = i as f64 / k as f64;
-        let u1 = (i + 1) as f64 / k as f64;
+        let u0 = u_end * i as f64 / k as f64;
+        let u1 = u_end * (i + 1) as f64 / k as f64;
         let ca = [
             lerp(c0[0], c1[0], u0),
             lerp(c0[1], c1[1], u0),
@@ -325,18 +367,13 @@ fn ea_thick(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64, m: f64) ->
             lerp(c0[2], c1[2], u1),
         ];
         let (ta, tb) = (lerp(tau0, tau1, u0), lerp(tau0, tau1, u1));
-        let sub = l / k as f64;
         let (c, t) = ea_thin(ta, tb, ca, cb, sub, (sub * ta.max(tb)).min(1.0));
         for (a, c) in acc.iter_mut().zip(c) {
             *a += trans * c;
         }
         trans *= t;
-        if trans < 1e-22 {
-            trans = 0.0;
-            break;
-        }
     }
-    (acc, trans)
+    (acc, if cut { 0.0 } else { trans })
 }
 
 /// Composite one piece behind the colour `col` and transmittance `tr` so far.

@@ -2,10 +2,18 @@
 //!
 //! ## Why the loop looks like this
 //! - A step reads one 32-byte [`CellRec`] (four vertex ids, four packed
-//!   neighbours), one new vertex, and evaluates three Plücker sides; the
-//!   entry face's three sides and vertices are carried in registers from
-//!   the previous step, and the vertex replaced in place keeps the triple a
-//!   positive cycle, so only two sides change.
+//!   neighbours) and one new vertex, takes that vertex's offset from the ray
+//!   ([`plucker::rel`]: two products) and evaluates three Plücker sides as
+//!   2D crosses of offsets (two products each); the entry face's three
+//!   sides, vertices and offsets are carried in registers from the previous
+//!   step, and the vertex replaced in place keeps the triple a positive
+//!   cycle, so only two sides change.
+//! - A step whose entry and exit faces are crossed at one point of their
+//!   shared edge (the shared edge's side was decided by the perturbation
+//!   alone, [`plucker::through_edge`]: the ray runs through that edge or a
+//!   vertex of it) has length zero exactly: its exit is its entry, so such
+//!   steps add nothing and crossings count only segments of positive
+//!   length.
 //! - The exit face is the other face the line passes through, decided by the
 //!   signs alone; the exact, antisymmetric predicate ([`plucker`]) makes the
 //!   walk unable to stall, skip or loop.
@@ -19,12 +27,17 @@
 use super::cells::{BFace, CellRec};
 use super::near::Near;
 use super::optics::Optics;
-use super::plucker::{self, side, FVert, Proj, Ray, Side};
+use super::plucker::{self, rel, side, through_edge, FVert, Proj, Ray, Rel, Side};
 use super::project::ZMIN;
 use super::stats::Counters;
 use super::tf::TransferFunction;
 use super::vcache::{FrameK, VertexCache};
 use crate::mesh::LOCAL_FACES;
+
+/// A ray whose origin lies in the mesh but which leaves it within this
+/// fraction of the diagonal only touches the mesh at its origin (an eye on a
+/// boundary vertex, moved off it by `1e-9` of the diagonal): it is not a hit.
+const ORIGIN_TOUCH: f64 = 1e-8;
 
 /// Below this, a face's three sides are all untrusted (each carries only
 /// `f64::MIN_POSITIVE`): the ray lies in the face's plane.
@@ -47,6 +60,8 @@ struct Walk {
     slot: usize,
     id: [u32; 3],
     v: [FVert; 3],
+    /// The triple's offsets from the ray.
+    r: [Rel; 3],
     /// Sides `s(a,b)`, `s(b,c)`, `s(c,a)`, all positive.
     s: [Side; 3],
     t_in: f64,
@@ -89,15 +104,16 @@ impl Walker<'_> {
     #[inline(always)]
     pub(crate) fn covers<P: Proj>(&self, ray: &Ray, f: &BFace, p: &[FVert; 3]) -> Option<f64> {
         let tol = self.k.tol;
-        let s01 = side::<P>(ray, f.v[0], &p[0], f.v[1], &p[1], tol);
+        let r = p.map(|q| rel::<P>(ray, &q));
+        let s01 = side::<P>(ray, &p[0], r[0], &p[1], r[1], tol);
         if s01 <= 0.0 {
             return None;
         }
-        let s12 = side::<P>(ray, f.v[1], &p[1], f.v[2], &p[2], tol);
+        let s12 = side::<P>(ray, &p[1], r[1], &p[2], r[2], tol);
         if s12 <= 0.0 {
             return None;
         }
-        let s20 = side::<P>(ray, f.v[2], &p[2], f.v[0], &p[0], tol);
+        let s20 = side::<P>(ray, &p[2], r[2], &p[0], r[0], tol);
         if s20 <= 0.0 {
             return None;
         }
@@ -143,10 +159,11 @@ impl Walker<'_> {
                     let f = &self.bfaces[e.face as usize];
                     let p = f.v.map(|v| self.vc.fetch::<LAZY>(v, &self.k, counted));
                     let tol = self.k.tol;
+                    let r = p.map(|q| rel::<P>(ray, &q));
                     let s = [
-                        side::<P>(ray, f.v[0], &p[0], f.v[1], &p[1], tol),
-                        side::<P>(ray, f.v[1], &p[1], f.v[2], &p[2], tol),
-                        side::<P>(ray, f.v[2], &p[2], f.v[0], &p[0], tol),
+                        side::<P>(ray, &p[0], r[0], &p[1], r[1], tol),
+                        side::<P>(ray, &p[1], r[1], &p[2], r[2], tol),
+                        side::<P>(ray, &p[2], r[2], &p[0], r[0], tol),
                     ];
                     let (_, s_in) = plucker::hit(&p[0], &p[1], &p[2], s[0], s[1], s[2]);
                     Walk {
@@ -154,6 +171,7 @@ impl Walker<'_> {
                         slot: f.slot as usize,
                         id: f.v,
                         v: p,
+                        r,
                         s,
                         t_in: e.t,
                         s_in,
@@ -205,45 +223,57 @@ impl Walker<'_> {
             }
             let vid = cell.v[w.slot];
             let v = self.vc.fetch::<LAZY>(vid, &self.k, counted);
+            let rv = rel::<P>(ray, &v);
             // Sides of the edges from the new vertex to the entry triple.
             let sv = [
-                side::<P>(ray, vid, &v, w.id[0], &w.v[0], tol),
-                side::<P>(ray, vid, &v, w.id[1], &w.v[1], tol),
-                side::<P>(ray, vid, &v, w.id[2], &w.v[2], tol),
+                side::<P>(ray, &v, rv, &w.v[0], w.r[0], tol),
+                side::<P>(ray, &v, rv, &w.v[1], w.r[1], tol),
+                side::<P>(ray, &v, rv, &w.v[2], w.r[2], tol),
             ];
             // The exit face is the other face the line passes through: the
             // one opposite triple vertex k, made of v and the other two.
             // Vertex k is replaced by v in place: the triple stays a
-            // positive cycle, and only the two sides at slot k change.
-            let opp;
+            // positive cycle, and only the two sides at slot k change; the
+            // third is the side of the edge the entry and exit faces share.
+            let (opp, shared);
             if sv[1] > 0.0 && sv[2] < 0.0 {
                 opp = w.id[0];
                 w.s[2] = -sv[2];
                 w.s[0] = sv[1];
+                shared = w.s[1];
                 w.id[0] = vid;
                 w.v[0] = v;
+                w.r[0] = rv;
             } else if sv[2] > 0.0 && sv[0] < 0.0 {
                 opp = w.id[1];
                 w.s[0] = -sv[0];
                 w.s[1] = sv[2];
+                shared = w.s[2];
                 w.id[1] = vid;
                 w.v[1] = v;
+                w.r[1] = rv;
             } else if sv[0] > 0.0 && sv[1] < 0.0 {
                 opp = w.id[2];
                 w.s[1] = -sv[1];
                 w.s[2] = sv[0];
+                shared = w.s[0];
                 w.id[2] = vid;
                 w.v[2] = v;
+                w.r[2] = rv;
             } else {
                 steps -= 1;
                 break Outcome::Fail;
             }
             let sum = w.s[0] + w.s[1] + w.s[2];
-            let (t_out, s_out) = if sum < DEGENERATE {
+            let (t_out, s_out) = if sum < DEGENERATE || through_edge(shared) {
                 // All three sides too close to call: the ray lies in the
                 // exit face's plane, where any depth along the overlap is the
                 // crossing. Taking the entry depth keeps the ray's total length
                 // (the next cell gets it) and never runs past the true exit.
+                // Or the ray meets the shared edge's line: both faces are
+                // crossed at that one point (neither contains the ray, or
+                // all its sides would be too close to call), so the exit is
+                // the entry, exactly.
                 (w.t_in, w.s_in)
             } else {
                 let (z, s_out) =
@@ -302,15 +332,17 @@ impl Walker<'_> {
             }
             let cell = self.cells[ci as usize];
             let p = cell.v.map(|v| self.vc.fetch::<LAZY>(v, &self.k, counted));
+            let pr = p.map(|q| rel::<P>(ray, &q));
             let mut enter: Option<(usize, [Side; 3], f64, f64)> = None;
-            let mut exit_t: Option<f64> = None;
+            let mut exit: Option<(usize, f64)> = None;
             for (k, lf) in LOCAL_FACES.iter().enumerate() {
                 let id = lf.map(|x| cell.v[x]);
                 let q = lf.map(|x| p[x]);
+                let r = lf.map(|x| pr[x]);
                 let s = [
-                    side::<P>(ray, id[0], &q[0], id[1], &q[1], tol),
-                    side::<P>(ray, id[1], &q[1], id[2], &q[2], tol),
-                    side::<P>(ray, id[2], &q[2], id[0], &q[0], tol),
+                    side::<P>(ray, &q[0], r[0], &q[1], r[1], tol),
+                    side::<P>(ray, &q[1], r[1], &q[2], r[2], tol),
+                    side::<P>(ray, &q[2], r[2], &q[0], r[0], tol),
                 ];
                 if s.iter().all(|x| *x > 0.0) {
                     let (z, sv) = hit_canonical(id, q, [s[0], s[1], s[2]]);
@@ -320,10 +352,17 @@ impl Walker<'_> {
                     let rid = [id[0], id[2], id[1]];
                     let rq = [q[0], q[2], q[1]];
                     let (z, _) = hit_canonical(rid, rq, [-s[2], -s[1], -s[0]]);
-                    exit_t = Some(z * ray.t_scale);
+                    exit = Some((k, z * ray.t_scale));
                 }
             }
-            if let (Some((k, s, t_in, s_in)), Some(t_out)) = (enter, exit_t) {
+            if let (Some((k, s, t_in, s_in)), Some((k_out, t_out))) = (enter, exit) {
+                if cell.n[k_out].get().is_none()
+                    && t_out <= ORIGIN_TOUCH * self.k.diag
+                {
+                    // The ray leaves the mesh right at its origin: it only
+                    // touches the mesh there, which is not a hit.
+                    continue;
+                }
                 // A cell also takes a ray whose entry lies in front of the
                 // origin by less than twice the eye-plane clip depth (in
                 // camera z): an eye on (or just off) a boundary face sees
@@ -339,6 +378,7 @@ impl Walker<'_> {
                         slot: k,
                         id: lf.map(|x| cell.v[x]),
                         v: lf.map(|x| p[x]),
+                        r: lf.map(|x| pr[x]),
                         s,
                         t_in,
                         s_in,
