@@ -20,7 +20,16 @@ use glam::DVec3;
 pub(crate) struct Near {
     pub(crate) cells: Vec<u32>,
     pub(crate) boxes: Vec<[u16; 4]>,
+    /// Per cell, whether a perspective eye lies within [`SKELETON_NEAR`] of
+    /// one of its vertices or edges (where the renderer nudges it to): a ray
+    /// that leaves the mesh within that distance only touches it at its
+    /// origin.
+    pub(crate) on_skeleton: Vec<bool>,
 }
+
+/// How close (in diagonals) an eye counts as on a cell's vertex or edge: a
+/// few times the renderer's nudge of `1e-9` of the diagonal.
+pub(crate) const SKELETON_NEAR: f64 = 1e-8;
 
 impl Near {
     /// Empty lists with room for a few cells.
@@ -28,6 +37,7 @@ impl Near {
         Near {
             cells: Vec::with_capacity(64),
             boxes: Vec::with_capacity(64),
+            on_skeleton: Vec::with_capacity(64),
         }
     }
 
@@ -46,8 +56,10 @@ impl Near {
     ) {
         self.cells.clear();
         self.boxes.clear();
+        self.on_skeleton.clear();
         let view = k.view;
-        let slack = 1e-7 * (hi - lo).length();
+        let diag = (hi - lo).length();
+        let slack = 1e-7 * diag;
         let lo = lo - DVec3::splat(slack);
         let hi = hi + DVec3::splat(slack);
         let z_of = |p: DVec3| (p - view.eye).dot(view.f);
@@ -113,6 +125,11 @@ impl Near {
                 *grows += 1;
             }
             self.boxes.push(bx);
+            if self.on_skeleton.len() == self.on_skeleton.capacity() {
+                *grows += 1;
+            }
+            self.on_skeleton
+                .push(P::PERSPECTIVE && near_skeleton(&p, view.eye, SKELETON_NEAR * diag));
         }
     }
 }
@@ -152,6 +169,22 @@ pub(crate) fn eye_on_skeleton(
             }
         }
         zeros >= 2
+    })
+}
+
+/// Whether `e` lies within `tol` of a vertex or an edge of tetrahedron `p`.
+fn near_skeleton(p: &[DVec3; 4], e: DVec3, tol: f64) -> bool {
+    const EDGES: [(usize, usize); 6] = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
+    EDGES.iter().any(|&(a, b)| {
+        let (a, b) = (p[a], p[b]);
+        let d = b - a;
+        let len2 = d.length_squared();
+        let u = if len2 > 0.0 {
+            ((e - a).dot(d) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (a + d * u - e).length() <= tol
     })
 }
 

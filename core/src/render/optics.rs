@@ -338,7 +338,14 @@ fn ea_thick(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64) -> ([f64; 
         let (a, b) = (a0, 0.5 * (a1 - a0));
         let disc = (a * a + 4.0 * b * rhs).max(0.0);
         let y = 2.0 * rhs / (a + disc.sqrt());
-        (if y.is_finite() { y.clamp(0.0, 1.0) } else { 0.0 }, true)
+        (
+            if y.is_finite() {
+                y.clamp(0.0, 1.0)
+            } else {
+                0.0
+            },
+            true,
+        )
     };
     let lerp = |x: f64, y: f64, u: f64| x + (y - x) * u;
     let len = l * u_end;

@@ -177,7 +177,10 @@ fn exact(x: f64, y: f64, a: [f64; 3], b: [f64; 3]) -> (i8, bool) {
     if t != 0.0 {
         return (sgn(t), true);
     }
-    (sgn(robust::orient2d(c2(a[0], a[1]), c2(b[0], b[1]), o)), true)
+    (
+        sgn(robust::orient2d(c2(a[0], a[1]), c2(b[0], b[1]), o)),
+        true,
+    )
 }
 
 /// Exact, perturbed sign of `p . (A x B)`, `A = (ax, ay, aw)`.
@@ -190,12 +193,7 @@ pub fn exact_sign(x: f64, y: f64, a: [f64; 3], b: [f64; 3]) -> i8 {
 #[cold]
 #[inline(never)]
 fn exact_side<P: Proj>(ray: &Ray, a: &FVert, b: &FVert) -> Side {
-    let (sign, tie) = exact(
-        ray.x,
-        ray.y,
-        [a.x, a.y, P::w(a.z)],
-        [b.x, b.y, P::w(b.z)],
-    );
+    let (sign, tie) = exact(ray.x, ray.y, [a.x, a.y, P::w(a.z)], [b.x, b.y, P::w(b.z)]);
     sign as f64 * if tie { TIE } else { CLOSE }
 }
 

@@ -582,6 +582,15 @@ impl Renderer {
 
 // ------------------------------------------------- the walk's own cases
 
+fn renderer_for(m: &Mesh, w: u32, h: u32) -> Renderer {
+    let opts = RenderOptions {
+        max_width: w,
+        max_height: h,
+        ..Default::default()
+    };
+    Renderer::new(m, opts).unwrap()
+}
+
 fn ortho_down(height: f64) -> Camera {
     Camera {
         eye: [0.5, 0.5, 3.0],
@@ -600,15 +609,7 @@ fn thick_media_are_finite_and_show_the_colour_where_rays_enter() {
     // s = x + 2y; the colour ramps from red at s = 0 to blue at s = 3.
     let m = grid(4);
     let (w, h) = (31, 31);
-    let mut r = Renderer::new(
-        &m,
-        RenderOptions {
-            max_width: w,
-            max_height: h,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let mut r = renderer_for(&m, w, h);
     for tau in [1e7, 1e12, 1e300] {
         let tf =
             TransferFunction::from_points(&[[0.0, 1.0, 0.0, 0.0, tau], [3.0, 0.0, 0.0, 1.0, tau]])
@@ -632,7 +633,10 @@ fn thick_media_are_finite_and_show_the_colour_where_rays_enter() {
                     let u = (x + 2.0 * y) / 3.0;
                     let want = [1.0 - u, 0.0, u, 1.0];
                     for (g, w) in px.iter().zip(want) {
-                        assert!((*g as f64 - w).abs() < 2e-3, "{tau} ({i},{j}): {px:?} vs {want:?}");
+                        assert!(
+                            (*g as f64 - w).abs() < 2e-3,
+                            "{tau} ({i},{j}): {px:?} vs {want:?}"
+                        );
                     }
                     inside += 1;
                 }
@@ -677,15 +681,7 @@ fn a_ray_that_only_touches_the_mesh_at_its_origin_is_no_hit() {
     // the opposite face x + y + z = 1, a chord of 1 / sqrt(3).
     let m = one_tet();
     let (w, h) = (15, 15);
-    let mut r = Renderer::new(
-        &m,
-        RenderOptions {
-            max_width: w,
-            max_height: h,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let mut r = renderer_for(&m, w, h);
     let cam = |target: [f64; 3]| Camera {
         eye: [0.0, 0.0, 0.0],
         target,

@@ -7,6 +7,11 @@
 //! transformed up front and [`VertexCache::fetch`] is a plain load; in lazy
 //! mode the first ray to reach a vertex transforms it, the rare race (two
 //! threads at once) taken off the hot path in a cold function.
+//!
+//! The records are 32 bytes aligned to 32, and the tags a separate array:
+//! a walk step's one new vertex is then one cache line, where a 40-byte
+//! record with its tag inside straddled two lines every other vertex; the
+//! eager walk never reads the tags at all.
 
 use super::camera::View;
 use super::plucker::FVert;
@@ -28,10 +33,11 @@ pub(crate) struct FrameK {
     pub(crate) diag: f64,
 }
 
-/// Cached frame coordinates of one vertex, published by an epoch tag.
+/// Cached frame coordinates of one vertex (published by its epoch tag in
+/// [`VertexCache::tags`]): one aligned half cache line.
+#[repr(align(32))]
 struct VSlot {
     rec: [AtomicU64; 4],
-    tag: AtomicU32,
 }
 
 /// The mesh's vertices and scalars, and their frame coordinates.
@@ -41,6 +47,8 @@ pub(crate) struct VertexCache {
     /// The rendered scalar per vertex.
     pub(crate) scalar: Vec<f64>,
     slots: Vec<VSlot>,
+    /// Per vertex, the epoch tag of its slot.
+    tags: Vec<AtomicU32>,
     /// Per cell, the last epoch a ray reached it (lazy mode's counts).
     cell_tag: Vec<AtomicU32>,
 }
@@ -57,9 +65,9 @@ impl VertexCache {
                         AtomicU64::new(0),
                         AtomicU64::new(0),
                     ],
-                    tag: AtomicU32::new(0),
                 })
                 .collect(),
+            tags: (0..pos.len()).map(|_| AtomicU32::new(0)).collect(),
             cell_tag: (0..cells).map(|_| AtomicU32::new(0)).collect(),
             pos,
             scalar,
@@ -73,8 +81,8 @@ impl VertexCache {
 
     /// Clear every tag (before the epoch wraps).
     pub(crate) fn clear_tags(&self) {
-        for t in &self.slots {
-            t.tag.store(0, Ordering::Relaxed);
+        for t in &self.tags {
+            t.store(0, Ordering::Relaxed);
         }
         for t in &self.cell_tag {
             t.store(0, Ordering::Relaxed);
@@ -87,7 +95,7 @@ impl VertexCache {
         use rayon::prelude::*;
         self.slots.par_iter().enumerate().for_each(|(v, slot)| {
             let r = transform(&k.view, self.pos[v], self.scalar[v]);
-            store(slot, &r, k.epoch);
+            store(slot, &self.tags[v], &r, k.epoch);
         });
     }
 
@@ -98,7 +106,7 @@ impl VertexCache {
     #[inline(always)]
     pub(crate) fn fetch<const LAZY: bool>(&self, v: u32, k: &FrameK, counted: &mut u64) -> FVert {
         let slot = &self.slots[v as usize];
-        if !LAZY || slot.tag.load(Ordering::Acquire) == 2 * k.epoch + 1 {
+        if !LAZY || self.tags[v as usize].load(Ordering::Acquire) == 2 * k.epoch + 1 {
             return load(slot);
         }
         self.fetch_slow(v, k, counted)
@@ -108,19 +116,19 @@ impl VertexCache {
     #[inline(never)]
     fn fetch_slow(&self, v: u32, k: &FrameK, counted: &mut u64) -> FVert {
         let slot = &self.slots[v as usize];
+        let tag = &self.tags[v as usize];
         let (claimed, done) = (2 * k.epoch, 2 * k.epoch + 1);
-        let cur = slot.tag.load(Ordering::Acquire);
+        let cur = tag.load(Ordering::Acquire);
         if cur == done {
             return load(slot);
         }
         let r = transform(&k.view, self.pos[v as usize], self.scalar[v as usize]);
         if cur != claimed
-            && slot
-                .tag
+            && tag
                 .compare_exchange(cur, claimed, Ordering::AcqRel, Ordering::Acquire)
                 .is_ok()
         {
-            store(slot, &r, k.epoch);
+            store(slot, tag, &r, k.epoch);
             *counted += 1;
         }
         r
@@ -147,12 +155,12 @@ fn transform(view: &View, p: DVec3, s: f64) -> FVert {
 }
 
 #[inline(always)]
-fn store(slot: &VSlot, r: &FVert, epoch: u32) {
+fn store(slot: &VSlot, tag: &AtomicU32, r: &FVert, epoch: u32) {
     slot.rec[0].store(r.x.to_bits(), Ordering::Relaxed);
     slot.rec[1].store(r.y.to_bits(), Ordering::Relaxed);
     slot.rec[2].store(r.z.to_bits(), Ordering::Relaxed);
     slot.rec[3].store(r.s.to_bits(), Ordering::Relaxed);
-    slot.tag.store(2 * epoch + 1, Ordering::Release);
+    tag.store(2 * epoch + 1, Ordering::Release);
 }
 
 #[inline(always)]

@@ -11,9 +11,12 @@
 //! - A step whose entry and exit faces are crossed at one point of their
 //!   shared edge (the shared edge's side was decided by the perturbation
 //!   alone, [`plucker::through_edge`]: the ray runs through that edge or a
-//!   vertex of it) has length zero exactly: its exit is its entry, so such
-//!   steps add nothing and crossings count only segments of positive
-//!   length.
+//!   vertex of it, lying in neither face's plane) has length zero exactly:
+//!   its exit is its entry, so such steps add nothing and crossings count
+//!   only segments of positive length.
+//! - A ray from a perspective eye on (nudged off) a cell's vertex or edge
+//!   that leaves the mesh within [`SKELETON_NEAR`] of its origin only
+//!   touches the mesh there: it is not a hit.
 //! - The exit face is the other face the line passes through, decided by the
 //!   signs alone; the exact, antisymmetric predicate ([`plucker`]) makes the
 //!   walk unable to stall, skip or loop.
@@ -25,7 +28,7 @@
 //!   for bit.
 
 use super::cells::{BFace, CellRec};
-use super::near::Near;
+use super::near::{Near, SKELETON_NEAR};
 use super::optics::Optics;
 use super::plucker::{self, rel, side, through_edge, FVert, Proj, Ray, Rel, Side};
 use super::project::ZMIN;
@@ -33,11 +36,6 @@ use super::stats::Counters;
 use super::tf::TransferFunction;
 use super::vcache::{FrameK, VertexCache};
 use crate::mesh::LOCAL_FACES;
-
-/// A ray whose origin lies in the mesh but which leaves it within this
-/// fraction of the diagonal only touches the mesh at its origin (an eye on a
-/// boundary vertex, moved off it by `1e-9` of the diagonal): it is not a hit.
-const ORIGIN_TOUCH: f64 = 1e-8;
 
 /// Below this, a face's three sides are all untrusted (each carries only
 /// `f64::MIN_POSITIVE`): the ray lies in the face's plane.
@@ -224,6 +222,11 @@ impl Walker<'_> {
             let vid = cell.v[w.slot];
             let v = self.vc.fetch::<LAZY>(vid, &self.k, counted);
             let rv = rel::<P>(ray, &v);
+            // An entry face with all three sides too close to call holds
+            // the ray in its plane: its crossing is anywhere along the
+            // overlap, so a tie on the shared edge says nothing about the
+            // step's length.
+            let flat_in = w.s[0] + w.s[1] + w.s[2] < DEGENERATE;
             // Sides of the edges from the new vertex to the entry triple.
             let sv = [
                 side::<P>(ray, &v, rv, &w.v[0], w.r[0], tol),
@@ -265,15 +268,14 @@ impl Walker<'_> {
                 break Outcome::Fail;
             }
             let sum = w.s[0] + w.s[1] + w.s[2];
-            let (t_out, s_out) = if sum < DEGENERATE || through_edge(shared) {
+            let (t_out, s_out) = if sum < DEGENERATE || (through_edge(shared) && !flat_in) {
                 // All three sides too close to call: the ray lies in the
                 // exit face's plane, where any depth along the overlap is the
                 // crossing. Taking the entry depth keeps the ray's total length
                 // (the next cell gets it) and never runs past the true exit.
-                // Or the ray meets the shared edge's line: both faces are
-                // crossed at that one point (neither contains the ray, or
-                // all its sides would be too close to call), so the exit is
-                // the entry, exactly.
+                // Or the ray meets the shared edge's line and lies in
+                // neither face's plane: both faces are crossed at that one
+                // point, so the exit is the entry, exactly.
                 (w.t_in, w.s_in)
             } else {
                 let (z, s_out) =
@@ -356,8 +358,9 @@ impl Walker<'_> {
                 }
             }
             if let (Some((k, s, t_in, s_in)), Some((k_out, t_out))) = (enter, exit) {
-                if cell.n[k_out].get().is_none()
-                    && t_out <= ORIGIN_TOUCH * self.k.diag
+                if self.near.on_skeleton[n]
+                    && cell.n[k_out].get().is_none()
+                    && t_out <= SKELETON_NEAR * self.k.diag
                 {
                     // The ray leaves the mesh right at its origin: it only
                     // touches the mesh there, which is not a hit.
