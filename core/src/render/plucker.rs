@@ -48,10 +48,11 @@
 //! twice, or stall at a vertex or edge.
 //!
 //! A side decided by the perturbation alone (the unperturbed ray meets the
-//! edge's line) is told apart from one that was merely too close for the
-//! filter ([`through_edge`]): the walk uses it to give a step between two
-//! faces crossed at the same point of their shared edge its exact length,
-//! zero.
+//! edge's line, [`through_edge`]) is told apart from one that was merely too
+//! close for the filter; both say the ray passes the edge's line within
+//! rounding ([`near_edge`]), which the walk uses to give a step between two
+//! faces crossed at (within rounding of) the same point of their shared
+//! edge its length, zero.
 
 /// A vertex in frame coordinates, with its scalar.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -130,6 +131,15 @@ const CLOSE: f64 = 2.0 * f64::MIN_POSITIVE;
 #[inline(always)]
 pub fn through_edge(s: Side) -> bool {
     s.abs() <= TIE
+}
+
+/// Whether side `s` was too close for the filter: the ray's line meets
+/// the edge's line or passes it within the rounding of the frame's
+/// coordinates ([`through_edge`], or an exact product that is not zero but
+/// below the error bound).
+#[inline(always)]
+pub fn near_edge(s: Side) -> bool {
+    s.abs() <= CLOSE
 }
 
 /// A vertex's offset from one ray, `(X - W x, Y - W y)`: the ray-centric

@@ -9,11 +9,14 @@
 //!   step, and the vertex replaced in place keeps the triple a positive
 //!   cycle, so only two sides change.
 //! - A step whose entry and exit faces are crossed at one point of their
-//!   shared edge (the shared edge's side was decided by the perturbation
-//!   alone, [`plucker::through_edge`]: the ray runs through that edge or a
-//!   vertex of it, lying in neither face's plane) has length zero exactly:
-//!   its exit is its entry, so such steps add nothing and crossings count
-//!   only segments of positive length.
+//!   shared edge (the shared edge's side was too close for the filter,
+//!   [`plucker::near_edge`]: the ray runs through that edge or a vertex of
+//!   it, or within rounding of one, lying in neither face's plane) has
+//!   length zero: its exit is its entry, so such steps add nothing and
+//!   crossings count only segments of positive length. Where the ray only
+//!   passes within rounding of the edge, the length dropped is of the order
+//!   of the rounding of the frame's coordinates, far below the image
+//!   model's tolerances.
 //! - A ray from a perspective eye on (nudged off) a cell's vertex or edge
 //!   that leaves the mesh within [`SKELETON_NEAR`] of its origin only
 //!   touches the mesh there: it is not a hit.
@@ -30,7 +33,7 @@
 use super::cells::{BFace, CellRec};
 use super::near::{Near, SKELETON_NEAR};
 use super::optics::Optics;
-use super::plucker::{self, rel, side, through_edge, FVert, Proj, Ray, Rel, Side};
+use super::plucker::{self, near_edge, rel, side, FVert, Proj, Ray, Rel, Side};
 use super::project::ZMIN;
 use super::stats::Counters;
 use super::tf::TransferFunction;
@@ -268,14 +271,14 @@ impl Walker<'_> {
                 break Outcome::Fail;
             }
             let sum = w.s[0] + w.s[1] + w.s[2];
-            let (t_out, s_out) = if sum < DEGENERATE || (through_edge(shared) && !flat_in) {
+            let (t_out, s_out) = if sum < DEGENERATE || (near_edge(shared) && !flat_in) {
                 // All three sides too close to call: the ray lies in the
                 // exit face's plane, where any depth along the overlap is the
                 // crossing. Taking the entry depth keeps the ray's total length
                 // (the next cell gets it) and never runs past the true exit.
-                // Or the ray meets the shared edge's line and lies in
-                // neither face's plane: both faces are crossed at that one
-                // point, so the exit is the entry, exactly.
+                // Or the ray meets the shared edge's line (within rounding)
+                // and lies in neither face's plane: both faces are crossed
+                // at that one point, so the exit is the entry.
                 (w.t_in, w.s_in)
             } else {
                 let (z, s_out) =
