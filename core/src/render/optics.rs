@@ -351,7 +351,8 @@ fn ea_thick(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64) -> ([f64; 
     let len = l * u_end;
     let tau_end = lerp(tau0, tau1, u_end);
     let slope = len * tau0.max(tau_end);
-    if !(slope > 0.0) || !slope.is_finite() || len <= 0.0 {
+    let resolvable = slope.is_finite() && slope > 0.0 && len > 0.0;
+    if !resolvable {
         // Opaque at once (a prefix too short to resolve): the colour where
         // the ray enters.
         return (c0, 0.0);
