@@ -23,6 +23,7 @@ pub mod lod;
 pub mod mesh;
 pub mod render;
 pub mod structured;
+pub mod synthetic;
 
 pub use ids::{FaceId, TetId, VertId};
 pub use mesh::{orient, Field, Mesh, MeshError, MeshParts, MeshReport, Topology, LOCAL_FACES};

@@ -10,6 +10,7 @@ mod args;
 mod chart;
 mod cli;
 mod frame;
+mod gen;
 mod info;
 mod load;
 mod lod;
@@ -46,6 +47,7 @@ fn run(args: cli::Cli) -> anyhow::Result<()> {
         cli::Command::Render(a) => render::render(&a),
         cli::Command::Demo(a) => demo(&a),
         cli::Command::Lod(a) => lod::run(&a),
+        cli::Command::Gen(a) => gen::run(&a),
         cli::Command::Path(a) => path::run(&a),
         cli::Command::Replay(a) => replay::run(&a),
         cli::Command::Report(a) => report::run(&a),

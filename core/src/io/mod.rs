@@ -27,6 +27,7 @@ mod file;
 mod num;
 pub mod off;
 pub mod plot3d;
+pub mod plot3d_write;
 pub mod vtk;
 pub mod vtu;
 

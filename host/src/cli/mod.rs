@@ -7,6 +7,7 @@
 //! clap value types, so `--help` lists their values.
 
 mod controller;
+mod gen;
 mod lod;
 mod path;
 mod render;
@@ -17,6 +18,7 @@ mod values;
 mod view;
 
 pub use controller::ControllerKind;
+pub use gen::{GenArgs, GenFormat};
 pub use lod::{LodArgs, LodBuildArgs, LodCommand, LodInfoArgs};
 pub use path::{MotionArgs, PathArgs};
 pub use render::RenderArgs;
@@ -49,6 +51,9 @@ pub enum Command {
     Demo(DemoArgs),
     /// Build or inspect level-of-detail pyramids.
     Lod(LodArgs),
+    /// Write a deterministic synthetic mesh (a warped structured grid) of
+    /// a given size, for scale benchmarks.
+    Gen(GenArgs),
     /// Write a camera path (orbit, zoom or stop-and-go) as JSON.
     Path(PathArgs),
     /// Replay a camera path at a target frame rate under a frame controller.
