@@ -16,6 +16,7 @@ use std::time::Instant;
 use tetcast_benches::{load_dataset, scene_for};
 use tetcast_core::lod::delaunay::Delaunay;
 use tetcast_core::lod::{self, LodOptions};
+use tetcast_core::progress::Silent;
 use tetcast_core::render::metrics::compare;
 use tetcast_core::render::{RenderOptions, Renderer, Scene};
 use tetcast_core::Mesh;
@@ -133,7 +134,7 @@ fn accuracy(name: &str) {
             simplify_boundary,
             ..LodOptions::default()
         };
-        let p = match lod::build_pyramid(&m, &opts, &mut |_| {}) {
+        let p = match lod::build_pyramid(&m, &opts, &Silent) {
             Ok(p) => p,
             Err(e) => {
                 eprintln!("{name}: {e}");

@@ -21,6 +21,7 @@ pub mod ids;
 pub mod io;
 pub mod lod;
 pub mod mesh;
+pub mod progress;
 pub mod render;
 pub mod structured;
 pub mod synthetic;

@@ -16,6 +16,7 @@ mod load;
 mod lod;
 mod output;
 mod path;
+mod progress;
 mod pyramid;
 mod render;
 mod replay;

@@ -5,13 +5,14 @@
 //! file: the file the user names when given, otherwise in the cache folder
 //! (`$TETCAST_CACHE`, else `$XDG_CACHE_HOME/tetcast`, else
 //! `~/.cache/tetcast`) under a name that carries the content key, so a
-//! changed mesh, field or option never picks up a stale file. The progress
-//! bar lives here so that the core stays free of terminal code.
+//! changed mesh, field or option never picks up a stale file. The build
+//! reports its progress to a [`Reporter`] (a bar, or plain lines).
 
+use crate::progress::Reporter;
 use anyhow::{bail, Context};
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
-use tetcast_core::lod::{self, cache, LodOptions, Origin, Progress, Pyramid, Stage};
+use std::time::Duration;
+use tetcast_core::lod::{self, cache, LodOptions, Origin, Pyramid};
 use tetcast_core::Mesh;
 
 /// The cache folder, created if missing.
@@ -45,34 +46,9 @@ pub fn build_or_load(
     opts: &LodOptions,
     path: &Path,
 ) -> anyhow::Result<Pyramid> {
-    let stages = 6u64;
-    let bar = ProgressBar::new(opts.levels.len() as u64 * stages);
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} {prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    bar.set_prefix(format!("lod {name}"));
-    let mut on = |p: Progress| {
-        let step = match p.stage {
-            Stage::Prepare => 0,
-            Stage::Cluster => 0,
-            Stage::Boundary => 1,
-            Stage::Ghosts => 2,
-            Stage::Delaunay => 3,
-            Stage::Cleanup => 4,
-            Stage::Done => 6,
-        };
-        if p.level > 0 {
-            bar.set_position((p.level as u64 - 1) * stages + step);
-            bar.set_message(format!("level {}/{}: {}", p.level, p.levels, p.stage));
-        } else {
-            bar.set_message(p.stage.to_string());
-        }
-    };
-    let (p, origin) = lod::load_or_build(mesh, opts, path, &mut on)
+    let progress = Reporter::new(format!("lod {name}"), Duration::ZERO);
+    let (p, origin) = lod::load_or_build(mesh, opts, path, &progress)
         .with_context(|| format!("building the levels of {name}"))?;
-    bar.finish_and_clear();
     match origin {
         Origin::Cached => eprintln!("tetcast: levels loaded from {}", path.display()),
         Origin::BuiltMissing => eprintln!("tetcast: levels built, written to {}", path.display()),

@@ -8,6 +8,7 @@ use std::collections::HashMap;
 use tetcast_core::demo::{demo_mesh_sized, DemoSize};
 use tetcast_core::lod::delaunay::{insphere, orient, Delaunay};
 use tetcast_core::lod::{self, cache, LodOptions, Origin};
+use tetcast_core::progress::Silent;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::tf::TransferFunction;
 use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
@@ -149,7 +150,7 @@ fn delaunay_cospherical_points() {
 fn demo_pyramid_levels_are_conforming_and_render() {
     let m = small();
     let opts = LodOptions::default();
-    let p = lod::build_pyramid(&m, &opts, &mut |_| {}).expect("pyramid");
+    let p = lod::build_pyramid(&m, &opts, &Silent).expect("pyramid");
     assert_eq!(p.len(), 5);
     let bv = &m.topology().boundary_vertex;
     let key = |v: glam::Vec3| v.to_array().map(f32::to_bits);
@@ -265,7 +266,7 @@ fn demo_simplified_boundary_levels_render() {
         simplify_boundary: true,
         ..LodOptions::default()
     };
-    let p = lod::build_pyramid(&m, &opts, &mut |_| {}).expect("pyramid");
+    let p = lod::build_pyramid(&m, &opts, &Silent).expect("pyramid");
     for l in &p.levels {
         let s = &l.stats;
         assert!(
@@ -287,12 +288,12 @@ fn cache_round_trips_and_rejects_corruption() {
     let dir = std::env::temp_dir().join(format!("tetcast-lod-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let path = dir.join("demo.lod");
-    let (p, o) = lod::load_or_build(&m, &opts, &path, &mut |_| {}).expect("build");
+    let (p, o) = lod::load_or_build(&m, &opts, &path, &Silent).expect("build");
     assert_eq!(o, Origin::BuiltMissing);
     let bytes = std::fs::read(&path).expect("written");
     assert_eq!(cache::encode(&p), bytes);
     // Second run: loaded, bit-identical.
-    let (q, o) = lod::load_or_build(&m, &opts, &path, &mut |_| {}).expect("load");
+    let (q, o) = lod::load_or_build(&m, &opts, &path, &Silent).expect("load");
     assert_eq!(o, Origin::Cached);
     assert_eq!(cache::encode(&q), bytes);
     assert_eq!(q.levels[0].mesh.positions(), p.levels[0].mesh.positions());
@@ -323,7 +324,7 @@ fn cache_round_trips_and_rejects_corruption() {
     let mid = b.len() / 2;
     b[mid] ^= 1;
     std::fs::write(&path, &b).expect("corrupt");
-    let (_, o) = lod::load_or_build(&m, &opts, &path, &mut |_| {}).expect("rebuild");
+    let (_, o) = lod::load_or_build(&m, &opts, &path, &Silent).expect("rebuild");
     assert!(matches!(o, Origin::BuiltRejected(_)), "{o:?}");
     // The rebuilt file holds the same levels (only the build times differ).
     let r = cache::decode(&std::fs::read(&path).expect("rewritten")).expect("valid");
@@ -335,7 +336,7 @@ fn cache_round_trips_and_rejects_corruption() {
         ghost_offset: 0.05,
         ..opts.clone()
     };
-    let (_, o) = lod::load_or_build(&m, &other, &path, &mut |_| {}).expect("rebuild");
+    let (_, o) = lod::load_or_build(&m, &other, &path, &Silent).expect("rebuild");
     assert_eq!(o, Origin::BuiltStale);
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -40,8 +40,24 @@
 //! - Cluster positions are rounded to `f32` *before* the tetrahedralization,
 //!   so the exact predicates see the coordinates the mesh stores and no cell
 //!   can flip or flatten in the conversion.
-//! - Progress is reported through a `&mut dyn FnMut(Progress)` so that the
-//!   core stays free of terminal code.
+//! - Progress is reported through [`crate::progress::Progress`] so that the
+//!   core stays free of terminal code: one step for indexing, then one per
+//!   stage of each level.
+//! - **Parallel, deterministic.** The levels are independent given the
+//!   shared index of the source ([`Context`]), so they are built in
+//!   parallel (rayon; at most one level per thread at a time, so the peak
+//!   memory is the source, its index, and per thread one level's
+//!   tetrahedralization and mesh, plus the finished levels), and within a
+//!   level the ghost placement and the post-checks (one exact
+//!   point-in-mesh test per cell) run in parallel. Each parallel step is a
+//!   map over an ordered list collected in order, and every decision in it
+//!   is exact, so the result is the same bit for bit whatever the thread
+//!   count (tested with pools of one and two threads) and the same as the
+//!   sequential build's. The clustering and the Bowyer–Watson insertion
+//!   stay sequential within a level: the paper's greedy clustering is
+//!   defined by the file order, and the insertion by its fixed order.
+//! - The tetrahedralization keeps only its cells once built: its
+//!   adjacency, marks and free list are dropped before the post-checks.
 //! - The pyramid is cached by [`cache`], keyed by [`content_key`].
 
 pub mod cache;
@@ -53,9 +69,11 @@ pub mod simplify;
 pub mod surface;
 
 use crate::mesh::{Field, Mesh, MeshError, MeshParts};
+use crate::progress::Progress;
 use crate::VertId;
 use delaunay::{Delaunay, DelaunayError};
 use inside::Inside;
+use rayon::prelude::*;
 use std::fmt;
 use std::time::Instant;
 
@@ -111,7 +129,7 @@ pub enum LodError {
     SimplifyOff,
 }
 
-/// A stage of the build, for progress reports.
+/// A stage of the build, named in progress reports.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Stage {
     /// Indexing the original mesh.
@@ -144,16 +162,9 @@ impl fmt::Display for Stage {
     }
 }
 
-/// A progress report: level `level` (1-based) of `levels` is at `stage`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Progress {
-    /// The level being built (1-based; 0 while preparing).
-    pub level: usize,
-    /// Levels to build (not counting level 0).
-    pub levels: usize,
-    /// What it is doing.
-    pub stage: Stage,
-}
+/// Progress steps per level: one per finished [`Stage`] from clustering to
+/// the post-checks.
+pub const STEPS_PER_LEVEL: u64 = 5;
 
 /// What building one level did.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -358,38 +369,30 @@ pub fn base_stats(mesh: &Mesh) -> LevelStats {
     }
 }
 
-/// Build every level of `opts` over `mesh` (its active field stays active).
+/// Build every level of `opts` over `mesh` (its active field stays active),
+/// the levels in parallel (see the module notes), reporting to `progress`:
+/// one step for indexing, then [`STEPS_PER_LEVEL`] per level.
 pub fn build_pyramid(
     mesh: &Mesh,
     opts: &LodOptions,
-    progress: &mut dyn FnMut(Progress),
+    progress: &dyn Progress,
 ) -> Result<Pyramid, LodError> {
     check_options(opts)?;
     let field = mesh.active_field().ok_or(LodError::NoField)?.name.clone();
     let levels = opts.levels.len();
-    progress(Progress {
-        level: 0,
-        levels,
-        stage: Stage::Prepare,
+    progress.start("levels of detail", 1 + STEPS_PER_LEVEL * levels as u64);
+    progress.advance(0, &Stage::Prepare.to_string());
+    let built = Context::new(mesh, opts).and_then(|ctx| {
+        progress.advance(1, &format!("{levels} levels"));
+        ctx.build_levels(progress)
     });
-    let ctx = Context::new(mesh, opts)?;
-    let mut out = Vec::with_capacity(levels);
-    for (i, &pct) in opts.levels.iter().enumerate() {
-        let level = ctx.build(pct, &mut |stage| {
-            progress(Progress {
-                level: i + 1,
-                levels,
-                stage,
-            })
-        })?;
-        out.push(level);
-    }
+    progress.finish();
     Ok(Pyramid {
         key: content_key(mesh, opts),
         options: opts.clone(),
         field,
         base: base_stats(mesh),
-        levels: out,
+        levels: built?,
     })
 }
 
@@ -430,7 +433,7 @@ pub fn load_or_build(
     mesh: &Mesh,
     opts: &LodOptions,
     path: &std::path::Path,
-    progress: &mut dyn FnMut(Progress),
+    progress: &dyn Progress,
 ) -> Result<(Pyramid, Origin), CacheFileError> {
     check_options(opts)?;
     let key = content_key(mesh, opts);
@@ -539,40 +542,48 @@ impl<'a> Context<'a> {
         Ok(ctx)
     }
 
+    /// Every level of the options, in parallel: at most as many levels at
+    /// once as the pool has threads (each with its own tetrahedralization,
+    /// the build's largest transient), results in the options' order.
+    fn build_levels(&self, progress: &dyn Progress) -> Result<Vec<Level>, LodError> {
+        let levels = self.opts.levels.len();
+        self.opts
+            .levels
+            .par_iter()
+            .enumerate()
+            .with_max_len(1)
+            .map(|(i, &pct)| {
+                // A stage starting finishes the one before (clustering,
+                // the first, finishes nothing).
+                self.build(pct, &mut |stage| {
+                    let step = u64::from(stage != Stage::Cluster);
+                    progress.advance(step, &format!("level {}/{levels}: {stage}", i + 1));
+                })
+            })
+            .collect()
+    }
+
     fn hull_flags(&self, verts: &[u32]) -> Result<Vec<bool>, LodError> {
         let bp: Vec<[f64; 3]> = verts.iter().map(|&v| self.pts[v as usize]).collect();
         Ok(Delaunay::new(&bp)?.on_hull())
     }
 
+    /// The ghosts of the concave vertices of `surf` (in parallel; the
+    /// ghosts keep the vertices' order).
     fn ghosts(&self, surf: &surface::Surface, on_hull: &[bool]) -> Ghosts {
         let normals = surf.vertex_normals(&self.pts);
         let offset = self.opts.ghost_offset * self.diagonal;
+        let placed: Vec<Option<Option<([f64; 3], bool)>>> = surf
+            .vertices
+            .par_iter()
+            .zip(on_hull)
+            .zip(&normals)
+            .map(|((&v, &hull), n)| (!hull).then(|| self.ghost(self.pts[v as usize], *n, offset)))
+            .collect();
         let mut out = Ghosts::default();
-        for (i, &v) in surf.vertices.iter().enumerate() {
-            if on_hull[i] {
-                continue;
-            }
+        for g in placed.into_iter().flatten() {
             out.concave += 1;
-            let n = normals[i];
-            let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-            if !(len > 0.0 && len.is_finite()) {
-                out.dropped += 1;
-                continue;
-            }
-            let p = self.pts[v as usize];
-            let mut d = offset / len;
-            let mut placed = None;
-            for attempt in 0..7 {
-                // Rounded to f32 like every other point, so the ghost is the
-                // point the tetrahedralization and the inside test see.
-                let g = std::array::from_fn(|a| (p[a] + d * n[a]) as f32 as f64);
-                if !self.inside.contains(g) {
-                    placed = Some((g, attempt > 0));
-                    break;
-                }
-                d *= 0.5;
-            }
-            match placed {
+            match g {
                 Some((g, moved)) => {
                     out.points.push(g);
                     out.moved += moved as usize;
@@ -581,6 +592,27 @@ impl<'a> Context<'a> {
             }
         }
         out
+    }
+
+    /// The ghost of a concave vertex at `p` with normal `n`: where it goes
+    /// and whether its offset was halved; `None` when it has no normal or
+    /// no point outside the mesh.
+    fn ghost(&self, p: [f64; 3], n: [f64; 3], offset: f64) -> Option<([f64; 3], bool)> {
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        if !(len > 0.0 && len.is_finite()) {
+            return None;
+        }
+        let mut d = offset / len;
+        for attempt in 0..7 {
+            // Rounded to f32 like every other point, so the ghost is the
+            // point the tetrahedralization and the inside test see.
+            let g = std::array::from_fn(|a| (p[a] + d * n[a]) as f32 as f64);
+            if !self.inside.contains(g) {
+                return Some((g, attempt > 0));
+            }
+            d *= 0.5;
+        }
+        None
     }
 
     fn build(&self, percent: f64, stage: &mut dyn FnMut(Stage)) -> Result<Level, LodError> {
@@ -654,10 +686,12 @@ impl<'a> Context<'a> {
         all.extend(surf.vertices.iter().map(|&v| self.pts[v as usize]));
         all.extend_from_slice(&ghosts);
         let real = nc + nb;
-        let del = Delaunay::new(&all)?;
+        // Only the cells are kept: the builder's adjacency, marks and free
+        // list (most of its memory) go before the post-checks.
+        let cells: Vec<[u32; 4]> = Delaunay::new(&all)?.tets().collect();
         // 5. Post-checks, then the level's own mesh.
         stage(Stage::Cleanup);
-        let kept = self.kept_cells(&del, &all, real, &mut st, percent)?;
+        let kept = self.kept_cells(cells, &all, real, &mut st, percent)?;
         let mut level = level_mesh(mesh, &all, &kept, &clusters, &surf.vertices, &mut st)?;
         if let Some(f) = mesh.active_field() {
             level.select_field(&f.name);
@@ -683,31 +717,42 @@ impl<'a> Context<'a> {
         })
     }
 
-    /// The Delaunay cells `del` of the `real` (non-ghost) points of `all`
-    /// whose centroid lies inside the source mesh, counting what goes in
-    /// `st`, sorted along a Morton curve of their centroids.
+    /// The cells `cells` (of a Delaunay tetrahedralization of `all`) of the
+    /// `real` (non-ghost) points whose centroid lies inside the source mesh,
+    /// counting what goes in `st`, sorted along a Morton curve of their
+    /// centroids. The tests run in parallel; the cells keep their order.
     fn kept_cells(
         &self,
-        del: &Delaunay,
+        cells: Vec<[u32; 4]>,
         all: &[[f64; 3]],
         real: usize,
         st: &mut LevelStats,
         percent: f64,
     ) -> Result<Vec<[u32; 4]>, LodError> {
-        let mut kept: Vec<[u32; 4]> = Vec::new();
-        for t in del.tets() {
-            if t.iter().any(|&v| v as usize >= real) {
-                st.removed_ghost_tets += 1;
-                continue;
-            }
-            let q = t.map(|v| all[v as usize]);
-            let c = std::array::from_fn(|a| (q[0][a] + q[1][a] + q[2][a] + q[3][a]) * 0.25);
-            if !self.inside.contains(c) {
-                st.removed_hole_tets += 1;
-                continue;
-            }
-            kept.push(t);
-        }
+        let verdicts: Vec<Verdict> = cells
+            .par_iter()
+            .map(|t| {
+                if t.iter().any(|&v| v as usize >= real) {
+                    return Verdict::Ghost;
+                }
+                let q = t.map(|v| all[v as usize]);
+                let c = std::array::from_fn(|a| (q[0][a] + q[1][a] + q[2][a] + q[3][a]) * 0.25);
+                if self.inside.contains(c) {
+                    Verdict::Keep
+                } else {
+                    Verdict::Hole
+                }
+            })
+            .collect();
+        st.removed_ghost_tets = verdicts.iter().filter(|&&v| v == Verdict::Ghost).count();
+        st.removed_hole_tets = verdicts.iter().filter(|&&v| v == Verdict::Hole).count();
+        let mut kept: Vec<[u32; 4]> = cells
+            .into_iter()
+            .zip(&verdicts)
+            .filter(|(_, &v)| v == Verdict::Keep)
+            .map(|(t, _)| t)
+            .collect();
+        drop(verdicts);
         if kept.is_empty() {
             return Err(LodError::EmptyLevel { percent });
         }
@@ -717,6 +762,17 @@ impl<'a> Context<'a> {
         delaunay::sort_spatially(all, &mut kept);
         Ok(kept)
     }
+}
+
+/// What the post-checks do with a Delaunay cell.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Verdict {
+    /// Inside the source mesh: the level keeps it.
+    Keep,
+    /// It touches a ghost vertex.
+    Ghost,
+    /// Its centroid is outside the source mesh.
+    Hole,
 }
 
 /// The mesh of a level: the points of `all` that the cells `kept` use,
@@ -802,6 +858,34 @@ fn simplified_boundary(_: &Mesh, _: f64) -> Result<surface::Surface, LodError> {
 mod tests {
     use super::*;
     use crate::demo::{demo_mesh_sized, DemoSize};
+    use crate::progress::Silent;
+    use std::sync::Mutex;
+
+    /// Counts what a build reports.
+    #[derive(Default)]
+    struct Count(Mutex<Counts>);
+
+    #[derive(Default)]
+    struct Counts {
+        total: u64,
+        done: u64,
+        started: u32,
+        finished: u32,
+    }
+
+    impl Progress for Count {
+        fn start(&self, _: &str, total: u64) {
+            let mut c = self.0.lock().unwrap();
+            c.total = total;
+            c.started += 1;
+        }
+        fn advance(&self, steps: u64, _: &str) {
+            self.0.lock().unwrap().done += steps;
+        }
+        fn finish(&self) {
+            self.0.lock().unwrap().finished += 1;
+        }
+    }
 
     #[cfg(not(feature = "simplify"))]
     #[test]
@@ -812,7 +896,7 @@ mod tests {
             simplify_boundary: true,
             ..LodOptions::default()
         };
-        let e = build_pyramid(&m, &opts, &mut |_| {}).unwrap_err();
+        let e = build_pyramid(&m, &opts, &Silent).unwrap_err();
         assert!(matches!(e, LodError::SimplifyOff), "{e}");
         assert!(e.to_string().contains("`simplify` feature"), "{e}");
         let e = build_level(&m, 50.0, &opts).unwrap_err();
@@ -832,9 +916,14 @@ mod tests {
             levels: vec![50.0, 90.0],
             ..LodOptions::default()
         };
-        let mut stages = 0;
-        let p = build_pyramid(&m, &opts, &mut |_| stages += 1).unwrap();
-        assert!(stages > 10);
+        let count = Count::default();
+        let p = build_pyramid(&m, &opts, &count).unwrap();
+        // Every step of the report is done by the end, and it was started
+        // and finished once.
+        let c = count.0.lock().unwrap();
+        assert_eq!(c.total, 1 + STEPS_PER_LEVEL * 2);
+        assert_eq!(c.done, c.total);
+        assert_eq!((c.started, c.finished), (1, 1));
         assert_eq!(p.len(), 3);
         for l in &p.levels {
             let s = &l.stats;
