@@ -90,7 +90,8 @@ pub fn load_pyramid(mesh: &Mesh, name: &str, file: Option<&Path>) -> anyhow::Res
 }
 
 /// Level `level` of `mesh` (already loaded as `name`, its field selected):
-/// level 0 is `mesh` itself; other levels come from [`load_pyramid`].
+/// level 0 is `mesh` itself; other levels come from `file`, or from the
+/// cached default pyramid, or else are built on demand, that level alone.
 pub fn load_level(
     mesh: &Mesh,
     name: &str,
@@ -104,6 +105,25 @@ pub fn load_level(
     let defaults = LodOptions::default().levels.len();
     if file.is_none() && level > defaults {
         bail!("--lod {level}: the default pyramid has levels 0..={defaults}");
+    }
+    if file.is_none() {
+        // On demand: the default pyramid when it is cached, otherwise only
+        // this level, built alone (the same level, bit for bit) into a file
+        // of its own, so the cache holds what was built.
+        let opts = LodOptions::default();
+        if !default_path(mesh, name, &opts)?.is_file() {
+            let one = LodOptions {
+                levels: vec![opts.levels[level - 1]],
+                ..opts
+            };
+            let path = default_path(mesh, name, &one)?;
+            let mut p = build_or_load(mesh, name, &one, &path)?;
+            return p
+                .levels
+                .pop()
+                .map(|l| l.mesh)
+                .with_context(|| format!("{}: no level in the file", path.display()));
+        }
     }
     let p = load_pyramid(mesh, name, file)?;
     if level >= p.len() {

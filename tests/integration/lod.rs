@@ -370,3 +370,91 @@ fn real_data_levels_render() {
         render_ok(&l.mesh, 64, file);
     }
 }
+
+/// `--lod N` with no pyramid in the cache builds that level alone into a
+/// file of its own (one level, N's percentage), loads it from there next
+/// time, and it is the same level as the whole pyramid's, byte for byte.
+#[test]
+fn a_level_asked_for_alone_is_built_alone_and_cached() {
+    use std::process::Command;
+    let d = std::env::temp_dir().join(format!("tetcast-lod-demand-{}", std::process::id()));
+    let cache = d.join("cache");
+    std::fs::create_dir_all(&cache).expect("temp dir");
+    let run = |args: &[&std::ffi::OsStr]| {
+        let out = Command::new(crate::tetcast())
+            .args(args)
+            .env("TETCAST_CACHE", &cache)
+            .output()
+            .expect("run tetcast");
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        out
+    };
+    let os = |s: &str| std::ffi::OsString::from(s);
+    let xyz = d.join("gridxyz.bin");
+    run(&[
+        &os("gen"),
+        &os("--dims"),
+        &os("9x8x7"),
+        &os("--out"),
+        xyz.as_os_str(),
+    ]);
+    let alone = d.join("alone.vtu");
+    run(&[
+        &os("convert"),
+        xyz.as_os_str(),
+        &os("--lod"),
+        &os("3"),
+        &os("--out"),
+        alone.as_os_str(),
+    ]);
+    let files: Vec<_> = std::fs::read_dir(&cache)
+        .expect("cache")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "lod"))
+        .collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    let info = run(&[&os("lod"), &os("info"), files[0].as_os_str()]);
+    let table = String::from_utf8_lossy(&info.stdout);
+    assert!(
+        table
+            .lines()
+            .any(|l| l.trim_start().starts_with("1    75%")),
+        "{table}"
+    );
+    assert!(
+        !table.lines().any(|l| l.trim_start().starts_with("2 ")),
+        "{table}"
+    );
+    // Next time it comes from the cache.
+    let again = run(&[&os("info"), xyz.as_os_str(), &os("--lod"), &os("3")]);
+    assert!(String::from_utf8_lossy(&again.stderr).contains("levels loaded from"));
+    // The whole pyramid's level 3 is the same mesh.
+    let full = d.join("full.lod");
+    run(&[
+        &os("lod"),
+        &os("build"),
+        xyz.as_os_str(),
+        &os("--out"),
+        full.as_os_str(),
+    ]);
+    let whole = d.join("whole.vtu");
+    run(&[
+        &os("convert"),
+        xyz.as_os_str(),
+        &os("--lod"),
+        &os("3"),
+        &os("--lod-file"),
+        full.as_os_str(),
+        &os("--out"),
+        whole.as_os_str(),
+    ]);
+    assert_eq!(
+        std::fs::read(&alone).expect("alone"),
+        std::fs::read(&whole).expect("whole")
+    );
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -4,6 +4,7 @@
 //! library (`tetcast-tests`) they use. The tests that run the binary take
 //! it from [`tetcast`], with no nested `cargo build`.
 
+mod gen;
 mod lod;
 mod readers;
 mod render;

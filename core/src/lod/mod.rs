@@ -909,6 +909,52 @@ mod tests {
         assert!(build_level(&m, 50.0, &kept).is_ok());
     }
 
+    /// The pyramid of `m` built in a pool of `threads` threads.
+    fn pyramid_in(threads: usize, m: &Mesh, opts: &LodOptions) -> Pyramid {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| build_pyramid(m, opts, &Silent))
+            .unwrap()
+    }
+
+    #[test]
+    fn the_pyramid_is_the_same_whatever_the_thread_count() {
+        let m = crate::synthetic::WarpedGrid::new([12, 10, 9])
+            .unwrap()
+            .mesh()
+            .unwrap();
+        let opts = LodOptions {
+            levels: vec![30.0, 60.0, 85.0],
+            ..LodOptions::default()
+        };
+        let one = pyramid_in(1, &m, &opts);
+        for threads in [2, 3] {
+            let p = pyramid_in(threads, &m, &opts);
+            assert_eq!(p.len(), one.len());
+            for (a, b) in one.levels.iter().zip(&p.levels) {
+                assert_eq!(a.mesh.positions(), b.mesh.positions(), "{threads} threads");
+                assert_eq!(a.mesh.tets(), b.mesh.tets(), "{threads} threads");
+                for (fa, fb) in a.mesh.fields().iter().zip(b.mesh.fields()) {
+                    let bits = |f: &Field| f.values.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(fa), bits(fb), "{threads} threads, {}", fa.name);
+                }
+                let timeless = |s: &LevelStats| LevelStats {
+                    build_seconds: 0.0,
+                    ..s.clone()
+                };
+                assert_eq!(timeless(&a.stats), timeless(&b.stats));
+            }
+        }
+        // Each level is the one built alone.
+        let alone = build_level(&m, 60.0, &opts).unwrap();
+        assert_eq!(alone.mesh.tets(), one.levels[1].mesh.tets());
+        for l in &one.levels {
+            assert!(l.stats.tets > 0 && l.stats.coverage > 0.9, "{:?}", l.stats);
+        }
+    }
+
     #[test]
     fn small_demo_pyramid() {
         let m = demo_mesh_sized(DemoSize::Small).unwrap();
