@@ -29,24 +29,11 @@ use tetcast_core::lod::{self, LodOptions};
 use tetcast_core::mesh::build_topology;
 use tetcast_core::progress::Silent;
 use tetcast_core::render::{RenderOptions, Renderer};
-use tetcast_core::synthetic::WarpedGrid;
+use tetcast_core::synthetic::{parse_count, WarpedGrid};
 
 /// The stages measured, in order.
 const STAGES: [&str; 4] = ["load", "topology", "first_frame", "lod"];
 const FRAME: u32 = 512;
-
-/// A count like `8M`, `200k` or `1000000`.
-fn parse_count(s: &str) -> Option<u64> {
-    let s = s.trim();
-    let (n, m) = if let Some(n) = s.strip_suffix(['k', 'K']) {
-        (n, 1e3)
-    } else if let Some(n) = s.strip_suffix('M') {
-        (n, 1e6)
-    } else {
-        (s, 1.0)
-    };
-    n.parse::<f64>().ok().map(|v| (v * m).round() as u64)
-}
 
 fn sizes() -> Vec<u64> {
     if let Ok(list) = std::env::var("TETCAST_SCALE_CELLS") {

@@ -53,6 +53,21 @@ pub enum SyntheticError {
     },
 }
 
+/// A cell count as people write it: `8640000`, `500k` or `8.64M`; `None`
+/// unless it is a positive count.
+pub fn parse_count(s: &str) -> Option<u64> {
+    let t = s.trim();
+    let (num, mul) = match t.strip_suffix(['k', 'K']) {
+        Some(n) => (n, 1e3),
+        None => match t.strip_suffix('M') {
+            Some(n) => (n, 1e6),
+            None => (t, 1.0),
+        },
+    };
+    let n = num.parse::<f64>().ok()? * mul;
+    (n >= 1.0 && n.is_finite() && n < u64::MAX as f64).then(|| n.round() as u64)
+}
+
 /// A warped structured grid of `dims` points (see the module notes).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct WarpedGrid {
@@ -186,6 +201,16 @@ impl WarpedGrid {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn counts_parse() {
+        assert_eq!(parse_count("8640000"), Some(8_640_000));
+        assert_eq!(parse_count("500k"), Some(500_000));
+        assert_eq!(parse_count(" 8.64M"), Some(8_640_000));
+        for bad in ["0", "-3", "lots", "", "1e400"] {
+            assert_eq!(parse_count(bad), None, "{bad}");
+        }
+    }
 
     #[test]
     fn sizes_are_bounded_and_reach_the_count_asked_for() {

@@ -7,7 +7,7 @@ use crate::args::check_parent;
 use crate::cli::{GenArgs, GenFormat};
 use anyhow::{bail, Context};
 use tetcast_core::io::{plot3d, vtu};
-use tetcast_core::synthetic::WarpedGrid;
+use tetcast_core::synthetic::{self, WarpedGrid};
 
 /// The most tetrahedra `--format vtu` writes: the mesh is built in memory.
 pub const MAX_VTU_CELLS: usize = 20_000_000;
@@ -59,24 +59,11 @@ pub fn run(a: &GenArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// A count like `8640000`, `500k` or `8.64M`.
+/// `--cells`: a count like `8640000`, `500k` or `8.64M`.
 fn parse_count(s: &str) -> anyhow::Result<u64> {
-    let t = s.trim();
-    let (num, mul) = match t.strip_suffix(['k', 'K']) {
-        Some(n) => (n, 1e3),
-        None => match t.strip_suffix('M') {
-            Some(n) => (n, 1e6),
-            None => (t, 1.0),
-        },
-    };
-    let v: f64 = num
-        .parse()
-        .with_context(|| format!("--cells {s:?}: expected a count like 8640000, 500k or 8.64M"))?;
-    let n = v * mul;
-    if !(n >= 1.0 && n.is_finite() && n < u64::MAX as f64) {
-        bail!("--cells {s:?}: must be a positive count");
-    }
-    Ok(n.round() as u64)
+    synthetic::parse_count(s).with_context(|| {
+        format!("--cells {s:?}: expected a positive count like 8640000, 500k or 8.64M")
+    })
 }
 
 /// Dimensions `NIxNJxNK`.
@@ -98,11 +85,7 @@ mod tests {
 
     #[test]
     fn counts_and_dims_parse() {
-        assert_eq!(parse_count("8640000").unwrap(), 8_640_000);
-        assert_eq!(parse_count("500k").unwrap(), 500_000);
         assert_eq!(parse_count("8.64M").unwrap(), 8_640_000);
-        assert!(parse_count("0").is_err());
-        assert!(parse_count("-3").is_err());
         assert!(parse_count("lots").is_err());
         assert_eq!(parse_dims("3x4x5").unwrap(), [3, 4, 5]);
         assert!(parse_dims("3x4").is_err());

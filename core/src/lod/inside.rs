@@ -62,9 +62,11 @@ impl Inside {
         };
         let nc = dims[0] * dims[1] * dims[2];
         let mut count = vec![0u32; nc + 1];
-        let ranges: Vec<[[usize; 2]; 3]> = g.tets.iter().map(|t| g.range(t)).collect();
-        for r in &ranges {
-            g.each_cell(r, |c| count[c] += 1);
+        // The cell ranges are recomputed in the scatter rather than kept: a
+        // list of them would be 48 bytes per tetrahedron, the index's
+        // largest array.
+        for t in &g.tets {
+            g.each_cell(&g.range(t), |c| count[c] += 1);
         }
         let mut acc = 0u32;
         for c in count.iter_mut() {
@@ -74,8 +76,8 @@ impl Inside {
         }
         let mut fill = count.clone();
         let mut items = vec![0u32; acc as usize];
-        for (t, r) in ranges.iter().enumerate() {
-            g.each_cell(r, |c| {
+        for (t, cell) in g.tets.iter().enumerate() {
+            g.each_cell(&g.range(cell), |c| {
                 items[fill[c] as usize] = t as u32;
                 fill[c] += 1;
             });
