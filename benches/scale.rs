@@ -177,7 +177,7 @@ fn bench(c: &mut Criterion) {
         g.bench_function(format!("first_frame/{n}"), |b| {
             b.iter_custom(|iters| {
                 timed(iters, &stage_times[2], || {
-                    Renderer::new(&mesh, ropts.clone())
+                    Renderer::new(&mesh, ropts)
                         .and_then(|mut r| r.render(&scene, FRAME, FRAME).map(|s| s.walk_failures))
                 })
             })

@@ -151,7 +151,7 @@ impl WarpedGrid {
         let bump = (-r2 / 0.02).exp();
         let rho = 1.0 + 0.3 * (2.0 * PI * x / 2.0).sin() * (PI * z).cos() + 0.5 * bump;
         let vel = [
-            0.2 + 0.8 * y.min(1.0).max(0.0).sqrt(),
+            0.2 + 0.8 * y.clamp(0.0, 1.0).sqrt(),
             0.3 * (z - 0.5) * bump,
             -0.3 * (y - 0.4) * bump + 0.05 * (PI * x).sin(),
         ];

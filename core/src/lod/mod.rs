@@ -573,46 +573,51 @@ impl<'a> Context<'a> {
     fn ghosts(&self, surf: &surface::Surface, on_hull: &[bool]) -> Ghosts {
         let normals = surf.vertex_normals(&self.pts);
         let offset = self.opts.ghost_offset * self.diagonal;
-        let placed: Vec<Option<Option<([f64; 3], bool)>>> = surf
+        let placed: Vec<Ghost> = surf
             .vertices
             .par_iter()
             .zip(on_hull)
             .zip(&normals)
-            .map(|((&v, &hull), n)| (!hull).then(|| self.ghost(self.pts[v as usize], *n, offset)))
+            .map(|((&v, &hull), n)| match hull {
+                true => Ghost::OnHull,
+                false => self.ghost(self.pts[v as usize], *n, offset),
+            })
             .collect();
         let mut out = Ghosts::default();
-        for g in placed.into_iter().flatten() {
-            out.concave += 1;
+        for g in placed {
             match g {
-                Some((g, moved)) => {
-                    out.points.push(g);
+                Ghost::OnHull => continue,
+                Ghost::Placed { at, moved } => {
+                    out.points.push(at);
                     out.moved += moved as usize;
                 }
-                None => out.dropped += 1,
+                Ghost::Dropped => out.dropped += 1,
             }
+            out.concave += 1;
         }
         out
     }
 
-    /// The ghost of a concave vertex at `p` with normal `n`: where it goes
-    /// and whether its offset was halved; `None` when it has no normal or
-    /// no point outside the mesh.
-    fn ghost(&self, p: [f64; 3], n: [f64; 3], offset: f64) -> Option<([f64; 3], bool)> {
+    /// The ghost of a concave vertex at `p` with normal `n`.
+    fn ghost(&self, p: [f64; 3], n: [f64; 3], offset: f64) -> Ghost {
         let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
         if !(len > 0.0 && len.is_finite()) {
-            return None;
+            return Ghost::Dropped;
         }
         let mut d = offset / len;
         for attempt in 0..7 {
             // Rounded to f32 like every other point, so the ghost is the
             // point the tetrahedralization and the inside test see.
-            let g = std::array::from_fn(|a| (p[a] + d * n[a]) as f32 as f64);
-            if !self.inside.contains(g) {
-                return Some((g, attempt > 0));
+            let at = std::array::from_fn(|a| (p[a] + d * n[a]) as f32 as f64);
+            if !self.inside.contains(at) {
+                return Ghost::Placed {
+                    at,
+                    moved: attempt > 0,
+                };
             }
             d *= 0.5;
         }
-        None
+        Ghost::Dropped
     }
 
     fn build(&self, percent: f64, stage: &mut dyn FnMut(Stage)) -> Result<Level, LodError> {
@@ -762,6 +767,22 @@ impl<'a> Context<'a> {
         delaunay::sort_spatially(all, &mut kept);
         Ok(kept)
     }
+}
+
+/// What a boundary vertex gets.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Ghost {
+    /// It is on the hull: no ghost.
+    OnHull,
+    /// A ghost at `at`, its offset halved (`moved`) to leave the mesh.
+    Placed {
+        /// Where the ghost is (rounded to `f32`).
+        at: [f64; 3],
+        /// Whether the offset was halved.
+        moved: bool,
+    },
+    /// Concave, but no ghost: no normal, or no point outside the mesh.
+    Dropped,
 }
 
 /// What the post-checks do with a Delaunay cell.
