@@ -91,12 +91,16 @@ impl Reporter {
         } else {
             String::new()
         };
+        let note = if w.note.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", w.note)
+        };
         eprintln!(
-            "tetcast: {}: {} {}{total} {} ({:.1} s)",
+            "tetcast: {}: {} {}{total}{note} ({:.1} s)",
             self.prefix,
             w.task,
             w.done,
-            w.note,
             w.started.elapsed().as_secs_f64()
         );
     }
