@@ -21,8 +21,10 @@ pub mod ids;
 pub mod io;
 pub mod lod;
 pub mod mesh;
+pub mod progress;
 pub mod render;
 pub mod structured;
+pub mod synthetic;
 
 pub use ids::{FaceId, TetId, VertId};
 pub use mesh::{orient, Field, Mesh, MeshError, MeshParts, MeshReport, Topology, LOCAL_FACES};

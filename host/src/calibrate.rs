@@ -48,12 +48,13 @@
 use crate::frame::BLOCKS;
 use crate::levels::LoopMeshes;
 use crate::output::write_file;
-use crate::pyramid::progress_bar;
+use crate::progress::Reporter;
 use crate::tradeoff::{frame_error, level_configs, mean_mae_pct, views, Recon};
 use anyhow::Context;
-use indicatif::ProgressBar;
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 use tetcast_core::lod::Fnv;
+use tetcast_core::progress::Progress;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::metrics::ImageError;
 use tetcast_core::render::{Renderer, Scene};
@@ -231,7 +232,7 @@ fn measure(
     scene: &Scene,
     base: &Camera,
     size: (u32, u32),
-    bar: &ProgressBar,
+    bar: &Reporter,
     rays: &mut u64,
 ) -> anyhow::Result<Measured> {
     let (w, h) = size;
@@ -244,7 +245,7 @@ fn measure(
     for (v, cam) in views(base, VIEWS).into_iter().enumerate() {
         scene.camera = cam;
         for (l, r) in renderers.iter_mut().enumerate() {
-            bar.set_message(format!("{w}x{h}, view {}/{VIEWS}, level {l}", v + 1));
+            let note = format!("{w}x{h}, view {}/{VIEWS}, level {l}", v + 1);
             let configs = level_configs(l, &blocks);
             for c in configs.into_iter().filter(|c| c.recon != Recon::Nearest) {
                 let st = r
@@ -253,7 +254,7 @@ fn measure(
                 *rays += st.rays_traced;
                 let slot = l * blocks.len() + (c.p as usize - 1);
                 errors[slot].push(frame_error(r, c, &mut reference, &mut image));
-                bar.inc(1);
+                bar.advance(1, &note);
             }
         }
     }
@@ -314,12 +315,13 @@ pub fn calibrate(
          {w1}x{h1} ({VIEWS} views x {levels} levels x blocks 1..=9), once for this mesh and \
          transfer function"
     );
-    let bar = progress_bar(format!("calibrating {name}"), frames, " frames");
+    let bar = Reporter::new(format!("calibrating {name}"), Duration::ZERO);
+    bar.start("frames", frames);
     let base = Camera::framing(&meshes.loaded.mesh);
     let mut rays = 0;
     let full = measure(renderers, scene, &base, sizes[0], &bar, &mut rays)?;
     let half = measure(renderers, scene, &base, sizes[1], &bar, &mut rays)?;
-    bar.finish_and_clear();
+    bar.finish();
     for (m, f) in [&full, &half].into_iter().zip(&files) {
         match write_file(f, table_text(name, m.size, levels, &m.table).as_bytes()) {
             Ok(()) => eprintln!("tetcast: error model written to {}", f.display()),

@@ -12,6 +12,7 @@ mod chart;
 mod cli;
 mod font;
 mod frame;
+mod gen;
 mod info;
 mod levels;
 mod load;
@@ -19,6 +20,7 @@ mod lod;
 mod output;
 mod path;
 mod preflight;
+mod progress;
 mod pyramid;
 mod render;
 mod replay;
@@ -53,6 +55,7 @@ fn run(args: cli::Cli) -> anyhow::Result<()> {
         cli::Command::Render(a) => render::render(&a),
         cli::Command::Demo(a) => demo(&a),
         cli::Command::Lod(a) => lod::run(&a),
+        cli::Command::Gen(a) => gen::run(&a),
         cli::Command::Path(a) => path::run(&a),
         cli::Command::Replay(a) => replay::run(&a),
         cli::Command::Report(a) => report::run(&a),

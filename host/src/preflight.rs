@@ -15,7 +15,7 @@
 //! Folders of outputs (`replay --frames-out`, `tradeoff --out`) are
 //! claimed by the names written into them.
 
-use crate::cli::{Command, ErrorsArg, LodCommand, MeshArgs};
+use crate::cli::{Command, ErrorsArg, GenFormat, LodCommand, MeshArgs};
 use crate::output::{is_char_device, resolve};
 use anyhow::bail;
 use std::path::{Path, PathBuf};
@@ -164,6 +164,14 @@ fn files(cmd: &Command) -> anyhow::Result<Files> {
     let mut f = Files::default();
     match cmd {
         Command::Info(a) => f.mesh_args(&a.mesh)?,
+        Command::Gen(a) => {
+            f.output("--out", &a.out);
+            if matches!(a.format, GenFormat::Plot3d) {
+                if let Some(q) = q_candidates(&a.out).into_iter().next() {
+                    f.output("--out (its Q file)", q);
+                }
+            }
+        }
         Command::Convert(a) => {
             f.mesh_args(&a.mesh)?;
             f.output("--out", &a.out);

@@ -5,13 +5,14 @@
 //! file: the file the user names when given, otherwise in the cache folder
 //! (`$TETCAST_CACHE`, else `$XDG_CACHE_HOME/tetcast`, else
 //! `~/.cache/tetcast`) under a name that carries the content key, so a
-//! changed mesh, field or option never picks up a stale file. The progress
-//! bar lives here so that the core stays free of terminal code.
+//! changed mesh, field or option never picks up a stale file. The build
+//! reports its progress to a [`Reporter`] (a bar, or plain lines).
 
+use crate::progress::Reporter;
 use anyhow::{bail, Context};
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
-use tetcast_core::lod::{self, cache, LodOptions, Origin, Progress, Pyramid, Stage};
+use std::time::Duration;
+use tetcast_core::lod::{self, cache, LodOptions, Origin, Pyramid};
 use tetcast_core::Mesh;
 
 /// The cache folder, created if missing.
@@ -46,51 +47,15 @@ pub fn default_path(mesh: &Mesh, name: &str, opts: &LodOptions) -> anyhow::Resul
     Ok(cache_dir()?.join(format!("{stem}-{key:016x}.lod")))
 }
 
-/// The progress bar of a slow first use (building a pyramid, calibrating
-/// an error model): `prefix`, a bar of `len` steps counted in `unit`, the
-/// message and the time taken, on stderr (hidden where that is not a
-/// terminal).
-pub fn progress_bar(prefix: String, len: u64, unit: &str) -> ProgressBar {
-    let bar = ProgressBar::new(len);
-    let template =
-        format!("{{spinner}} {{prefix}} [{{bar:30}}] {{pos}}/{{len}}{unit} {{msg}} ({{elapsed}})");
-    bar.set_style(
-        ProgressStyle::with_template(&template)
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    bar.set_prefix(prefix);
-    bar
-}
-
 pub fn build_or_load(
     mesh: &Mesh,
     name: &str,
     opts: &LodOptions,
     path: &Path,
 ) -> anyhow::Result<Pyramid> {
-    let stages = 6u64;
-    let bar = progress_bar(format!("lod {name}"), opts.levels.len() as u64 * stages, "");
-    let mut on = |p: Progress| {
-        let step = match p.stage {
-            Stage::Prepare => 0,
-            Stage::Cluster => 0,
-            Stage::Boundary => 1,
-            Stage::Ghosts => 2,
-            Stage::Delaunay => 3,
-            Stage::Cleanup => 4,
-            Stage::Done => 6,
-        };
-        if p.level > 0 {
-            bar.set_position((p.level as u64 - 1) * stages + step);
-            bar.set_message(format!("level {}/{}: {}", p.level, p.levels, p.stage));
-        } else {
-            bar.set_message(p.stage.to_string());
-        }
-    };
-    let (p, origin) = lod::load_or_build(mesh, opts, path, &mut on)
+    let progress = Reporter::new(format!("lod {name}"), Duration::ZERO);
+    let (p, origin) = lod::load_or_build(mesh, opts, path, &progress)
         .with_context(|| format!("building the levels of {name}"))?;
-    bar.finish_and_clear();
     match origin {
         Origin::Cached => eprintln!("tetcast: levels loaded from {}", path.display()),
         Origin::BuiltMissing => eprintln!("tetcast: levels built, written to {}", path.display()),
@@ -132,7 +97,8 @@ pub fn load_pyramid(mesh: &Mesh, name: &str, file: Option<&Path>) -> anyhow::Res
 }
 
 /// Level `level` of `mesh` (already loaded as `name`, its field selected):
-/// level 0 is `mesh` itself; other levels come from [`load_pyramid`].
+/// level 0 is `mesh` itself; other levels come from `file`, or from the
+/// cached default pyramid, or else are built on demand, that level alone.
 pub fn load_level(
     mesh: &Mesh,
     name: &str,
@@ -146,6 +112,25 @@ pub fn load_level(
     let defaults = LodOptions::default().levels.len();
     if file.is_none() && level > defaults {
         bail!("--lod {level}: the default pyramid has levels 0..={defaults}");
+    }
+    if file.is_none() {
+        // On demand: the default pyramid when it is cached, otherwise only
+        // this level, built alone (the same level, bit for bit) into a file
+        // of its own, so the cache holds what was built.
+        let opts = LodOptions::default();
+        if !default_path(mesh, name, &opts)?.is_file() {
+            let one = LodOptions {
+                levels: vec![opts.levels[level - 1]],
+                ..opts
+            };
+            let path = default_path(mesh, name, &one)?;
+            let mut p = build_or_load(mesh, name, &one, &path)?;
+            return p
+                .levels
+                .pop()
+                .map(|l| l.mesh)
+                .with_context(|| format!("{}: no level in the file", path.display()));
+        }
     }
     let p = load_pyramid(mesh, name, file)?;
     if level >= p.len() {

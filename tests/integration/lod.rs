@@ -8,6 +8,7 @@ use std::collections::HashMap;
 use tetcast_core::demo::{demo_mesh_sized, DemoSize};
 use tetcast_core::lod::delaunay::{insphere, orient, Delaunay};
 use tetcast_core::lod::{self, cache, LodOptions, Origin};
+use tetcast_core::progress::Silent;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::tf::TransferFunction;
 use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
@@ -149,7 +150,7 @@ fn delaunay_cospherical_points() {
 fn demo_pyramid_levels_are_conforming_and_render() {
     let m = small();
     let opts = LodOptions::default();
-    let p = lod::build_pyramid(&m, &opts, &mut |_| {}).expect("pyramid");
+    let p = lod::build_pyramid(&m, &opts, &Silent).expect("pyramid");
     assert_eq!(p.len(), 5);
     let bv = &m.topology().boundary_vertex;
     let key = |v: glam::Vec3| v.to_array().map(f32::to_bits);
@@ -265,7 +266,7 @@ fn demo_simplified_boundary_levels_render() {
         simplify_boundary: true,
         ..LodOptions::default()
     };
-    let p = lod::build_pyramid(&m, &opts, &mut |_| {}).expect("pyramid");
+    let p = lod::build_pyramid(&m, &opts, &Silent).expect("pyramid");
     for l in &p.levels {
         let s = &l.stats;
         assert!(
@@ -287,12 +288,12 @@ fn cache_round_trips_and_rejects_corruption() {
     let dir = std::env::temp_dir().join(format!("tetcast-lod-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let path = dir.join("demo.lod");
-    let (p, o) = lod::load_or_build(&m, &opts, &path, &mut |_| {}).expect("build");
+    let (p, o) = lod::load_or_build(&m, &opts, &path, &Silent).expect("build");
     assert_eq!(o, Origin::BuiltMissing);
     let bytes = std::fs::read(&path).expect("written");
     assert_eq!(cache::encode(&p), bytes);
     // Second run: loaded, bit-identical.
-    let (q, o) = lod::load_or_build(&m, &opts, &path, &mut |_| {}).expect("load");
+    let (q, o) = lod::load_or_build(&m, &opts, &path, &Silent).expect("load");
     assert_eq!(o, Origin::Cached);
     assert_eq!(cache::encode(&q), bytes);
     assert_eq!(q.levels[0].mesh.positions(), p.levels[0].mesh.positions());
@@ -323,7 +324,7 @@ fn cache_round_trips_and_rejects_corruption() {
     let mid = b.len() / 2;
     b[mid] ^= 1;
     std::fs::write(&path, &b).expect("corrupt");
-    let (_, o) = lod::load_or_build(&m, &opts, &path, &mut |_| {}).expect("rebuild");
+    let (_, o) = lod::load_or_build(&m, &opts, &path, &Silent).expect("rebuild");
     assert!(matches!(o, Origin::BuiltRejected(_)), "{o:?}");
     // The rebuilt file holds the same levels (only the build times differ).
     let r = cache::decode(&std::fs::read(&path).expect("rewritten")).expect("valid");
@@ -335,7 +336,7 @@ fn cache_round_trips_and_rejects_corruption() {
         ghost_offset: 0.05,
         ..opts.clone()
     };
-    let (_, o) = lod::load_or_build(&m, &other, &path, &mut |_| {}).expect("rebuild");
+    let (_, o) = lod::load_or_build(&m, &other, &path, &Silent).expect("rebuild");
     assert_eq!(o, Origin::BuiltStale);
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -368,4 +369,92 @@ fn real_data_levels_render() {
         assert!(l.stats.coverage > 0.95, "{file}: {:?}", l.stats);
         render_ok(&l.mesh, 64, file);
     }
+}
+
+/// `--lod N` with no pyramid in the cache builds that level alone into a
+/// file of its own (one level, N's percentage), loads it from there next
+/// time, and it is the same level as the whole pyramid's, byte for byte.
+#[test]
+fn a_level_asked_for_alone_is_built_alone_and_cached() {
+    use std::process::Command;
+    let d = std::env::temp_dir().join(format!("tetcast-lod-demand-{}", std::process::id()));
+    let cache = d.join("cache");
+    std::fs::create_dir_all(&cache).expect("temp dir");
+    let run = |args: &[&std::ffi::OsStr]| {
+        let out = Command::new(crate::tetcast())
+            .args(args)
+            .env("TETCAST_CACHE", &cache)
+            .output()
+            .expect("run tetcast");
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        out
+    };
+    let os = |s: &str| std::ffi::OsString::from(s);
+    let xyz = d.join("gridxyz.bin");
+    run(&[
+        &os("gen"),
+        &os("--dims"),
+        &os("9x8x7"),
+        &os("--out"),
+        xyz.as_os_str(),
+    ]);
+    let alone = d.join("alone.vtu");
+    run(&[
+        &os("convert"),
+        xyz.as_os_str(),
+        &os("--lod"),
+        &os("3"),
+        &os("--out"),
+        alone.as_os_str(),
+    ]);
+    let files: Vec<_> = std::fs::read_dir(&cache)
+        .expect("cache")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "lod"))
+        .collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    let info = run(&[&os("lod"), &os("info"), files[0].as_os_str()]);
+    let table = String::from_utf8_lossy(&info.stdout);
+    assert!(
+        table
+            .lines()
+            .any(|l| l.trim_start().starts_with("1    75%")),
+        "{table}"
+    );
+    assert!(
+        !table.lines().any(|l| l.trim_start().starts_with("2 ")),
+        "{table}"
+    );
+    // Next time it comes from the cache.
+    let again = run(&[&os("info"), xyz.as_os_str(), &os("--lod"), &os("3")]);
+    assert!(String::from_utf8_lossy(&again.stderr).contains("levels loaded from"));
+    // The whole pyramid's level 3 is the same mesh.
+    let full = d.join("full.lod");
+    run(&[
+        &os("lod"),
+        &os("build"),
+        xyz.as_os_str(),
+        &os("--out"),
+        full.as_os_str(),
+    ]);
+    let whole = d.join("whole.vtu");
+    run(&[
+        &os("convert"),
+        xyz.as_os_str(),
+        &os("--lod"),
+        &os("3"),
+        &os("--lod-file"),
+        full.as_os_str(),
+        &os("--out"),
+        whole.as_os_str(),
+    ]);
+    assert_eq!(
+        std::fs::read(&alone).expect("alone"),
+        std::fs::read(&whole).expect("whole")
+    );
+    std::fs::remove_dir_all(&d).ok();
 }

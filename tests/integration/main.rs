@@ -6,6 +6,7 @@
 
 mod calibrate;
 mod inputs;
+mod gen;
 mod lod;
 mod outputs;
 mod readers;
