@@ -1,9 +1,13 @@
-//! `tetcast info` and `tetcast convert`.
+//! `tetcast info` and `tetcast convert`: the counts of a mesh ([`Counts`],
+//! also what Python's `Mesh.info()` returns) and the writing of a mesh
+//! ([`write_mesh`]).
 
 use crate::cli::{ConvertArgs, InfoArgs};
 use crate::load::load;
 use anyhow::{bail, Context};
-use tetcast_core::io;
+use serde::Serialize;
+use std::path::Path;
+use tetcast_core::{io, Mesh};
 
 /// Format an integer with thousands separators, as the paper's tables do.
 pub fn thousands(n: usize) -> String {
@@ -18,47 +22,102 @@ pub fn thousands(n: usize) -> String {
     out
 }
 
+/// One field of a mesh, as `tetcast info` lists it.
+#[derive(Clone, Debug, Serialize)]
+pub struct FieldInfo {
+    /// The field's name.
+    pub name: String,
+    /// Its finite range, if it has finite values.
+    pub range: Option<(f32, f32)>,
+    /// Whether it is the active field (marked `*`).
+    pub active: bool,
+}
+
+/// The counts `tetcast info` prints, for one mesh.
+#[derive(Clone, Debug, Serialize)]
+pub struct Counts {
+    pub vertices: usize,
+    pub tetrahedra: usize,
+    pub faces: usize,
+    pub boundary_faces: usize,
+    pub boundary_vertices: usize,
+    pub zero_volume: usize,
+    /// Against the majority orientation.
+    pub inverted: usize,
+    pub reoriented: usize,
+    /// Dropped for repeating a vertex.
+    pub dropped: usize,
+    /// The bounding box's lowest and highest corners.
+    pub bounds: ([f32; 3], [f32; 3]),
+    pub diagonal: f32,
+    pub volume: f64,
+    pub fields: Vec<FieldInfo>,
+}
+
+impl Counts {
+    /// The counts of `m`.
+    pub fn of(m: &Mesh) -> Counts {
+        let t = m.topology();
+        let r = m.report();
+        let (lo, hi) = m.bounds();
+        let active = m.active_field().map(|f| f.name.as_str());
+        Counts {
+            vertices: m.vertex_count(),
+            tetrahedra: m.tet_count(),
+            faces: t.face_count(),
+            boundary_faces: t.boundary_faces.len(),
+            boundary_vertices: t.boundary_vertex_count(),
+            zero_volume: r.zero_volume,
+            inverted: r.inverted,
+            reoriented: r.reoriented,
+            dropped: r.dropped_repeated,
+            bounds: (lo.to_array(), hi.to_array()),
+            diagonal: m.diagonal(),
+            volume: m.volume(),
+            fields: m
+                .fields()
+                .iter()
+                .map(|f| FieldInfo {
+                    name: f.name.clone(),
+                    range: f.range(),
+                    active: Some(f.name.as_str()) == active,
+                })
+                .collect(),
+        }
+    }
+}
+
 pub fn info(args: &InfoArgs) -> anyhow::Result<()> {
     let l = load(&args.mesh)?;
-    let m = &l.mesh;
-    let t = m.topology();
-    let r = m.report();
-    let (lo, hi) = m.bounds();
+    let c = Counts::of(&l.mesh);
     println!("mesh            {}", l.name);
-    println!("vertices        {}", thousands(m.vertex_count()));
-    println!("tetrahedra      {}", thousands(m.tet_count()));
-    println!("faces           {}", thousands(t.face_count()));
-    println!("boundary faces  {}", thousands(t.boundary_faces.len()));
-    println!("boundary verts  {}", thousands(t.boundary_vertex_count()));
-    println!("zero-volume     {}", thousands(r.zero_volume));
+    println!("vertices        {}", thousands(c.vertices));
+    println!("tetrahedra      {}", thousands(c.tetrahedra));
+    println!("faces           {}", thousands(c.faces));
+    println!("boundary faces  {}", thousands(c.boundary_faces));
+    println!("boundary verts  {}", thousands(c.boundary_vertices));
+    println!("zero-volume     {}", thousands(c.zero_volume));
     println!(
         "inverted        {} (against the majority orientation)",
-        thousands(r.inverted)
+        thousands(c.inverted)
     );
-    println!("reoriented      {}", thousands(r.reoriented));
-    if r.dropped_repeated > 0 {
-        println!(
-            "dropped         {} (repeated vertex)",
-            thousands(r.dropped_repeated)
-        );
+    println!("reoriented      {}", thousands(c.reoriented));
+    if c.dropped > 0 {
+        println!("dropped         {} (repeated vertex)", thousands(c.dropped));
     }
+    let (lo, hi) = c.bounds;
     println!(
         "bounds          [{:.6}, {:.6}, {:.6}] .. [{:.6}, {:.6}, {:.6}]",
-        lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
+        lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]
     );
-    println!("diagonal        {:.6}", m.diagonal());
-    println!("volume          {:.6}", m.volume());
-    let active = m.active_field().map(|f| f.name.as_str());
-    if m.fields().is_empty() {
+    println!("diagonal        {:.6}", c.diagonal);
+    println!("volume          {:.6}", c.volume);
+    if c.fields.is_empty() {
         println!("fields          none");
     }
-    for f in m.fields() {
-        let mark = if Some(f.name.as_str()) == active {
-            "*"
-        } else {
-            " "
-        };
-        match f.range() {
+    for f in &c.fields {
+        let mark = if f.active { "*" } else { " " };
+        match f.range {
             Some((a, b)) => println!("field {mark}        {:<20} [{a:.6e}, {b:.6e}]", f.name),
             None => println!("field {mark}        {:<20} (no finite values)", f.name),
         }
@@ -67,23 +126,28 @@ pub fn info(args: &InfoArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-pub fn convert(args: &ConvertArgs) -> anyhow::Result<()> {
-    let l = load(&args.mesh)?;
-    let ext = args
-        .out
+/// Write `mesh` to `out`, choosing the format by extension: `.vtu` (every
+/// field) or `.off` (the active field).
+pub fn write_mesh(mesh: &Mesh, out: &Path) -> anyhow::Result<()> {
+    let ext = out
         .extension()
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase())
         .unwrap_or_default();
     let result = match ext.as_str() {
-        "vtu" => io::vtu::write(&l.mesh, &args.out),
-        "off" => io::off::write(&l.mesh, &args.out),
+        "vtu" => io::vtu::write(mesh, out),
+        "off" => io::off::write(mesh, out),
         _ => bail!(
             "{}: unknown output format (use .vtu or .off)",
-            args.out.display()
+            out.display()
         ),
     };
-    result.with_context(|| format!("writing {}", args.out.display()))?;
+    result.with_context(|| format!("writing {}", out.display()))
+}
+
+pub fn convert(args: &ConvertArgs) -> anyhow::Result<()> {
+    let l = load(&args.mesh)?;
+    write_mesh(&l.mesh, &args.out)?;
     println!(
         "wrote {} ({} vertices, {} tetrahedra)",
         args.out.display(),

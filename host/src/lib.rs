@@ -15,7 +15,8 @@
 //! arguments ([`args`]), one frame as `tetcast render` makes it
 //! ([`render`]), the `tetcast info` counts and `tetcast convert`
 //! ([`info`]), camera paths ([`path`]) and a replay to its report
-//! ([`replay`], [`schema`]). Every other module is private.
+//! ([`replay`], [`schema`]), and levels of detail ([`pyramid`]). Every
+//! other module is private.
 
 pub mod args;
 mod chart;
@@ -26,7 +27,7 @@ pub mod load;
 mod lod;
 pub mod output;
 pub mod path;
-mod pyramid;
+pub mod pyramid;
 pub mod render;
 pub mod replay;
 mod report;

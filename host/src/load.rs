@@ -24,14 +24,7 @@ pub fn load(args: &MeshArgs) -> anyhow::Result<Loaded> {
         io::load(path, &opts)?
     };
     if let Some(name) = &args.field {
-        if !mesh.select_field(name) {
-            let have = mesh.field_names().join(", ");
-            bail!(
-                "{}: no field named {name:?} (it has: {})",
-                args.mesh,
-                if have.is_empty() { "none" } else { &have }
-            );
-        }
+        select_field(&mut mesh, &args.mesh, name)?;
     }
     if args.lod_file.is_some() && args.lod == 0 {
         bail!("--lod-file names a pyramid: give the level too, --lod N with N >= 1");
@@ -50,4 +43,17 @@ pub fn load(args: &MeshArgs) -> anyhow::Result<Loaded> {
         name: args.mesh.clone(),
         load_time,
     })
+}
+
+/// Make `field` the active field of `mesh` (called `name`), or say which
+/// fields it has.
+pub fn select_field(mesh: &mut Mesh, name: &str, field: &str) -> anyhow::Result<()> {
+    if !mesh.select_field(field) {
+        let have = mesh.field_names().join(", ");
+        bail!(
+            "{name}: no field named {field:?} (it has: {})",
+            if have.is_empty() { "none" } else { &have }
+        );
+    }
+    Ok(())
 }

@@ -1,4 +1,8 @@
 //! `tetcast render`: one frame, with its statistics.
+//!
+//! The command is cut into the steps the Python extension shares: the
+//! [`setup`] of a frame from the arguments, the [`frame`] itself on a
+//! caller's renderer, and the PNG's pixels ([`display_rgb`]).
 
 use crate::args::{camera_arg, check_parent, check_threads, parse_rgb, parse_size, tf_arg};
 use crate::cli::{ReconstructArg, RenderArgs};
@@ -6,6 +10,8 @@ use crate::load::load;
 use crate::output::{write_exr, write_png};
 use anyhow::{bail, Context};
 use tetcast_core::render::metrics::{compare, display8};
+use tetcast_core::render::camera::Camera;
+use tetcast_core::render::tf::TransferFunction;
 use tetcast_core::render::{
     FrameStats, Mode, OpticsKind, Quantity, RenderOptions, Renderer, Scene,
 };
@@ -51,11 +57,27 @@ pub fn print_stats(s: &FrameStats) {
     }
 }
 
-pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
-    let loaded = load(&args.mesh)?;
-    let (w, h) = parse_size(&args.size)?;
-    let camera = camera_arg(args.camera.as_deref(), &loaded)?;
-    let tf = tf_arg(args.tf.as_deref(), &loaded)?;
+/// What `tetcast render` decides before it builds the renderer: the frame's
+/// size, scene, background and the renderer's options.
+pub struct FrameSetup {
+    /// Image width and height.
+    pub size: (u32, u32),
+    /// The scene: camera, transfer function, optics, quantity, eps.
+    pub scene: Scene,
+    /// The background the PNG is composited over.
+    pub background: [f32; 3],
+    /// The renderer's options (capacity `size`).
+    pub opts: RenderOptions,
+}
+
+/// Check `args` beyond the mesh, size, camera and transfer function (given
+/// already read, in that order) and make the frame's setup.
+pub fn setup(
+    args: &RenderArgs,
+    (w, h): (u32, u32),
+    camera: Camera,
+    tf: TransferFunction,
+) -> anyhow::Result<FrameSetup> {
     let optics = args.optics.kind();
     let quantity = args.quantity.quantity();
     let background = match &args.background {
@@ -90,17 +112,27 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
     for out in [&args.png, &args.exr].into_iter().flatten() {
         check_parent(out)?;
     }
+    Ok(FrameSetup {
+        size: (w, h),
+        scene,
+        background,
+        opts,
+    })
+}
+
+/// Render the frame `args` asks for (exact, block, anytime or adaptive)
+/// with `r`, whose capacity holds `s.size`.
+pub fn frame(r: &mut Renderer, args: &RenderArgs, s: &FrameSetup) -> anyhow::Result<FrameStats> {
+    let (scene, (w, h)) = (&s.scene, s.size);
     let adaptive = args.reconstruct == ReconstructArg::Adaptive;
     let reconstruct = args.reconstruct.reconstruct();
-    let mut r =
-        Renderer::new(&loaded.mesh, opts).with_context(|| format!("preparing {}", loaded.name))?;
-    let stats = match (args.block, args.deadline_ms) {
+    Ok(match (args.block, args.deadline_ms) {
         (Some(_), Some(_)) => bail!("--block and --deadline-ms are alternatives; give one"),
-        (Some(p), None) if adaptive => adaptive_frame(&mut r, &scene, (w, h), p, background)?,
+        (Some(p), None) if adaptive => adaptive_frame(r, scene, (w, h), p, s.background)?,
         (None, _) if adaptive => {
             bail!("--reconstruct adaptive needs --block P (2..=9): the ray budget")
         }
-        (Some(p), None) => r.render_mode(&scene, w, h, Mode::Block { p, reconstruct })?,
+        (Some(p), None) => r.render_mode(scene, w, h, Mode::Block { p, reconstruct })?,
         (None, Some(ms)) => {
             if !(ms.is_finite() && ms >= 0.0) {
                 bail!("--deadline-ms {ms}: must be a non-negative number");
@@ -114,10 +146,40 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
                 restart: true,
                 reconstruct,
             };
-            r.render_mode(&scene, w, h, mode)?
+            r.render_mode(scene, w, h, mode)?
         }
-        (None, None) => r.render(&scene, w, h)?,
-    };
+        (None, None) => r.render(scene, w, h)?,
+    })
+}
+
+/// The 8-bit RGB image of a raw frame, as the PNG holds it: colour over
+/// the background, or a quantity as grey normalised by the frame's maximum.
+pub fn display_rgb(raw: &[[f32; 4]], quantity: Quantity, background: [f32; 3]) -> Vec<u8> {
+    match quantity {
+        Quantity::Color => raw.iter().flat_map(|&p| display8(p, background)).collect(),
+        _ => {
+            // Diagnostics: grey scale normalised by the frame's maximum.
+            let max = raw.iter().map(|p| p[0]).fold(0.0f32, f32::max).max(1e-30);
+            raw.iter()
+                .flat_map(|p| {
+                    let g = ((p[0] / max).clamp(0.0, 1.0) * 255.0).round() as u8;
+                    [g, g, g]
+                })
+                .collect()
+        }
+    }
+}
+
+pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
+    let loaded = load(&args.mesh)?;
+    let size = parse_size(&args.size)?;
+    let camera = camera_arg(args.camera.as_deref(), &loaded)?;
+    let tf = tf_arg(args.tf.as_deref(), &loaded)?;
+    let s = setup(args, size, camera, tf)?;
+    let ((w, h), scene, background) = (s.size, &s.scene, s.background);
+    let mut r = Renderer::new(&loaded.mesh, s.opts)
+        .with_context(|| format!("preparing {}", loaded.name))?;
+    let stats = frame(&mut r, args, &s)?;
     print_stats(&stats);
     if args.deadline_ms.is_some() {
         println!(
@@ -135,26 +197,13 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<()> {
     let mut raw = vec![[0f32; 4]; (w * h) as usize];
     r.copy_rows(&mut raw);
     if args.compare_exact {
-        let t = r.render(&scene, w, h)?;
+        let t = r.render(scene, w, h)?;
         let err = compare(r.image(), &raw, background);
         println!("exact           {:.2} ms", t.t_total * 1e3);
         println!("error           {err}");
     }
     if let Some(png) = &args.png {
-        let rgb: Vec<u8> = match quantity {
-            Quantity::Color => raw.iter().flat_map(|&p| display8(p, background)).collect(),
-            _ => {
-                // Diagnostics: grey scale normalised by the frame's maximum.
-                let max = raw.iter().map(|p| p[0]).fold(0.0f32, f32::max).max(1e-30);
-                raw.iter()
-                    .flat_map(|p| {
-                        let g = ((p[0] / max).clamp(0.0, 1.0) * 255.0).round() as u8;
-                        [g, g, g]
-                    })
-                    .collect()
-            }
-        };
-        write_png(png, w, h, rgb)?;
+        write_png(png, w, h, display_rgb(&raw, scene.quantity, background))?;
         println!("wrote           {}", png.display());
     }
     if let Some(exr) = &args.exr {

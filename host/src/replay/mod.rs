@@ -114,7 +114,8 @@ pub fn run_with<C: FrameClock + Send>(a: &ReplayArgs, clock: C) -> anyhow::Resul
     for p in [&a.report, &a.csv, &a.html].into_iter().flatten() {
         check_parent(p)?;
     }
-    let mut rp = prepare(a)?;
+    let loaded = load(&mesh_args(a))?;
+    let mut rp = prepare(a, &loaded, None)?;
     print_header(&rp, a);
     let bar = progress_bar(rp.frames);
     let rows = play(&mut rp, a, clock, &bar);
@@ -123,6 +124,22 @@ pub fn run_with<C: FrameClock + Send>(a: &ReplayArgs, clock: C) -> anyhow::Resul
     let summary = ReplaySummary::from_frames(&rows);
     summary.print();
     write_outputs(&rp, a, summary, rows)
+}
+
+/// A replay of `loaded` as `a` asks, on `clock`, printing nothing and
+/// writing no file but `--frames-out`'s: the report `--report` writes.
+/// `path`, with its name in the report, replaces `a.path` when given.
+pub fn report<C: FrameClock + Send>(
+    a: &ReplayArgs,
+    loaded: &Loaded,
+    path: Option<(CameraPath, String)>,
+    clock: C,
+) -> anyhow::Result<Report> {
+    check_hz(a.hz)?;
+    let mut rp = prepare(a, loaded, path)?;
+    let rows = play(&mut rp, a, clock, &ProgressBar::hidden())?;
+    let summary = ReplaySummary::from_frames(&rows);
+    Ok(report_of(&rp, a, summary, rows))
 }
 
 /// The camera path: a file, or one generated around the mesh.
@@ -153,22 +170,39 @@ fn level_meshes(a: &ReplayArgs, loaded: &Loaded, levels: bool) -> anyhow::Result
     Ok(p.levels.into_iter().map(|l| l.mesh).collect())
 }
 
-/// Load, build the path, the scene, the configurations, the controller
-/// and the renderers: everything before the first frame.
-fn prepare(a: &ReplayArgs) -> anyhow::Result<Replay> {
+/// The mesh a replay loads: with the levels of detail in the loop,
+/// `--lod-file` names the pyramid of the levels, not one level.
+fn mesh_args(a: &ReplayArgs) -> crate::cli::MeshArgs {
     let mut mesh_args = a.mesh.clone();
-    let levels = !a.no_levels && a.mesh.lod == 0;
-    if levels {
-        // --lod-file names the pyramid of the levels, not one level.
+    if replays_levels(a) {
         mesh_args.lod_file = None;
     }
-    let loaded = load(&mesh_args)?;
+    mesh_args
+}
+
+/// Whether the pyramid's levels are in the loop.
+fn replays_levels(a: &ReplayArgs) -> bool {
+    !a.no_levels && a.mesh.lod == 0
+}
+
+/// Build the path (unless given), the scene, the configurations, the
+/// controller and the renderers of `loaded`: everything before the first
+/// frame.
+fn prepare(
+    a: &ReplayArgs,
+    loaded: &Loaded,
+    given: Option<(CameraPath, String)>,
+) -> anyhow::Result<Replay> {
+    let levels = replays_levels(a);
     let size_arg = a.size.as_deref().map(parse_size).transpose()?;
-    let (path, path_name) = camera_path(a, &loaded.mesh, size_arg)?;
+    let (path, path_name) = match given {
+        Some(p) => p,
+        None => camera_path(a, &loaded.mesh, size_arg)?,
+    };
     let (w, h) = size_arg.unwrap_or((path.size[0], path.size[1]));
     let scene = Scene {
         camera: path.camera_at(path.start()),
-        tf: tf_arg(a.tf.as_deref(), &loaded)?,
+        tf: tf_arg(a.tf.as_deref(), loaded)?,
         optics: OpticsKind::EmissionAbsorption,
         quantity: Quantity::Color,
         eps: None,
@@ -176,7 +210,7 @@ fn prepare(a: &ReplayArgs) -> anyhow::Result<Replay> {
     if let Some(dir) = &a.frames_out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let pyramid = level_meshes(a, &loaded, levels)?;
+    let pyramid = level_meshes(a, loaded, levels)?;
     let meshes: Vec<&Mesh> = std::iter::once(&loaded.mesh).chain(&pyramid).collect();
     let infos: Vec<LevelInfo> = meshes
         .iter()
@@ -361,6 +395,21 @@ fn play<C: FrameClock + Send>(
     })
 }
 
+/// The report of a replay whose frames were `rows`.
+fn report_of(rp: &Replay, a: &ReplayArgs, summary: ReplaySummary, rows: Vec<FrameRow>) -> Report {
+    Report {
+        mesh: rp.name.clone(),
+        path: rp.path_name.clone(),
+        controller: a.controller.name(),
+        hz: a.hz,
+        size: [rp.size.0, rp.size.1],
+        cells: rp.cells.clone(),
+        note: NOTE.to_string(),
+        summary,
+        frames: rows,
+    }
+}
+
 /// The CSV, the JSON report and the HTML page, as asked for.
 fn write_outputs(
     rp: &Replay,
@@ -379,17 +428,7 @@ fn write_outputs(
         println!("wrote           {}", csv.display());
     }
     if a.report.is_some() || a.html.is_some() {
-        let report = Report {
-            mesh: rp.name.clone(),
-            path: rp.path_name.clone(),
-            controller: a.controller.name(),
-            hz: a.hz,
-            size: [rp.size.0, rp.size.1],
-            cells: rp.cells.clone(),
-            note: NOTE.to_string(),
-            summary,
-            frames: rows,
-        };
+        let report = report_of(rp, a, summary, rows);
         if let Some(out) = &a.report {
             let json = serde_json::to_string_pretty(&report).context("encoding the report")?;
             write_file(out, json.as_bytes())?;
