@@ -9,8 +9,8 @@ use crate::cli::{ReconstructArg, RenderArgs};
 use crate::load::load;
 use crate::output::{write_exr, write_png};
 use anyhow::{bail, Context};
-use tetcast_core::render::metrics::{compare, display8};
 use tetcast_core::render::camera::Camera;
+use tetcast_core::render::metrics::{compare, display8};
 use tetcast_core::render::tf::TransferFunction;
 use tetcast_core::render::{
     FrameStats, Mode, OpticsKind, Quantity, RenderOptions, Renderer, Scene,
