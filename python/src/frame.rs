@@ -3,7 +3,7 @@
 //! the same frame (`tetcast::render::frame`), so the float image is the
 //! CLI's EXR and the 8-bit one its PNG, bit for bit.
 //!
-//! [`render`] and [`render_rgb8`] build a renderer per call; [`Renderer`]
+//! [`render`] builds a renderer per call; [`Renderer`]
 //! keeps one (and with it every buffer a frame needs) across calls, behind
 //! a mutex taken with the GIL released, so two Python threads may share it
 //! safely (one waits) and renderers of their own run at once.
@@ -12,7 +12,7 @@ use crate::errors::guard;
 use crate::mesh::Mesh;
 use anyhow::Context;
 use clap::ValueEnum;
-use numpy::{PyArray1, PyArray3, PyArrayMethods};
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use std::sync::{Arc, Mutex};
 use tetcast::args::{camera_arg, parse_size, tf_arg};
@@ -150,32 +150,32 @@ fn one_frame(
     })
 }
 
-/// `raw` as a float32 (height, width, 4) array.
-fn float_image<'py>(
-    py: Python<'py>,
-    (w, h): (u32, u32),
-    raw: Vec<[f32; 4]>,
-) -> PyResult<Bound<'py, PyArray3<f32>>> {
-    PyArray1::from_vec(py, raw.into_flattened()).reshape([h as usize, w as usize, 4])
+/// The frame as Python gets it: the raw rows as float32 (height, width,
+/// 4), as the CLI's EXR holds them, or with `rgb8` the PNG's pixels as
+/// uint8 (height, width, 3).
+fn image(py: Python<'_>, s: &FrameSetup, raw: Vec<[f32; 4]>, rgb8: bool) -> PyResult<PyObject> {
+    let (w, h) = (s.size.0 as usize, s.size.1 as usize);
+    Ok(if rgb8 {
+        let rgb = display_rgb(&raw, s.scene.quantity, s.background);
+        PyArray1::from_vec(py, rgb)
+            .reshape([h, w, 3])?
+            .into_any()
+            .unbind()
+    } else {
+        let flat = raw.into_flattened();
+        PyArray1::from_vec(py, flat)
+            .reshape([h, w, 4])?
+            .into_any()
+            .unbind()
+    })
 }
 
-/// The PNG's pixels of `raw` as a uint8 (height, width, 3) array.
-fn rgb8_image<'py>(
-    py: Python<'py>,
-    s: &FrameSetup,
-    raw: &[[f32; 4]],
-) -> PyResult<Bound<'py, PyArray3<u8>>> {
-    let (w, h) = s.size;
-    let rgb = display_rgb(raw, s.scene.quantity, s.background);
-    PyArray1::from_vec(py, rgb).reshape([h as usize, w as usize, 3])
-}
-
-/// One frame of `mesh`: float32 (height, width, 4), as the CLI's EXR.
+/// One frame of `mesh` (see [`image`]).
 #[pyfunction]
-#[pyo3(signature = (mesh, camera, tf, size, knobs, threads=0, lazy=false))]
+#[pyo3(signature = (mesh, camera, tf, size, knobs, threads=0, lazy=false, rgb8=false))]
 #[allow(clippy::too_many_arguments)]
-pub fn render<'py>(
-    py: Python<'py>,
+pub fn render(
+    py: Python<'_>,
     mesh: &Mesh,
     camera: Source,
     tf: Source,
@@ -183,27 +183,10 @@ pub fn render<'py>(
     knobs: Knobs,
     threads: usize,
     lazy: bool,
-) -> PyResult<Bound<'py, PyArray3<f32>>> {
+    rgb8: bool,
+) -> PyResult<PyObject> {
     let (s, rows) = one_frame(py, mesh, camera, tf, size, &knobs, (threads, lazy))?;
-    float_image(py, s.size, rows)
-}
-
-/// One frame of `mesh`: uint8 (height, width, 3), as the CLI's PNG.
-#[pyfunction]
-#[pyo3(signature = (mesh, camera, tf, size, knobs, threads=0, lazy=false))]
-#[allow(clippy::too_many_arguments)]
-pub fn render_rgb8<'py>(
-    py: Python<'py>,
-    mesh: &Mesh,
-    camera: Source,
-    tf: Source,
-    size: String,
-    knobs: Knobs,
-    threads: usize,
-    lazy: bool,
-) -> PyResult<Bound<'py, PyArray3<u8>>> {
-    let (s, rows) = one_frame(py, mesh, camera, tf, size, &knobs, (threads, lazy))?;
-    rgb8_image(py, &s, &rows)
+    image(py, &s, rows, rgb8)
 }
 
 /// A renderer of one mesh with a fixed capacity, kept across frames.
@@ -285,31 +268,18 @@ impl Renderer {
         &self.size
     }
 
-    /// One frame: float32 (height, width, 4).
-    #[pyo3(signature = (camera, tf, knobs, size=None))]
-    fn render<'py>(
+    /// One frame (see [`image`]); `size` defaults to the capacity.
+    #[pyo3(signature = (camera, tf, knobs, size=None, rgb8=false))]
+    fn render(
         &self,
-        py: Python<'py>,
+        py: Python<'_>,
         camera: Source,
         tf: Source,
         knobs: Knobs,
         size: Option<String>,
-    ) -> PyResult<Bound<'py, PyArray3<f32>>> {
+        rgb8: bool,
+    ) -> PyResult<PyObject> {
         let (s, rows) = self.frame(py, camera, tf, size, &knobs)?;
-        float_image(py, s.size, rows)
-    }
-
-    /// One frame: uint8 (height, width, 3).
-    #[pyo3(signature = (camera, tf, knobs, size=None))]
-    fn render_rgb8<'py>(
-        &self,
-        py: Python<'py>,
-        camera: Source,
-        tf: Source,
-        knobs: Knobs,
-        size: Option<String>,
-    ) -> PyResult<Bound<'py, PyArray3<u8>>> {
-        let (s, rows) = self.frame(py, camera, tf, size, &knobs)?;
-        rgb8_image(py, &s, &rows)
+        image(py, &s, rows, rgb8)
     }
 }

@@ -32,7 +32,6 @@ fn _tetcast(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<mesh::Mesh>()?;
     m.add_class::<frame::Renderer>()?;
     m.add_function(wrap_pyfunction!(frame::render, m)?)?;
-    m.add_function(wrap_pyfunction!(frame::render_rgb8, m)?)?;
     m.add_function(wrap_pyfunction!(replay::camera_path, m)?)?;
     m.add_function(wrap_pyfunction!(replay::replay, m)?)?;
     Ok(())

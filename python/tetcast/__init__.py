@@ -104,7 +104,16 @@ def _path(x: Optional[PathLike]) -> Optional[str]:
     return None if x is None else os.fspath(x)
 
 
-def _knobs(quantity, optics, background, eps, block, reconstruct, deadline_ms) -> dict:
+def _knobs(
+    *,
+    quantity: str = "color",
+    optics: str = "emission-absorption",
+    background: Optional[Sequence[float]] = None,
+    eps: Optional[float] = None,
+    block: Optional[int] = None,
+    reconstruct: str = "nearest",
+    deadline_ms: Optional[float] = None,
+) -> dict:
     """A frame's options as the native layer takes them."""
     if background is not None and not isinstance(background, str):
         try:
@@ -345,71 +354,49 @@ class Mesh:
             return self._m
         return self._m.level(int(lod), _path(lod_file))
 
-    def render(
-        self,
-        camera: Spec = None,
-        tf: Spec = None,
-        size: Size = (512, 512),
-        *,
-        quantity: str = "color",
-        optics: str = "emission-absorption",
-        background: Optional[Sequence[float]] = None,
-        eps: Optional[float] = None,
-        block: Optional[int] = None,
-        reconstruct: str = "nearest",
-        deadline_ms: Optional[float] = None,
-        lod: Optional[int] = None,
-        lod_file: Optional[PathLike] = None,
-        threads: int = 0,
-        lazy: bool = False,
-    ) -> np.ndarray:
+    def render(self, camera: Spec = None, tf: Spec = None, size: Size = (512, 512), **options: Any) -> np.ndarray:
         """One frame, as ``tetcast render --exr`` writes it: float32
         (height, width, 4) holding the raw premultiplied colour and opacity
         (C, A) before the background, or for ``quantity="thickness"`` or
         ``"crossings"`` the quantity in channel 0.
 
-        ``optics``: ``emission-absorption`` (``ea``), ``absorption``,
-        ``emission`` or ``mip``. ``eps``: early ray termination at opacity
-        1 - eps. ``block=P``: one ray per P x P block, rebuilt by
-        ``reconstruct`` (``nearest``, ``bilinear``, or ``adaptive`` with
-        P as the ray budget). ``deadline_ms``: an anytime frame.
-        ``lod=N``: level N of the mesh's level-of-detail pyramid (from
-        ``lod_file``, else the cache folder, built there when missing).
-        The GIL is released while it renders.
+        Options (keywords), as ``tetcast render`` takes them:
+        ``quantity`` (``color``, ``thickness``, ``crossings``),
+        ``optics`` (``emission-absorption`` or ``ea``, ``absorption``,
+        ``emission``, ``mip``), ``background`` (r, g, b in [0, 1]; black,
+        white for absorption), ``eps`` (early ray termination at opacity
+        1 - eps), ``block=P`` (one ray per P x P block, rebuilt by
+        ``reconstruct``: ``nearest``, ``bilinear``, or ``adaptive`` with P
+        as the ray budget), ``deadline_ms`` (an anytime frame), ``lod=N``
+        (level N of the mesh's level-of-detail pyramid, from ``lod_file``,
+        else the cache folder, built there when missing), ``threads`` (0:
+        all cores) and ``lazy``. The GIL is released while it renders.
         """
-        k = _knobs(quantity, optics, background, eps, block, reconstruct, deadline_ms)
-        m = self._level(lod, lod_file)
-        return _native.render(
-            m, _source(camera, "camera"), _source(tf, "transfer function"), _size(size), k, threads, lazy
-        )
+        return self._frame(camera, tf, size, False, **options)
 
-    def render_png(
+    def render_png(self, camera: Spec = None, tf: Spec = None, size: Size = (512, 512), **options: Any) -> np.ndarray:
+        """One frame as ``tetcast render --png`` writes it: uint8
+        (height, width, 3), round(255 clamp(C + (1 - A) background)), or a
+        quantity as grey scaled by the frame's maximum. Options as
+        :meth:`render`."""
+        return self._frame(camera, tf, size, True, **options)
+
+    def _frame(
         self,
-        camera: Spec = None,
-        tf: Spec = None,
-        size: Size = (512, 512),
+        camera: Spec,
+        tf: Spec,
+        size: Size,
+        rgb8: bool,
         *,
-        quantity: str = "color",
-        optics: str = "emission-absorption",
-        background: Optional[Sequence[float]] = None,
-        eps: Optional[float] = None,
-        block: Optional[int] = None,
-        reconstruct: str = "nearest",
-        deadline_ms: Optional[float] = None,
         lod: Optional[int] = None,
         lod_file: Optional[PathLike] = None,
         threads: int = 0,
         lazy: bool = False,
+        **knobs: Any,
     ) -> np.ndarray:
-        """One frame as ``tetcast render --png`` writes it: uint8
-        (height, width, 3), round(255 clamp(C + (1 - A) background)), or a
-        quantity as grey scaled by the frame's maximum. Arguments as
-        :meth:`render`."""
-        k = _knobs(quantity, optics, background, eps, block, reconstruct, deadline_ms)
         m = self._level(lod, lod_file)
-        return _native.render_rgb8(
-            m, _source(camera, "camera"), _source(tf, "transfer function"), _size(size), k, threads, lazy
-        )
+        cam, tfs = _source(camera, "camera"), _source(tf, "transfer function")
+        return _native.render(m, cam, tfs, _size(size), _knobs(**knobs), threads, lazy, rgb8)
 
     def renderer(
         self,
@@ -458,45 +445,20 @@ class Renderer:
         w, h = self._r.size.lower().split("x")
         return (int(w), int(h))
 
-    def render(
-        self,
-        camera: Spec = None,
-        tf: Spec = None,
-        *,
-        size: Optional[Size] = None,
-        quantity: str = "color",
-        optics: str = "emission-absorption",
-        background: Optional[Sequence[float]] = None,
-        eps: Optional[float] = None,
-        block: Optional[int] = None,
-        reconstruct: str = "nearest",
-        deadline_ms: Optional[float] = None,
-    ) -> np.ndarray:
-        """One frame, float32 (height, width, 4), as :meth:`Mesh.render`."""
-        k = _knobs(quantity, optics, background, eps, block, reconstruct, deadline_ms)
-        return self._r.render(
-            _source(camera, "camera"), _source(tf, "transfer function"), k, None if size is None else _size(size)
-        )
+    def render(self, camera: Spec = None, tf: Spec = None, *, size: Optional[Size] = None, **options: Any) -> np.ndarray:
+        """One frame, float32 (height, width, 4), as :meth:`Mesh.render`
+        (``size``: at most the renderer's, by default its own; the other
+        options but ``lod``, ``threads`` and ``lazy``, which the renderer
+        fixes)."""
+        return self._frame(camera, tf, size, False, options)
 
-    def render_png(
-        self,
-        camera: Spec = None,
-        tf: Spec = None,
-        *,
-        size: Optional[Size] = None,
-        quantity: str = "color",
-        optics: str = "emission-absorption",
-        background: Optional[Sequence[float]] = None,
-        eps: Optional[float] = None,
-        block: Optional[int] = None,
-        reconstruct: str = "nearest",
-        deadline_ms: Optional[float] = None,
-    ) -> np.ndarray:
+    def render_png(self, camera: Spec = None, tf: Spec = None, *, size: Optional[Size] = None, **options: Any) -> np.ndarray:
         """One frame, uint8 (height, width, 3), as :meth:`Mesh.render_png`."""
-        k = _knobs(quantity, optics, background, eps, block, reconstruct, deadline_ms)
-        return self._r.render_rgb8(
-            _source(camera, "camera"), _source(tf, "transfer function"), k, None if size is None else _size(size)
-        )
+        return self._frame(camera, tf, size, True, options)
+
+    def _frame(self, camera: Spec, tf: Spec, size: Optional[Size], rgb8: bool, knobs: dict) -> np.ndarray:
+        cam, tfs = _source(camera, "camera"), _source(tf, "transfer function")
+        return self._r.render(cam, tfs, _knobs(**knobs), None if size is None else _size(size), rgb8)
 
 
 def read(path: PathLike, field: Optional[str] = None, q: Optional[PathLike] = None) -> Mesh:

@@ -94,11 +94,13 @@ class Renderer:
     @property
     def size(self) -> str: ...
     def render(
-        self, camera: _Source, tf: _Source, knobs: _Knobs, size: Optional[str] = None
-    ) -> npt.NDArray[np.float32]: ...
-    def render_rgb8(
-        self, camera: _Source, tf: _Source, knobs: _Knobs, size: Optional[str] = None
-    ) -> npt.NDArray[np.uint8]: ...
+        self,
+        camera: _Source,
+        tf: _Source,
+        knobs: _Knobs,
+        size: Optional[str] = None,
+        rgb8: bool = False,
+    ) -> npt.NDArray[np.float32] | npt.NDArray[np.uint8]: ...
 
 def render(
     mesh: Mesh,
@@ -108,15 +110,7 @@ def render(
     knobs: _Knobs,
     threads: int = 0,
     lazy: bool = False,
-) -> npt.NDArray[np.float32]: ...
-def render_rgb8(
-    mesh: Mesh,
-    camera: _Source,
-    tf: _Source,
-    size: str,
-    knobs: _Knobs,
-    threads: int = 0,
-    lazy: bool = False,
-) -> npt.NDArray[np.uint8]: ...
+    rgb8: bool = False,
+) -> npt.NDArray[np.float32] | npt.NDArray[np.uint8]: ...
 def camera_path(kind: str, mesh: Mesh, size: str, motion: _Motion) -> str: ...
 def replay(mesh: Mesh, options: _ReplayOptions) -> str: ...
