@@ -135,7 +135,7 @@ def _array(a: Any, what: str, shape: Tuple[Optional[int], ...], kind: str) -> np
     """``a`` as a contiguous array of ``shape`` (``None``: any length) and
     kind ``"float"`` (float32) or ``"int"`` (int64), or an :class:`InputError`."""
     arr = np.asarray(a)
-    want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
+    want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ("," if len(shape) == 1 else "") + ")"
     if arr.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, arr.shape)):
         raise InputError(f"{what}: expected shape {want}, got {arr.shape}")
     if kind == "int":
@@ -148,7 +148,10 @@ def _array(a: Any, what: str, shape: Tuple[Optional[int], ...], kind: str) -> np
         return np.ascontiguousarray(arr, dtype=np.int64)
     if not (np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)):
         raise InputError(f"{what}: expected real numbers, got {arr.dtype}")
-    return np.ascontiguousarray(arr, dtype=np.float32)
+    # Values beyond float32 become infinite, which the mesh's own check
+    # reports by vertex; numpy's warning would only repeat it.
+    with np.errstate(over="ignore"):
+        return np.ascontiguousarray(arr, dtype=np.float32)
 
 
 def _fields(fields: Optional[Mapping[str, Any]], n: Optional[int]) -> list:
@@ -245,7 +248,7 @@ class Mesh:
         return Mesh.from_cells(
             grid.points,
             grid.celltypes,
-            grid.offset,
+            grid.cell_offsets if hasattr(grid, "cell_offsets") else grid.offset,
             grid.cell_connectivity,
             fields,
             field=field,
