@@ -88,7 +88,7 @@ except ImportError:
 if plt is not None:
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
     ax[0].imshow(rgb)
-    ax[0].set_title(f"{mesh.name}: exact")
+    ax[0].set_title(f"{pathlib.Path(mesh.name).name}: exact")
     ax[0].axis("off")
     ax[1].plot(t, ms, ".-", label="frame time")
     ax[1].axhline(1000 / report["hz"], color="k", ls="--", label="budget")

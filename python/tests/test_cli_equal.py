@@ -126,3 +126,14 @@ def test_errors_carry_the_cli_message(cli, tmp_path):
         with pytest.raises(kind) as e:
             tetcast.read(path)
         assert "tetcast: error: " + str(e.value) == r.stderr.strip()
+
+
+def test_a_level_of_detail_equals_the_cli_level(cli, tmp_path):
+    # Both build or load the demo's pyramid in the suite's cache folder
+    # (TETCAST_CACHE, set by conftest, is inherited by the binary).
+    exr = tmp_path / "lod.exr"
+    cli("render", "demo", "--lod", "2", "--size", "32x24", "--exr", exr)
+    demo = tetcast.read("demo")
+    image = demo.render(size=(32, 24), lod=2)
+    assert same_bits(image, read_exr(exr))
+    assert not same_bits(image, demo.render(size=(32, 24)))
