@@ -35,15 +35,34 @@ impl LoopMeshes {
     /// which renders that one level), its pyramid: from `--lod-file`,
     /// else the cache folder, built there when missing.
     pub fn load(args: &MeshArgs, no_levels: bool) -> anyhow::Result<LoopMeshes> {
-        let with_levels = !no_levels && args.lod == 0;
+        let loaded = load(&Self::level0_args(args, no_levels))?;
+        Self::with_loaded(loaded, args, no_levels)
+    }
+
+    /// What level 0 is loaded from: with the levels in the loop,
+    /// `--lod-file` names the pyramid of the levels, not one level.
+    pub fn level0_args(args: &MeshArgs, no_levels: bool) -> MeshArgs {
         let mut mesh_args = args.clone();
-        if with_levels {
-            // --lod-file names the pyramid of the levels, not one level.
+        if Self::with_levels(args, no_levels) {
             mesh_args.lod_file = None;
         }
-        let loaded = load(&mesh_args)?;
+        mesh_args
+    }
+
+    /// Whether the pyramid's levels are in the loop.
+    fn with_levels(args: &MeshArgs, no_levels: bool) -> bool {
+        !no_levels && args.lod == 0
+    }
+
+    /// The loop's meshes with `loaded` (from [`LoopMeshes::level0_args`])
+    /// as level 0.
+    pub fn with_loaded(
+        loaded: Loaded,
+        args: &MeshArgs,
+        no_levels: bool,
+    ) -> anyhow::Result<LoopMeshes> {
         let cached = || default_path(&loaded.mesh, &loaded.name, &LodOptions::default());
-        let (levels, pyramid_file) = if with_levels {
+        let (levels, pyramid_file) = if Self::with_levels(args, no_levels) {
             let file = match &args.lod_file {
                 Some(f) => f.clone(),
                 None => cached()?,

@@ -60,6 +60,7 @@ use crate::args::{check_hz, check_parent, parse_size, tf_arg};
 use crate::cli::ReplayArgs;
 use crate::frame::{render_decision, FrameResult};
 use crate::levels::LoopMeshes;
+use crate::load::{load, Loaded};
 use crate::output::{write_file, write_png};
 use crate::path::{self, CameraPath, GenParams, PathKind};
 use crate::schema::{FrameRow, ReplaySummary, Report};
@@ -117,7 +118,13 @@ pub fn run_with<C: FrameClock + Send>(a: &ReplayArgs, clock: C) -> anyhow::Resul
     for p in [&a.report, &a.csv, &a.html].into_iter().flatten() {
         check_parent(p)?;
     }
-    let mut rp = prepare(a)?;
+    let loaded = load(&LoopMeshes::level0_args(&a.mesh, a.no_levels))?;
+    let path = replay_path(a, &loaded.mesh, None)?;
+    let mut rp = {
+        // The meshes are needed only until the renderers are built.
+        let lm = LoopMeshes::with_loaded(loaded, &a.mesh, a.no_levels)?;
+        prepare(a, &lm, path)?
+    };
     print_header(&rp, a);
     let bar = progress_bar(rp.frames);
     let rows = play(&mut rp, a, clock, &bar);
@@ -126,6 +133,51 @@ pub fn run_with<C: FrameClock + Send>(a: &ReplayArgs, clock: C) -> anyhow::Resul
     let summary = ReplaySummary::from_frames(&rows);
     summary.print(|e| rp.errors.show(e));
     write_outputs(&rp, a, summary, rows)
+}
+
+/// A replay of `loaded` as `a` asks, on `clock`, printing nothing and
+/// writing no file but `--frames-out`'s: the report `--report` writes.
+/// `path`, with its name in the report, replaces `a.path` when given.
+pub fn report<C: FrameClock + Send>(
+    a: &ReplayArgs,
+    loaded: &Loaded,
+    path: Option<(CameraPath, String)>,
+    clock: C,
+) -> anyhow::Result<Report> {
+    check_hz(a.hz)?;
+    let path = replay_path(a, &loaded.mesh, path)?;
+    let mut rp = {
+        let own = Loaded {
+            mesh: loaded.mesh.clone(),
+            name: loaded.name.clone(),
+            load_time: loaded.load_time,
+        };
+        let lm = LoopMeshes::with_loaded(own, &a.mesh, a.no_levels)?;
+        prepare(a, &lm, path)?
+    };
+    let rows = play(&mut rp, a, clock, &ProgressBar::hidden())?;
+    let summary = ReplaySummary::from_frames(&rows);
+    Ok(report_of(&rp, a, summary, rows))
+}
+
+/// The path a replay plays (`given`, else `a`'s, around `mesh`), with its
+/// frame count bounded before any level of detail is built for it.
+fn replay_path(
+    a: &ReplayArgs,
+    mesh: &Mesh,
+    given: Option<(CameraPath, String)>,
+) -> anyhow::Result<(CameraPath, String)> {
+    let path = match given {
+        Some(p) => p,
+        None => camera_path(a, mesh, replay_size(a)?)?,
+    };
+    path.0.frames_at(a.hz)?;
+    Ok(path)
+}
+
+/// The `--size` of `a`, if given.
+fn replay_size(a: &ReplayArgs) -> anyhow::Result<Option<(u32, u32)>> {
+    a.size.as_deref().map(parse_size).transpose()
 }
 
 /// The camera path: a file, or one generated around the mesh.
@@ -147,12 +199,13 @@ fn camera_path(
 
 /// Load, build the path, the scene, the configurations, the controller
 /// and the renderers: everything before the first frame.
-fn prepare(a: &ReplayArgs) -> anyhow::Result<Replay> {
-    let lm = LoopMeshes::load(&a.mesh, a.no_levels)?;
+fn prepare(
+    a: &ReplayArgs,
+    lm: &LoopMeshes,
+    (path, path_name): (CameraPath, String),
+) -> anyhow::Result<Replay> {
     let loaded = &lm.loaded;
-    let size_arg = a.size.as_deref().map(parse_size).transpose()?;
-    let (path, path_name) = camera_path(a, &loaded.mesh, size_arg)?;
-    // Bounded before the levels are built for it.
+    let size_arg = replay_size(a)?;
     let frames = path.frames_at(a.hz)?;
     let (w, h) = size_arg.unwrap_or((path.size[0], path.size[1]));
     let scene = Scene {
@@ -175,7 +228,7 @@ fn prepare(a: &ReplayArgs) -> anyhow::Result<Replay> {
     };
     let mut renderers = lm.renderers(opts)?;
     // The calibration reads the raw image (the renderers' default output).
-    let errors = choose_errors(&a.errors, &set, &mut renderers, &scene, &lm)?;
+    let errors = choose_errors(&a.errors, &set, &mut renderers, &scene, lm)?;
     let budget = Ticks::from_secs_f64(1.0 / a.hz);
     let controller = build_controller(a.controller, &set, &errors.model, budget)?;
     // What the frames make: the display image, and the raw one that the
@@ -352,6 +405,21 @@ fn play<C: FrameClock + Send>(
     })
 }
 
+/// The report of a replay whose frames were `rows`.
+fn report_of(rp: &Replay, a: &ReplayArgs, summary: ReplaySummary, rows: Vec<FrameRow>) -> Report {
+    Report {
+        mesh: rp.name.clone(),
+        path: rp.path_name.clone(),
+        controller: a.controller.name(),
+        hz: a.hz,
+        size: [rp.size.0, rp.size.1],
+        cells: rp.cells.clone(),
+        note: NOTE.to_string(),
+        summary,
+        frames: rows,
+    }
+}
+
 /// The CSV, the JSON report and the HTML page, as asked for.
 fn write_outputs(
     rp: &Replay,
@@ -370,17 +438,7 @@ fn write_outputs(
         println!("wrote           {}", csv.display());
     }
     if a.report.is_some() || a.html.is_some() {
-        let report = Report {
-            mesh: rp.name.clone(),
-            path: rp.path_name.clone(),
-            controller: a.controller.name(),
-            hz: a.hz,
-            size: [rp.size.0, rp.size.1],
-            cells: rp.cells.clone(),
-            note: NOTE.to_string(),
-            summary,
-            frames: rows,
-        };
+        let report = report_of(rp, a, summary, rows);
         if let Some(out) = &a.report {
             let json = serde_json::to_string_pretty(&report).context("encoding the report")?;
             write_file(out, json.as_bytes())?;
