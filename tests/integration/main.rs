@@ -5,8 +5,8 @@
 //! it from [`tetcast`], with no nested `cargo build`.
 
 mod calibrate;
-mod inputs;
 mod gen;
+mod inputs;
 mod lod;
 mod outputs;
 mod readers;
