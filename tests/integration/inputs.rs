@@ -316,9 +316,6 @@ fn class13_thickness_tolerance_follows_the_image_model() {
 
 // ------------------------------------------------------ mutated JSON
 
-/// Extinction from which the optics before issue 15's class 5 give NaN.
-const LARGE_TAU: f64 = 1e6;
-
 /// Render `scene` at 8x8 on `r` and check every pixel is finite.
 fn frame_is_finite(r: &mut Renderer, scene: &Scene) -> Result<(), TestCaseError> {
     match r.render(scene, 8, 8) {
@@ -399,10 +396,6 @@ proptest! {
         let m = two_tets();
         match TransferFunction::from_json(&text) {
             Err(e) => prop_assert!(!e.to_string().is_empty()),
-            // Large extinction giving NaN colour is class 5 of the issue,
-            // the walk's (its branch fixes the optics): until that is
-            // merged, such functions are only parsed here.
-            Ok(tf) if tf.tau.iter().any(|&t| t >= LARGE_TAU) => {}
             Ok(tf) => {
                 let c = Camera::framing(&m);
                 frame_is_finite(&mut renderer(&m), &scene(c, tf))?;
