@@ -97,6 +97,9 @@ NAN = CORNERS.copy()
 NAN[3, 1] = np.nan
 HUGE = CORNERS.copy()
 HUGE[2, 0] = 1e300
+# Two more distinct tetrahedra on the face {0, 3, 5}, which the central
+# tetrahedron and the corner one at 1 already share: four cells on one face.
+ON_ONE_FACE = np.array([[0, 3, 5, 2], [0, 3, 5, 4]])
 
 
 @pytest.mark.parametrize(
@@ -116,7 +119,7 @@ HUGE[2, 0] = 1e300
         (bad(tets=np.where(FIVE == 5, -1, FIVE)), "tetrahedron 0 names vertex -1, but there are only 8 vertices"),
         (bad(tets=np.where(FIVE == 5, 2**63, FIVE).astype(np.uint64)), "out of range"),
         (bad(tets=np.zeros((0, 4), int)), "the mesh has no tetrahedra"),
-        (bad(tets=np.vstack([FIVE, FIVE[:1], FIVE[:1]])), "non-manifold face"),
+        (bad(tets=np.vstack([FIVE, ON_ONE_FACE])), "non-manifold face"),
     ],
 )
 def test_bad_arrays_raise(make, message):

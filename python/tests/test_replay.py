@@ -38,7 +38,7 @@ def test_replay_of_a_path_dict_with_a_tf_dict(demo):
 
 
 def test_replay_errors_carry_the_cli_message(demo):
-    with pytest.raises(tetcast.InputError, match=r"--hz 0: must be in \(0, 1000\]"):
+    with pytest.raises(tetcast.InputError, match=r"--hz 0: must be in \[0\.001, 1000\]"):
         tetcast.replay(demo, hz=0)
     with pytest.raises(tetcast.InputError, match="--controller"):
         tetcast.replay(demo, controller="best")
