@@ -60,7 +60,7 @@ use crate::frame::{render_decision, FrameResult};
 use crate::levels::LoopMeshes;
 use crate::load::Loaded;
 use crate::output::{write_file, write_png};
-use crate::path::{CameraPath, Keyframe};
+use crate::path::{CameraPath, Keyframe, MAX_FRAMES};
 use crate::replay::{choose_errors, tetcast_params, Errors};
 use anyhow::{bail, Context};
 use minifb::{Key, MouseButton, MouseMode, Window, WindowOptions};
@@ -408,8 +408,12 @@ fn check_args(a: &ViewArgs) -> anyhow::Result<(u32, u32)> {
     if w > MAX_SIDE || h > MAX_SIDE {
         bail!("--size {}: a window side is at most {MAX_SIDE}", a.size);
     }
-    if a.frames == Some(0) {
-        bail!("--frames 0: give at least one frame");
+    match a.frames {
+        Some(0) => bail!("--frames 0: give at least one frame"),
+        Some(n) if n > MAX_FRAMES => {
+            bail!("--frames {n}: a session has at most {MAX_FRAMES} frames")
+        }
+        _ => {}
     }
     for p in [&a.record, &a.screenshot, &a.camera_out, &a.tf_out]
         .into_iter()

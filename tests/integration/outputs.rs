@@ -340,6 +340,15 @@ fn counts_from_user_numbers_are_bounded() {
         &["render", "demo", "--size", "8x8", "--deadline-ms", "1e22"],
         &["--deadline-ms", "3600000"],
     );
+    // The viewer's frame count too (refused before any window opens; a
+    // build without the viewer refuses `view` itself).
+    if cfg!(feature = "view") {
+        refused(
+            &dir,
+            &["view", "demo", "--size", "8x8", "--frames", "100001"],
+            &["--frames 100001", "100000"],
+        );
+    }
     let p = dir.join("p.json");
     refused(
         &dir,
