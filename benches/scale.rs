@@ -26,7 +26,7 @@ use std::time::{Duration, Instant};
 use tetcast_benches::scene_for;
 use tetcast_core::io::{self, LoadOptions};
 use tetcast_core::lod::{self, LodOptions};
-use tetcast_core::mesh::build_topology;
+use tetcast_core::topology::build_adjacency;
 use tetcast_core::progress::Silent;
 use tetcast_core::render::{RenderOptions, Renderer};
 use tetcast_core::synthetic::{parse_count, WarpedGrid};
@@ -161,7 +161,7 @@ fn bench(c: &mut Criterion) {
         g.bench_function(format!("topology/{n}"), |b| {
             b.iter_custom(|iters| {
                 timed(iters, &stage_times[1], || {
-                    build_topology(nv, mesh.tets()).map(|t| t.faces.len())
+                    build_adjacency(nv, mesh.tets()).map(|a| a.boundary.len())
                 })
             })
         });

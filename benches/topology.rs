@@ -1,10 +1,11 @@
 //! Topology build time: the Liquid Oxygen Post (513,375 tetrahedra) must
 //! build well under a second on one core. Also the demo mesh, which needs no
-//! data. Single-threaded by construction (the build is sequential).
+//! data. The adjacency build and `Mesh::new`'s passes run on rayon's
+//! global pool (all cores).
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use tetcast_benches::load_dataset;
-use tetcast_core::mesh::build_topology;
+use tetcast_core::topology::build_adjacency;
 use tetcast_core::{Mesh, MeshParts};
 
 fn parts_of(m: &Mesh) -> MeshParts {
@@ -31,7 +32,7 @@ fn bench(c: &mut Criterion) {
     for (name, m) in &meshes {
         let nv = m.vertex_count();
         g.bench_function(format!("faces/{name}"), |b| {
-            b.iter(|| build_topology(nv, m.tets()).map(|t| t.faces.len()))
+            b.iter(|| build_adjacency(nv, m.tets()).map(|a| a.boundary.len()))
         });
         g.bench_function(format!("mesh_new/{name}"), |b| {
             b.iter_batched(|| parts_of(m), Mesh::new, BatchSize::LargeInput)

@@ -423,8 +423,8 @@ mod tests {
             assert_eq!(m.tet_count(), tets, "{size:?}");
             assert_eq!(cells.tet_count(), tets);
             assert_eq!(structured::tet_count(cells.dims()), tets);
-            assert_eq!(m.topology().faces.len(), faces, "{size:?}");
-            assert_eq!(m.topology().boundary_faces.len(), boundary, "{size:?}");
+            assert_eq!(m.face_count(), faces, "{size:?}");
+            assert_eq!(m.boundary().len(), boundary, "{size:?}");
             assert_eq!(2 * quads(cells.dims()), boundary);
         }
         assert_eq!(DemoSize::default(), DemoSize::Default);
@@ -452,7 +452,7 @@ mod tests {
     fn demo_is_conforming() {
         for size in [DemoSize::Small, DemoSize::Default] {
             let m = demo_mesh_sized(size).unwrap();
-            let topo = m.topology();
+            let topo = m.face_table();
             let (t, b) = (m.tet_count(), topo.boundary_faces.len());
             assert_eq!(topo.faces.len(), (4 * t + b) / 2);
             let mut interior = 0;

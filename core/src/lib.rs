@@ -5,12 +5,12 @@
 //! levels of detail ([`lod`]), all built on the flat arrays defined here.
 //!
 //! ## Why the data looks the way it does
-//! The frame's hot loop walks a ray from cell to cell through
-//! [`Topology::tet_neighbors`] and [`Topology::tet_faces`]. Both are flat
-//! `[u32; 4]` arrays indexed by [`TetId`], so one step of the walk is two
-//! 16-byte loads and no pointer chasing; faces are unique and carry their one
-//! or two cells, so per-face data can be precomputed once and shared by both
-//! sides. Everything that can go wrong with input (bad indices, NaN
+//! The frame's hot loop walks a ray from cell to cell through the mesh's
+//! own [`Mesh::tets`] and [`Mesh::neighbors`]: flat 16-byte records indexed
+//! by [`TetId`], each neighbour packed with the slot of the shared face on
+//! its side ([`Neighbor`]), so one step of the walk is two 16-byte loads and
+//! no pointer chasing, and the renderer shares these arrays instead of
+//! copying them. The full face table ([`Topology`]) is built on demand. Everything that can go wrong with input (bad indices, NaN
 //! coordinates, non-manifold faces, inverted or flat cells) is settled once in
 //! [`Mesh::new`], so the per-frame code needs no checks.
 
@@ -25,6 +25,7 @@ pub mod progress;
 pub mod render;
 pub mod structured;
 pub mod synthetic;
+pub mod topology;
 
-pub use ids::{FaceId, TetId, VertId};
+pub use ids::{FaceId, Neighbor, TetId, VertId};
 pub use mesh::{orient, Field, Mesh, MeshError, MeshParts, MeshReport, Topology, LOCAL_FACES};

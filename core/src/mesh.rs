@@ -1,9 +1,11 @@
 //! The mesh model: flat arrays of positions, tetrahedra and point fields, and
-//! the face topology the ray walk runs on.
+//! the compact adjacency the ray walk runs on (`topology.rs`).
 //!
 //! A [`Mesh`] is always valid once constructed: indices are in range,
 //! coordinates finite, every tetrahedron positively oriented (or flagged as
-//! zero-volume), and its [`Topology`] built. Readers produce a [`MeshParts`]
+//! zero-volume), and its adjacency built (per cell four packed
+//! [`Neighbor`]s and the boundary faces; the full face table is built on
+//! demand, [`Mesh::face_table`]). Readers produce a [`MeshParts`]
 //! and hand it to [`Mesh::new`], so every source goes through the same checks.
 //!
 //! # Policies
@@ -37,9 +39,13 @@
 //! - **A face shared by more than two tetrahedra** is an error
 //!   ([`MeshError::NonManifold`]).
 
-use crate::ids::{FaceId, TetId, VertId};
+use crate::ids::{Neighbor, TetId, VertId};
+use crate::topology::{build_adjacency, face_table, BoundarySlot};
+pub use crate::topology::Topology;
 use glam::Vec3;
+use rayon::prelude::*;
 use std::fmt;
+use std::sync::Arc;
 
 /// The local faces of a positively oriented tetrahedron `[a, b, c, d]`.
 ///
@@ -201,58 +207,23 @@ pub struct MeshReport {
     pub warnings: Vec<String>,
 }
 
-/// Face connectivity of a tetrahedral mesh.
+/// A validated tetrahedral mesh with point fields and its adjacency.
 ///
-/// All arrays are flat and indexed by the `u32` ids. Raw `u32::MAX` entries
-/// mean "none" (a boundary side); use [`TetId::get`] to turn them into
-/// `Option`s.
-#[derive(Clone, Debug, Default)]
-pub struct Topology {
-    /// Unique faces. A boundary face is ordered so that its normal
-    /// `(v1 - v0) x (v2 - v0)` points out of the mesh; an interior face is
-    /// ordered outward from `face_cells[f][0]`.
-    pub faces: Vec<[VertId; 3]>,
-    /// The one or two tetrahedra of each face; the second is `TetId::NONE` on
-    /// the boundary.
-    pub face_cells: Vec<[TetId; 2]>,
-    /// Per tetrahedron, the face opposite each of its four vertices.
-    pub tet_faces: Vec<[FaceId; 4]>,
-    /// Per tetrahedron, the neighbour across the face opposite each vertex,
-    /// or `TetId::NONE` on the boundary.
-    pub tet_neighbors: Vec<[TetId; 4]>,
-    /// The boundary faces, in face-id order.
-    pub boundary_faces: Vec<FaceId>,
-    /// Per vertex: does it lie on a boundary face?
-    pub boundary_vertex: Vec<bool>,
-}
-
-impl Topology {
-    /// Number of unique faces.
-    pub fn face_count(&self) -> usize {
-        self.faces.len()
-    }
-
-    /// Whether face `f` is on the boundary.
-    #[inline]
-    pub fn is_boundary(&self, f: FaceId) -> bool {
-        self.face_cells[f.idx()][1].is_none()
-    }
-
-    /// Number of boundary vertices.
-    pub fn boundary_vertex_count(&self) -> usize {
-        self.boundary_vertex.iter().filter(|&&b| b).count()
-    }
-}
-
-/// A validated tetrahedral mesh with point fields and topology.
+/// The big arrays are shared (`Arc`), so a renderer reads the mesh's own
+/// positions, cells and neighbours instead of copying them, and cloning a
+/// mesh copies only its fields.
 #[derive(Clone)]
 pub struct Mesh {
-    positions: Vec<Vec3>,
-    tets: Vec<[VertId; 4]>,
+    positions: Arc<[Vec3]>,
+    tets: Arc<[[VertId; 4]]>,
+    /// Per cell, the neighbour across each face, with its back-slot: the
+    /// walk's whole adjacency and the only per-face data kept.
+    neighbors: Arc<[[Neighbor; 4]]>,
+    /// The boundary faces in face-id order, as (cell, slot).
+    boundary: Vec<BoundarySlot>,
     zero_volume: Vec<bool>,
     fields: Vec<Field>,
     active: usize,
-    topology: Topology,
     report: MeshReport,
 }
 
@@ -261,7 +232,7 @@ impl fmt::Debug for Mesh {
         f.debug_struct("Mesh")
             .field("vertices", &self.positions.len())
             .field("tets", &self.tets.len())
-            .field("faces", &self.topology.faces.len())
+            .field("faces", &self.face_count())
             .field("fields", &self.field_names())
             .finish()
     }
@@ -296,13 +267,13 @@ impl Mesh {
     /// assert_eq!(mesh.report().reoriented, 1);
     /// // One cell is its own majority: reoriented, but not "inverted".
     /// assert_eq!(mesh.report().inverted, 0);
-    /// assert_eq!(mesh.topology().faces.len(), 4);
-    /// assert_eq!(mesh.topology().boundary_faces.len(), 4);
+    /// assert_eq!(mesh.face_count(), 4);
+    /// assert_eq!(mesh.boundary().len(), 4);
     /// ```
     pub fn new(parts: MeshParts) -> Result<Mesh, MeshError> {
         let MeshParts {
             positions,
-            tets,
+            mut tets,
             fields,
             warnings,
         } = parts;
@@ -320,13 +291,13 @@ impl Mesh {
                 count: tets.len(),
             });
         }
-        for (i, p) in positions.iter().enumerate() {
-            if !p.is_finite() {
-                return Err(MeshError::NonFinite {
-                    vertex: i,
-                    value: p.to_array(),
-                });
-            }
+        // Every pass below is a parallel map, count or first-position
+        // search, so its result does not depend on the thread count.
+        if let Some(i) = positions.par_iter().position_first(|p| !p.is_finite()) {
+            return Err(MeshError::NonFinite {
+                vertex: i,
+                value: positions[i].to_array(),
+            });
         }
         let (lo, hi) = bounds(&positions);
         let diagonal = (hi.as_dvec3() - lo.as_dvec3()).length();
@@ -346,41 +317,46 @@ impl Mesh {
             warnings,
             ..MeshReport::default()
         };
-        let mut kept: Vec<[VertId; 4]> = Vec::with_capacity(tets.len());
-        let mut input_index: Vec<u32> = Vec::with_capacity(tets.len());
-        for (i, t) in tets.iter().enumerate() {
-            for v in t {
-                if v.idx() >= nv {
-                    return Err(MeshError::IndexOutOfRange {
-                        tet: i,
-                        vertex: v.0,
-                        vertices: nv,
-                    });
-                }
-            }
-            let [a, b, c, d] = *t;
-            if a == b || a == c || a == d || b == c || b == d || c == d {
-                report.dropped_repeated += 1;
-                continue;
-            }
-            kept.push(*t);
-            input_index.push(i as u32);
+        let out_of_range = |t: &[VertId; 4]| t.iter().find(|v| v.idx() >= nv).copied();
+        if let Some(i) = tets
+            .par_iter()
+            .position_first(|t| out_of_range(t).is_some())
+        {
+            return Err(MeshError::IndexOutOfRange {
+                tet: i,
+                vertex: out_of_range(&tets[i]).map_or(u32::MAX, |v| v.0),
+                vertices: nv,
+            });
         }
+        let repeats = |t: &[VertId; 4]| {
+            let [a, b, c, d] = *t;
+            a == b || a == c || a == d || b == c || b == d || c == d
+        };
+        report.dropped_repeated = tets.par_iter().filter(|t| repeats(t)).count();
+        // Input positions of the kept cells, for error messages; `None`
+        // while they are the identity (no cell dropped), which costs nothing.
+        let mut input_index: Option<Vec<u32>> = None;
         if report.dropped_repeated > 0 {
+            input_index = Some(
+                (0..tets.len() as u32)
+                    .filter(|&i| !repeats(&tets[i as usize]))
+                    .collect(),
+            );
+            tets.retain(|t| !repeats(t));
             report.warnings.push(format!(
                 "dropped {} tetrahedra that repeat a vertex id",
                 report.dropped_repeated
             ));
         }
-        if kept.is_empty() {
+        if tets.is_empty() {
             return Err(match report.dropped_repeated {
                 0 => MeshError::Empty,
                 n => MeshError::AllRepeated(n),
             });
         }
         // Orientation by the exact predicate.
-        let mut signs: Vec<i8> = kept
-            .iter()
+        let mut signs: Vec<i8> = tets
+            .par_iter()
             .map(|t| {
                 let v = orient(
                     positions[t[0].idx()],
@@ -397,56 +373,61 @@ impl Mesh {
                 }
             })
             .collect();
-        let flip_flat =
-            signs.iter().filter(|&&s| s < 0).count() > signs.iter().filter(|&&s| s > 0).count();
-        let mut zero_volume: Vec<bool> = signs.iter().map(|&s| s == 0).collect();
-        for (t, &s) in kept.iter_mut().zip(&signs) {
+        let negative = signs.par_iter().filter(|&&s| s < 0).count();
+        let positive = signs.par_iter().filter(|&&s| s > 0).count();
+        let flip_flat = negative > positive;
+        tets.par_iter_mut().zip(&signs).for_each(|(t, &s)| {
             if s < 0 || (s == 0 && flip_flat) {
                 t.swap(2, 3);
             }
-        }
-        let in_input = |e: MeshError, input_index: &[u32]| match e {
-            MeshError::NonManifold { face, count, first } => MeshError::NonManifold {
+        });
+        let in_input = |e: MeshError, input_index: &Option<Vec<u32>>| match (e, input_index) {
+            (MeshError::NonManifold { face, count, first }, Some(ix)) => MeshError::NonManifold {
                 face,
                 count,
-                first: first.iter().map(|&t| input_index[t] as usize).collect(),
+                first: first.iter().map(|&t| ix[t] as usize).collect(),
             },
-            other => other,
+            (other, _) => other,
         };
-        // Repeated cells show in the topology: twins (a cell whose four
+        // Repeated cells show in the adjacency: twins (a cell whose four
         // neighbours are one cell) or, with three copies, a face of three.
-        let topology = match build_topology(nv, &kept) {
-            Ok(t) if !has_twins(&t) => t,
+        let adjacency = match build_adjacency(nv, &tets) {
+            Ok(a) if !has_twins(&a.neighbors) => a,
             first => {
-                let keep = first_copies(&kept);
+                let keep = first_copies(&tets);
                 let dropped = keep.iter().filter(|&&k| !k).count();
                 if dropped == 0 {
                     first.map_err(|e| in_input(e, &input_index))?
                 } else {
-                    retain_by(&mut kept, &keep);
-                    retain_by(&mut input_index, &keep);
+                    let mut ix = input_index.unwrap_or_else(|| (0..tets.len() as u32).collect());
+                    retain_by(&mut tets, &keep);
+                    retain_by(&mut ix, &keep);
                     retain_by(&mut signs, &keep);
-                    retain_by(&mut zero_volume, &keep);
+                    input_index = Some(ix);
                     report.dropped_duplicate = dropped;
                     report.warnings.push(format!(
                         "dropped {dropped} tetrahedra that repeat an earlier one (the same four vertex ids)"
                     ));
-                    build_topology(nv, &kept).map_err(|e| in_input(e, &input_index))?
+                    build_adjacency(nv, &tets).map_err(|e| in_input(e, &input_index))?
                 }
             }
         };
-        let positive = signs.iter().filter(|&&s| s > 0).count();
-        let negative = signs.iter().filter(|&&s| s < 0).count();
-        report.inverted = positive.min(negative);
-        report.reoriented = negative;
-        report.zero_volume = zero_volume.iter().filter(|&&z| z).count();
+        drop(input_index);
+        let zero_volume: Vec<bool> = signs.par_iter().map(|&s| s == 0).collect();
+        report.inverted = signs.par_iter().filter(|&&s| s > 0).count().min(
+            signs.par_iter().filter(|&&s| s < 0).count(),
+        );
+        report.reoriented = signs.par_iter().filter(|&&s| s < 0).count();
+        report.zero_volume = zero_volume.par_iter().filter(|&&z| z).count();
+        drop(signs);
         Ok(Mesh {
-            positions,
-            tets: kept,
+            positions: positions.into(),
+            tets: tets.into(),
+            neighbors: adjacency.neighbors,
+            boundary: adjacency.boundary,
             zero_volume,
             fields,
             active: 0,
-            topology,
             report,
         })
     }
@@ -469,10 +450,61 @@ impl Mesh {
         &self.zero_volume
     }
 
-    /// The face topology.
+    /// Per cell, the neighbour across the face opposite each vertex (with
+    /// the face's slot in that neighbour), or [`Neighbor::NONE`] on the
+    /// boundary.
     #[inline]
-    pub fn topology(&self) -> &Topology {
-        &self.topology
+    pub fn neighbors(&self) -> &[[Neighbor; 4]] {
+        &self.neighbors
+    }
+
+    /// The boundary faces, as (cell, slot), in face-id order.
+    #[inline]
+    pub fn boundary(&self) -> &[BoundarySlot] {
+        &self.boundary
+    }
+
+    /// The boundary faces' vertices, oriented outward, in face-id order.
+    pub fn boundary_triangles(&self) -> impl ExactSizeIterator<Item = [VertId; 3]> + '_ {
+        self.boundary.iter().map(|b| b.vertices(&self.tets))
+    }
+
+    /// Per vertex: does it lie on a boundary face?
+    pub fn boundary_vertex(&self) -> Vec<bool> {
+        let mut on = vec![false; self.positions.len()];
+        for f in self.boundary_triangles() {
+            for v in f {
+                on[v.idx()] = true;
+            }
+        }
+        on
+    }
+
+    /// Number of vertices on the boundary.
+    pub fn boundary_vertex_count(&self) -> usize {
+        self.boundary_vertex().iter().filter(|&&b| b).count()
+    }
+
+    /// Number of unique faces: each cell has four, an interior face is
+    /// shared by two.
+    pub fn face_count(&self) -> usize {
+        (4 * self.tets.len() + self.boundary.len()) / 2
+    }
+
+    /// The full face table (unique faces, their cells, each cell's faces),
+    /// built now from the adjacency: linear time, and as large as the
+    /// adjacency again, so build it only where faces must be numbered.
+    pub fn face_table(&self) -> Topology {
+        face_table(self.positions.len(), &self.tets, &self.neighbors)
+    }
+
+    /// The shared arrays a renderer reads: positions, cells, neighbours.
+    pub(crate) fn shared(&self) -> (Arc<[Vec3]>, Arc<[[VertId; 4]]>, Arc<[[Neighbor; 4]]>) {
+        (
+            Arc::clone(&self.positions),
+            Arc::clone(&self.tets),
+            Arc::clone(&self.neighbors),
+        )
     }
 
     /// What validation found.
@@ -579,10 +611,11 @@ impl Mesh {
 
 /// Whether some cell shares all four faces with one other cell (the two have
 /// the same vertices).
-fn has_twins(t: &Topology) -> bool {
-    t.tet_neighbors
-        .iter()
-        .any(|n| n[0].get().is_some() && n.iter().all(|&m| m == n[0]))
+fn has_twins(neighbors: &[[Neighbor; 4]]) -> bool {
+    neighbors.par_iter().any(|n| {
+        let c = n[0].cell();
+        c.is_some() && n.iter().all(|m| m.cell() == c)
+    })
 }
 
 /// Per cell, whether it is the first with its set of four vertex ids.
@@ -609,115 +642,14 @@ fn retain_by<T>(v: &mut Vec<T>, keep: &[bool]) {
     v.retain(|_| k.next().copied().unwrap_or(true));
 }
 
-/// The axis-aligned bounding box of `positions`.
+/// The axis-aligned bounding box of `positions` (min and max are exact, so
+/// the parallel reduction is the sequential fold's result).
 fn bounds(positions: &[Vec3]) -> (Vec3, Vec3) {
-    positions.iter().fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(lo, hi), &p| (lo.min(p), hi.max(p)),
-    )
-}
-
-/// Build the face topology of positively oriented tetrahedra over `nv`
-/// vertices.
-///
-/// Linear time: the `4n` face slots are bucketed by their smallest vertex
-/// with a counting sort, and each (short) bucket is sorted by the other two
-/// vertices to pair the two slots of every interior face. Face ids follow the
-/// bucket order, so they are deterministic.
-pub fn build_topology(nv: usize, tets: &[[VertId; 4]]) -> Result<Topology, MeshError> {
-    let nt = tets.len();
-    let slots = nt * 4;
-    // Bucket start per smallest vertex.
-    let mut start = vec![0u32; nv + 1];
-    let sorted_face = |t: usize, i: usize| -> [u32; 3] {
-        let tv = &tets[t];
-        let lf = LOCAL_FACES[i];
-        let mut k = [tv[lf[0]].0, tv[lf[1]].0, tv[lf[2]].0];
-        if k[0] > k[1] {
-            k.swap(0, 1);
-        }
-        if k[1] > k[2] {
-            k.swap(1, 2);
-        }
-        if k[0] > k[1] {
-            k.swap(0, 1);
-        }
-        k
-    };
-    for t in 0..nt {
-        for i in 0..4 {
-            start[sorted_face(t, i)[0] as usize + 1] += 1;
-        }
-    }
-    for v in 0..nv {
-        start[v + 1] += start[v];
-    }
-    // Scatter (key of the two larger vertices, slot) into bucket order.
-    let mut fill = start.clone();
-    let mut entries: Vec<(u64, u32)> = vec![(0, 0); slots];
-    for t in 0..nt {
-        for i in 0..4 {
-            let k = sorted_face(t, i);
-            let pos = &mut fill[k[0] as usize];
-            entries[*pos as usize] = (((k[1] as u64) << 32) | k[2] as u64, (t * 4 + i) as u32);
-            *pos += 1;
-        }
-    }
-    drop(fill);
-    let mut faces: Vec<[VertId; 3]> = Vec::with_capacity(slots / 2 + slots / 16);
-    let mut face_cells: Vec<[TetId; 2]> = Vec::with_capacity(faces.capacity());
-    let mut tet_faces = vec![[FaceId::NONE; 4]; nt];
-    let mut tet_neighbors = vec![[TetId::NONE; 4]; nt];
-    let mut boundary_faces = Vec::new();
-    let mut boundary_vertex = vec![false; nv];
-    for v in 0..nv {
-        let bucket = &mut entries[start[v] as usize..start[v + 1] as usize];
-        bucket.sort_unstable();
-        let mut i = 0;
-        while i < bucket.len() {
-            let key = bucket[i].0;
-            let mut j = i + 1;
-            while j < bucket.len() && bucket[j].0 == key {
-                j += 1;
-            }
-            let group = &bucket[i..j];
-            if group.len() > 2 {
-                return Err(MeshError::NonManifold {
-                    face: [v as u32, (key >> 32) as u32, key as u32],
-                    count: group.len(),
-                    first: group.iter().take(3).map(|e| (e.1 / 4) as usize).collect(),
-                });
-            }
-            let fid = FaceId(faces.len() as u32);
-            let (t0, l0) = ((group[0].1 / 4) as usize, (group[0].1 % 4) as usize);
-            let lf = LOCAL_FACES[l0];
-            let tv = &tets[t0];
-            faces.push([tv[lf[0]], tv[lf[1]], tv[lf[2]]]);
-            tet_faces[t0][l0] = fid;
-            if group.len() == 2 {
-                let (t1, l1) = ((group[1].1 / 4) as usize, (group[1].1 % 4) as usize);
-                tet_faces[t1][l1] = fid;
-                tet_neighbors[t0][l0] = TetId(t1 as u32);
-                tet_neighbors[t1][l1] = TetId(t0 as u32);
-                face_cells.push([TetId(t0 as u32), TetId(t1 as u32)]);
-            } else {
-                face_cells.push([TetId(t0 as u32), TetId::NONE]);
-                boundary_faces.push(fid);
-                for &k in &[v as u32, (key >> 32) as u32, key as u32] {
-                    boundary_vertex[k as usize] = true;
-                }
-            }
-            i = j;
-        }
-    }
-    Ok(Topology {
-        faces,
-        face_cells,
-        tet_faces,
-        tet_neighbors,
-        boundary_faces,
-        boundary_vertex,
-    })
+    let empty = || (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    positions
+        .par_iter()
+        .fold(empty, |(lo, hi), &p| (lo.min(p), hi.max(p)))
+        .reduce(empty, |(a, b), (c, d)| (a.min(c), b.max(d)))
 }
 
 #[cfg(test)]
@@ -747,11 +679,11 @@ mod tests {
     #[test]
     fn shared_face_and_outward_boundary() {
         let m = Mesh::new(two_tets()).unwrap();
-        let t = m.topology();
+        let t = m.face_table();
         assert_eq!(t.faces.len(), 7);
         assert_eq!(t.boundary_faces.len(), 6);
-        assert_eq!(t.tet_neighbors[0][0], TetId(1));
-        assert_eq!(t.tet_neighbors[1][0], TetId(0));
+        assert_eq!(m.neighbors()[0][0].cell(), Some(TetId(1)));
+        assert_eq!(m.neighbors()[1][0].cell(), Some(TetId(0)));
         // Every boundary face's normal points away from its cell's centroid.
         for &f in &t.boundary_faces {
             let [a, b, c] = t.faces[f.idx()].map(|v| m.positions()[v.idx()]);
@@ -799,7 +731,7 @@ mod tests {
             let m = Mesh::new(p).unwrap();
             assert_eq!(m.tet_count(), 2);
             assert_eq!(m.report().dropped_duplicate, copies);
-            assert_eq!(m.topology().boundary_faces.len(), 6);
+            assert_eq!(m.boundary().len(), 6);
             assert!(m.report().warnings[0].contains(&copies.to_string()));
         }
     }

@@ -116,11 +116,11 @@ mod tests {
         assert_eq!(m.tet_count(), 5 * cells);
         // Each hex contributes 2 triangles per quad face on the boundary.
         let quads = 2 * (3 * 2 + 2 * 4 + 3 * 4);
-        assert_eq!(m.topology().boundary_faces.len(), 2 * quads);
+        assert_eq!(m.boundary().len(), 2 * quads);
         // Euler-type count: faces = (4 T + B) / 2.
         let t = m.tet_count();
-        let b = m.topology().boundary_faces.len();
-        assert_eq!(m.topology().faces.len(), (4 * t + b) / 2);
+        let b = m.boundary().len();
+        assert_eq!(m.face_count(), (4 * t + b) / 2);
         assert_eq!(m.report().inverted, 0);
         assert_eq!(m.report().zero_volume, 0);
         // Every table entry is positive on a unit grid, before any reorientation.

@@ -61,16 +61,15 @@ pub struct Counts {
 impl Counts {
     /// The counts of `m`.
     pub fn of(m: &Mesh) -> Counts {
-        let t = m.topology();
         let r = m.report();
         let (lo, hi) = m.bounds();
         let active = m.active_field().map(|f| f.name.as_str());
         Counts {
             vertices: m.vertex_count(),
             tetrahedra: m.tet_count(),
-            faces: t.face_count(),
-            boundary_faces: t.boundary_faces.len(),
-            boundary_vertices: t.boundary_vertex_count(),
+            faces: m.face_count(),
+            boundary_faces: m.boundary().len(),
+            boundary_vertices: m.boundary_vertex_count(),
             zero_volume: r.zero_volume,
             inverted: r.inverted,
             reoriented: r.reoriented,

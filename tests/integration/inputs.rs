@@ -191,7 +191,7 @@ fn class8_repeated_tetrahedron_is_dropped_with_a_count() {
     assert_eq!(m.tet_count(), 2);
     assert_eq!(m.report().dropped_duplicate, 1);
     // Not every face interior: the two cells' six outer faces.
-    assert_eq!(m.topology().boundary_faces.len(), 6);
+    assert_eq!(m.boundary().len(), 6);
     let (ok, out, err) = run(&["info", p.to_str().unwrap()]);
     assert!(ok, "{err}");
     assert!(

@@ -152,7 +152,7 @@ fn demo_pyramid_levels_are_conforming_and_render() {
     let opts = LodOptions::default();
     let p = lod::build_pyramid(&m, &opts, &Silent).expect("pyramid");
     assert_eq!(p.len(), 5);
-    let bv = &m.topology().boundary_vertex;
+    let bv = &m.boundary_vertex();
     let key = |v: glam::Vec3| v.to_array().map(f32::to_bits);
     let interior: Vec<[f64; 3]> = (0..m.vertex_count())
         .filter(|&v| !bv[v])
@@ -205,7 +205,7 @@ fn demo_pyramid_levels_are_conforming_and_render() {
         // vertices and the same area (coplanar quads of the grid's boundary
         // may be split along the other diagonal), and the same volume.
         let surf = |mesh: &Mesh| {
-            let t = mesh.topology();
+            let t = mesh.face_table();
             let mut vs: Vec<[u32; 3]> = Vec::new();
             let mut area = 0.0f64;
             for f in &t.boundary_faces {
@@ -270,7 +270,7 @@ fn demo_simplified_boundary_levels_render() {
     for l in &p.levels {
         let s = &l.stats;
         assert!(
-            s.boundary_vertices < m.topology().boundary_vertex_count(),
+            s.boundary_vertices < m.boundary_vertex_count(),
             "{s:?}"
         );
         assert!(s.coverage > 0.8 && s.coverage < 1.0 + 1e-9, "{s:?}");

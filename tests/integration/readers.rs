@@ -691,8 +691,8 @@ fn vtk9_corpus_reads_alike() {
         assert_eq!(m.report().reoriented, 0, "{name}");
         assert_eq!(m.report().zero_volume, 0, "{name}");
         let t = m.tet_count();
-        let b = m.topology().boundary_faces.len();
-        assert_eq!(m.topology().faces.len(), (4 * t + b) / 2, "{name}");
+        let b = m.boundary().len();
+        assert_eq!(m.face_count(), (4 * t + b) / 2, "{name}");
         // Hexahedron: 4 outer quads; wedge: 2 triangles and 2 outer quads;
         // pyramid: 4 triangles.
         assert_eq!(b, 8 + 6 + 4, "{name}");
@@ -750,7 +750,7 @@ fn need(dir: &Path, name: &str) -> PathBuf {
 fn check_mesh(name: &str, m: &Mesh, verts: usize, tets: usize, faces: usize) {
     assert_eq!(m.vertex_count(), verts, "{name}: vertices");
     assert_eq!(m.tet_count(), tets, "{name}: tetrahedra");
-    let topo = m.topology();
+    let topo = m.face_table();
     assert_eq!(topo.faces.len(), faces, "{name}: unique faces");
     let b = topo.boundary_faces.len();
     assert_eq!(

@@ -527,8 +527,8 @@ mod tests {
         assert_eq!(m.report().inverted, 0);
         assert_eq!(m.report().zero_volume, 0);
         let t = m.tet_count();
-        let b = m.topology().boundary_faces.len();
-        assert_eq!(m.topology().faces.len(), (4 * t + b) / 2);
+        let b = m.boundary().len();
+        assert_eq!(m.face_count(), (4 * t + b) / 2);
         // Boundary: the block's quads (2 triangles each), minus the quad the
         // pyramid sits on, plus its 4 side triangles.
         let quads = 2 * ((ni - 1) * (nj - 1) + (ni - 1) * (nk - 1) + (nj - 1) * (nk - 1));

@@ -885,7 +885,7 @@ mod tests {
         assert_eq!(parts.fields[2].values[4], 9.0);
         assert!(parts.warnings.iter().any(|w| w.contains("CELL_DATA")));
         let m = Mesh::new(parts).unwrap();
-        assert_eq!(m.topology().faces.len(), 7);
+        assert_eq!(m.face_count(), 7);
     }
 
     /// Big-endian bytes of a legacy binary file with the given cell layout.

@@ -350,14 +350,13 @@ pub fn check_options(opts: &LodOptions) -> Result<(), LodError> {
 
 /// Level 0's figures.
 pub fn base_stats(mesh: &Mesh) -> LevelStats {
-    let topo = mesh.topology();
-    let interior = topo.boundary_vertex.iter().filter(|&&b| !b).count();
+    let interior = mesh.vertex_count() - mesh.boundary_vertex_count();
     LevelStats {
         percent: 0.0,
         vertices: mesh.vertex_count(),
         tets: mesh.tet_count(),
-        faces: topo.face_count(),
-        boundary_faces: topo.boundary_faces.len(),
+        faces: mesh.face_count(),
+        boundary_faces: mesh.boundary().len(),
         interior_source: interior,
         interior_target: interior,
         interior_reached: interior,
@@ -519,7 +518,7 @@ impl<'a> Context<'a> {
             .iter()
             .map(|p| p.as_dvec3().to_array())
             .collect();
-        let bv = &mesh.topology().boundary_vertex;
+        let bv = &mesh.boundary_vertex();
         let interior: Vec<u32> = (0..mesh.vertex_count() as u32)
             .filter(|&v| !bv[v as usize])
             .collect();
@@ -703,11 +702,10 @@ impl<'a> Context<'a> {
         }
         debug_assert_eq!(level.report().reoriented, 0);
         debug_assert_eq!(level.report().zero_volume, 0);
-        let topo = level.topology();
         st.vertices = level.vertex_count();
         st.tets = level.tet_count();
-        st.faces = topo.face_count();
-        st.boundary_faces = topo.boundary_faces.len();
+        st.faces = level.face_count();
+        st.boundary_faces = level.boundary().len();
         st.volume = level.volume();
         st.coverage = if self.volume > 0.0 {
             st.volume / self.volume

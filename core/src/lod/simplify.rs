@@ -124,7 +124,7 @@ mod tests {
             assert!(e.binary_search(&(b, a)).is_ok(), "open edge {a}-{b}");
         }
         // Retained vertices are original boundary vertices.
-        let bv = &m.topology().boundary_vertex;
+        let bv = &m.boundary_vertex();
         assert!(s.vertices.iter().all(|&v| bv[v as usize]));
     }
 }

@@ -22,19 +22,17 @@ pub struct Surface {
 impl Surface {
     /// The mesh's whole boundary.
     pub fn of_mesh(mesh: &Mesh) -> Surface {
-        let topo = mesh.topology();
         let mut local = vec![u32::MAX; mesh.vertex_count()];
         let mut vertices = Vec::new();
-        for (v, &b) in topo.boundary_vertex.iter().enumerate() {
+        for (v, &b) in mesh.boundary_vertex().iter().enumerate() {
             if b {
                 local[v] = vertices.len() as u32;
                 vertices.push(v as u32);
             }
         }
-        let faces = topo
-            .boundary_faces
-            .iter()
-            .map(|f| topo.faces[f.idx()].map(|v| local[v.idx()]))
+        let faces = mesh
+            .boundary_triangles()
+            .map(|f| f.map(|v| local[v.idx()]))
             .collect();
         Surface { vertices, faces }
     }

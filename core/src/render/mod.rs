@@ -16,12 +16,13 @@
 //!    by the true depth of the crossing along that pixel's ray.
 //! 4. **Walk.** Each ray starts at its first entry (or, with the eye inside
 //!    the mesh, in the cell that holds its origin), steps face to face
-//!    through [`Topology::tet_neighbors`](crate::Topology), and at a boundary
+//!    through the mesh's [`Mesh::neighbors`](crate::Mesh::neighbors), and at a boundary
 //!    exit resumes at the next entry of its list beyond the current depth.
 //!
 //! ## Why the hot loop looks like this
-//! - A walk step reads one 32-byte cell record (four vertex ids, four
-//!   neighbour ids with the back-slot packed into their top bits), one new
+//! - A walk step reads one cell's four vertex ids and four neighbour ids
+//!   with the back-slot packed into their top bits (two 16-byte records
+//!   shared with the mesh, `cells.rs`), one new
 //!   vertex, and evaluates three Plücker sides; the entry face's three sides
 //!   and vertices are carried in registers from the previous step.
 //! - The kernel is generic over the projection and the optical model, and

@@ -7,13 +7,13 @@
 //! its pixel box), found by a linear scan once per frame; the walk starts a
 //! ray in the one of them that takes its origin.
 
-use super::cells::CellRec;
+use super::cells::Cells;
 use super::plucker::Proj;
 use super::project::pixel_range;
 use super::stats::Counters;
 use super::vcache::{FrameK, VertexCache};
 use crate::mesh::LOCAL_FACES;
-use glam::DVec3;
+use glam::{DVec3, Vec3};
 
 /// The cells that hold a ray origin this frame, each with the pixel box of
 /// the rays it may hold.
@@ -47,7 +47,7 @@ impl Near {
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn find<P: Proj, const LAZY: bool>(
         &mut self,
-        cells: &[CellRec],
+        cells: &Cells,
         vc: &VertexCache,
         (lo, hi): (DVec3, DVec3),
         k: &FrameK,
@@ -86,7 +86,7 @@ impl Near {
         }
         let full = [0, 0, view.width as u16 - 1, view.height as u16 - 1];
         for (ci, cell) in cells.iter().enumerate() {
-            let p = cell.v.map(|v| vc.pos[v as usize]);
+            let p = cell.v.map(|v| vc.pos[v as usize].as_dvec3());
             let hit = if P::PERSPECTIVE {
                 contains_closed(&p, view.eye, slack)
             } else {
@@ -138,8 +138,8 @@ impl Near {
 /// more of the cell's face planes through it, by the exact predicate, with
 /// the eye inside or on the cell). `(lo, hi)` is the mesh's bounding box.
 pub(crate) fn eye_on_skeleton(
-    cells: &[CellRec],
-    pos: &[DVec3],
+    cells: &Cells,
+    pos: &[Vec3],
     (lo, hi): (DVec3, DVec3),
     eye: DVec3,
 ) -> bool {
@@ -152,7 +152,7 @@ pub(crate) fn eye_on_skeleton(
         z: v.z,
     };
     cells.iter().any(|cell| {
-        let p = cell.v.map(|v| pos[v as usize]);
+        let p = cell.v.map(|v| pos[v as usize].as_dvec3());
         let lo = p.iter().fold(DVec3::INFINITY, |a, &b| a.min(b));
         let hi = p.iter().fold(DVec3::NEG_INFINITY, |a, &b| a.max(b));
         if eye.cmplt(lo).any() || eye.cmpgt(hi).any() {

@@ -19,7 +19,7 @@
 //! values (EXR, comparisons, diagnostic quantities) ask for the raw one.
 
 use super::camera::View;
-use super::cells::{self, BFace, CellRec, MAX_CELLS};
+use super::cells::{self, BFace, Cells, MAX_CELLS};
 use super::frame::{trace_items, Traced};
 use super::metrics::display_rgba8;
 use super::mode::{plan, Finish, Plan, LEVELS};
@@ -45,7 +45,7 @@ use std::time::Instant;
 
 /// An exact ray caster for one mesh, owning every buffer a frame needs.
 pub struct Renderer {
-    pub(super) cells: Vec<CellRec>,
+    pub(super) cells: Cells,
     pub(super) bfaces: Vec<BFace>,
     /// Vertices, scalars and their frame coordinates.
     pub(super) vcache: VertexCache,
@@ -91,20 +91,17 @@ impl Renderer {
         if mesh.tet_count() >= MAX_CELLS as usize {
             return Err(RenderError::TooLarge(mesh.tet_count()));
         }
-        let cells = cells::pack_cells(mesh);
+        // The mesh's positions, cells and neighbours are shared, not copied.
+        let cells = Cells::of(mesh);
         let bfaces = cells::boundary_faces(mesh);
-        let pos: Vec<DVec3> = mesh.positions().iter().map(|p| p.as_dvec3()).collect();
+        let (pos, _, _) = mesh.shared();
         let (lo, hi) = mesh.bounds();
         let workers = Workers::shared(opts.threads)?;
         let capacity = Tiles::of(opts.max_width, opts.max_height);
         let ntiles = capacity.count();
         let pixels = (opts.max_width * opts.max_height) as usize;
         Ok(Renderer {
-            vcache: VertexCache::new(
-                pos,
-                scalars.iter().map(|&s| s as f64).collect(),
-                cells.len(),
-            ),
+            vcache: VertexCache::new(pos, scalars.to_vec(), cells.len()),
             bins: Bins::new(bfaces.len(), ntiles),
             cells,
             bfaces,
@@ -135,9 +132,7 @@ impl Renderer {
         if s.len() != self.vcache.scalar.len() {
             return Err(RenderError::NoField);
         }
-        for (d, &v) in self.vcache.scalar.iter_mut().zip(s) {
-            *d = v as f64;
-        }
+        self.vcache.scalar.copy_from_slice(s);
         // Cached records carry the scalar: invalidate them.
         self.epoch = self.epoch.wrapping_add(1);
         Ok(())

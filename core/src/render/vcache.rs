@@ -15,7 +15,8 @@
 
 use super::camera::View;
 use super::plucker::FVert;
-use glam::DVec3;
+use glam::Vec3;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
 /// The constants of one frame, shared by all workers.
@@ -42,10 +43,11 @@ struct VSlot {
 
 /// The mesh's vertices and scalars, and their frame coordinates.
 pub(crate) struct VertexCache {
-    /// World positions.
-    pub(crate) pos: Vec<DVec3>,
-    /// The rendered scalar per vertex.
-    pub(crate) scalar: Vec<f64>,
+    /// World positions: the mesh's own array, shared (widened to `f64`
+    /// exactly when transformed).
+    pub(crate) pos: Arc<[Vec3]>,
+    /// The rendered scalar per vertex (widened exactly when transformed).
+    pub(crate) scalar: Vec<f32>,
     slots: Vec<VSlot>,
     /// Per vertex, the epoch tag of its slot.
     tags: Vec<AtomicU32>,
@@ -55,7 +57,7 @@ pub(crate) struct VertexCache {
 
 impl VertexCache {
     /// A cache for `pos` and `scalar` (one per vertex) and `cells` cells.
-    pub(crate) fn new(pos: Vec<DVec3>, scalar: Vec<f64>, cells: usize) -> VertexCache {
+    pub(crate) fn new(pos: Arc<[Vec3]>, scalar: Vec<f32>, cells: usize) -> VertexCache {
         VertexCache {
             slots: (0..pos.len())
                 .map(|_| VSlot {
@@ -144,13 +146,13 @@ impl VertexCache {
 }
 
 #[inline(always)]
-fn transform(view: &View, p: DVec3, s: f64) -> FVert {
-    let c = view.to_camera(p);
+fn transform(view: &View, p: Vec3, s: f32) -> FVert {
+    let c = view.to_camera(p.as_dvec3());
     FVert {
         x: c.x,
         y: c.y,
         z: c.z,
-        s,
+        s: s as f64,
     }
 }
 

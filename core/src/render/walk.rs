@@ -30,7 +30,7 @@
 //!   cells of a face, and a boundary entry and a near-cell start, agree bit
 //!   for bit.
 
-use super::cells::{BFace, CellRec};
+use super::cells::{BFace, Cells};
 use super::near::{Near, SKELETON_NEAR};
 use super::optics::Optics;
 use super::plucker::{self, near_edge, rel, side, FVert, Proj, Ray, Rel, Side};
@@ -77,7 +77,7 @@ enum Outcome {
 
 /// Everything a ray needs, shared by the workers of one frame.
 pub(crate) struct Walker<'a> {
-    pub(crate) cells: &'a [CellRec],
+    pub(crate) cells: &'a Cells,
     pub(crate) bfaces: &'a [BFace],
     pub(crate) vc: &'a VertexCache,
     pub(crate) near: &'a Near,
@@ -218,7 +218,7 @@ impl Walker<'_> {
                 steps -= 1;
                 break Outcome::Fail;
             }
-            let cell = self.cells[w.cell as usize];
+            let cell = self.cells.get(w.cell);
             if LAZY && self.vc.first_reach(w.cell, self.k.epoch) {
                 c.cells += 1;
             }
@@ -307,7 +307,7 @@ impl Walker<'_> {
             let Some((next, back)) = nb.get() else {
                 break Outcome::Exit(t_next);
             };
-            w.cell = next;
+            w.cell = next.0;
             w.slot = back;
             w.t_in = t_next;
             w.s_in = s_out;
@@ -335,7 +335,7 @@ impl Walker<'_> {
             if i < b[0] as u32 || i > b[2] as u32 || j < b[1] as u32 || j > b[3] as u32 {
                 continue;
             }
-            let cell = self.cells[ci as usize];
+            let cell = self.cells.get(ci);
             let p = cell.v.map(|v| self.vc.fetch::<LAZY>(v, &self.k, counted));
             let pr = p.map(|q| rel::<P>(ray, &q));
             let mut enter: Option<(usize, [Side; 3], f64, f64)> = None;

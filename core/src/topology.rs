@@ -1,0 +1,431 @@
+//! The face adjacency of a tetrahedral mesh: the compact resident form the
+//! walk reads ([`Adjacency`]: four packed [`Neighbor`]s per cell and the
+//! boundary as `(cell, slot)` pairs), and the full face table built on
+//! demand from it ([`Topology`]: unique faces, their cells, each cell's
+//! faces), for the few callers that number faces.
+//!
+//! # Why it is built this way
+//! Both are built from one bucketing of the `4n` face slots (`4 t + i`, face
+//! `i` of cell `t`): a counting sort by each face's smallest vertex id into
+//! one flat `u32` array (4 bytes per slot, the only large transient), then
+//! each short bucket sorted by the face's other two vertex ids and its slot,
+//! read from the tetrahedra (nothing per slot is stored beside its id). The
+//! buckets are sorted and matched in parallel (rayon over runs of whole
+//! buckets); each slot is written by the one bucket that holds it, so the
+//! result is the same whatever the thread count, and a non-manifold face is
+//! reported as the first in bucket order, as a sequential scan finds it.
+//! Face ids follow the bucket order, as the boundary list does, so the face
+//! table and the boundary order are those of the sequential build before
+//! the adjacency became compact.
+
+use crate::ids::{FaceId, Neighbor, TetId, VertId};
+use crate::mesh::{MeshError, LOCAL_FACES};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::Arc;
+
+/// A boundary face, as the one cell behind it and the slot of the face in
+/// that cell; its outward-oriented vertices are the cell's
+/// [`LOCAL_FACES`]`[slot]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BoundarySlot {
+    /// The cell behind the face.
+    pub cell: TetId,
+    /// The face's slot in the cell (the vertex opposite it).
+    pub slot: u8,
+}
+
+impl BoundarySlot {
+    /// The face's vertices, ordered so that `(v1 - v0) x (v2 - v0)` points
+    /// out of the mesh.
+    #[inline]
+    pub fn vertices(self, tets: &[[VertId; 4]]) -> [VertId; 3] {
+        let tv = tets[self.cell.idx()];
+        LOCAL_FACES[self.slot as usize & 3].map(|k| tv[k])
+    }
+}
+
+/// What the mesh keeps of its topology: per cell the neighbour across each
+/// face (with its back-slot), and the boundary faces in face-id order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Adjacency {
+    /// Per cell, the neighbour across the face opposite each vertex
+    /// (shared: the renderer reads the mesh's own copy).
+    pub neighbors: Arc<[[Neighbor; 4]]>,
+    /// The boundary faces, in the order of their face ids.
+    pub boundary: Vec<BoundarySlot>,
+}
+
+/// The full face table of a tetrahedral mesh, built on demand
+/// ([`crate::Mesh::face_table`]); the mesh does not keep it.
+///
+/// All arrays are flat and indexed by the `u32` ids. Raw `u32::MAX` entries
+/// mean "none" (a boundary side); use [`TetId::get`] to turn them into
+/// `Option`s.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Topology {
+    /// Unique faces. A boundary face is ordered so that its normal
+    /// `(v1 - v0) x (v2 - v0)` points out of the mesh; an interior face is
+    /// ordered outward from `face_cells[f][0]`.
+    pub faces: Vec<[VertId; 3]>,
+    /// The one or two tetrahedra of each face; the second is `TetId::NONE` on
+    /// the boundary.
+    pub face_cells: Vec<[TetId; 2]>,
+    /// Per tetrahedron, the face opposite each of its four vertices.
+    pub tet_faces: Vec<[FaceId; 4]>,
+    /// The boundary faces, in face-id order.
+    pub boundary_faces: Vec<FaceId>,
+    /// Per vertex: does it lie on a boundary face?
+    pub boundary_vertex: Vec<bool>,
+}
+
+impl Topology {
+    /// Number of unique faces.
+    pub fn face_count(&self) -> usize {
+        self.faces.len()
+    }
+
+    /// Whether face `f` is on the boundary.
+    #[inline]
+    pub fn is_boundary(&self, f: FaceId) -> bool {
+        self.face_cells[f.idx()][1].is_none()
+    }
+
+    /// Number of boundary vertices.
+    pub fn boundary_vertex_count(&self) -> usize {
+        self.boundary_vertex.iter().filter(|&&b| b).count()
+    }
+}
+
+/// The vertex ids of face slot `s`, sorted.
+#[inline]
+fn sorted_face(tets: &[[VertId; 4]], s: u32) -> [u32; 3] {
+    let tv = &tets[(s / 4) as usize];
+    let lf = LOCAL_FACES[(s % 4) as usize];
+    let mut k = [tv[lf[0]].0, tv[lf[1]].0, tv[lf[2]].0];
+    if k[0] > k[1] {
+        k.swap(0, 1);
+    }
+    if k[1] > k[2] {
+        k.swap(1, 2);
+    }
+    if k[0] > k[1] {
+        k.swap(0, 1);
+    }
+    k
+}
+
+/// Slots per parallel run of buckets: large enough to amortise a task,
+/// small enough to balance two to a few dozen threads.
+const RUN_SLOTS: usize = 1 << 16;
+
+/// The face slots bucketed by smallest vertex, each bucket sorted by
+/// (other two vertices, slot), with `matched(group)` called on every group
+/// of one or two slots (one face), in parallel. Returns the slot array and
+/// the boundary slots (groups of one) in bucket order.
+fn match_faces(
+    nv: usize,
+    tets: &[[VertId; 4]],
+    matched: impl Fn(&[u32]) + Sync,
+) -> Result<(Vec<u32>, Vec<u32>), MeshError> {
+    let slots_n = tets.len() * 4;
+    // Bucket start per smallest vertex (counting sort).
+    let mut start = vec![0u32; nv + 1];
+    for s in 0..slots_n as u32 {
+        start[sorted_face(tets, s)[0] as usize + 1] += 1;
+    }
+    for v in 0..nv {
+        start[v + 1] += start[v];
+    }
+    let mut slots = vec![0u32; slots_n];
+    {
+        let mut fill = start.clone();
+        for s in 0..slots_n as u32 {
+            let pos = &mut fill[sorted_face(tets, s)[0] as usize];
+            slots[*pos as usize] = s;
+            *pos += 1;
+        }
+    }
+    // Runs of whole buckets, about RUN_SLOTS slots each.
+    let mut runs: Vec<(usize, usize)> = Vec::new();
+    let mut v0 = 0;
+    for v in 0..nv {
+        if (start[v + 1] - start[v0]) as usize >= RUN_SLOTS || v + 1 == nv {
+            runs.push((v0, v + 1));
+            v0 = v + 1;
+        }
+    }
+    let mut parts: Vec<(usize, usize, &mut [u32])> = Vec::with_capacity(runs.len());
+    let mut rest: &mut [u32] = &mut slots;
+    for &(a, b) in &runs {
+        let (head, tail) = rest.split_at_mut((start[b] - start[a]) as usize);
+        parts.push((a, b, head));
+        rest = tail;
+    }
+    let start = &start;
+    let results: Vec<Result<Vec<u32>, MeshError>> = parts
+        .into_par_iter()
+        .map(|(a, b, run)| {
+            let base = start[a] as usize;
+            let mut keyed: Vec<(u64, u32)> = Vec::new();
+            let mut boundary = Vec::new();
+            for v in a..b {
+                let bucket = &mut run[start[v] as usize - base..start[v + 1] as usize - base];
+                keyed.clear();
+                keyed.extend(bucket.iter().map(|&s| {
+                    let k = sorted_face(tets, s);
+                    (((k[1] as u64) << 32) | k[2] as u64, s)
+                }));
+                keyed.sort_unstable();
+                for (d, &(_, s)) in bucket.iter_mut().zip(&keyed) {
+                    *d = s;
+                }
+                let mut i = 0;
+                while i < keyed.len() {
+                    let key = keyed[i].0;
+                    let mut j = i + 1;
+                    while j < keyed.len() && keyed[j].0 == key {
+                        j += 1;
+                    }
+                    if j - i > 2 {
+                        return Err(MeshError::NonManifold {
+                            face: [v as u32, (key >> 32) as u32, key as u32],
+                            count: j - i,
+                            first: keyed[i..j]
+                                .iter()
+                                .take(3)
+                                .map(|e| (e.1 / 4) as usize)
+                                .collect(),
+                        });
+                    }
+                    if j - i == 1 {
+                        boundary.push(bucket[i]);
+                    }
+                    matched(&bucket[i..j]);
+                    i = j;
+                }
+            }
+            Ok(boundary)
+        })
+        .collect();
+    let mut boundary = Vec::new();
+    for r in results {
+        boundary.extend(r?);
+    }
+    Ok((slots, boundary))
+}
+
+/// Build the compact adjacency of positively oriented tetrahedra over `nv`
+/// vertices, in parallel; the same whatever the thread count.
+pub fn build_adjacency(nv: usize, tets: &[[VertId; 4]]) -> Result<Adjacency, MeshError> {
+    let nb: Vec<AtomicU32> = (0..tets.len() * 4)
+        .map(|_| AtomicU32::new(Neighbor::NONE.bits()))
+        .collect();
+    let link = |from: u32, to: u32| {
+        let n = Neighbor::new(TetId(to / 4), (to % 4) as usize);
+        nb[from as usize].store(n.bits(), Ordering::Relaxed);
+    };
+    let (slots, boundary) = match_faces(nv, tets, |g| {
+        if let [a, b] = *g {
+            link(a, b);
+            link(b, a);
+        }
+    })?;
+    drop(slots);
+    // Collected straight into the shared array (one allocation, exact size).
+    let neighbors = nb
+        .chunks_exact(4)
+        .map(|c| [0, 1, 2, 3].map(|i| Neighbor::from_bits(c[i].load(Ordering::Relaxed))))
+        .collect();
+    Ok(Adjacency {
+        neighbors,
+        boundary: boundary
+            .into_iter()
+            .map(|s| BoundarySlot {
+                cell: TetId(s / 4),
+                slot: (s % 4) as u8,
+            })
+            .collect(),
+    })
+}
+
+/// The full face table of `tets` over `nv` vertices, whose neighbours are
+/// `neighbors` (built by [`build_adjacency`] from the same cells).
+pub fn face_table(nv: usize, tets: &[[VertId; 4]], neighbors: &[[Neighbor; 4]]) -> Topology {
+    // The mesh was matched once, so this cannot fail; an error would mean
+    // `adj` is not the adjacency of `tets`, and then the table is empty.
+    let Ok((slots, _)) = match_faces(nv, tets, |_| {}) else {
+        return Topology::default();
+    };
+    let nt = tets.len();
+    let mut faces: Vec<[VertId; 3]> = Vec::with_capacity(2 * nt + nt / 8);
+    let mut face_cells: Vec<[TetId; 2]> = Vec::with_capacity(faces.capacity());
+    let mut tet_faces = vec![[FaceId::NONE; 4]; nt];
+    let mut boundary_faces = Vec::new();
+    let mut boundary_vertex = vec![false; nv];
+    for s in slots {
+        let (t, l) = ((s / 4) as usize, (s % 4) as usize);
+        let other = neighbors[t][l].get();
+        if let Some((n, back)) = other {
+            // The second slot of an interior face was numbered with the first.
+            if (n.0 * 4 + back as u32) < s {
+                continue;
+            }
+        }
+        let fid = FaceId(faces.len() as u32);
+        let tv = &tets[t];
+        let f = LOCAL_FACES[l].map(|k| tv[k]);
+        faces.push(f);
+        tet_faces[t][l] = fid;
+        match other {
+            Some((n, back)) => {
+                tet_faces[n.idx()][back] = fid;
+                face_cells.push([TetId(t as u32), n]);
+            }
+            None => {
+                face_cells.push([TetId(t as u32), TetId::NONE]);
+                boundary_faces.push(fid);
+                for v in f {
+                    boundary_vertex[v.idx()] = true;
+                }
+            }
+        }
+    }
+    Topology {
+        faces,
+        face_cells,
+        tet_faces,
+        boundary_faces,
+        boundary_vertex,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A block of `(n - 1)^3` cubes split five ways (alternating, so the
+    /// faces conform) over the grid's vertex ids.
+    fn block(n: usize) -> (usize, Vec<[VertId; 4]>) {
+        let id = |i: usize, j: usize, k: usize| VertId((i + n * (j + n * k)) as u32);
+        let mut tets = Vec::new();
+        for k in 0..n - 1 {
+            for j in 0..n - 1 {
+                for i in 0..n - 1 {
+                    let c = |a, b, d| id(i + a, j + b, k + d);
+                    let cube = [
+                        c(0, 0, 0),
+                        c(1, 0, 0),
+                        c(0, 1, 0),
+                        c(1, 1, 0),
+                        c(0, 0, 1),
+                        c(1, 0, 1),
+                        c(0, 1, 1),
+                        c(1, 1, 1),
+                    ];
+                    let split: [[usize; 4]; 5] = if (i + j + k) % 2 == 0 {
+                        [[0, 1, 2, 4], [1, 3, 2, 7], [1, 4, 5, 7], [2, 4, 7, 6], [1, 2, 4, 7]]
+                    } else {
+                        [[0, 1, 3, 5], [0, 3, 2, 6], [0, 5, 4, 6], [3, 5, 6, 7], [0, 3, 5, 6]]
+                    };
+                    tets.extend(split.iter().map(|t| t.map(|x| cube[x])));
+                }
+            }
+        }
+        (n * n * n, tets)
+    }
+
+    #[test]
+    fn neighbours_are_mutual_and_the_table_agrees() {
+        let (nv, tets) = block(3);
+        let adj = build_adjacency(nv, &tets).unwrap();
+        for (t, n) in adj.neighbors.iter().enumerate() {
+            for (i, nb) in n.iter().enumerate() {
+                if let Some((c, back)) = nb.get() {
+                    assert_eq!(
+                        adj.neighbors[c.idx()][back].get(),
+                        Some((TetId(t as u32), i))
+                    );
+                    let mut a = LOCAL_FACES[i].map(|k| tets[t][k].0);
+                    let mut b = LOCAL_FACES[back].map(|k| tets[c.idx()][k].0);
+                    a.sort_unstable();
+                    b.sort_unstable();
+                    assert_eq!(a, b);
+                }
+            }
+        }
+        // 8 cubes, 2 x 2 squares on each of 6 sides, 2 triangles each.
+        assert_eq!(adj.boundary.len(), 48);
+        let topo = face_table(nv, &tets, &adj.neighbors);
+        assert_eq!(topo.faces.len(), (4 * tets.len() + 48) / 2);
+        assert_eq!(topo.boundary_faces.len(), 48);
+        for (b, &f) in adj.boundary.iter().zip(&topo.boundary_faces) {
+            assert_eq!(b.vertices(&tets), topo.faces[f.idx()]);
+            assert_eq!(topo.face_cells[f.idx()], [b.cell, TetId::NONE]);
+        }
+        assert!(topo.tet_faces.iter().flatten().all(|f| !f.is_none()));
+        // Every vertex of the 3^3 grid but the centre is on the boundary.
+        assert_eq!(topo.boundary_vertex_count(), nv - 1);
+    }
+
+    #[test]
+    fn face_ids_follow_the_sorted_order() {
+        // Independent truth: every slot keyed by its sorted vertices, sorted
+        // globally; a face is numbered at its first slot.
+        let (nv, tets) = block(4);
+        let mut all: Vec<([u32; 3], u32)> = (0..4 * tets.len() as u32)
+            .map(|s| (sorted_face(&tets, s), s))
+            .collect();
+        all.sort_unstable();
+        all.dedup_by(|b, a| a.0 == b.0);
+        let topo = face_table(nv, &tets, &build_adjacency(nv, &tets).unwrap().neighbors);
+        assert_eq!(topo.faces.len(), all.len());
+        for (f, &(_, s)) in topo.faces.iter().zip(&all) {
+            let tv = tets[(s / 4) as usize];
+            assert_eq!(*f, LOCAL_FACES[(s % 4) as usize].map(|k| tv[k]));
+        }
+    }
+
+    #[test]
+    fn a_face_of_three_cells_is_the_first_in_order() {
+        let (nv, mut tets) = block(3);
+        let adj = build_adjacency(nv, &tets).unwrap();
+        // A copy of cell 3: its interior faces are then shared three ways,
+        // and the error names the least of them.
+        let expected = (0..4)
+            .filter(|&i| adj.neighbors[3][i].get().is_some())
+            .map(|i| sorted_face(&tets, 12 + i as u32))
+            .min();
+        tets.push(tets[3]);
+        match build_adjacency(nv, &tets) {
+            Err(MeshError::NonManifold { face, count, first }) => {
+                assert_eq!(Some(face), expected);
+                assert_eq!(count, 3);
+                assert!(first.contains(&3) && first.contains(&(tets.len() - 1)));
+            }
+            other => panic!("expected non-manifold, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn same_result_whatever_the_thread_count() {
+        // 40,000 cells: 160,000 slots, so several parallel runs.
+        let (nv, tets) = block(21);
+        assert!(tets.len() * 4 > 2 * RUN_SLOTS);
+        let run = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    let adj = build_adjacency(nv, &tets).unwrap();
+                    let topo = face_table(nv, &tets, &adj.neighbors);
+                    (adj, topo)
+                })
+        };
+        let one = run(1);
+        for threads in [2, 3, 4] {
+            assert_eq!(run(threads), one);
+        }
+    }
+}
