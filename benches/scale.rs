@@ -26,10 +26,10 @@ use std::time::{Duration, Instant};
 use tetcast_benches::scene_for;
 use tetcast_core::io::{self, LoadOptions};
 use tetcast_core::lod::{self, LodOptions};
-use tetcast_core::topology::build_adjacency;
 use tetcast_core::progress::Silent;
 use tetcast_core::render::{RenderOptions, Renderer};
 use tetcast_core::synthetic::{parse_count, WarpedGrid};
+use tetcast_core::topology::build_adjacency;
 
 /// The stages measured, in order.
 const STAGES: [&str; 4] = ["load", "topology", "first_frame", "lod"];

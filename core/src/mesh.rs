@@ -40,8 +40,8 @@
 //!   ([`MeshError::NonManifold`]).
 
 use crate::ids::{Neighbor, TetId, VertId};
-use crate::topology::{build_adjacency, face_table, BoundarySlot};
 pub use crate::topology::Topology;
+use crate::topology::{build_adjacency, face_table, BoundarySlot};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::fmt;
@@ -414,10 +414,10 @@ impl Mesh {
         };
         drop(input_index);
         let zero_volume: Vec<bool> = signs.par_iter().map(|&s| s == 0).collect();
-        report.inverted = signs.par_iter().filter(|&&s| s > 0).count().min(
-            signs.par_iter().filter(|&&s| s < 0).count(),
-        );
-        report.reoriented = signs.par_iter().filter(|&&s| s < 0).count();
+        let negative = signs.par_iter().filter(|&&s| s < 0).count();
+        let positive = signs.par_iter().filter(|&&s| s > 0).count();
+        report.inverted = positive.min(negative);
+        report.reoriented = negative;
         report.zero_volume = zero_volume.par_iter().filter(|&&z| z).count();
         drop(signs);
         Ok(Mesh {

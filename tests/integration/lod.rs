@@ -269,10 +269,7 @@ fn demo_simplified_boundary_levels_render() {
     let p = lod::build_pyramid(&m, &opts, &Silent).expect("pyramid");
     for l in &p.levels {
         let s = &l.stats;
-        assert!(
-            s.boundary_vertices < m.boundary_vertex_count(),
-            "{s:?}"
-        );
+        assert!(s.boundary_vertices < m.boundary_vertex_count(), "{s:?}");
         assert!(s.coverage > 0.8 && s.coverage < 1.0 + 1e-9, "{s:?}");
         render_ok(&l.mesh, 48, &format!("boundary-simplified {}%", s.percent));
     }

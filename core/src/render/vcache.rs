@@ -16,8 +16,8 @@
 use super::camera::View;
 use super::plucker::FVert;
 use glam::Vec3;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+use std::sync::Arc;
 
 /// The constants of one frame, shared by all workers.
 #[derive(Clone, Copy)]
