@@ -238,6 +238,13 @@ impl fmt::Debug for Mesh {
     }
 }
 
+/// The mesh arrays a renderer shares instead of copying.
+pub(crate) struct Shared {
+    pub(crate) positions: Arc<[Vec3]>,
+    pub(crate) tets: Arc<[[VertId; 4]]>,
+    pub(crate) neighbors: Arc<[[Neighbor; 4]]>,
+}
+
 /// `6 x` signed volume of `[a, b, c, d]`, exact in sign (Shewchuk's
 /// adaptive `orient3d`), positive when `d` is on the side `(b-a) x (c-a)`
 /// points to.
@@ -498,13 +505,13 @@ impl Mesh {
         face_table(self.positions.len(), &self.tets, &self.neighbors)
     }
 
-    /// The shared arrays a renderer reads: positions, cells, neighbours.
-    pub(crate) fn shared(&self) -> (Arc<[Vec3]>, Arc<[[VertId; 4]]>, Arc<[[Neighbor; 4]]>) {
-        (
-            Arc::clone(&self.positions),
-            Arc::clone(&self.tets),
-            Arc::clone(&self.neighbors),
-        )
+    /// The shared arrays a renderer reads.
+    pub(crate) fn shared(&self) -> Shared {
+        Shared {
+            positions: Arc::clone(&self.positions),
+            tets: Arc::clone(&self.tets),
+            neighbors: Arc::clone(&self.neighbors),
+        }
     }
 
     /// What validation found.

@@ -33,8 +33,11 @@ pub(crate) struct Cells {
 impl Cells {
     /// The cells of `mesh`, sharing its arrays.
     pub(crate) fn of(mesh: &Mesh) -> Cells {
-        let (_, v, n) = mesh.shared();
-        Cells { v, n }
+        let s = mesh.shared();
+        Cells {
+            v: s.tets,
+            n: s.neighbors,
+        }
     }
 
     /// Number of cells.

@@ -94,7 +94,7 @@ impl Renderer {
         // The mesh's positions, cells and neighbours are shared, not copied.
         let cells = Cells::of(mesh);
         let bfaces = cells::boundary_faces(mesh);
-        let (pos, _, _) = mesh.shared();
+        let pos = mesh.shared().positions;
         let (lo, hi) = mesh.bounds();
         let workers = Workers::shared(opts.threads)?;
         let capacity = Tiles::of(opts.max_width, opts.max_height);
