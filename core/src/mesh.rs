@@ -787,6 +787,51 @@ mod tests {
     }
 
     #[test]
+    fn same_mesh_whatever_the_thread_count() {
+        // 20^3 cubes (40,000 cells), every seventh cell flipped, two cells
+        // that repeat a vertex and one repeated cell.
+        let n = 21;
+        let mut tets = crate::structured::split([n, n, n]);
+        for t in tets.iter_mut().step_by(7) {
+            t.swap(0, 1);
+        }
+        tets.push([v(0), v(0), v(1), v(2)]);
+        tets.push(tets[5]);
+        tets.insert(3, [v(9), v(8), v(9), v(2)]);
+        let positions: Vec<Vec3> = (0..n * n * n)
+            .map(|i| {
+                let (x, y, z) = ((i % n) as f32, ((i / n) % n) as f32, (i / (n * n)) as f32);
+                Vec3::new(x + 0.1 * (y * 0.7).sin(), y, z + 0.1 * (x * 0.3).cos())
+            })
+            .collect();
+        let parts = MeshParts {
+            fields: vec![Field::new("s", vec![0.0; positions.len()])],
+            positions,
+            tets,
+            warnings: vec![],
+        };
+        let run = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| Mesh::new(parts.clone()).unwrap())
+        };
+        let one = run(1);
+        assert_eq!(one.report().dropped_repeated, 2);
+        assert_eq!(one.report().dropped_duplicate, 1);
+        assert_eq!(one.report().reoriented, 40_000_usize.div_ceil(7));
+        for threads in [2, 4] {
+            let m = run(threads);
+            assert_eq!(m.tets(), one.tets());
+            assert_eq!(m.neighbors(), one.neighbors());
+            assert_eq!(m.boundary(), one.boundary());
+            assert_eq!(m.zero_volume(), one.zero_volume());
+            assert_eq!(m.report(), one.report());
+        }
+    }
+
+    #[test]
     fn flat_tet_is_kept_and_counted() {
         let mut p = two_tets();
         p.positions.push(Vec3::new(0.5, 0.5, 0.0)); // in the plane z = 0 of 0,1,2

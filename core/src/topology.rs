@@ -304,47 +304,10 @@ pub fn face_table(nv: usize, tets: &[[VertId; 4]], neighbors: &[[Neighbor; 4]]) 
 mod tests {
     use super::*;
 
-    /// A block of `(n - 1)^3` cubes split five ways (alternating, so the
-    /// faces conform) over the grid's vertex ids.
+    /// A block of `(n - 1)^3` cubes split five ways (the structured grid's
+    /// pinned split, whose faces conform) over the grid's vertex ids.
     fn block(n: usize) -> (usize, Vec<[VertId; 4]>) {
-        let id = |i: usize, j: usize, k: usize| VertId((i + n * (j + n * k)) as u32);
-        let mut tets = Vec::new();
-        for k in 0..n - 1 {
-            for j in 0..n - 1 {
-                for i in 0..n - 1 {
-                    let c = |a, b, d| id(i + a, j + b, k + d);
-                    let cube = [
-                        c(0, 0, 0),
-                        c(1, 0, 0),
-                        c(0, 1, 0),
-                        c(1, 1, 0),
-                        c(0, 0, 1),
-                        c(1, 0, 1),
-                        c(0, 1, 1),
-                        c(1, 1, 1),
-                    ];
-                    let split: [[usize; 4]; 5] = if (i + j + k) % 2 == 0 {
-                        [
-                            [0, 1, 2, 4],
-                            [1, 3, 2, 7],
-                            [1, 4, 5, 7],
-                            [2, 4, 7, 6],
-                            [1, 2, 4, 7],
-                        ]
-                    } else {
-                        [
-                            [0, 1, 3, 5],
-                            [0, 3, 2, 6],
-                            [0, 5, 4, 6],
-                            [3, 5, 6, 7],
-                            [0, 3, 5, 6],
-                        ]
-                    };
-                    tets.extend(split.iter().map(|t| t.map(|x| cube[x])));
-                }
-            }
-        }
-        (n * n * n, tets)
+        (n * n * n, crate::structured::split([n, n, n]))
     }
 
     #[test]
