@@ -46,6 +46,31 @@ impl Cells {
         self.v.len()
     }
 
+    /// The two arrays as plain slices, for the walk: held by value, so a
+    /// step indexes them without going through the `Arc`s.
+    #[inline]
+    pub(crate) fn slices(&self) -> CellSlices<'_> {
+        CellSlices {
+            v: &self.v,
+            n: &self.n,
+        }
+    }
+
+    /// Every cell, in id order.
+    pub(crate) fn iter(&self) -> impl Iterator<Item = CellRec> + '_ {
+        let s = self.slices();
+        (0..self.len() as u32).map(move |c| s.get(c))
+    }
+}
+
+/// The cells and neighbours as the walk holds them.
+#[derive(Clone, Copy)]
+pub(crate) struct CellSlices<'a> {
+    v: &'a [[VertId; 4]],
+    n: &'a [[Neighbor; 4]],
+}
+
+impl CellSlices<'_> {
     /// Cell `c`.
     #[inline(always)]
     pub(crate) fn get(&self, c: u32) -> CellRec {
@@ -53,11 +78,6 @@ impl Cells {
             v: self.v[c as usize].map(|x| x.0),
             n: self.n[c as usize],
         }
-    }
-
-    /// Every cell, in id order.
-    pub(crate) fn iter(&self) -> impl Iterator<Item = CellRec> + '_ {
-        (0..self.len() as u32).map(|c| self.get(c))
     }
 }
 

@@ -564,7 +564,7 @@ impl Renderer {
     ) -> Traced {
         let ctx = TileCtx {
             walker: Walker {
-                cells: &self.cells,
+                cells: self.cells.slices(),
                 bfaces: &self.bfaces,
                 vc: &self.vcache,
                 near: &self.near,

@@ -30,7 +30,7 @@
 //!   cells of a face, and a boundary entry and a near-cell start, agree bit
 //!   for bit.
 
-use super::cells::{BFace, Cells};
+use super::cells::{BFace, CellSlices};
 use super::near::{Near, SKELETON_NEAR};
 use super::optics::Optics;
 use super::plucker::{self, near_edge, rel, side, FVert, Proj, Ray, Rel, Side};
@@ -77,7 +77,7 @@ enum Outcome {
 
 /// Everything a ray needs, shared by the workers of one frame.
 pub(crate) struct Walker<'a> {
-    pub(crate) cells: &'a Cells,
+    pub(crate) cells: CellSlices<'a>,
     pub(crate) bfaces: &'a [BFace],
     pub(crate) vc: &'a VertexCache,
     pub(crate) near: &'a Near,
