@@ -14,6 +14,7 @@
 //! [`crate::Mesh::new`] reorients it without calling its cells inverted.
 
 use crate::ids::VertId;
+use rayon::prelude::*;
 
 /// Corner offsets `abc` of a cell, as bit triples `(a, b, c)`.
 type Corner = (usize, usize, usize);
@@ -56,24 +57,33 @@ pub fn cell_tets(dims: [usize; 3], i: usize, j: usize, k: usize) -> [[VertId; 4]
     } else {
         &ODD
     };
-    table.map(|tet| tet.map(|(a, b, c)| VertId(point_id(dims, i + a, j + b, k + c) as u32)))
+    let base = point_id(dims, i, j, k);
+    // Corner (a, b, c) is `a + ni b + ni nj c` past the cell's first point.
+    let (di, dj) = (dims[0], dims[0] * dims[1]);
+    table.map(|tet| tet.map(|(a, b, c)| VertId((base + a + di * b + dj * c) as u32)))
 }
 
 /// Split a whole grid of `dims` points, cells in `i`-fastest order.
 ///
-/// The caller is responsible for `ni * nj * nk` fitting a `u32`.
+/// Rows of cells (fixed `j`, `k`) are split in parallel, each straight
+/// into its place in the output, so the result is the same whatever the
+/// thread count. The caller is responsible for `ni * nj * nk` fitting a
+/// `u32`.
 pub fn split(dims: [usize; 3]) -> Vec<[VertId; 4]> {
-    let mut out = Vec::with_capacity(tet_count(dims));
-    if tet_count(dims) == 0 {
+    let n = tet_count(dims);
+    let mut out = vec![[VertId(0); 4]; n];
+    if n == 0 {
         return out;
     }
-    for k in 0..dims[2] - 1 {
-        for j in 0..dims[1] - 1 {
-            for i in 0..dims[0] - 1 {
-                out.extend_from_slice(&cell_tets(dims, i, j, k));
+    let rows = dims[1] - 1;
+    out.par_chunks_mut(5 * (dims[0] - 1))
+        .enumerate()
+        .for_each(|(r, row)| {
+            let (j, k) = (r % rows, r / rows);
+            for (i, cell) in row.chunks_exact_mut(5).enumerate() {
+                cell.copy_from_slice(&cell_tets(dims, i, j, k));
             }
-        }
-    }
+        });
     out
 }
 
@@ -97,6 +107,28 @@ mod tests {
             tets: split(dims),
             ..Default::default()
         }
+    }
+
+    #[test]
+    fn parallel_split_is_the_tables_cell_by_cell() {
+        let dims = [5, 4, 3];
+        let mut want = Vec::new();
+        for k in 0..dims[2] - 1 {
+            for j in 0..dims[1] - 1 {
+                for i in 0..dims[0] - 1 {
+                    let table = if (i + j + k) % 2 == 0 { &EVEN } else { &ODD };
+                    for tet in table {
+                        want.push(tet.map(|(a, b, c)| {
+                            VertId(point_id(dims, i + a, j + b, k + c) as u32)
+                        }));
+                    }
+                }
+            }
+        }
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+        assert_eq!(pool.install(|| split(dims)), want);
+        assert_eq!(split(dims), want);
+        assert!(split([1, 4, 4]).is_empty());
     }
 
     #[test]

@@ -1,10 +1,19 @@
 //! Loading the mesh a command names, with the user's context on errors.
+//!
+//! A load reports its progress (bytes read, then the mesh's construction)
+//! through a [`Reporter`] that shows nothing for the first second, so
+//! small meshes load as quietly as before and a big one shows a bar (or
+//! plain lines when stderr is not a terminal).
 
 use crate::cli::MeshArgs;
+use crate::progress::Reporter;
 use anyhow::{bail, Context};
 use std::path::Path;
 use std::time::{Duration, Instant};
 use tetcast_core::{io, Mesh};
+
+/// A load shows its progress once it has taken this long.
+pub const SHOW_AFTER: Duration = Duration::from_secs(1);
 
 /// A loaded mesh with what the user called it and how long it took.
 pub struct Loaded {
@@ -33,7 +42,8 @@ pub fn load_any(args: &MeshArgs) -> anyhow::Result<Loaded> {
     } else {
         let path = Path::new(&args.mesh);
         let opts = io::LoadOptions { q: args.q.clone() };
-        io::load(path, &opts)?
+        let progress = Reporter::new("load", SHOW_AFTER);
+        io::load_with(path, &opts, &progress)?
     };
     if let Some(name) = &args.field {
         select_field(&mut mesh, &args.mesh, name)?;

@@ -64,6 +64,20 @@ pub enum Problem {
     /// A value out of range (index, NaN, ...).
     #[error("bad value: {0}")]
     Value(String),
+    /// The mesh a header declares needs more memory than this machine has
+    /// (see `io::limit`); refused before anything is allocated for it.
+    #[error("too large for this machine: needs about {needed} bytes, more than the {limit} available ({detail})")]
+    Memory {
+        /// Bytes the loaded mesh would hold.
+        needed: u64,
+        /// Bytes the limit allows.
+        limit: u64,
+        /// The counts, the per-element figures and where the limit comes from.
+        detail: String,
+    },
+    /// A setting that governs reading (an environment variable) is malformed.
+    #[error("bad setting: {0}")]
+    Setting(String),
     /// The arrays parsed but do not form a valid mesh.
     #[error("invalid mesh: {0}")]
     Mesh(#[from] MeshError),

@@ -12,7 +12,10 @@
 //!   file (whose size is not known up front) is read up to [`STREAM_LIMIT`].
 
 use super::error::{At, Fail, Problem, ReadError};
+use super::limit::{self, Need};
+use super::source::Source;
 use crate::mesh::{Mesh, MeshParts};
+use crate::progress::Progress;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
@@ -125,6 +128,106 @@ pub(crate) fn read_head(path: &Path) -> Result<Vec<u8>, ReadError> {
     Ok(bytes)
 }
 
+/// A mesh file opened after `head` judged its first bytes: a regular file
+/// (read later by positioned reads, see `source`), or anything else read
+/// whole, up to [`STREAM_LIMIT`] bytes.
+pub(crate) enum Input {
+    /// A regular file and its length.
+    File(std::fs::File, u64),
+    /// The bytes of a pipe or device.
+    Mem(Vec<u8>),
+}
+
+impl Input {
+    /// Open `path` and judge its first [`HEAD`] bytes with `head`, so that
+    /// a file of another kind fails before it is read.
+    pub(crate) fn open(
+        path: &Path,
+        head: impl Fn(&[u8]) -> Result<(), Fail>,
+        progress: &dyn Progress,
+    ) -> Result<Input, ReadError> {
+        let mut f = std::fs::File::open(path).map_err(|e| io_error(path, e))?;
+        let meta = f.metadata().map_err(|e| io_error(path, e))?;
+        if meta.is_dir() {
+            return Err(io_error(
+                path,
+                std::io::Error::other("it is a folder, not a file"),
+            ));
+        }
+        let mut bytes = Vec::new();
+        let map = |e: Result<Fail, std::io::Error>| match e {
+            Ok((at, p)) => ReadError::new(path, at, p),
+            Err(e) => io_error(path, e),
+        };
+        let ended = read_into(&mut f, &mut bytes, HEAD, &|_, _| Ok(())).map_err(map)?;
+        head(&bytes).map_err(|(at, p)| ReadError::new(path, at, p))?;
+        if meta.is_file() {
+            return Ok(Input::File(f, meta.len()));
+        }
+        if !ended
+            && !read_into(&mut f, &mut bytes, STREAM_LIMIT, &|_, _| Ok(())).map_err(map)?
+        {
+            return Err(ReadError::new(
+                path,
+                At::File,
+                Problem::TooLarge {
+                    limit: STREAM_LIMIT,
+                },
+            ));
+        }
+        progress.advance(bytes.len() as u64, "");
+        Ok(Input::Mem(bytes))
+    }
+
+    /// Random access to the bytes.
+    pub(crate) fn source(&self) -> Source<'_> {
+        match self {
+            Input::File(f, len) => Source::File(f, *len),
+            Input::Mem(b) => Source::Mem(b),
+        }
+    }
+
+    /// The bytes held in memory (a pipe's, read whole).
+    pub(crate) fn held(&self) -> u64 {
+        match self {
+            Input::File(..) => 0,
+            Input::Mem(b) => b.len() as u64,
+        }
+    }
+
+    /// The whole file in memory (a regular file is read now, in blocks,
+    /// each reported to `progress`), after checking that holding it fits
+    /// the memory limit.
+    pub(crate) fn into_bytes(self, path: &Path, progress: &dyn Progress) -> Result<Vec<u8>, ReadError> {
+        let (mut f, len) = match self {
+            Input::Mem(b) => return Ok(b),
+            Input::File(f, len) => (f, len),
+        };
+        let need = Need {
+            extra: len,
+            ..Need::default()
+        };
+        limit::check(need, "reading the file whole")
+            .map_err(|p| ReadError::new(path, At::File, p))?;
+        use std::io::Seek;
+        f.rewind().map_err(|e| io_error(path, e))?;
+        let mut bytes = Vec::with_capacity(usize::try_from(len).unwrap_or(0));
+        loop {
+            let n = (&mut f)
+                .take(READ_BLOCK)
+                .read_to_end(&mut bytes)
+                .map_err(|e| io_error(path, e))?;
+            if n == 0 {
+                return Ok(bytes);
+            }
+            progress.advance(n as u64, "");
+        }
+    }
+}
+
+/// The bytes read between two progress reports when a file is read whole.
+const READ_BLOCK: u64 = 8 << 20;
+
 /// Read a mesh file whole, after `head` has judged its first [`HEAD`] bytes
 /// (the format's signature or header), so that a file of another kind fails
 /// before it is read. A regular file is read to its end; anything else (a
@@ -132,45 +235,68 @@ pub(crate) fn read_head(path: &Path) -> Result<Vec<u8>, ReadError> {
 pub(crate) fn read_mesh(
     path: &Path,
     head: impl Fn(&[u8]) -> Result<(), Fail>,
+    progress: &dyn Progress,
 ) -> Result<Vec<u8>, ReadError> {
-    let mut f = std::fs::File::open(path).map_err(|e| io_error(path, e))?;
-    let meta = f.metadata().map_err(|e| io_error(path, e))?;
-    if meta.is_dir() {
-        return Err(io_error(
-            path,
-            std::io::Error::other("it is a folder, not a file"),
-        ));
+    Input::open(path, head, progress)?.into_bytes(path, progress)
+}
+
+/// The bytes a load will read: the file's length, or 0 when it is not a
+/// regular file (unknown up front).
+pub(crate) fn size_of(path: &Path) -> u64 {
+    std::fs::metadata(path)
+        .ok()
+        .filter(|m| m.is_file())
+        .map_or(0, |m| m.len())
+}
+
+/// One load's progress report, from start to finish: finished when
+/// dropped, so an error ends it too.
+pub(crate) struct Loading<'a>(&'a dyn Progress);
+
+impl<'a> Loading<'a> {
+    /// Start reporting the load of `path`, which reads `total` bytes.
+    pub(crate) fn start(progress: &'a dyn Progress, path: &Path, total: u64) -> Loading<'a> {
+        let name = path
+            .file_name()
+            .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+        progress.start(&format!("loading {name}"), total);
+        Loading(progress)
     }
-    let regular = meta.is_file();
-    let mut bytes = Vec::new();
-    let map = |e: Result<Fail, std::io::Error>| match e {
-        Ok((at, p)) => ReadError::new(path, at, p),
-        Err(e) => io_error(path, e),
+
+    /// The mesh is being built (validation and topology): no more bytes.
+    pub(crate) fn building(&self) {
+        self.0.advance(0, "building the mesh");
+    }
+}
+
+impl Drop for Loading<'_> {
+    fn drop(&mut self) {
+        self.0.finish();
+    }
+}
+
+/// Load a format read whole: read the file (reporting its bytes), parse
+/// it, drop the file's bytes, check the parsed counts against the memory
+/// limit (the mesh's topology is still to come), and build the mesh.
+pub(crate) fn load_whole(
+    path: &Path,
+    head: impl Fn(&[u8]) -> Result<(), Fail>,
+    progress: &dyn Progress,
+    parse: impl FnOnce(&[u8]) -> Result<MeshParts, ReadError>,
+) -> Result<Mesh, ReadError> {
+    let loading = Loading::start(progress, path, size_of(path));
+    let bytes = read_mesh(path, head, progress)?;
+    let parts = parse(&bytes)?;
+    drop(bytes);
+    let need = Need {
+        points: parts.positions.len() as u64,
+        tets: parts.tets.len() as u64,
+        fields: parts.fields.len() as u64,
+        extra: 0,
     };
-    let ended = read_into(&mut f, &mut bytes, HEAD, &|_, _| Ok(())).map_err(map)?;
-    head(&bytes).map_err(|(at, p)| ReadError::new(path, at, p))?;
-    if ended {
-        return Ok(bytes);
-    }
-    if regular {
-        // The size is known: read the rest in one go.
-        let rest = usize::try_from(meta.len())
-            .unwrap_or(0)
-            .saturating_sub(bytes.len());
-        bytes.reserve(rest);
-        f.read_to_end(&mut bytes).map_err(|e| io_error(path, e))?;
-        return Ok(bytes);
-    }
-    if !read_into(&mut f, &mut bytes, STREAM_LIMIT, &|_, _| Ok(())).map_err(map)? {
-        return Err(ReadError::new(
-            path,
-            At::File,
-            Problem::TooLarge {
-                limit: STREAM_LIMIT,
-            },
-        ));
-    }
-    Ok(bytes)
+    limit::check(need, "the parsed mesh").map_err(|p| ReadError::new(path, At::File, p))?;
+    loading.building();
+    build_mesh(path, parts)
 }
 
 /// Validate parsed arrays into a [`Mesh`]; a rejection is an error about the

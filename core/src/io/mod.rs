@@ -1,13 +1,17 @@
 //! Readers and writers for real data: PLOT3D, VTK legacy, VTK XML (`.vtu`)
 //! and the OFF tetrahedral text format.
 //!
-//! Every reader works on the whole file in memory (`&[u8]`) and returns a
+//! The PLOT3D reader reads a regular file's arrays in parallel chunks
+//! straight into the mesh's arrays (`source`); the others work on the
+//! whole file in memory (`&[u8]`). Every reader returns a
 //! [`ReadError`] naming the file, the position (byte offset or line) and the
 //! problem. None panics on any input, and none allocates more than the file can
 //! justify: a declared count is checked against the bytes that remain before
 //! anything is reserved for it. Nor is any file read without a bound: a
 //! mesh's header is judged on its first block before the rest is read, and
-//! text inputs stop at [`TEXT_LIMIT`] (see `file`).
+//! text inputs stop at [`TEXT_LIMIT`] (see `file`). A mesh that would not
+//! fit this machine's memory is refused from its header's counts before it
+//! is read ([`limit`]).
 //!
 //! # Layout
 //! Imports point down only:
@@ -22,15 +26,18 @@
 //!   [`load`]).
 
 use crate::mesh::Mesh;
+use crate::progress::{Progress, Silent};
 use std::path::{Path, PathBuf};
 
 pub mod cells;
 mod error;
 mod file;
+pub mod limit;
 mod num;
 pub mod off;
 pub mod plot3d;
 pub mod plot3d_write;
+mod source;
 pub mod vtk;
 pub mod vtu;
 
@@ -91,14 +98,24 @@ impl Format {
 /// VTK content under another name is read as VTK, not as PLOT3D
 /// dimensions.
 pub fn load(path: &Path, opts: &LoadOptions) -> Result<Mesh, ReadError> {
+    load_with(path, opts, &Silent)
+}
+
+/// [`load`], reporting the bytes read (and then the mesh's construction)
+/// to `progress`: one report from start to finish, also on an error.
+pub fn load_with(
+    path: &Path,
+    opts: &LoadOptions,
+    progress: &dyn Progress,
+) -> Result<Mesh, ReadError> {
     let format = match Format::of_extension(path) {
         Some(f) => f,
         None => Format::sniff(&file::read_head(path)?),
     };
     match format {
-        Format::Vtk => vtk::load(path),
-        Format::Vtu => vtu::load(path),
-        Format::Off => off::load(path),
-        Format::Plot3d => plot3d::load(path, opts.q.as_deref()),
+        Format::Vtk => vtk::load_with(path, progress),
+        Format::Vtu => vtu::load_with(path, progress),
+        Format::Off => off::load_with(path, progress),
+        Format::Plot3d => plot3d::load_with(path, opts.q.as_deref(), progress),
     }
 }

@@ -25,7 +25,8 @@
 //! file back gives the same `f32`s.
 
 use super::error::{At, Fail, Problem, ReadError};
-use super::file::{build_mesh, read_mesh, write_atomic};
+use super::file::{load_whole, write_atomic};
+use crate::progress::{Progress, Silent};
 use crate::ids::VertId;
 use crate::mesh::{Field, Mesh, MeshParts};
 use glam::Vec3;
@@ -37,9 +38,12 @@ pub const FIELD: &str = "scalar";
 
 /// Read and validate a `.off` file.
 pub fn load(path: &Path) -> Result<Mesh, ReadError> {
-    let bytes = read_mesh(path, head)?;
-    let parts = parse(path, &bytes)?;
-    build_mesh(path, parts)
+    load_with(path, &Silent)
+}
+
+/// [`load`], reporting the bytes read to `progress`.
+pub fn load_with(path: &Path, progress: &dyn Progress) -> Result<Mesh, ReadError> {
+    load_whole(path, head, progress, |b| parse(path, b))
 }
 
 /// Whether `bytes` look like text: no control characters but whitespace.

@@ -33,10 +33,14 @@
 //! image model.
 
 use super::error::{At, Fail, Problem, ReadError};
-use super::file::{build_mesh, read_mesh};
+use super::file::{build_mesh, size_of, Input, Loading};
+use super::limit::{self, Need};
+use super::source::Source;
 use crate::mesh::{Field, Mesh, MeshParts};
+use crate::progress::{Progress, Silent};
 use crate::structured;
 use glam::Vec3;
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
 /// The ratio of specific heats used for `pressure`.
@@ -116,52 +120,89 @@ fn word(bytes: &[u8], off: usize, big: bool) -> Option<[u8; 4]> {
     Some(b)
 }
 
-/// `n` little-endian-ised words from `off` as `f32`, rejecting non-finite
-/// values with their byte offset.
-fn floats(
+/// Values decoded per parallel task (a 256 KiB read).
+const CHUNK: usize = 1 << 16;
+
+/// Why [`decode`] stopped.
+enum Bad {
+    /// The input could not be read.
+    Io(std::io::Error),
+    /// Element `index` holds `word` (as little-endian bytes), which `put`
+    /// refused.
+    Value { index: usize, word: [u8; 4] },
+}
+
+/// Decode `out.len()` 32-bit words from `off` into `out`, in parallel
+/// chunks that each read their own bytes: `put` stores one word (given as
+/// little-endian bytes) or refuses it. The first refusal in file order is
+/// the error, whatever the thread count; each chunk's bytes are reported to
+/// `progress`.
+fn decode<T: Send>(
+    src: &Source<'_>,
+    off: u64,
+    out: &mut [T],
+    big: bool,
+    progress: &dyn Progress,
+    put: impl Fn(&mut T, [u8; 4]) -> bool + Sync,
+) -> Result<(), Bad> {
+    let results: Vec<Result<(), Bad>> = out
+        .par_chunks_mut(CHUNK)
+        .enumerate()
+        .map(|(c, part)| {
+            let start = c * CHUNK;
+            let mut buf = vec![0u8; 4 * part.len()];
+            src.read_at(off + 4 * start as u64, &mut buf)
+                .map_err(Bad::Io)?;
+            for (i, (slot, w)) in part.iter_mut().zip(buf.chunks_exact(4)).enumerate() {
+                let mut word = [w[0], w[1], w[2], w[3]];
+                if big {
+                    word.reverse();
+                }
+                if !put(slot, word) {
+                    return Err(Bad::Value {
+                        index: start + i,
+                        word,
+                    });
+                }
+            }
+            progress.advance(buf.len() as u64, "");
+            Ok(())
+        })
+        .collect();
+    results.into_iter().collect()
+}
+
+/// [`decode`] of `n` finite `f32` values of the array `what` from `off`;
+/// a non-finite value is an error naming its point and byte offset.
+fn floats<T: Send>(
     path: &Path,
-    bytes: &[u8],
-    off: usize,
-    n: usize,
+    src: &Source<'_>,
+    off: u64,
+    out: &mut [T],
     big: bool,
     what: &str,
-) -> Result<Vec<f32>, ReadError> {
-    let end = n
-        .checked_mul(4)
-        .and_then(|b| b.checked_add(off))
-        .filter(|&e| e <= bytes.len())
-        .ok_or_else(|| {
-            err(
-                path,
-                At::Byte(off as u64),
-                Problem::Truncated {
-                    needed: (off as u64).saturating_add((n as u64).saturating_mul(4)),
-                    len: bytes.len() as u64,
-                },
-            )
-        })?;
-    let mut out = Vec::with_capacity(n);
-    for (i, c) in bytes
-        .get(off..end)
-        .unwrap_or(&[])
-        .chunks_exact(4)
-        .enumerate()
-    {
-        let mut b = [c[0], c[1], c[2], c[3]];
-        if big {
-            b.reverse();
+    progress: &dyn Progress,
+    put: impl Fn(&mut T, f32) + Sync,
+) -> Result<(), ReadError> {
+    let put = |slot: &mut T, w: [u8; 4]| {
+        let v = f32::from_le_bytes(w);
+        let ok = v.is_finite();
+        if ok {
+            put(slot, v);
         }
-        let v = f32::from_le_bytes(b);
-        if !v.is_finite() {
-            return Err(err(
-                path,
-                At::Byte((off + 4 * i) as u64),
-                Problem::Value(format!("{what} of point {i} is {v}")),
-            ));
-        }
-        out.push(v);
-    }
-    Ok(out)
+        ok
+    };
+    decode(src, off, out, big, progress, put).map_err(|b| match b {
+        Bad::Io(e) => err(path, At::File, Problem::Io(e)),
+        Bad::Value { index, word } => err(
+            path,
+            At::Byte(off + 4 * index as u64),
+            Problem::Value(format!(
+                "{what} of point {index} is {}",
+                f32::from_le_bytes(word)
+            )),
+        ),
+    })
 }
 
 /// How the XYZ file is laid out.
@@ -170,17 +211,14 @@ struct Layout {
     dims: [usize; 3],
     n: usize,
     iblank: bool,
-    trailing: usize,
+    trailing: u64,
 }
 
 /// Do the `n` words after the coordinates look like iblank values?
-fn looks_like_iblank(bytes: &[u8], n: usize, big: bool) -> bool {
-    let start = 12 + 12 * n;
-    (0..n).all(|i| {
-        word(bytes, start + 4 * i, big)
-            .map(i32::from_le_bytes)
-            .is_some_and(|v| (-1000..=1000).contains(&v))
-    })
+fn looks_like_iblank(src: &Source<'_>, n: usize, big: bool) -> bool {
+    let mut flags = vec![(); n];
+    let small = |_: &mut (), w: [u8; 4]| (-1000..=1000).contains(&i32::from_le_bytes(w));
+    decode(src, 12 + 12 * n as u64, &mut flags, big, &Silent, small).is_ok()
 }
 
 /// The error for header words that are a grid in neither byte order.
@@ -219,18 +257,22 @@ pub(crate) fn head(bytes: &[u8]) -> Result<(), Fail> {
     Ok(())
 }
 
-fn layout(path: &Path, bytes: &[u8]) -> Result<Layout, ReadError> {
-    let len = bytes.len();
+fn layout(path: &Path, src: &Source<'_>) -> Result<Layout, ReadError> {
+    let len = src.len();
     if len < 12 {
         return Err(err(
             path,
             At::File,
             Problem::Truncated {
                 needed: 12,
-                len: len as u64,
+                len,
             },
         ));
     }
+    let mut bytes = [0u8; 12];
+    src.read_at(0, &mut bytes)
+        .map_err(|e| err(path, At::File, Problem::Io(e)))?;
+    let bytes = &bytes[..];
     let mut candidates = Vec::new();
     for big in [true, false] {
         let Some(raw) = dims_raw(bytes, big) else {
@@ -245,16 +287,16 @@ fn layout(path: &Path, bytes: &[u8]) -> Result<Layout, ReadError> {
         let ib = 12 + 16 * n as u64;
         candidates.push((big, dims, n, plain, ib));
     }
-    let len64 = len as u64;
+    let len64 = len;
     let make = |&(big, dims, n, plain, ib): &(bool, [usize; 3], usize, u64, u64)| -> Layout {
-        let iblank = len64 == ib || (len64 > ib && looks_like_iblank(bytes, n, big));
+        let iblank = len64 == ib || (len64 > ib && looks_like_iblank(src, n, big));
         let used = if iblank { ib } else { plain };
         Layout {
             big,
             dims,
             n,
             iblank,
-            trailing: (len64 - used) as usize,
+            trailing: len64 - used,
         }
     };
     if let Some(c) = candidates.iter().find(|c| len64 == c.3 || len64 == c.4) {
@@ -283,28 +325,40 @@ fn layout(path: &Path, bytes: &[u8]) -> Result<Layout, ReadError> {
 
 /// Parse an XYZ file held in memory: positions, tetrahedra, `iblank`.
 pub fn parse_grid(path: &Path, bytes: &[u8]) -> Result<Grid, ReadError> {
-    let l = layout(path, bytes)?;
+    let src = Source::Mem(bytes);
+    let l = layout(path, &src)?;
+    read_grid(path, &src, &l, &Silent)
+}
+
+/// Read the grid `l` describes: each coordinate array decoded in parallel
+/// straight into the positions, `iblank` into its field, and the split.
+fn read_grid(
+    path: &Path,
+    src: &Source<'_>,
+    l: &Layout,
+    progress: &dyn Progress,
+) -> Result<Grid, ReadError> {
     let n = l.n;
-    let x = floats(path, bytes, 12, n, l.big, "x")?;
-    let y = floats(path, bytes, 12 + 4 * n, n, l.big, "y")?;
-    let z = floats(path, bytes, 12 + 8 * n, n, l.big, "z")?;
-    let positions: Vec<Vec3> = x
-        .iter()
-        .zip(&y)
-        .zip(&z)
-        .map(|((&x, &y), &z)| Vec3::new(x, y, z))
-        .collect();
+    let mut positions = vec![Vec3::ZERO; n];
+    let array = |k: u64| 12 + 4 * k * n as u64;
+    floats(path, src, array(0), &mut positions, l.big, "x", progress, |p, v| p.x = v)?;
+    floats(path, src, array(1), &mut positions, l.big, "y", progress, |p, v| p.y = v)?;
+    floats(path, src, array(2), &mut positions, l.big, "z", progress, |p, v| p.z = v)?;
     let mut fields = Vec::new();
     let mut warnings = Vec::new();
     if l.iblank {
-        let start = 12 + 12 * n;
-        let values: Vec<f32> = (0..n)
-            .map(|i| {
-                word(bytes, start + 4 * i, l.big)
-                    .map(i32::from_le_bytes)
-                    .unwrap_or(0) as f32
-            })
-            .collect();
+        let mut values = vec![0f32; n];
+        let put = |v: &mut f32, w: [u8; 4]| {
+            *v = i32::from_le_bytes(w) as f32;
+            true
+        };
+        decode(src, array(3), &mut values, l.big, progress, put).map_err(|b| {
+            let e = match b {
+                Bad::Io(e) => e,
+                Bad::Value { .. } => std::io::ErrorKind::InvalidData.into(),
+            };
+            err(path, At::File, Problem::Io(e))
+        })?;
         fields.push(Field::new("iblank", values));
     }
     if l.trailing > 0 {
@@ -352,82 +406,80 @@ fn q_order(bytes: &[u8], dims: [usize; 3]) -> Result<bool, Fail> {
 
 /// Parse a Q file held in memory for a grid of `dims` points.
 pub fn parse_q(path: &Path, bytes: &[u8], dims: [usize; 3]) -> Result<Solution, ReadError> {
-    let len = bytes.len();
+    read_q(path, &Source::Mem(bytes), dims, &Silent)
+}
+
+/// Read a Q file for a grid of `dims` points: density and energy decoded
+/// in parallel straight into their fields, the momentum's squared
+/// magnitude accumulated component by component (`x² + y² + z²`, in that
+/// order), then the derived fields in parallel.
+fn read_q(
+    path: &Path,
+    src: &Source<'_>,
+    dims: [usize; 3],
+    progress: &dyn Progress,
+) -> Result<Solution, ReadError> {
+    let len = src.len();
     if len < 28 {
-        return Err(err(
-            path,
-            At::File,
-            Problem::Truncated {
-                needed: 28,
-                len: len as u64,
-            },
-        ));
+        return Err(err(path, At::File, Problem::Truncated { needed: 28, len }));
     }
-    let big = q_order(bytes, dims).map_err(|(at, p)| err(path, at, p))?;
+    let mut head = [0u8; 28];
+    src.read_at(0, &mut head)
+        .map_err(|e| err(path, At::File, Problem::Io(e)))?;
+    let big = q_order(&head, dims).map_err(|(at, p)| err(path, at, p))?;
     let n = dims[0].saturating_mul(dims[1]).saturating_mul(dims[2]);
     let needed = 28u64.saturating_add((n as u64).saturating_mul(20));
-    if (len as u64) < needed {
-        return Err(err(
-            path,
-            At::File,
-            Problem::Truncated {
-                needed,
-                len: len as u64,
-            },
-        ));
+    if len < needed {
+        return Err(err(path, At::File, Problem::Truncated { needed, len }));
     }
     let scalar = |i: usize| {
-        word(bytes, 12 + 4 * i, big)
+        word(&head, 12 + 4 * i, big)
             .map(f32::from_le_bytes)
             .unwrap_or(0.0)
     };
     let (mach, alpha, reynolds, time) = (scalar(0), scalar(1), scalar(2), scalar(3));
-    let names = [
-        "density",
-        "x momentum",
-        "y momentum",
-        "z momentum",
-        "energy",
-    ];
-    let mut arrays = Vec::with_capacity(5);
-    for (k, name) in names.iter().enumerate() {
-        arrays.push(floats(path, bytes, 28 + 4 * k * n, n, big, name)?);
-    }
+    let array = |k: u64| 28 + 4 * k * n as u64;
+    let mut rho = vec![0f32; n];
+    floats(path, src, array(0), &mut rho, big, "density", progress, |r, v| *r = v)?;
+    let mut mom = vec![0f32; n];
+    floats(path, src, array(1), &mut mom, big, "x momentum", progress, |m, v| *m = v * v)?;
+    floats(path, src, array(2), &mut mom, big, "y momentum", progress, |m, v| *m += v * v)?;
+    floats(path, src, array(3), &mut mom, big, "z momentum", progress, |m, v| *m += v * v)?;
+    let mut energy = vec![0f32; n];
+    floats(path, src, array(4), &mut energy, big, "energy", progress, |e, v| *e = v)?;
     let mut warnings = Vec::new();
-    let trailing = len as u64 - needed;
+    let trailing = len - needed;
     if trailing > 0 {
         warnings.push(format!(
             "{}: ignored {trailing} trailing bytes after the Q arrays",
             path.display()
         ));
     }
-    let mut it = arrays.into_iter();
-    let (Some(rho), Some(mx), Some(my), Some(mz), Some(energy)) =
-        (it.next(), it.next(), it.next(), it.next(), it.next())
-    else {
-        return Err(err(
-            path,
-            At::File,
-            Problem::Syntax("missing Q arrays".into()),
-        ));
-    };
-    let mut mom = Vec::with_capacity(n);
-    let mut vel = Vec::with_capacity(n);
-    let mut pre = Vec::with_capacity(n);
-    let mut zero = 0usize;
-    for ((((&r, &x), &y), &z), &e) in rho.iter().zip(&mx).zip(&my).zip(&mz).zip(&energy) {
-        let m2 = x * x + y * y + z * z;
-        let m = m2.sqrt();
-        mom.push(m);
-        let (v, kinetic) = if r != 0.0 {
-            (m / r, 0.5 * m2 / r)
-        } else {
-            zero += 1;
-            (0.0, 0.0)
-        };
-        vel.push(v);
-        pre.push((GAMMA - 1.0) * (e - kinetic));
-    }
+    // `mom` holds |m|² until each point's derived values are taken.
+    let mut vel = vec![0f32; n];
+    let mut pre = vec![0f32; n];
+    let zero: usize = mom
+        .par_chunks_mut(CHUNK)
+        .zip(vel.par_chunks_mut(CHUNK))
+        .zip(pre.par_chunks_mut(CHUNK))
+        .zip(rho.par_chunks(CHUNK).zip(energy.par_chunks(CHUNK)))
+        .map(|(((mom, vel), pre), (rho, energy))| {
+            let mut zero = 0usize;
+            for ((((m, v), p), &r), &e) in mom.iter_mut().zip(vel).zip(pre).zip(rho).zip(energy) {
+                let m2 = *m;
+                *m = m2.sqrt();
+                let kinetic = if r != 0.0 {
+                    *v = *m / r;
+                    0.5 * m2 / r
+                } else {
+                    zero += 1;
+                    0.0
+                };
+                *p = (GAMMA - 1.0) * (e - kinetic);
+            }
+            zero
+        })
+        .sum();
     if zero > 0 {
         warnings.push(format!(
             "{}: {zero} points have zero density; velocity_magnitude and the kinetic part of pressure are 0 there",
@@ -517,21 +569,45 @@ pub fn q_candidates(xyz: &Path) -> Vec<PathBuf> {
 /// that exists). Without a Q file the geometry is loaded alone, with a
 /// warning.
 pub fn load(path: &Path, q: Option<&Path>) -> Result<Mesh, ReadError> {
-    let xyz = read_mesh(path, head)?;
-    let grid = parse_grid(path, &xyz)?;
-    drop(xyz);
+    load_with(path, q, &Silent)
+}
+
+/// [`load`], reporting the bytes read to `progress`. A regular file is
+/// never held whole: its arrays are read in chunks straight into the
+/// mesh's arrays, after the dimensions have been checked against the
+/// memory limit (`io::limit`).
+pub fn load_with(path: &Path, q: Option<&Path>, progress: &dyn Progress) -> Result<Mesh, ReadError> {
     let q_path = match q {
         Some(q) => Some(q.to_path_buf()),
         None => q_candidates(path).into_iter().find(|p| p.is_file()),
     };
+    let total = size_of(path).saturating_add(q_path.as_deref().map_or(0, size_of));
+    let loading = Loading::start(progress, path, total);
+    let xyz = Input::open(path, head, progress)?;
+    let l = layout(path, &xyz.source())?;
+    let cells = structured::tet_count(l.dims) as u64;
+    let need = Need {
+        points: l.n as u64,
+        tets: cells,
+        fields: u64::from(q_path.is_some()) * 5 + u64::from(l.iblank),
+        extra: xyz.held(),
+    };
+    limit::check(need, "the grid's dimensions").map_err(|p| err(path, At::Byte(0), p))?;
+    let grid = read_grid(path, &xyz.source(), &l, progress)?;
+    drop(xyz);
     let parts = match &q_path {
         Some(qp) => {
             let dims = grid.dims;
-            let qb = read_mesh(qp, |h| match h.len() >= 12 {
-                true => q_order(h, dims).map(|_| ()),
-                false => Ok(()),
-            })?;
-            let sol = parse_q(qp, &qb, dims)?;
+            let qf = Input::open(
+                qp,
+                |h| match h.len() >= 12 {
+                    true => q_order(h, dims).map(|_| ()),
+                    false => Ok(()),
+                },
+                progress,
+            )?;
+            let sol = read_q(qp, &qf.source(), dims, progress)?;
+            drop(qf);
             merge(grid, Some(sol))
         }
         None => {
@@ -552,6 +628,7 @@ pub fn load(path: &Path, q: Option<&Path>) -> Result<Mesh, ReadError> {
             parts
         }
     };
+    loading.building();
     build_mesh(path, parts)
 }
 

@@ -34,7 +34,8 @@
 
 use super::cells::tetrahedralize;
 use super::error::{At, Fail, Problem, ReadError};
-use super::file::{build_mesh, read_mesh};
+use super::file::load_whole;
+use crate::progress::{Progress, Silent};
 use super::num::{decode_f64, decode_i64, field_from, parse_float, parse_int, Num};
 use crate::mesh::{Field, Mesh, MeshParts};
 use glam::Vec3;
@@ -42,9 +43,12 @@ use std::path::Path;
 
 /// Read and validate a `.vtk` file.
 pub fn load(path: &Path) -> Result<Mesh, ReadError> {
-    let bytes = read_mesh(path, head)?;
-    let parts = parse(path, &bytes)?;
-    build_mesh(path, parts)
+    load_with(path, &Silent)
+}
+
+/// [`load`], reporting the bytes read to `progress`.
+pub fn load_with(path: &Path, progress: &dyn Progress) -> Result<Mesh, ReadError> {
+    load_whole(path, head, progress, |b| parse(path, b))
 }
 
 /// Whether `bytes` start like a legacy VTK file.

@@ -9,6 +9,8 @@
 //! its compressed size.
 
 use crate::io::error::Problem;
+use crate::io::limit;
+use rayon::prelude::*;
 use std::borrow::Cow;
 use std::io::Read;
 
@@ -221,30 +223,112 @@ pub(super) fn payload<'a>(src: &mut Src<'a>, f: Framing) -> Result<Cow<'a, [u8]>
             len: src.bound() as u64,
         });
     }
-    let mut out = Vec::new();
-    for (k, &c) in sizes.iter().enumerate() {
-        let raw = src.read(c)?;
-        let expect = if k + 1 == nb && last != 0 { last } else { bs };
-        if expect > (c as u64).saturating_mul(ZLIB_MAX_RATIO).saturating_add(64) {
-            return Err(Problem::Header(format!(
-                "compressed block {k} claims {expect} bytes from {c}, more than zlib can produce"
-            )));
-        }
-        let before = out.len();
-        // Reserve what a plausible ratio needs; read_to_end grows past it
-        // only if the data really inflates that far.
-        out.reserve((expect as usize).min(c.saturating_mul(8).saturating_add(4096)));
-        let mut d = flate2::read::ZlibDecoder::new(&raw[..]).take(expect.saturating_add(1));
-        d.read_to_end(&mut out)
-            .map_err(|e| Problem::Value(format!("compressed block {k}: {e}")))?;
-        let got = out.len() - before;
-        if got as u64 != expect {
-            return Err(Problem::Value(format!(
-                "compressed block {k} inflates to {got} bytes, its header says {expect}"
-            )));
+    // The compressed blocks, in order; a block that cannot be read ends
+    // the list with its error, after the blocks before it.
+    let mut raws = Vec::with_capacity(nb);
+    let mut read_err = None;
+    for &c in &sizes {
+        match src.read(c) {
+            Ok(r) => raws.push(r),
+            Err(e) => {
+                read_err = Some(e);
+                break;
+            }
         }
     }
+    // What each block claims, or nothing for a claim zlib cannot meet (that
+    // block fails below, so the output never holds more than zlib could
+    // produce from the compressed bytes present).
+    let claims: Vec<u64> = raws
+        .iter()
+        .enumerate()
+        .map(|(k, _)| if k + 1 == nb && last != 0 { last } else { bs })
+        .collect();
+    let plausible = |k: usize, c: usize| -> Option<usize> {
+        let e = *claims.get(k)?;
+        (e <= (c as u64).saturating_mul(ZLIB_MAX_RATIO).saturating_add(64))
+            .then(|| usize::try_from(e).ok())
+            .flatten()
+    };
+    let total: usize = raws
+        .iter()
+        .enumerate()
+        .map(|(k, r)| plausible(k, r.len()).unwrap_or(0))
+        .fold(0usize, usize::saturating_add);
+    limit::check(
+        limit::Need {
+            extra: total as u64,
+            ..limit::Need::default()
+        },
+        "a compressed array's blocks",
+    )?;
+    let mut out = vec![0u8; total];
+    let mut parts = Vec::with_capacity(raws.len());
+    let mut rest: &mut [u8] = &mut out;
+    for (k, r) in raws.iter().enumerate() {
+        let (part, tail) = rest.split_at_mut(plausible(k, r.len()).unwrap_or(0).min(rest.len()));
+        parts.push(part);
+        rest = tail;
+    }
+    // Blocks are independent zlib streams: inflated in parallel, each into
+    // its own part of the output; the first failure in block order is the
+    // error, as a sequential read would find it.
+    let results: Vec<Result<(), Problem>> = raws
+        .par_iter()
+        .zip(parts.into_par_iter())
+        .enumerate()
+        .map(|(k, (raw, dst))| {
+            let expect = claims.get(k).copied().unwrap_or(0);
+            if plausible(k, raw.len()).is_none() {
+                return Err(Problem::Header(format!(
+                    "compressed block {k} claims {expect} bytes from {}, more than zlib can produce",
+                    raw.len()
+                )));
+            }
+            inflate(k, raw, dst, expect)
+        })
+        .collect();
+    results.into_iter().collect::<Result<(), Problem>>()?;
+    if let Some(e) = read_err {
+        return Err(e);
+    }
     Ok(Cow::Owned(out))
+}
+
+/// Inflate one zlib block into `dst`, which must come out exactly full.
+fn inflate(k: usize, raw: &[u8], dst: &mut [u8], expect: u64) -> Result<(), Problem> {
+    let mut d = flate2::read::ZlibDecoder::new(raw);
+    let fail = |e: std::io::Error| Problem::Value(format!("compressed block {k}: {e}"));
+    let mut got = 0usize;
+    while let Some(free) = dst.get_mut(got..).filter(|f| !f.is_empty()) {
+        match d.read(free) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(fail(e)),
+        }
+    }
+    if got == dst.len() {
+        // One byte more means the block inflates beyond its claim.
+        let mut one = [0u8; 1];
+        loop {
+            match d.read(&mut one) {
+                Ok(0) => break,
+                Ok(_) => {
+                    got += 1;
+                    break;
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(fail(e)),
+            }
+        }
+    }
+    if got as u64 != expect {
+        return Err(Problem::Value(format!(
+            "compressed block {k} inflates to {got} bytes, its header says {expect}"
+        )));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -48,7 +48,8 @@ pub use write::{to_bytes, write};
 use self::base64::{payload, Framing, Src, B64};
 use super::cells::{tetrahedralize, CellSplit};
 use super::error::{At, Fail, Problem, ReadError};
-use super::file::{build_mesh, read_mesh};
+use super::file::load_whole;
+use crate::progress::{Progress, Silent};
 use super::num::{decode_f64, decode_i64, field_from, parse_float, parse_int, Num};
 use crate::ids::VertId;
 use crate::mesh::{Field, Mesh, MeshParts};
@@ -59,16 +60,24 @@ use std::path::Path;
 
 /// Read and validate a `.vtu` file.
 pub fn load(path: &Path) -> Result<Mesh, ReadError> {
-    let bytes = read_mesh(path, head)?;
-    let parts = parse(path, &bytes)?;
-    build_mesh(path, parts)
+    load_with(path, &Silent)
+}
+
+/// [`load`], reporting the bytes read to `progress`.
+pub fn load_with(path: &Path, progress: &dyn Progress) -> Result<Mesh, ReadError> {
+    load_whole(path, head, progress, |b| parse(path, b))
 }
 
 /// Whether `bytes` start like XML: `<` after any whitespace (and a
-/// byte-order mark).
+/// byte-order mark), then a name, `?` or `!` (a binary file whose first
+/// byte is `<`, such as a PLOT3D grid 60 points wide, is not markup).
 pub(crate) fn signed(bytes: &[u8]) -> bool {
     let b = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-    b.iter().find(|c| !c.is_ascii_whitespace()) == Some(&b'<')
+    let mut rest = b.iter().skip_while(|c| c.is_ascii_whitespace());
+    rest.next() == Some(&b'<')
+        && rest
+            .next()
+            .is_some_and(|&c| c.is_ascii_alphabetic() || matches!(c, b'?' | b'!' | b'_'))
 }
 
 /// Judge the first bytes of a file: markup, not binary data.
@@ -79,7 +88,9 @@ pub(crate) fn head(bytes: &[u8]) -> Result<(), Fail> {
     if !signed(bytes) {
         return Err((
             At::Byte(0),
-            Problem::Header("not a VTK XML file: it does not start with '<'".into()),
+            Problem::Header(
+                "not a VTK XML file: it does not start with '<' and a tag name".into(),
+            ),
         ));
     }
     Ok(())
