@@ -118,14 +118,17 @@ mod tests {
                 for i in 0..dims[0] - 1 {
                     let table = if (i + j + k) % 2 == 0 { &EVEN } else { &ODD };
                     for tet in table {
-                        want.push(tet.map(|(a, b, c)| {
-                            VertId(point_id(dims, i + a, j + b, k + c) as u32)
-                        }));
+                        want.push(
+                            tet.map(|(a, b, c)| VertId(point_id(dims, i + a, j + b, k + c) as u32)),
+                        );
                     }
                 }
             }
         }
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
         assert_eq!(pool.install(|| split(dims)), want);
         assert_eq!(split(dims), want);
         assert!(split([1, 4, 4]).is_empty());

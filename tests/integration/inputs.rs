@@ -144,6 +144,91 @@ fn class6_reads_are_bounded_and_binary_fails_at_once() {
     assert!(!ok && err.contains("/dev/zero"), "{err}");
 }
 
+/// Run the binary with one environment variable set.
+fn run_env(key: &str, value: &str, args: &[&str]) -> (bool, String) {
+    let out = Command::new(crate::tetcast())
+        .env(key, value)
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Issue 14's limits: a mesh beyond the memory limit is refused from its
+/// header's counts, naming the file and the numbers, before anything is
+/// allocated for it. The grid is a sparse file that really holds its
+/// 8.7 GB of coordinates (729 M points, 3.6 G tetrahedra: 218 GB at 60
+/// bytes per tetrahedron), so only the limit can refuse it; the limit is
+/// set explicitly, so the test is the same on any machine.
+#[test]
+fn limits_refuse_a_mesh_beyond_memory_before_allocating() {
+    use io::limit::{BYTES_PER_TET, MEMORY_ENV};
+    let dir = tmp("limit");
+    let p = dir.join("hugexyz.bin");
+    let f = std::fs::File::create(&p).unwrap();
+    let mut head = Vec::new();
+    for d in [900i32, 900, 900] {
+        head.extend(d.to_le_bytes());
+    }
+    std::io::Write::write_all(&mut &f, &head).unwrap();
+    let n = 900u64 * 900 * 900;
+    f.set_len(12 + 12 * n).unwrap();
+    drop(f);
+    let tets = 5 * 899u64 * 899 * 899;
+    let (ok, err) = run_env(MEMORY_ENV, "16G", &["info", p.to_str().unwrap()]);
+    assert!(!ok, "{err}");
+    assert!(
+        err.contains("hugexyz.bin") && err.contains("too large for this machine"),
+        "{err}"
+    );
+    assert!(
+        err.contains(&format!("{tets} tetrahedra")) && err.contains(&format!("{n} points")),
+        "{err}"
+    );
+    assert!(
+        err.contains(&(tets * BYTES_PER_TET + n * 12).to_string()),
+        "{err}"
+    );
+    assert!(
+        err.contains("16.00 GiB") && err.contains(MEMORY_ENV),
+        "{err}"
+    );
+    std::fs::remove_file(&p).unwrap();
+    // A header claiming 10^10 cells in a small file: refused at once.
+    let vtk = dir.join("claims.vtk");
+    std::fs::write(
+        &vtk,
+        "# vtk DataFile Version 3.0\nx\nASCII\nDATASET UNSTRUCTURED_GRID\n\
+         POINTS 4 float\n0 0 0 1 0 0 0 1 0 0 0 1\nCELLS 10000000000 50000000000\n4 0 1 2 3\n",
+    )
+    .unwrap();
+    let (ok, err) = run_env(MEMORY_ENV, "16G", &["info", vtk.to_str().unwrap()]);
+    assert!(
+        !ok && err.contains("claims.vtk") && err.contains("50000000000"),
+        "{err}"
+    );
+    // A small mesh under a smaller limit is refused the same way, whatever
+    // its format, and a malformed limit is named.
+    let off = dir.join("two.off");
+    std::fs::write(&off, two_tets_off("1", "1")).unwrap();
+    let (ok, err) = run_env(MEMORY_ENV, "100", &["info", off.to_str().unwrap()]);
+    assert!(
+        !ok && err.contains("two.off") && err.contains("too large for this machine"),
+        "{err}"
+    );
+    let (ok, err) = run_env(MEMORY_ENV, "lots", &["info", off.to_str().unwrap()]);
+    assert!(
+        !ok && err.contains("bad setting") && err.contains("lots"),
+        "{err}"
+    );
+    let (ok, err) = run_env(MEMORY_ENV, "1M", &["info", off.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn class7_unknown_fields_are_named() {
     let cam = r#"{"eye": [3, 2, 1], "target": [0, 0, 0], "up": [0, 0, 1],

@@ -894,3 +894,81 @@ fn real_spx_off() {
     assert_eq!(back.tets, m.tets());
     assert_eq!(back.fields, m.fields());
 }
+
+// ---------------------------------------------------------------------------
+// (d) streamed, parallel loads
+// ---------------------------------------------------------------------------
+
+/// Counts what a load reports.
+#[derive(Default)]
+struct Count {
+    total: std::sync::atomic::AtomicU64,
+    done: std::sync::atomic::AtomicU64,
+    finished: std::sync::atomic::AtomicU64,
+}
+
+impl tetcast_core::progress::Progress for Count {
+    fn start(&self, _: &str, total: u64) {
+        self.total
+            .store(total, std::sync::atomic::Ordering::Relaxed);
+    }
+    fn advance(&self, steps: u64, _: &str) {
+        self.done
+            .fetch_add(steps, std::sync::atomic::Ordering::Relaxed);
+    }
+    fn finish(&self) {
+        self.finished
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
+/// A PLOT3D grid of several read chunks per array, 60 points wide (its
+/// first byte is `<`, which is not markup), loaded from its files on 1 and
+/// 3 threads, is the mesh parsed from memory, and the load reports exactly
+/// the bytes of both files, then finishes once (also on an error).
+#[test]
+fn streamed_plot3d_is_the_in_memory_parse_on_any_thread_count() {
+    let dims = [60, 40, 36];
+    let dir = std::env::temp_dir().join(format!("tetcast-stream-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (xyz, q) = (p3d_xyz(dims, false, true), p3d_q(dims, true));
+    let (xp, qp) = (dir.join("gridxyz.bin"), dir.join("gridq.bin"));
+    std::fs::write(&xp, &xyz).unwrap();
+    std::fs::write(&qp, &q).unwrap();
+    let want = Mesh::new(plot3d::parse_with_q(&xp, &xyz, Some((&qp, &q))).unwrap()).unwrap();
+    for threads in [1, 3] {
+        let pool = tetcast_core::render::Workers::new(threads).unwrap();
+        let count = Count::default();
+        let m = pool
+            .install(|| io::load_with(&xp, &io::LoadOptions::default(), &count))
+            .unwrap();
+        assert_eq!(m.positions(), want.positions(), "{threads}");
+        assert_eq!(m.tets(), want.tets(), "{threads}");
+        assert_eq!(m.fields(), want.fields(), "{threads}");
+        assert_eq!(m.report().warnings, want.report().warnings);
+        let files = (xyz.len() + q.len()) as u64;
+        let get = |a: &std::sync::atomic::AtomicU64| a.load(std::sync::atomic::Ordering::Relaxed);
+        assert_eq!(get(&count.total), files);
+        // Every array byte is reported; the headers are judged apart.
+        assert_eq!(get(&count.done), files - 12 - 28);
+        assert_eq!(get(&count.finished), 1);
+    }
+    // A NaN in the last chunk of z: the same error as from memory.
+    let mut bad = xyz.clone();
+    let n = dims[0] * dims[1] * dims[2];
+    let at = 12 + 4 * (2 * n + n - 5);
+    bad[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    std::fs::write(&xp, &bad).unwrap();
+    let count = Count::default();
+    let e = io::load_with(&xp, &io::LoadOptions::default(), &count)
+        .unwrap_err()
+        .to_string();
+    let mem = plot3d::parse(&xp, &bad).unwrap_err().to_string();
+    assert_eq!(e, mem);
+    assert!(
+        e.contains(&format!("byte {at}")) && e.contains("NaN"),
+        "{e}"
+    );
+    assert_eq!(count.finished.load(std::sync::atomic::Ordering::Relaxed), 1);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

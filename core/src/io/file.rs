@@ -164,9 +164,7 @@ impl Input {
         if meta.is_file() {
             return Ok(Input::File(f, meta.len()));
         }
-        if !ended
-            && !read_into(&mut f, &mut bytes, STREAM_LIMIT, &|_, _| Ok(())).map_err(map)?
-        {
+        if !ended && !read_into(&mut f, &mut bytes, STREAM_LIMIT, &|_, _| Ok(())).map_err(map)? {
             return Err(ReadError::new(
                 path,
                 At::File,
@@ -198,7 +196,11 @@ impl Input {
     /// The whole file in memory (a regular file is read now, in blocks,
     /// each reported to `progress`), after checking that holding it fits
     /// the memory limit.
-    pub(crate) fn into_bytes(self, path: &Path, progress: &dyn Progress) -> Result<Vec<u8>, ReadError> {
+    pub(crate) fn into_bytes(
+        self,
+        path: &Path,
+        progress: &dyn Progress,
+    ) -> Result<Vec<u8>, ReadError> {
         let (mut f, len) = match self {
             Input::Mem(b) => return Ok(b),
             Input::File(f, len) => (f, len),
@@ -256,9 +258,10 @@ pub(crate) struct Loading<'a>(&'a dyn Progress);
 impl<'a> Loading<'a> {
     /// Start reporting the load of `path`, which reads `total` bytes.
     pub(crate) fn start(progress: &'a dyn Progress, path: &Path, total: u64) -> Loading<'a> {
-        let name = path
-            .file_name()
-            .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+        let name = path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
         progress.start(&format!("loading {name}"), total);
         Loading(progress)
     }

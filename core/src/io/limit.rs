@@ -78,7 +78,11 @@ pub fn parse_bytes(s: &str) -> Option<u64> {
         }
         _ => (s, 0),
     };
-    digits.trim().parse::<u64>().ok()?.checked_mul(1u64 << shift)
+    digits
+        .trim()
+        .parse::<u64>()
+        .ok()?
+        .checked_mul(1u64 << shift)
 }
 
 /// `MemAvailable` of a `/proc/meminfo` text, in bytes.
@@ -188,7 +192,9 @@ mod tests {
             bytes: 1 << 30,
             from: "test",
         });
-        let e = check_against(need, "header", limit).unwrap_err().to_string();
+        let e = check_against(need, "header", limit)
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("600000000200") && e.contains("10000000000 tetrahedra"),
             "{e}"

@@ -26,9 +26,9 @@
 
 use super::error::{At, Fail, Problem, ReadError};
 use super::file::{load_whole, write_atomic};
-use crate::progress::{Progress, Silent};
 use crate::ids::VertId;
 use crate::mesh::{Field, Mesh, MeshParts};
+use crate::progress::{Progress, Silent};
 use glam::Vec3;
 use std::fmt::Write as _;
 use std::path::Path;

@@ -260,14 +260,7 @@ pub(crate) fn head(bytes: &[u8]) -> Result<(), Fail> {
 fn layout(path: &Path, src: &Source<'_>) -> Result<Layout, ReadError> {
     let len = src.len();
     if len < 12 {
-        return Err(err(
-            path,
-            At::File,
-            Problem::Truncated {
-                needed: 12,
-                len,
-            },
-        ));
+        return Err(err(path, At::File, Problem::Truncated { needed: 12, len }));
     }
     let mut bytes = [0u8; 12];
     src.read_at(0, &mut bytes)
@@ -341,9 +334,36 @@ fn read_grid(
     let n = l.n;
     let mut positions = vec![Vec3::ZERO; n];
     let array = |k: u64| 12 + 4 * k * n as u64;
-    floats(path, src, array(0), &mut positions, l.big, "x", progress, |p, v| p.x = v)?;
-    floats(path, src, array(1), &mut positions, l.big, "y", progress, |p, v| p.y = v)?;
-    floats(path, src, array(2), &mut positions, l.big, "z", progress, |p, v| p.z = v)?;
+    floats(
+        path,
+        src,
+        array(0),
+        &mut positions,
+        l.big,
+        "x",
+        progress,
+        |p, v| p.x = v,
+    )?;
+    floats(
+        path,
+        src,
+        array(1),
+        &mut positions,
+        l.big,
+        "y",
+        progress,
+        |p, v| p.y = v,
+    )?;
+    floats(
+        path,
+        src,
+        array(2),
+        &mut positions,
+        l.big,
+        "z",
+        progress,
+        |p, v| p.z = v,
+    )?;
     let mut fields = Vec::new();
     let mut warnings = Vec::new();
     if l.iblank {
@@ -440,13 +460,58 @@ fn read_q(
     let (mach, alpha, reynolds, time) = (scalar(0), scalar(1), scalar(2), scalar(3));
     let array = |k: u64| 28 + 4 * k * n as u64;
     let mut rho = vec![0f32; n];
-    floats(path, src, array(0), &mut rho, big, "density", progress, |r, v| *r = v)?;
+    floats(
+        path,
+        src,
+        array(0),
+        &mut rho,
+        big,
+        "density",
+        progress,
+        |r, v| *r = v,
+    )?;
     let mut mom = vec![0f32; n];
-    floats(path, src, array(1), &mut mom, big, "x momentum", progress, |m, v| *m = v * v)?;
-    floats(path, src, array(2), &mut mom, big, "y momentum", progress, |m, v| *m += v * v)?;
-    floats(path, src, array(3), &mut mom, big, "z momentum", progress, |m, v| *m += v * v)?;
+    floats(
+        path,
+        src,
+        array(1),
+        &mut mom,
+        big,
+        "x momentum",
+        progress,
+        |m, v| *m = v * v,
+    )?;
+    floats(
+        path,
+        src,
+        array(2),
+        &mut mom,
+        big,
+        "y momentum",
+        progress,
+        |m, v| *m += v * v,
+    )?;
+    floats(
+        path,
+        src,
+        array(3),
+        &mut mom,
+        big,
+        "z momentum",
+        progress,
+        |m, v| *m += v * v,
+    )?;
     let mut energy = vec![0f32; n];
-    floats(path, src, array(4), &mut energy, big, "energy", progress, |e, v| *e = v)?;
+    floats(
+        path,
+        src,
+        array(4),
+        &mut energy,
+        big,
+        "energy",
+        progress,
+        |e, v| *e = v,
+    )?;
     let mut warnings = Vec::new();
     let trailing = len - needed;
     if trailing > 0 {
@@ -576,7 +641,11 @@ pub fn load(path: &Path, q: Option<&Path>) -> Result<Mesh, ReadError> {
 /// never held whole: its arrays are read in chunks straight into the
 /// mesh's arrays, after the dimensions have been checked against the
 /// memory limit (`io::limit`).
-pub fn load_with(path: &Path, q: Option<&Path>, progress: &dyn Progress) -> Result<Mesh, ReadError> {
+pub fn load_with(
+    path: &Path,
+    q: Option<&Path>,
+    progress: &dyn Progress,
+) -> Result<Mesh, ReadError> {
     let q_path = match q {
         Some(q) => Some(q.to_path_buf()),
         None => q_candidates(path).into_iter().find(|p| p.is_file()),

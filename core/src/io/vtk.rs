@@ -35,9 +35,9 @@
 use super::cells::tetrahedralize;
 use super::error::{At, Fail, Problem, ReadError};
 use super::file::load_whole;
-use crate::progress::{Progress, Silent};
 use super::num::{decode_f64, decode_i64, field_from, parse_float, parse_int, Num};
 use crate::mesh::{Field, Mesh, MeshParts};
+use crate::progress::{Progress, Silent};
 use glam::Vec3;
 use std::path::Path;
 

@@ -49,10 +49,10 @@ use self::base64::{payload, Framing, Src, B64};
 use super::cells::{tetrahedralize, CellSplit};
 use super::error::{At, Fail, Problem, ReadError};
 use super::file::load_whole;
-use crate::progress::{Progress, Silent};
 use super::num::{decode_f64, decode_i64, field_from, parse_float, parse_int, Num};
 use crate::ids::VertId;
 use crate::mesh::{Field, Mesh, MeshParts};
+use crate::progress::{Progress, Silent};
 use glam::Vec3;
 use markup::{syntax, walk, Array, Format, Piece};
 use std::borrow::Cow;
@@ -88,9 +88,7 @@ pub(crate) fn head(bytes: &[u8]) -> Result<(), Fail> {
     if !signed(bytes) {
         return Err((
             At::Byte(0),
-            Problem::Header(
-                "not a VTK XML file: it does not start with '<' and a tag name".into(),
-            ),
+            Problem::Header("not a VTK XML file: it does not start with '<' and a tag name".into()),
         ));
     }
     Ok(())
