@@ -132,19 +132,26 @@ enum Bad {
     Value { index: usize, word: [u8; 4] },
 }
 
-/// Decode `out.len()` 32-bit words from `off` into `out`, in parallel
+/// Where an array of 32-bit words is: its input, first byte and byte order.
+#[derive(Clone, Copy)]
+struct At32<'s> {
+    src: &'s Source<'s>,
+    off: u64,
+    big: bool,
+}
+
+/// Decode `out.len()` 32-bit words of `arr` into `out`, in parallel
 /// chunks that each read their own bytes: `put` stores one word (given as
 /// little-endian bytes) or refuses it. The first refusal in file order is
 /// the error, whatever the thread count; each chunk's bytes are reported to
 /// `progress`.
 fn decode<T: Send>(
-    src: &Source<'_>,
-    off: u64,
+    arr: At32<'_>,
     out: &mut [T],
-    big: bool,
     progress: &dyn Progress,
     put: impl Fn(&mut T, [u8; 4]) -> bool + Sync,
 ) -> Result<(), Bad> {
+    let At32 { src, off, big } = arr;
     let results: Vec<Result<(), Bad>> = out
         .par_chunks_mut(CHUNK)
         .enumerate()
@@ -176,10 +183,8 @@ fn decode<T: Send>(
 /// a non-finite value is an error naming its point and byte offset.
 fn floats<T: Send>(
     path: &Path,
-    src: &Source<'_>,
-    off: u64,
+    arr: At32<'_>,
     out: &mut [T],
-    big: bool,
     what: &str,
     progress: &dyn Progress,
     put: impl Fn(&mut T, f32) + Sync,
@@ -192,7 +197,8 @@ fn floats<T: Send>(
         }
         ok
     };
-    decode(src, off, out, big, progress, put).map_err(|b| match b {
+    let off = arr.off;
+    decode(arr, out, progress, put).map_err(|b| match b {
         Bad::Io(e) => err(path, At::File, Problem::Io(e)),
         Bad::Value { index, word } => err(
             path,
@@ -218,7 +224,12 @@ struct Layout {
 fn looks_like_iblank(src: &Source<'_>, n: usize, big: bool) -> bool {
     let mut flags = vec![(); n];
     let small = |_: &mut (), w: [u8; 4]| (-1000..=1000).contains(&i32::from_le_bytes(w));
-    decode(src, 12 + 12 * n as u64, &mut flags, big, &Silent, small).is_ok()
+    let arr = At32 {
+        src,
+        off: 12 + 12 * n as u64,
+        big,
+    };
+    decode(arr, &mut flags, &Silent, small).is_ok()
 }
 
 /// The error for header words that are a grid in neither byte order.
@@ -333,37 +344,20 @@ fn read_grid(
 ) -> Result<Grid, ReadError> {
     let n = l.n;
     let mut positions = vec![Vec3::ZERO; n];
-    let array = |k: u64| 12 + 4 * k * n as u64;
-    floats(
-        path,
+    let array = |k: u64| At32 {
         src,
-        array(0),
-        &mut positions,
-        l.big,
-        "x",
-        progress,
-        |p, v| p.x = v,
-    )?;
-    floats(
-        path,
-        src,
-        array(1),
-        &mut positions,
-        l.big,
-        "y",
-        progress,
-        |p, v| p.y = v,
-    )?;
-    floats(
-        path,
-        src,
-        array(2),
-        &mut positions,
-        l.big,
-        "z",
-        progress,
-        |p, v| p.z = v,
-    )?;
+        off: 12 + 4 * k * n as u64,
+        big: l.big,
+    };
+    floats(path, array(0), &mut positions, "x", progress, |p, v| {
+        p.x = v
+    })?;
+    floats(path, array(1), &mut positions, "y", progress, |p, v| {
+        p.y = v
+    })?;
+    floats(path, array(2), &mut positions, "z", progress, |p, v| {
+        p.z = v
+    })?;
     let mut fields = Vec::new();
     let mut warnings = Vec::new();
     if l.iblank {
@@ -372,7 +366,7 @@ fn read_grid(
             *v = i32::from_le_bytes(w) as f32;
             true
         };
-        decode(src, array(3), &mut values, l.big, progress, put).map_err(|b| {
+        decode(array(3), &mut values, progress, put).map_err(|b| {
             let e = match b {
                 Bad::Io(e) => e,
                 Bad::Value { .. } => std::io::ErrorKind::InvalidData.into(),
@@ -458,60 +452,27 @@ fn read_q(
             .unwrap_or(0.0)
     };
     let (mach, alpha, reynolds, time) = (scalar(0), scalar(1), scalar(2), scalar(3));
-    let array = |k: u64| 28 + 4 * k * n as u64;
+    let array = |k: u64| At32 {
+        src,
+        off: 28 + 4 * k * n as u64,
+        big,
+    };
     let mut rho = vec![0f32; n];
-    floats(
-        path,
-        src,
-        array(0),
-        &mut rho,
-        big,
-        "density",
-        progress,
-        |r, v| *r = v,
-    )?;
+    floats(path, array(0), &mut rho, "density", progress, |r, v| *r = v)?;
     let mut mom = vec![0f32; n];
-    floats(
-        path,
-        src,
-        array(1),
-        &mut mom,
-        big,
-        "x momentum",
-        progress,
-        |m, v| *m = v * v,
-    )?;
-    floats(
-        path,
-        src,
-        array(2),
-        &mut mom,
-        big,
-        "y momentum",
-        progress,
-        |m, v| *m += v * v,
-    )?;
-    floats(
-        path,
-        src,
-        array(3),
-        &mut mom,
-        big,
-        "z momentum",
-        progress,
-        |m, v| *m += v * v,
-    )?;
+    floats(path, array(1), &mut mom, "x momentum", progress, |m, v| {
+        *m = v * v
+    })?;
+    floats(path, array(2), &mut mom, "y momentum", progress, |m, v| {
+        *m += v * v
+    })?;
+    floats(path, array(3), &mut mom, "z momentum", progress, |m, v| {
+        *m += v * v
+    })?;
     let mut energy = vec![0f32; n];
-    floats(
-        path,
-        src,
-        array(4),
-        &mut energy,
-        big,
-        "energy",
-        progress,
-        |e, v| *e = v,
-    )?;
+    floats(path, array(4), &mut energy, "energy", progress, |e, v| {
+        *e = v
+    })?;
     let mut warnings = Vec::new();
     let trailing = len - needed;
     if trailing > 0 {
