@@ -3,9 +3,9 @@
 
 use crate::cli::{LodArgs, LodBuildArgs, LodCommand, LodInfoArgs};
 use crate::load::load;
-use crate::pyramid::{build_or_load, default_path};
+use crate::pyramid::{build_or_load_summary, default_path};
 use anyhow::{bail, Context};
-use tetcast_core::lod::{self, cache, LodOptions, Pyramid};
+use tetcast_core::lod::{self, cache, LodOptions, Summary};
 
 /// Run a `lod` subcommand.
 pub fn run(args: &LodArgs) -> anyhow::Result<()> {
@@ -43,8 +43,8 @@ fn build(a: &LodBuildArgs) -> anyhow::Result<()> {
         Some(p) => crate::output::resolve(p).with_context(|| format!("--out {}", p.display()))?,
         None => default_path(&loaded.mesh, &loaded.name, &opts)?,
     };
-    let p = build_or_load(&loaded.mesh, &loaded.name, &opts, &path)?;
-    print_table(&p);
+    let s = build_or_load_summary(&loaded.mesh, &loaded.name, &opts, &path)?;
+    print_table(&s);
     println!("file: {}", a.out.as_ref().unwrap_or(&path).display());
     Ok(())
 }
@@ -63,11 +63,11 @@ fn info(a: &LodInfoArgs) -> anyhow::Result<()> {
             "kept"
         }
     );
-    print_table(&p);
+    print_table(&p.summary());
     Ok(())
 }
 
-fn print_table(p: &Pyramid) {
+fn print_table(p: &Summary) {
     println!(
         "{:>5} {:>6} {:>10} {:>11} {:>11} {:>10} {:>9} {:>9} {:>8} {:>9}",
         "level",

@@ -12,7 +12,7 @@ use crate::progress::Reporter;
 use anyhow::{bail, Context};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
-use tetcast_core::lod::{self, cache, LodOptions, Origin, Pyramid};
+use tetcast_core::lod::{self, cache, LodOptions, Origin, Pyramid, Summary};
 use tetcast_core::Mesh;
 
 /// The cache folder, created if missing.
@@ -47,6 +47,8 @@ pub fn default_path(mesh: &Mesh, name: &str, opts: &LodOptions) -> anyhow::Resul
     Ok(cache_dir()?.join(format!("{stem}-{key:016x}.lod")))
 }
 
+/// The pyramid of `mesh` (called `name`) under `opts`: loaded from the
+/// cache file `path`, or built and written there, with its progress shown.
 pub fn build_or_load(
     mesh: &Mesh,
     name: &str,
@@ -56,6 +58,29 @@ pub fn build_or_load(
     let progress = Reporter::new(format!("lod {name}"), Duration::ZERO);
     let (p, origin) = lod::load_or_build(mesh, opts, path, &progress)
         .with_context(|| format!("building the levels of {name}"))?;
+    say_origin(path, origin);
+    Ok(p)
+}
+
+/// [`build_or_load`] for a caller that needs only the levels' figures
+/// (`lod build`): a build goes straight into the file, each level dropped
+/// once encoded, so its peak memory is bounded by the source, its index,
+/// the levels in the making (one per thread) and the file's bytes.
+pub fn build_or_load_summary(
+    mesh: &Mesh,
+    name: &str,
+    opts: &LodOptions,
+    path: &Path,
+) -> anyhow::Result<Summary> {
+    let progress = Reporter::new(format!("lod {name}"), Duration::ZERO);
+    let (s, origin) = lod::load_or_build_summary(mesh, opts, path, &progress)
+        .with_context(|| format!("building the levels of {name}"))?;
+    say_origin(path, origin);
+    Ok(s)
+}
+
+/// Say on stderr where a pyramid came from.
+fn say_origin(path: &Path, origin: Origin) {
     match origin {
         Origin::Cached => eprintln!("tetcast: levels loaded from {}", path.display()),
         Origin::BuiltMissing => eprintln!("tetcast: levels built, written to {}", path.display()),
@@ -68,7 +93,6 @@ pub fn build_or_load(
             path.display()
         ),
     }
-    Ok(p)
 }
 
 /// The pyramid of `mesh` (already loaded as `name`, its field selected).

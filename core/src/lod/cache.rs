@@ -25,7 +25,7 @@
 //! - Encoding is deterministic, so decode-then-encode reproduces the file bit
 //!   for bit.
 
-use super::{Fnv, Level, LevelStats, LodOptions, Pyramid};
+use super::{Fnv, Level, LevelStats, LodOptions, Pyramid, Summary};
 use crate::mesh::{Field, Mesh, MeshError, MeshParts};
 use crate::VertId;
 
@@ -64,46 +64,69 @@ pub enum CacheError {
 
 /// Encode a pyramid.
 pub fn encode(p: &Pyramid) -> Vec<u8> {
+    let mut w = encode_head(&p.summary());
+    for l in &p.levels {
+        w.extend_from_slice(&encode_level(&l.stats, &l.mesh));
+    }
+    seal(&mut w);
+    w
+}
+
+/// The file's bytes before its levels: everything of `s` but the levels'
+/// stats, and the level count.
+pub fn encode_head(s: &Summary) -> Vec<u8> {
     let mut w = Vec::new();
     w.extend_from_slice(MAGIC);
     put_u32(&mut w, VERSION);
-    put_u64(&mut w, p.key);
-    put_str(&mut w, &p.field);
-    put_u32(&mut w, p.options.levels.len() as u32);
-    for &l in &p.options.levels {
+    put_u64(&mut w, s.key);
+    put_str(&mut w, &s.field);
+    put_u32(&mut w, s.options.levels.len() as u32);
+    for &l in &s.options.levels {
         put_f64(&mut w, l);
     }
-    w.push(p.options.simplify_boundary as u8);
-    put_f64(&mut w, p.options.ghost_offset);
-    put_stats(&mut w, &p.base);
-    put_u32(&mut w, p.levels.len() as u32);
-    for l in &p.levels {
-        put_stats(&mut w, &l.stats);
-        let m = &l.mesh;
-        put_u32(&mut w, m.vertex_count() as u32);
-        for q in m.positions() {
-            for c in q.to_array() {
-                w.extend_from_slice(&c.to_le_bytes());
-            }
-        }
-        put_u32(&mut w, m.tet_count() as u32);
-        for t in m.tets() {
-            for v in t {
-                put_u32(&mut w, v.0);
-            }
-        }
-        put_u32(&mut w, m.fields().len() as u32);
-        for f in m.fields() {
-            put_str(&mut w, &f.name);
-            for v in &f.values {
-                w.extend_from_slice(&v.to_le_bytes());
-            }
+    w.push(s.options.simplify_boundary as u8);
+    put_f64(&mut w, s.options.ghost_offset);
+    put_stats(&mut w, &s.base);
+    put_u32(&mut w, s.levels.len() as u32);
+    w
+}
+
+/// One level's bytes: its stats, then its mesh's points, cells and fields.
+/// A level encoded as soon as it is built lets its mesh go (the file's
+/// bytes are far smaller than the mesh with its topology).
+pub fn encode_level(stats: &LevelStats, m: &Mesh) -> Vec<u8> {
+    let nv = m.vertex_count();
+    let mut w = Vec::with_capacity(
+        200 + 12 * nv + 16 * m.tet_count() + m.fields().len() * (4 * nv + 64),
+    );
+    put_stats(&mut w, stats);
+    put_u32(&mut w, nv as u32);
+    for q in m.positions() {
+        for c in q.to_array() {
+            w.extend_from_slice(&c.to_le_bytes());
         }
     }
-    let mut h = Fnv::default();
-    h.bytes(&w);
-    put_u64(&mut w, h.finish());
+    put_u32(&mut w, m.tet_count() as u32);
+    for t in m.tets() {
+        for v in t {
+            put_u32(&mut w, v.0);
+        }
+    }
+    put_u32(&mut w, m.fields().len() as u32);
+    for f in m.fields() {
+        put_str(&mut w, &f.name);
+        for v in &f.values {
+            w.extend_from_slice(&v.to_le_bytes());
+        }
+    }
     w
+}
+
+/// Append the checksum of every byte of `w`: the file is complete.
+pub fn seal(w: &mut Vec<u8>) {
+    let mut h = Fnv::default();
+    h.bytes(w);
+    put_u64(w, h.finish());
 }
 
 /// Read only the key of a cache file (after checking magic and version),

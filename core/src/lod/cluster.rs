@@ -52,7 +52,7 @@ impl Clusters {
 }
 
 /// What the radius search did.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Search {
     /// The target region count `S`.
     pub target: usize,
@@ -64,12 +64,14 @@ pub struct Search {
     pub within_tolerance: bool,
 }
 
-/// Count the regions at radius `r` (no averaging).
+/// Count the regions at radius `r` (no averaging). Only whether some
+/// centre is within `r` matters here, not which is nearest, so each point's
+/// look-up stops at the first one found.
 pub fn count_regions(points: &[[f64; 3]], r: f64) -> usize {
     let mut g = Grid::new(r, points.len());
     let mut centres: Vec<[f64; 3]> = Vec::new();
     for p in points {
-        if g.nearest(p, &centres).is_none() {
+        if !g.any_within(p, &centres) {
             g.insert(p, centres.len() as u32);
             centres.push(*p);
         }
@@ -135,56 +137,156 @@ pub fn cluster(points: &[[f64; 3]], fields: &[&[f32]], r: f64) -> Clusters {
 /// convergent form of the paper's search (see the module notes). Returns
 /// the radius and what the search reached.
 pub fn find_radius(points: &[[f64; 3]], target: usize, diagonal: f64) -> (f64, Search) {
-    let n = points.len();
-    let target = target.clamp(1, n.max(1));
-    let tol = (target as f64 * 0.01).floor() as usize;
-    if target >= n {
-        // Radius 0: nothing is strictly closer than 0, every point is a region.
-        return (
-            0.0,
-            Search {
-                target,
-                reached: n,
-                iterations: 0,
-                within_tolerance: true,
-            },
-        );
-    }
-    let (mut lo, mut hi) = (0.0f64, diagonal.max(f64::MIN_POSITIVE));
-    let mut r = diagonal / 2.0;
-    let mut best = (usize::MAX, r, n);
-    let mut iterations = 0;
-    loop {
-        iterations += 1;
-        let c = count_regions(points, r);
-        let err = c.abs_diff(target);
-        if err < best.0 {
-            best = (err, r, c);
-        }
-        if err <= tol || iterations >= 200 {
+    let mut one = find_radii(points, &[target], diagonal, &mut |_, _| {});
+    one.pop()
+        .unwrap_or_else(|| Bisection::new(points.len(), target, diagonal).result())
+}
+
+/// [`find_radius`] for several targets at once, each giving the radius and
+/// search that [`find_radius`] gives it alone. The searches run in rounds:
+/// each round counts the radii the unfinished searches try next (in
+/// parallel, each radius once), so the radii the searches share (they all
+/// start at `diagonal / 2`) are counted once, and the searches of different
+/// targets run side by side. `round` hears each round's number and how many
+/// radii it counted.
+pub fn find_radii(
+    points: &[[f64; 3]],
+    targets: &[usize],
+    diagonal: f64,
+    round: &mut dyn FnMut(usize, usize),
+) -> Vec<(f64, Search)> {
+    use rayon::prelude::*;
+    let mut searches: Vec<Bisection> = targets
+        .iter()
+        .map(|&t| Bisection::new(points.len(), t, diagonal))
+        .collect();
+    // Every radius counted so far, by its bits: a count is a function of
+    // the radius alone, so a search never counts one twice.
+    let mut counted: std::collections::HashMap<u64, usize> = Default::default();
+    for n in 1.. {
+        let mut want: Vec<f64> = searches
+            .iter()
+            .filter_map(Bisection::next_radius)
+            .filter(|r| !counted.contains_key(&r.to_bits()))
+            .collect();
+        want.sort_by(f64::total_cmp);
+        want.dedup();
+        if want.is_empty() && searches.iter().all(|s| s.next_radius().is_none()) {
             break;
         }
-        if c > target {
-            lo = r;
-        } else {
-            hi = r;
+        let counts: Vec<usize> = want
+            .par_iter()
+            .with_max_len(1)
+            .map(|&r| count_regions(points, r))
+            .collect();
+        round(n, want.len());
+        counted.extend(want.iter().map(|r| r.to_bits()).zip(counts));
+        for s in &mut searches {
+            if let Some(r) = s.next_radius() {
+                if let Some(&c) = counted.get(&r.to_bits()) {
+                    s.record(c);
+                }
+            }
         }
-        let mid = 0.5 * (lo + hi);
-        if mid <= lo || mid >= hi {
-            break;
-        }
-        r = mid;
     }
-    let (err, r, reached) = best;
-    (
-        r,
-        Search {
+    searches.iter().map(Bisection::result).collect()
+}
+
+/// One target's radius search (see the module notes) as a state machine:
+/// [`Bisection::next_radius`] is the radius it tries next, or `None` once
+/// it has stopped; [`Bisection::record`] gives it that radius's count.
+#[derive(Clone, Debug)]
+struct Bisection {
+    n: usize,
+    target: usize,
+    tol: usize,
+    lo: f64,
+    hi: f64,
+    r: f64,
+    /// The closest count seen: (its error, its radius, the count).
+    best: (usize, f64, usize),
+    iterations: usize,
+    done: bool,
+}
+
+impl Bisection {
+    fn new(n: usize, target: usize, diagonal: f64) -> Bisection {
+        let target = target.clamp(1, n.max(1));
+        Bisection {
+            n,
             target,
-            reached,
-            iterations,
-            within_tolerance: err <= tol,
-        },
-    )
+            tol: (target as f64 * 0.01).floor() as usize,
+            lo: 0.0,
+            hi: diagonal.max(f64::MIN_POSITIVE),
+            r: diagonal / 2.0,
+            best: (usize::MAX, diagonal / 2.0, n),
+            iterations: 0,
+            // Radius 0: nothing is strictly closer than 0, every point is
+            // a region.
+            done: target >= n,
+        }
+    }
+
+    fn next_radius(&self) -> Option<f64> {
+        (!self.done).then_some(self.r)
+    }
+
+    fn record(&mut self, c: usize) {
+        self.iterations += 1;
+        let err = c.abs_diff(self.target);
+        if err < self.best.0 {
+            self.best = (err, self.r, c);
+        }
+        if err <= self.tol || self.iterations >= 200 {
+            self.done = true;
+            return;
+        }
+        if c > self.target {
+            self.lo = self.r;
+        } else {
+            self.hi = self.r;
+        }
+        let mid = 0.5 * (self.lo + self.hi);
+        if mid <= self.lo || mid >= self.hi {
+            self.done = true;
+            return;
+        }
+        self.r = mid;
+    }
+
+    fn result(&self) -> (f64, Search) {
+        if self.target >= self.n {
+            return (
+                0.0,
+                Search {
+                    target: self.target,
+                    ..Search::empty(self.n)
+                },
+            );
+        }
+        let (err, r, reached) = self.best;
+        (
+            r,
+            Search {
+                target: self.target,
+                reached,
+                iterations: self.iterations,
+                within_tolerance: err <= self.tol,
+            },
+        )
+    }
+}
+
+impl Search {
+    /// The search of radius 0, where every point is a region.
+    fn empty(n: usize) -> Search {
+        Search {
+            target: n,
+            reached: n,
+            iterations: 0,
+            within_tolerance: true,
+        }
+    }
 }
 
 /// Open-addressing hash grid of region centres.
@@ -268,6 +370,44 @@ impl Grid {
                 self.heads[i] = h;
             }
         }
+    }
+
+    /// Whether some centre is strictly within `R` of `p` (the point's own
+    /// cell first, where one most often is).
+    fn any_within(&self, p: &[f64; 3], centres: &[[f64; 3]]) -> bool {
+        if self.inv == 0.0 {
+            return false;
+        }
+        let c = self.cell(p);
+        let near = |k: [i64; 3]| {
+            let (i, found) = self.slot(k);
+            if !found {
+                return false;
+            }
+            let mut e = self.heads[i];
+            while e != EMPTY {
+                let q = centres[self.ids[e as usize] as usize];
+                let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+                if d2 < self.r2 {
+                    return true;
+                }
+                e = self.next[e as usize];
+            }
+            false
+        };
+        if near(c) {
+            return true;
+        }
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    if (dx, dy, dz) != (0, 0, 0) && near([c[0] + dx, c[1] + dy, c[2] + dz]) {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
     }
 
     /// The nearest centre strictly within `R` of `p`, ties to the lower id.

@@ -113,7 +113,7 @@ pub struct Delaunay {
     cavity: Vec<u32>,
     stack: Vec<u32>,
     boundary: Vec<(u32, u8, u32)>,
-    edges: Vec<(u64, u32, u8)>,
+    edges: EdgeTable,
 }
 
 impl fmt::Debug for Delaunay {
@@ -152,7 +152,7 @@ impl Delaunay {
             cavity: Vec::new(),
             stack: Vec::new(),
             boundary: Vec::new(),
-            edges: Vec::new(),
+            edges: EdgeTable::default(),
         };
         let order = brio_order(points);
         let first = d.initial(&order)?;
@@ -495,7 +495,6 @@ impl Delaunay {
         cavity.clear();
         stack.clear();
         boundary.clear();
-        edges.clear();
         // Marks: ep = in cavity, ep ^ 0x8000_0000 = tested, not in conflict.
         let outside = ep ^ 0x8000_0000;
         self.mark[start as usize] = ep;
@@ -517,7 +516,10 @@ impl Delaunay {
                 }
             }
         }
-        // New cells: one per boundary face.
+        // New cells: one per boundary face; each of its three faces through
+        // `pi` is shared with the new cell of the boundary face across the
+        // edge, three edges per boundary face, each met twice.
+        edges.reset(3 * boundary.len());
         let mut first_finite = NONE;
         for &(t, k, m) in &boundary {
             let mut v = self.tv[t as usize];
@@ -555,16 +557,13 @@ impl Delaunay {
                 } else {
                     (e[1], e[0])
                 };
-                edges.push((((lo as u64) << 32) | hi as u64, nt, j));
+                if let Some((other, oj)) = edges.pair(((lo as u64) << 32) | hi as u64, nt, j) {
+                    self.tn[nt as usize][j as usize] = other;
+                    self.tn[other as usize][oj as usize] = nt;
+                }
             }
         }
-        edges.sort_unstable_by_key(|e| e.0);
-        debug_assert!(edges.len().is_multiple_of(2));
-        for pair in edges.chunks_exact(2) {
-            debug_assert_eq!(pair[0].0, pair[1].0, "cavity boundary is not closed");
-            self.tn[pair[0].1 as usize][pair[0].2 as usize] = pair[1].1;
-            self.tn[pair[1].1 as usize][pair[1].2 as usize] = pair[0].1;
-        }
+        debug_assert_eq!(edges.open, 0, "cavity boundary is not closed");
         for &t in &cavity {
             self.alive[t as usize] = false;
             self.free.push(t);
@@ -576,6 +575,59 @@ impl Delaunay {
         self.stack = stack;
         self.boundary = boundary;
         self.edges = edges;
+    }
+}
+
+/// The edges of a cavity's boundary, met once per new cell on either side:
+/// an open-addressing table keyed by the edge's two vertex ids (lower
+/// first), which pairs the two faces through an edge in one probe each. It
+/// replaced a sort of the edge list, the insertion's largest cost; the links
+/// it makes are the same, since each edge is met exactly twice.
+#[derive(Default)]
+struct EdgeTable {
+    keys: Vec<u64>,
+    cells: Vec<(u32, u8)>,
+    mask: usize,
+    /// Edges met once so far.
+    open: usize,
+}
+
+impl EdgeTable {
+    const EMPTY: u64 = u64::MAX;
+
+    /// Empty the table for up to `edges` edges, at most half full.
+    fn reset(&mut self, edges: usize) {
+        let size = (2 * edges).next_power_of_two().max(16);
+        if self.keys.len() < size {
+            self.keys.resize(size, Self::EMPTY);
+            self.cells.resize(size, (0, 0));
+        }
+        self.keys[..size].fill(Self::EMPTY);
+        self.mask = size - 1;
+        self.open = 0;
+    }
+
+    /// Meet edge `key` at face `j` of cell `t`: the cell and face met
+    /// before, or `None` (and the edge is kept) on its first meeting.
+    #[inline]
+    fn pair(&mut self, key: u64, t: u32, j: u8) -> Option<(u32, u8)> {
+        let mut i = (key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 32) as usize & self.mask;
+        loop {
+            let k = self.keys[i];
+            if k == key {
+                // Met twice: no third meeting comes, the slot stays as it is
+                // (so later probes pass over it).
+                self.open -= 1;
+                return Some(self.cells[i]);
+            }
+            if k == Self::EMPTY {
+                self.keys[i] = key;
+                self.cells[i] = (t, j);
+                self.open += 1;
+                return None;
+            }
+            i = (i + 1) & self.mask;
+        }
     }
 }
 
@@ -658,28 +710,26 @@ fn morton_keys(points: &[[f64; 3]]) -> impl Fn(&[f64; 3]) -> u64 {
 }
 
 /// Sort cells along a Morton curve of their centroids (ties by vertex ids).
+/// In parallel: the keys are distinct (ties broken by index), so the order
+/// is the one a sequential sort gives.
 pub fn sort_spatially(points: &[[f64; 3]], cells: &mut [[u32; 4]]) {
+    use rayon::prelude::*;
     let cent: Vec<[f64; 3]> = cells
-        .iter()
+        .par_iter()
         .map(|t| {
             std::array::from_fn(|a| t.iter().map(|&v| points[v as usize][a]).sum::<f64>() * 0.25)
         })
         .collect();
-    let order = brio_free_morton(&cent);
-    let sorted: Vec<[u32; 4]> = order.iter().map(|&i| cells[i as usize]).collect();
-    cells.copy_from_slice(&sorted);
-}
-
-/// Indices of `points` in Morton order (ties by index).
-fn brio_free_morton(points: &[[f64; 3]]) -> Vec<u32> {
-    let key = morton_keys(points);
-    let mut keys: Vec<(u64, u32)> = points
-        .iter()
+    let key = morton_keys(&cent);
+    let mut keys: Vec<(u64, u32)> = cent
+        .par_iter()
         .enumerate()
         .map(|(i, p)| (key(p), i as u32))
         .collect();
-    keys.sort_unstable();
-    keys.into_iter().map(|k| k.1).collect()
+    drop(cent);
+    keys.par_sort_unstable();
+    let sorted: Vec<[u32; 4]> = keys.par_iter().map(|&(_, i)| cells[i as usize]).collect();
+    cells.copy_from_slice(&sorted);
 }
 
 /// Volume of the convex hull from its facets: the sum of the cones from the

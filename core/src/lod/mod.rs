@@ -134,6 +134,8 @@ pub enum LodError {
 pub enum Stage {
     /// Indexing the original mesh.
     Prepare,
+    /// Searching the cluster radius of every level.
+    Radii,
     /// Clustering the interior vertices.
     Cluster,
     /// Simplifying the boundary.
@@ -152,6 +154,7 @@ impl fmt::Display for Stage {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
             Stage::Prepare => "indexing",
+            Stage::Radii => "cluster radii",
             Stage::Cluster => "clustering",
             Stage::Boundary => "boundary",
             Stage::Ghosts => "hull and ghosts",
@@ -257,6 +260,56 @@ impl Pyramid {
             Some(&self.base)
         } else {
             self.levels.get(n - 1).map(|l| &l.stats)
+        }
+    }
+}
+
+/// What a pyramid is without its meshes: what `lod build` reports, and
+/// what a pyramid built straight into its file leaves in memory.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Summary {
+    /// The content key of the source and options ([`content_key`]).
+    pub key: u64,
+    /// The options it was built with.
+    pub options: LodOptions,
+    /// The active field's name.
+    pub field: String,
+    /// Level 0's figures.
+    pub base: LevelStats,
+    /// The figures of levels 1.. .
+    pub levels: Vec<LevelStats>,
+}
+
+impl Summary {
+    /// Number of levels including level 0.
+    pub fn len(&self) -> usize {
+        self.levels.len() + 1
+    }
+
+    /// Always false: level 0 exists.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// The stats of level `n` (0 = original).
+    pub fn stats(&self, n: usize) -> Option<&LevelStats> {
+        if n == 0 {
+            Some(&self.base)
+        } else {
+            self.levels.get(n - 1)
+        }
+    }
+}
+
+impl Pyramid {
+    /// The pyramid without its meshes.
+    pub fn summary(&self) -> Summary {
+        Summary {
+            key: self.key,
+            options: self.options.clone(),
+            field: self.field.clone(),
+            base: self.base.clone(),
+            levels: self.levels.iter().map(|l| l.stats.clone()).collect(),
         }
     }
 }
@@ -369,31 +422,80 @@ pub fn base_stats(mesh: &Mesh) -> LevelStats {
     }
 }
 
+/// Progress steps of a build of `levels` levels: indexing, the radius
+/// search, then [`STEPS_PER_LEVEL`] per level.
+pub fn build_steps(levels: usize) -> u64 {
+    2 + STEPS_PER_LEVEL * levels as u64
+}
+
 /// Build every level of `opts` over `mesh` (its active field stays active),
-/// the levels in parallel (see the module notes), reporting to `progress`:
-/// one step for indexing, then [`STEPS_PER_LEVEL`] per level.
+/// the levels in parallel (see the module notes), reporting to `progress`
+/// [`build_steps`] steps.
 pub fn build_pyramid(
     mesh: &Mesh,
     opts: &LodOptions,
     progress: &dyn Progress,
 ) -> Result<Pyramid, LodError> {
-    check_options(opts)?;
-    let field = mesh.active_field().ok_or(LodError::NoField)?.name.clone();
-    let levels = opts.levels.len();
-    progress.start("levels of detail", 1 + STEPS_PER_LEVEL * levels as u64);
-    progress.advance(0, &Stage::Prepare.to_string());
-    let built = Context::new(mesh, opts).and_then(|ctx| {
-        progress.advance(1, &format!("{levels} levels"));
-        ctx.build_levels(progress)
-    });
-    progress.finish();
+    let (field, levels) = build_with(mesh, opts, progress, &|_, level| Ok(level))?;
     Ok(Pyramid {
         key: content_key(mesh, opts),
         options: opts.clone(),
         field,
         base: base_stats(mesh),
-        levels: built?,
+        levels,
     })
+}
+
+/// Build the pyramid of `mesh` under `opts` straight into the bytes of its
+/// cache file ([`cache`]): each level is encoded as soon as it is built and
+/// its mesh dropped, so the build holds the source, its index, one level in
+/// the making per thread and the encoded levels, never a finished level's
+/// mesh and topology. The bytes are those [`cache::encode`] gives for the
+/// [`build_pyramid`] of the same input (bar the build times).
+pub fn build_file(
+    mesh: &Mesh,
+    opts: &LodOptions,
+    progress: &dyn Progress,
+) -> Result<(Summary, Vec<u8>), LodError> {
+    let (field, levels) = build_with(mesh, opts, progress, &|_, level| {
+        let bytes = cache::encode_level(&level.stats, &level.mesh);
+        Ok((level.stats, bytes))
+    })?;
+    let (stats, bodies): (Vec<LevelStats>, Vec<Vec<u8>>) = levels.into_iter().unzip();
+    let summary = Summary {
+        key: content_key(mesh, opts),
+        options: opts.clone(),
+        field,
+        base: base_stats(mesh),
+        levels: stats,
+    };
+    let mut w = cache::encode_head(&summary);
+    w.reserve_exact(bodies.iter().map(Vec::len).sum::<usize>() + 8);
+    for b in bodies {
+        w.extend_from_slice(&b);
+    }
+    cache::seal(&mut w);
+    Ok((summary, w))
+}
+
+/// The levels of `opts` over `mesh`, each as `done` keeps it, with the
+/// active field's name; the progress report is started and finished here.
+fn build_with<T: Send>(
+    mesh: &Mesh,
+    opts: &LodOptions,
+    progress: &dyn Progress,
+    done: &(dyn Fn(usize, Level) -> Result<T, LodError> + Sync),
+) -> Result<(String, Vec<T>), LodError> {
+    check_options(opts)?;
+    let field = mesh.active_field().ok_or(LodError::NoField)?.name.clone();
+    progress.start("levels of detail", build_steps(opts.levels.len()));
+    progress.advance(0, &Stage::Prepare.to_string());
+    let built = Context::new(mesh, opts).and_then(|ctx| {
+        progress.advance(1, &Stage::Radii.to_string());
+        ctx.build_levels(progress, done)
+    });
+    progress.finish();
+    Ok((field, built?))
 }
 
 /// Where a pyramid came from in [`load_or_build`].
@@ -436,24 +538,57 @@ pub fn load_or_build(
     progress: &dyn Progress,
 ) -> Result<(Pyramid, Origin), CacheFileError> {
     check_options(opts)?;
+    let origin = match cached(mesh, opts, path) {
+        Ok(p) => return Ok((p, Origin::Cached)),
+        Err(o) => o,
+    };
+    let p = build_pyramid(mesh, opts, progress)?;
+    write_cache(path, &cache::encode(&p))?;
+    Ok((p, origin))
+}
+
+/// [`load_or_build`] for a caller that needs only the figures (`lod
+/// build`): the pyramid is built straight into its file ([`build_file`]),
+/// and a valid cached file is decoded only to check it.
+pub fn load_or_build_summary(
+    mesh: &Mesh,
+    opts: &LodOptions,
+    path: &std::path::Path,
+    progress: &dyn Progress,
+) -> Result<(Summary, Origin), CacheFileError> {
+    check_options(opts)?;
+    let origin = match cached(mesh, opts, path) {
+        Ok(p) => return Ok((p.summary(), Origin::Cached)),
+        Err(o) => o,
+    };
+    let (summary, bytes) = build_file(mesh, opts, progress)?;
+    write_cache(path, &bytes)?;
+    Ok((summary, origin))
+}
+
+/// The pyramid in the cache file `path` when it is valid and was built from
+/// `mesh` under `opts`; otherwise why it must be built.
+fn cached(mesh: &Mesh, opts: &LodOptions, path: &std::path::Path) -> Result<Pyramid, Origin> {
     let key = content_key(mesh, opts);
-    let origin = match std::fs::read(path) {
+    Err(match std::fs::read(path) {
         Err(_) => Origin::BuiltMissing,
         Ok(bytes) => match cache::peek_key(&bytes) {
             Ok(k) if k != key => Origin::BuiltStale,
             _ => match cache::decode(&bytes) {
-                Ok(p) if p.key == key => return Ok((p, Origin::Cached)),
+                Ok(p) if p.key == key => return Ok(p),
                 Ok(_) => Origin::BuiltStale,
                 Err(e) => Origin::BuiltRejected(e.to_string()),
             },
         },
-    };
-    let p = build_pyramid(mesh, opts, progress)?;
-    crate::io::write_atomic(path, &cache::encode(&p)).map_err(|error| CacheFileError::Write {
+    })
+}
+
+/// Write a pyramid's file atomically.
+fn write_cache(path: &std::path::Path, bytes: &[u8]) -> Result<(), CacheFileError> {
+    crate::io::write_atomic(path, bytes).map_err(|error| CacheFileError::Write {
         path: path.to_path_buf(),
         error,
-    })?;
-    Ok((p, origin))
+    })
 }
 
 /// Build one level at `percent` simplification.
@@ -464,7 +599,9 @@ pub fn build_level(mesh: &Mesh, percent: f64, opts: &LodOptions) -> Result<Level
     };
     check_options(&one)?;
     mesh.active_field().ok_or(LodError::NoField)?;
-    Context::new(mesh, &one)?.build(percent, &mut |_| {})
+    let ctx = Context::new(mesh, &one)?;
+    let radius = ctx.radii(&crate::progress::Silent).pop().unwrap_or_default();
+    ctx.build(percent, &radius, &mut |_| {})
 }
 
 /// The ghost vertices of a boundary, with counts.
@@ -524,49 +661,78 @@ impl<'a> Context<'a> {
             .filter(|&v| !bv[v as usize])
             .collect();
         let interior_pts = interior.iter().map(|&v| pts[v as usize]).collect();
-        let mut ctx = Context {
+        // The point-in-mesh index and the kept boundary's hull are
+        // independent: built side by side.
+        let (inside, kept_hull) = rayon::join(
+            || Inside::new(mesh),
+            || {
+                (!opts.simplify_boundary)
+                    .then(|| hull_flags(&pts, &surface::Surface::of_mesh(mesh).vertices))
+                    .transpose()
+            },
+        );
+        Ok(Context {
             mesh,
             opts,
             pts,
             interior,
             interior_pts,
-            inside: Inside::new(mesh),
-            kept_hull: None,
+            inside,
+            kept_hull: kept_hull?,
             diagonal: mesh.diagonal() as f64,
             volume: mesh.volume(),
-        };
-        if !opts.simplify_boundary {
-            let surf = surface::Surface::of_mesh(mesh);
-            ctx.kept_hull = Some(ctx.hull_flags(&surf.vertices)?);
-        }
-        Ok(ctx)
+        })
     }
 
-    /// Every level of the options, in parallel: at most as many levels at
-    /// once as the pool has threads (each with its own tetrahedralization,
-    /// the build's largest transient), results in the options' order.
-    fn build_levels(&self, progress: &dyn Progress) -> Result<Vec<Level>, LodError> {
+    /// The target region count of a level at `percent`.
+    fn target(&self, percent: f64) -> usize {
+        ((1.0 - percent / 100.0) * self.interior.len() as f64).round() as usize
+    }
+
+    /// The cluster radius of every level, found by one joint search
+    /// ([`cluster::find_radii`]), reporting each round to `progress`.
+    fn radii(&self, progress: &dyn Progress) -> Vec<(f64, cluster::Search)> {
+        let targets: Vec<usize> = self.opts.levels.iter().map(|&p| self.target(p)).collect();
+        if self.interior.is_empty() {
+            return targets.iter().map(|_| (0.0, cluster::Search::default())).collect();
+        }
+        cluster::find_radii(&self.interior_pts, &targets, self.diagonal, &mut |n, k| {
+            progress.advance(0, &format!("{}: round {n}, {k} radii", Stage::Radii));
+        })
+    }
+
+    /// Every level of the options: first their cluster radii (one joint
+    /// search), then the levels in parallel, at most as many at once as the
+    /// pool has threads (each with its own tetrahedralization, the build's
+    /// largest transient), results in the options' order. `done` gets each
+    /// level as it is finished (in any order) and returns what is kept of
+    /// it.
+    fn build_levels<T: Send>(
+        &self,
+        progress: &dyn Progress,
+        done: &(dyn Fn(usize, Level) -> Result<T, LodError> + Sync),
+    ) -> Result<Vec<T>, LodError> {
         let levels = self.opts.levels.len();
+        let radii = self.radii(progress);
+        progress.advance(1, &format!("{levels} levels"));
         self.opts
             .levels
             .par_iter()
+            .zip(&radii)
             .enumerate()
             .with_max_len(1)
-            .map(|(i, &pct)| {
+            .map(|(i, (&pct, radius))| {
                 // A stage starting finishes the one before (clustering,
                 // the first, finishes nothing).
-                self.build(pct, &mut |stage| {
+                let level = self.build(pct, radius, &mut |stage| {
                     let step = u64::from(stage != Stage::Cluster);
                     progress.advance(step, &format!("level {}/{levels}: {stage}", i + 1));
-                })
+                })?;
+                done(i, level)
             })
             .collect()
     }
 
-    fn hull_flags(&self, verts: &[u32]) -> Result<Vec<bool>, LodError> {
-        let bp: Vec<[f64; 3]> = verts.iter().map(|&v| self.pts[v as usize]).collect();
-        Ok(Delaunay::new(&bp)?.on_hull())
-    }
 
     /// The ghosts of the concave vertices of `surf` (in parallel; the
     /// ghosts keep the vertices' order).
@@ -620,7 +786,12 @@ impl<'a> Context<'a> {
         Ghost::Dropped
     }
 
-    fn build(&self, percent: f64, stage: &mut dyn FnMut(Stage)) -> Result<Level, LodError> {
+    fn build(
+        &self,
+        percent: f64,
+        radius: &(f64, cluster::Search),
+        stage: &mut dyn FnMut(Stage),
+    ) -> Result<Level, LodError> {
         let start = Instant::now();
         let mesh = self.mesh;
         let mut st = LevelStats {
@@ -631,7 +802,7 @@ impl<'a> Context<'a> {
         // 1. Interior clustering.
         stage(Stage::Cluster);
         let n_int = self.interior.len();
-        let target = ((1.0 - percent / 100.0) * n_int as f64).round() as usize;
+        let target = self.target(percent);
         let int_fields: Vec<Vec<f32>> = mesh
             .fields()
             .iter()
@@ -646,11 +817,11 @@ impl<'a> Context<'a> {
         let clusters = if n_int == 0 {
             cluster::cluster(&[], &field_refs, 0.0)
         } else {
-            let (r, search) = cluster::find_radius(&self.interior_pts, target, self.diagonal);
-            st.radius = r;
+            let (r, search) = radius;
+            st.radius = *r;
             st.search_iterations = search.iterations;
             st.within_tolerance = search.within_tolerance;
-            cluster::cluster(&self.interior_pts, &field_refs, r)
+            cluster::cluster(&self.interior_pts, &field_refs, *r)
         };
         st.interior_target = target.min(n_int);
         st.interior_reached = clusters.len();
@@ -669,7 +840,7 @@ impl<'a> Context<'a> {
         stage(Stage::Ghosts);
         let on_hull = match &self.kept_hull {
             Some(h) => h.clone(),
-            None => self.hull_flags(&surf.vertices)?,
+            None => hull_flags(&self.pts, &surf.vertices)?,
         };
         let g = self.ghosts(&surf, &on_hull);
         st.concave = g.concave;
@@ -767,6 +938,13 @@ impl<'a> Context<'a> {
         delaunay::sort_spatially(all, &mut kept);
         Ok(kept)
     }
+}
+
+/// Per vertex of `verts` (ids into `pts`), whether it is on the convex hull
+/// of their points.
+fn hull_flags(pts: &[[f64; 3]], verts: &[u32]) -> Result<Vec<bool>, LodError> {
+    let bp: Vec<[f64; 3]> = verts.iter().map(|&v| pts[v as usize]).collect();
+    Ok(Delaunay::new(&bp)?.on_hull())
 }
 
 /// What a boundary vertex gets.
@@ -988,7 +1166,7 @@ mod tests {
         // Every step of the report is done by the end, and it was started
         // and finished once.
         let c = count.0.lock().unwrap();
-        assert_eq!(c.total, 1 + STEPS_PER_LEVEL * 2);
+        assert_eq!(c.total, build_steps(2));
         assert_eq!(c.done, c.total);
         assert_eq!((c.started, c.finished), (1, 1));
         assert_eq!(p.len(), 3);
