@@ -46,6 +46,10 @@
 //!   point as a vertex), skipped, and mapped to the existing vertex.
 //! - **Storage** is two flat `[u32; 4]` arrays (vertices, neighbours) with a
 //!   free list; cavity and boundary buffers are reused between insertions.
+//!   The new cells around the new point are linked to each other through a
+//!   small hash table of the cavity boundary's edges (each edge met twice),
+//!   reused too: sorting the edge list instead cost more than the
+//!   in-sphere tests.
 
 use std::fmt;
 

@@ -41,23 +41,38 @@
 //!   so the exact predicates see the coordinates the mesh stores and no cell
 //!   can flip or flatten in the conversion.
 //! - Progress is reported through [`crate::progress::Progress`] so that the
-//!   core stays free of terminal code: one step for indexing, then one per
-//!   stage of each level.
+//!   core stays free of terminal code: one step for indexing, one for the
+//!   radius search (a note per round), then one per stage of each level.
+//! - **The radius search is one search for all levels**
+//!   ([`cluster::find_radii`]): it was the build's largest cost (a full
+//!   greedy pass over the interior per radius tried, about twenty radii per
+//!   level), and every level's search starts at the same radius. The
+//!   searches run side by side in rounds; each round counts the distinct
+//!   radii not yet counted, in parallel, so a radius shared by levels is
+//!   counted once, and a count stops looking at the first centre in range.
+//!   Each level still gets exactly the radius its own search would find.
 //! - **Parallel, deterministic.** The levels are independent given the
-//!   shared index of the source ([`Context`]), so they are built in
-//!   parallel (rayon; at most one level per thread at a time, so the peak
-//!   memory is the source, its index, and per thread one level's
-//!   tetrahedralization and mesh, plus the finished levels), and within a
-//!   level the ghost placement and the post-checks (one exact
-//!   point-in-mesh test per cell) run in parallel. Each parallel step is a
-//!   map over an ordered list collected in order, and every decision in it
-//!   is exact, so the result is the same bit for bit whatever the thread
-//!   count (tested with pools of one and two threads) and the same as the
-//!   sequential build's. The clustering and the Bowyer–Watson insertion
-//!   stay sequential within a level: the paper's greedy clustering is
-//!   defined by the file order, and the insertion by its fixed order.
-//! - The tetrahedralization keeps only its cells once built: its
-//!   adjacency, marks and free list are dropped before the post-checks.
+//!   shared index of the source ([`Context`]: the point-in-mesh grid and
+//!   the kept boundary's hull, built side by side, and the radii), so they
+//!   are built in parallel (rayon; at most one level per thread at a time),
+//!   and within a level the ghost placement, the post-checks (one exact
+//!   point-in-mesh test per cell) and the cells' spatial sort run in
+//!   parallel. Each parallel step is a map over an ordered list collected
+//!   in order, and every decision in it is exact, so the result is the same
+//!   bit for bit whatever the thread count (tested with pools of one, two
+//!   and three threads) and the same as the sequential build's. The
+//!   clustering pass and the Bowyer–Watson insertion stay sequential within
+//!   a level: the paper's greedy clustering is defined by the file order,
+//!   and the insertion by its fixed order.
+//! - **Bounded memory.** [`build_file`] (what `lod build` runs) encodes each
+//!   level as soon as it is finished and drops its mesh and topology, so
+//!   its peak is the source, its index, per thread one level in the making
+//!   (its tetrahedralization, then its mesh), and the encoded levels (the
+//!   file's bytes, about 16 bytes per cell and 32 per vertex). The
+//!   tetrahedralization keeps only its cells once built: its adjacency,
+//!   marks and free list are dropped before the post-checks.
+//!   [`build_pyramid`] keeps every level's mesh, for callers that render
+//!   them all.
 //! - The pyramid is cached by [`cache`], keyed by [`content_key`].
 
 pub mod cache;
@@ -1144,6 +1159,27 @@ mod tests {
                     ..s.clone()
                 };
                 assert_eq!(timeless(&a.stats), timeless(&b.stats));
+            }
+        }
+        // Built straight into its file, in any pool, it is the same pyramid.
+        for threads in [1, 2] {
+            let (summary, bytes) = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| build_file(&m, &opts, &Silent))
+                .unwrap();
+            let p = cache::decode(&bytes).unwrap();
+            assert_eq!(p.summary(), summary);
+            assert_eq!(p.key, one.key);
+            assert_eq!(p.len(), one.len());
+            for (a, b) in one.levels.iter().zip(&p.levels) {
+                assert_eq!(a.mesh.positions(), b.mesh.positions(), "{threads} threads");
+                assert_eq!(a.mesh.tets(), b.mesh.tets(), "{threads} threads");
+                assert_eq!(a.mesh.fields(), b.mesh.fields(), "{threads} threads");
+                assert_eq!(a.stats.tets, b.stats.tets);
+                assert_eq!(a.stats.faces, b.stats.faces);
+                assert_eq!(a.stats.radius.to_bits(), b.stats.radius.to_bits());
             }
         }
         // Each level is the one built alone.
