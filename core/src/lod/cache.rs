@@ -96,9 +96,8 @@ pub fn encode_head(s: &Summary) -> Vec<u8> {
 /// bytes are far smaller than the mesh with its topology).
 pub fn encode_level(stats: &LevelStats, m: &Mesh) -> Vec<u8> {
     let nv = m.vertex_count();
-    let mut w = Vec::with_capacity(
-        200 + 12 * nv + 16 * m.tet_count() + m.fields().len() * (4 * nv + 64),
-    );
+    let mut w =
+        Vec::with_capacity(200 + 12 * nv + 16 * m.tet_count() + m.fields().len() * (4 * nv + 64));
     put_stats(&mut w, stats);
     put_u32(&mut w, nv as u32);
     for q in m.positions() {

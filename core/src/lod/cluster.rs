@@ -593,7 +593,11 @@ mod tests {
         // looks for the nearest: the same regions either way.
         let pts = grid_points();
         for r in [0.05, 0.1, 0.12, 0.2, 0.33, 0.7, 3.0] {
-            assert_eq!(count_regions(&pts, r), cluster(&pts, &[], r).len(), "r = {r}");
+            assert_eq!(
+                count_regions(&pts, r),
+                cluster(&pts, &[], r).len(),
+                "r = {r}"
+            );
         }
     }
 

@@ -615,7 +615,10 @@ pub fn build_level(mesh: &Mesh, percent: f64, opts: &LodOptions) -> Result<Level
     check_options(&one)?;
     mesh.active_field().ok_or(LodError::NoField)?;
     let ctx = Context::new(mesh, &one)?;
-    let radius = ctx.radii(&crate::progress::Silent).pop().unwrap_or_default();
+    let radius = ctx
+        .radii(&crate::progress::Silent)
+        .pop()
+        .unwrap_or_default();
     ctx.build(percent, &radius, &mut |_| {})
 }
 
@@ -709,10 +712,16 @@ impl<'a> Context<'a> {
     fn radii(&self, progress: &dyn Progress) -> Vec<(f64, cluster::Search)> {
         let targets: Vec<usize> = self.opts.levels.iter().map(|&p| self.target(p)).collect();
         if self.interior.is_empty() {
-            return targets.iter().map(|_| (0.0, cluster::Search::default())).collect();
+            return targets
+                .iter()
+                .map(|_| (0.0, cluster::Search::default()))
+                .collect();
         }
         cluster::find_radii(&self.interior_pts, &targets, self.diagonal, &mut |n, k| {
-            progress.advance(0, &format!("{}: round {n}, {k} radii", Stage::Radii));
+            progress.advance(
+                0,
+                &format!("{}: round {n}, radii counted: {k}", Stage::Radii),
+            );
         })
     }
 
@@ -747,7 +756,6 @@ impl<'a> Context<'a> {
             })
             .collect()
     }
-
 
     /// The ghosts of the concave vertices of `surf` (in parallel; the
     /// ghosts keep the vertices' order).
