@@ -74,7 +74,7 @@ pub struct Search {
 /// centre is within `r` matters here, not which is nearest, so each point's
 /// look-up stops at the first one found.
 pub fn count_regions(points: &[[f64; 3]], r: f64) -> usize {
-    let mut g = Grid::new(r, points);
+    let mut g = Grid::new(r, points.len());
     let mut centres: Vec<[f64; 3]> = Vec::new();
     for p in points {
         if !g.any_within(p, &centres) {
@@ -88,7 +88,7 @@ pub fn count_regions(points: &[[f64; 3]], r: f64) -> usize {
 /// Cluster `points` at radius `r`, averaging positions and `fields` (each
 /// one value per point).
 pub fn cluster(points: &[[f64; 3]], fields: &[&[f32]], r: f64) -> Clusters {
-    let mut g = Grid::new(r, points);
+    let mut g = Grid::new(r, points.len());
     let mut centres: Vec<[f64; 3]> = Vec::new();
     let mut region_of = Vec::with_capacity(points.len());
     for p in points {
@@ -295,13 +295,9 @@ impl Search {
     }
 }
 
-/// Grid of region centres, cells of size `R`: a dense array over the
-/// points' cells when there are few enough of them (no hashing, the usual
-/// case), else an open-addressing hash table.
+/// Open-addressing hash grid of region centres.
 struct Grid {
     inv: f64,
-    /// The dense grid's first cell and size, when it is dense.
-    dense: Option<([i64; 3], [usize; 3])>,
     keys: Vec<[i64; 3]>,
     // Per slot, the head of its list in `next`/`ids`.
     heads: Vec<u32>,
@@ -314,67 +310,24 @@ struct Grid {
 const EMPTY: u32 = u32::MAX;
 
 impl Grid {
-    fn new(r: f64, points: &[[f64; 3]]) -> Grid {
-        let mut g = Grid {
+    fn new(r: f64, n: usize) -> Grid {
+        let cap = (n * 2).next_power_of_two().max(64);
+        Grid {
             inv: if r > 0.0 { 1.0 / r } else { 0.0 },
-            dense: None,
-            keys: Vec::new(),
-            heads: Vec::new(),
+            keys: vec![[0; 3]; cap],
+            heads: vec![EMPTY; cap],
             next: Vec::new(),
             ids: Vec::new(),
             used: 0,
             r2: r * r,
-        };
-        let n = points.len();
-        let mut lo = [i64::MAX; 3];
-        let mut hi = [i64::MIN; 3];
-        for p in points {
-            let c = g.cell(p);
-            for a in 0..3 {
-                lo[a] = lo[a].min(c[a]);
-                hi[a] = hi[a].max(c[a]);
-            }
         }
-        // At most four cells per point: the array costs no more than the
-        // hash table would.
-        let limit = 4 * n + 64;
-        let dims = (0..3).try_fold([0usize; 3], |mut d, a| {
-            d[a] = usize::try_from(hi[a].checked_sub(lo[a])?.checked_add(1)?).ok()?;
-            Some(d)
-        });
-        let cells = dims.and_then(|d| d[0].checked_mul(d[1])?.checked_mul(d[2]));
-        match (dims, cells) {
-            (Some(d), Some(c)) if n > 0 && g.inv > 0.0 && c <= limit => {
-                g.dense = Some((lo, d));
-                g.heads = vec![EMPTY; c];
-            }
-            _ => {
-                let cap = (n * 2).next_power_of_two().max(64);
-                g.keys = vec![[0; 3]; cap];
-                g.heads = vec![EMPTY; cap];
-            }
-        }
-        g
     }
 
     fn cell(&self, p: &[f64; 3]) -> [i64; 3] {
         p.map(|x| (x * self.inv).floor() as i64)
     }
 
-    /// The slot of cell `k`, and whether it holds a centre (a cell outside
-    /// the dense grid has no slot and none).
     fn slot(&self, k: [i64; 3]) -> (usize, bool) {
-        if let Some((lo, d)) = self.dense {
-            let mut i = 0usize;
-            for a in (0..3).rev() {
-                let x = k[a].wrapping_sub(lo[a]);
-                if x < 0 || x as usize >= d[a] {
-                    return (usize::MAX, false);
-                }
-                i = i * d[a] + x as usize;
-            }
-            return (i, self.heads[i] != EMPTY);
-        }
         let h = (k[0] as u64)
             .wrapping_mul(0x9E37_79B9_7F4A_7C15)
             .wrapping_add((k[1] as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F))
@@ -396,16 +349,12 @@ impl Grid {
         if self.inv == 0.0 {
             return;
         }
-        if self.dense.is_none() && 2 * (self.used + 1) > self.heads.len() {
+        if 2 * (self.used + 1) > self.heads.len() {
             self.grow();
         }
         let k = self.cell(p);
         let (i, found) = self.slot(k);
-        if i == usize::MAX {
-            // Not a cell of the points the grid was made for.
-            return;
-        }
-        if !found && self.dense.is_none() {
+        if !found {
             self.keys[i] = k;
             self.used += 1;
         }

@@ -41,7 +41,7 @@
 //!   so the exact predicates see the coordinates the mesh stores and no cell
 //!   can flip or flatten in the conversion.
 //! - Progress is reported through [`crate::progress::Progress`] so that the
-//!   core stays free of terminal code: one step for indexing, one for the
+//!   core stays free of terminal code: one step for indexing and the
 //!   radius search (a note per round), then one per stage of each level.
 //! - **The radius search is one search for all levels**
 //!   ([`cluster::find_radii`]): it was the build's largest cost (a full
@@ -437,10 +437,11 @@ pub fn base_stats(mesh: &Mesh) -> LevelStats {
     }
 }
 
-/// Progress steps of a build of `levels` levels: indexing, the radius
-/// search, then [`STEPS_PER_LEVEL`] per level.
+/// Progress steps of a build of `levels` levels: one for indexing and the
+/// radius search (whose rounds are notes), then [`STEPS_PER_LEVEL`] per
+/// level.
 pub fn build_steps(levels: usize) -> u64 {
-    2 + STEPS_PER_LEVEL * levels as u64
+    1 + STEPS_PER_LEVEL * levels as u64
 }
 
 /// Build every level of `opts` over `mesh` (its active field stays active),
@@ -506,7 +507,7 @@ fn build_with<T: Send>(
     progress.start("levels of detail", build_steps(opts.levels.len()));
     progress.advance(0, &Stage::Prepare.to_string());
     let built = Context::new(mesh, opts).and_then(|ctx| {
-        progress.advance(1, &Stage::Radii.to_string());
+        progress.advance(0, &Stage::Radii.to_string());
         ctx.build_levels(progress, done)
     });
     progress.finish();
