@@ -27,7 +27,7 @@
 //! `b` with no `sqrt` (`ea_thin_small`, within 3e-8). Each piece is exact to better than 1e-7, inside
 //! the 1e-5 the issue asks; the unit tests check it against quadrature.
 
-use super::tf::TransferFunction;
+use super::tf::{PieceRec, TransferFunction};
 
 /// What a kernel accumulates along one ray.
 pub trait Optics: Copy + Send + Sync + 'static {
@@ -384,22 +384,192 @@ fn ea_thick(tau0: f64, tau1: f64, c0: [f64; 3], c1: [f64; 3], l: f64) -> ([f64; 
     (acc, if cut { 0.0 } else { trans })
 }
 
-/// Composite one piece behind the colour `col` and transmittance `tr` so far.
+/// Optical depth up to which a piece takes the short polynomials of
+/// [`piece_weights`]; the module doc derives their error bound from it.
+pub const FAST_DEPTH: f64 = 0.125;
+
+/// `(1 - T, J - T)` of a piece of optical depth `d <= FAST_DEPTH` and
+/// half-difference `b = l (tau1 - tau0) / 2` (`|b| <= d`): the Taylor
+/// polynomials of degree 3 of `exp(-x)` inside `T = exp(-d)` and inside
+/// `J = int_0^1 exp(-D(u)) du`, collected in `d` and `b`. Each of `T` and
+/// `J` is off by at most `d^4 / 24` (module doc).
 #[inline(always)]
-fn composite(
-    col: &mut [f64; 3],
-    tr: &mut f64,
-    t0: f64,
-    t1: f64,
-    c0: [f64; 3],
-    c1: [f64; 3],
-    l: f64,
-) {
-    let (c, t) = ea_piece(t0, t1, c0, c1, l);
-    for (a, c) in col.iter_mut().zip(c) {
-        *a += *tr * c;
+pub fn thin_weights(d: f64, b: f64) -> (f64, f64) {
+    let g = d * (1.0 + d * (-0.5 + d * (1.0 / 6.0)));
+    let w1 = d * (0.5 + d * (-1.0 / 3.0 + d * 0.125))
+        + b * ((1.0 / 6.0 + d * (-1.0 / 12.0 + d * (1.0 / 40.0)))
+            + b * ((1.0 / 60.0 - d * (1.0 / 120.0)) + b * (1.0 / 840.0)));
+    (g, w1)
+}
+
+/// The weights `(q, k)` of the part of a segment inside one piece, from
+/// piece coordinate `wa` (extinction `ta`) to `wb` (`tb`), of length `l`,
+/// seen through the transmittance `tr` so far, which it updates.
+///
+/// The colour is linear in the piece coordinate, `c(w) = c0 + dc w`, so the
+/// part's `C = c(wa) (1 - J) + c(wb) (J - T)` is `g c0 + h dc` with
+/// `g = 1 - T` and `h = g wa + (J - T) (wb - wa)`: two scalars, no colour
+/// evaluated at either end. They come back times `tr`, for the ray's
+/// [`Run`]. Zero depth (no extinction) gives zeros; depths beyond
+/// [`FAST_DEPTH`] (and non-finite ones) take [`slow_weights`].
+#[inline(always)]
+fn piece_weights(tr: &mut f64, wa: f64, wb: f64, ta: f64, tb: f64, l: f64) -> (f64, f64) {
+    let hl = 0.5 * l;
+    let d = hl * (ta + tb);
+    if d > 0.0 && d <= FAST_DEPTH {
+        let (g, w1) = thin_weights(d, hl * (tb - ta));
+        let q = *tr * g;
+        let k = *tr * (g * wa + w1 * (wb - wa));
+        // `T = 1 - g`, exactly as the polynomial has it.
+        *tr -= q;
+        return (q, k);
     }
+    if d == 0.0 {
+        return (0.0, 0.0);
+    }
+    slow_weights(tr, wa, wb, ta, tb, l)
+}
+
+/// [`piece_weights`] for a piece thicker than [`FAST_DEPTH`]: the closed
+/// form of [`ea_piece`], whose colour is linear in the two end colours, so
+/// the end "colours" `(wa, 1)` and `(wb, 1)` give `h` and `g` at once.
+#[cold]
+#[inline(never)]
+fn slow_weights(tr: &mut f64, wa: f64, wb: f64, ta: f64, tb: f64, l: f64) -> (f64, f64) {
+    let (c, t) = ea_piece(ta, tb, [wa, 1.0, 0.0], [wb, 1.0, 0.0], l);
+    let (q, k) = (*tr * c[1], *tr * c[0]);
     *tr *= t;
+    (q, k)
+}
+
+/// Where a segment ends in the transfer function: the scalar, its piece,
+/// the piece coordinate and the extinction there. The walk hands the exit
+/// scalar of one segment to the next bit for bit, so the next segment's
+/// start is this, without a lookup.
+#[derive(Clone, Copy, Debug)]
+pub struct EaEnd {
+    s: f64,
+    k: usize,
+    w: f64,
+    tau: f64,
+}
+
+impl EaEnd {
+    /// No segment yet: matches no scalar and no piece.
+    const NONE: EaEnd = EaEnd {
+        s: f64::NAN,
+        k: usize::MAX,
+        w: 0.0,
+        tau: 0.0,
+    };
+
+    /// `s` in piece `k`.
+    #[inline(always)]
+    fn at(tf: &TransferFunction, k: usize, s: f64) -> EaEnd {
+        let r = tf.piece_rec(k);
+        let w = r.coord(s);
+        EaEnd {
+            s,
+            k,
+            w,
+            tau: r.tau_at(w),
+        }
+    }
+}
+
+/// The colour a ray has gathered in its current piece, not yet multiplied
+/// out: `q c0 + k dc` with that piece's `c0` and `dc` (copied here when the
+/// run starts, so [`Optics::finish`] needs no transfer function). Segments
+/// in one piece, almost all of them, add two scalars; the three channels
+/// are touched once per piece the ray passes through.
+#[derive(Clone, Copy, Debug)]
+pub struct Run {
+    q: f64,
+    k: f64,
+    c0: [f64; 3],
+    dc: [f64; 3],
+}
+
+impl Run {
+    const EMPTY: Run = Run {
+        q: 0.0,
+        k: 0.0,
+        c0: [0.0; 3],
+        dc: [0.0; 3],
+    };
+
+    /// The run's colour.
+    #[inline(always)]
+    fn colour(&self) -> [f64; 3] {
+        [0, 1, 2].map(|ch| self.q * self.c0[ch] + self.k * self.dc[ch])
+    }
+}
+
+/// Accumulator of [`EmissionAbsorption`]: premultiplied colour and
+/// transmittance.
+#[derive(Clone, Copy, Debug)]
+pub struct EaAcc {
+    /// Premultiplied colour of the pieces before the current run.
+    c: [f64; 3],
+    /// Transmittance so far.
+    pub t: f64,
+    end: EaEnd,
+    run: Run,
+}
+
+impl EaAcc {
+    /// Premultiplied colour so far.
+    pub fn colour(&self) -> [f64; 3] {
+        let r = self.run.colour();
+        [0, 1, 2].map(|ch| self.c[ch] + r[ch])
+    }
+
+    /// Close the current run and start one in piece `r`.
+    #[inline(never)]
+    fn switch(&mut self, r: &PieceRec) {
+        self.c = self.colour();
+        self.run = Run {
+            c0: r.c0,
+            dc: r.dc,
+            ..Run::EMPTY
+        };
+    }
+
+    /// Add weights to the current run.
+    #[inline(always)]
+    fn add(&mut self, (q, k): (f64, f64)) {
+        self.run.q += q;
+        self.run.k += k;
+    }
+}
+
+/// The pieces of a segment whose ends lie in different pieces, `a` to `b`,
+/// switching the run at each breakpoint crossed.
+#[inline(never)]
+fn ea_split(acc: &mut EaAcc, tf: &TransferFunction, a: EaEnd, b: EaEnd, len: f64) {
+    // Breakpoint `s[k]` is the top of piece `k` and the bottom of piece
+    // `k + 1`: going up the segment crosses `s[a.k] .. s[b.k - 1]`, going
+    // down `s[a.k - 1]` down to `s[b.k]`.
+    let inv = 1.0 / (b.s - a.s);
+    let (mut u, mut w, mut t) = (0.0, a.w, a.tau);
+    let up = a.k < b.k;
+    let (w_end, w_next) = if up { (1.0, 0.0) } else { (0.0, 1.0) };
+    let mut piece = a.k;
+    while piece != b.k {
+        let (k, next) = if up {
+            (piece, piece + 1)
+        } else {
+            (piece - 1, piece - 1)
+        };
+        let u_k = ((tf.s[k] - a.s) * inv).clamp(0.0, 1.0);
+        let t_k = tf.tau[k];
+        let wts = piece_weights(&mut acc.t, w, w_end, t, t_k, (u_k - u) * len);
+        acc.add(wts);
+        acc.switch(tf.piece_rec(next));
+        (u, w, t, piece) = (u_k, w_next, t_k, next);
+    }
+    let wts = piece_weights(&mut acc.t, w, b.w, t, b.tau, (1.0 - u) * len);
+    acc.add(wts);
 }
 
 /// Emission and absorption, the image model's optics.
@@ -409,17 +579,6 @@ pub struct EmissionAbsorption {
     pub eps: f64,
 }
 
-/// Accumulator of [`EmissionAbsorption`]: premultiplied colour and
-/// transmittance.
-#[derive(Clone, Copy, Debug)]
-pub struct EaAcc {
-    /// Premultiplied colour so far.
-    pub c: [f64; 3],
-    /// Transmittance so far.
-    pub t: f64,
-    cache: PieceCache,
-}
-
 impl Optics for EmissionAbsorption {
     type Acc = EaAcc;
     #[inline]
@@ -427,38 +586,52 @@ impl Optics for EmissionAbsorption {
         EaAcc {
             c: [0.0; 3],
             t: 1.0,
-            cache: PieceCache::default(),
+            end: EaEnd::NONE,
+            run: Run::EMPTY,
         }
     }
     #[inline(always)]
     fn segment(&self, acc: &mut EaAcc, tf: &TransferFunction, s0: f64, s1: f64, len: f64) {
-        if len <= 0.0 {
+        let a = if s0 == acc.end.s {
+            acc.end
+        } else {
+            let a = EaEnd::at(tf, tf.piece(s0), s0);
+            if a.k != acc.end.k {
+                acc.switch(tf.piece_rec(a.k));
+            }
+            a
+        };
+        let r = tf.piece_rec(a.k);
+        if r.holds(s1) {
+            // The common case, inline: both ends in one piece.
+            let w = r.coord(s1);
+            let tau = r.tau_at(w);
+            acc.end = EaEnd {
+                s: s1,
+                k: a.k,
+                w,
+                tau,
+            };
+            let wts = piece_weights(&mut acc.t, a.w, w, a.tau, tau, len);
+            acc.add(wts);
             return;
         }
-        let (e0, e1) = ends_cached(tf, &mut acc.cache, s0, s1);
-        if e0.0 == e1.0 {
-            // The common case, inline: one piece.
-            composite(&mut acc.c, &mut acc.t, e0.2, e1.2, e0.1, e1.1, len);
+        let b = EaEnd::at(tf, tf.piece(s1), s1);
+        acc.end = b;
+        // Empty space: both ends in one run of zero extinction.
+        if r.clear.same_run(tf.piece_rec(b.k).clear) {
+            acc.switch(tf.piece_rec(b.k));
             return;
         }
-        let (mut col, mut tr) = (acc.c, acc.t);
-        split_pieces(tf, s0, s1, len, e0, e1, &mut |t0, t1, c0, c1, l| {
-            composite(&mut col, &mut tr, t0, t1, c0, c1, l)
-        });
-        acc.c = col;
-        acc.t = tr;
+        ea_split(acc, tf, a, b, len);
     }
     #[inline]
     fn done(&self, acc: &EaAcc) -> bool {
         acc.t < self.eps
     }
     fn finish(&self, acc: &EaAcc) -> [f32; 4] {
-        [
-            acc.c[0] as f32,
-            acc.c[1] as f32,
-            acc.c[2] as f32,
-            (1.0 - acc.t) as f32,
-        ]
+        let c = acc.colour();
+        [c[0] as f32, c[1] as f32, c[2] as f32, (1.0 - acc.t) as f32]
     }
 }
 
@@ -744,7 +917,7 @@ mod tests {
         let mut acc = ea.start();
         ea.segment(&mut acc, &tf, -1.0, 1.0, 2.0);
         assert!((acc.t - (-1.0f64).exp()).abs() < 1e-12);
-        assert!((acc.c[0] - (1.0 - acc.t)).abs() < 1e-12);
+        assert!((acc.colour()[0] - (1.0 - acc.t)).abs() < 1e-12);
     }
 
     #[test]

@@ -84,16 +84,37 @@ pub struct PieceRec {
     pub tau0: f64,
     /// Extinction change over the piece.
     pub dtau: f64,
+    /// The run of consecutive pieces with zero extinction throughout that
+    /// this piece belongs to ([`ClearRun`]): a segment whose two ends lie in
+    /// one run crosses empty space.
+    pub clear: ClearRun,
+}
+
+/// Which run of zero-extinction pieces a piece belongs to, if any: pieces
+/// `k` whose extinction is zero at both ends, numbered by maximal run of
+/// consecutive such pieces. Two ends of a segment in the same run mean the
+/// whole scalar range between them has zero extinction (the scalar is
+/// continuous along a segment, so it passes only through pieces between
+/// the two), which the emission-absorption kernel skips with one compare.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ClearRun(u32);
+
+impl ClearRun {
+    /// Not in a run: some extinction in the piece.
+    pub const NONE: ClearRun = ClearRun(u32::MAX);
+
+    /// Whether two pieces lie in one run of zero extinction.
+    #[inline(always)]
+    pub fn same_run(self, other: ClearRun) -> bool {
+        self == other && self != Self::NONE
+    }
 }
 
 impl PieceRec {
     /// Colour and extinction at `s` in this piece.
     #[inline(always)]
     pub fn eval(&self, s: f64) -> ([f64; 3], f64) {
-        // Also takes NaN (an infinite `s` on an end piece) to 0; written as
-        // a select so it is one `maxsd`.
-        let w = (s - self.lo) * self.inv_width;
-        let w = if w > 0.0 { w } else { 0.0 };
+        let w = self.coord(s);
         (
             [
                 self.c0[0] + self.dc[0] * w,
@@ -108,6 +129,26 @@ impl PieceRec {
     #[inline(always)]
     pub fn holds(&self, s: f64) -> bool {
         s >= self.lo && s < self.hi
+    }
+
+    /// The piece's own coordinate `w` of `s` in `[0, 1]` (0 on the end
+    /// pieces, and for non-finite `s` there), as [`Self::eval`] takes it.
+    #[inline(always)]
+    pub fn coord(&self, s: f64) -> f64 {
+        // Also takes NaN (an infinite `s` on an end piece) to 0; written as
+        // a select so it is one `maxsd`.
+        let w = (s - self.lo) * self.inv_width;
+        if w > 0.0 {
+            w
+        } else {
+            0.0
+        }
+    }
+
+    /// Extinction at piece coordinate `w` ([`Self::coord`]).
+    #[inline(always)]
+    pub fn tau_at(&self, w: f64) -> f64 {
+        self.tau0 + self.dtau * w
     }
 }
 
@@ -181,6 +222,8 @@ impl TransferFunction {
         let rgb: Vec<[f64; 3]> = points.iter().map(|p| [p[1], p[2], p[3]]).collect();
         let tau: Vec<f64> = points.iter().map(|p| p[4]).collect();
         let n = s.len();
+        let mut runs = 0u32;
+        let mut prev_clear = false;
         let rec = (0..=n)
             .map(|k| {
                 let (a, b) = (k.saturating_sub(1), k.min(n - 1));
@@ -201,6 +244,16 @@ impl TransferFunction {
                     },
                     tau0: tau[a],
                     dtau: if inner { tau[b] - tau[a] } else { 0.0 },
+                    clear: if tau[a] == 0.0 && tau[b] == 0.0 {
+                        if !prev_clear {
+                            runs += 1;
+                        }
+                        prev_clear = true;
+                        ClearRun(runs - 1)
+                    } else {
+                        prev_clear = false;
+                        ClearRun::NONE
+                    },
                 }
             })
             .collect();
