@@ -16,16 +16,74 @@
 //! C = c0 - c1 T + (c1 - c0) J,   T = exp(-D(l)),   J = (1/l) int_0^l exp(-D(x)) dx
 //! ```
 //!
-//! `J = int_0^1 exp(-(a u + b u^2)) du` with `a = tau0 l`, `b = (tau1 - tau0) l / 2`
-//! is evaluated by a short series about the piece's midpoint (see
-//! `j_series`), accurate to 3e-8 while the piece's steepest optical slope
-//! `m = l max(tau0, tau1)` is at most 1. Thicker pieces keep only their
-//! prefix of optical depth 60 (the rest is hidden below `exp(-60)`), cut
-//! into at most 121 sub-pieces of slope at most 1 (`ea_thick`), so any
-//! finite extinction gives a finite colour. The common thin case `m <= 1/16` takes the
-//! same series through fewer terms, written out as polynomials in `a` and
-//! `b` with no `sqrt` (`ea_thin_small`, within 3e-8). Each piece is exact to better than 1e-7, inside
-//! the 1e-5 the issue asks; the unit tests check it against quadrature.
+//! ## Why the hot path looks like this
+//! A segment costs the walk's step plus this integral, so the integral is
+//! kept to a few dozen instructions for the segments that matter: those
+//! whose two ends lie in one transfer-function piece (all but 0.7% of the
+//! Blunt Fin's segments at its automatic transfer function, all but a
+//! third of Post's, whose field sits on a breakpoint over large regions)
+//! and whose optical depth `d = l (tau0 + tau1) / 2` is at most
+//! [`FAST_DEPTH`] `= 1/8` (every one of the four real sets' segments at
+//! 128², by the callgrind line counts).
+//! - **Piece coordinates, not colours.** Inside piece `k` colour and
+//!   extinction are linear in the piece's own coordinate `w`
+//!   ([`PieceRec::coord`]): `c = c0 + dc w`. So a segment's colour is
+//!   `g c0 + h dc` with two scalars `g = 1 - T` and
+//!   `h = g wa + (J - T)(wb - wa)`, and no colour is evaluated at either end.
+//! - **Runs.** The ray keeps `sum tr g` and `sum tr h` for the piece it is
+//!   in ([`Run`]) and multiplies the three channels out only when it leaves
+//!   the piece (or at [`Optics::finish`]): a segment in one piece adds two
+//!   scalars.
+//! - **Short polynomials.** For `d <= 1/8`, `T` and `J` come from the
+//!   Taylor polynomial of degree 3 of `exp(-x)`, integrated term by term
+//!   and collected in `d` and `b = l (tau1 - tau0) / 2` ([`thin_weights`]).
+//!   No `exp`, no `sqrt`, no division.
+//! - **The end cache.** The walk hands one segment's exit scalar to the next
+//!   bit for bit, so the start's piece, coordinate and extinction are those
+//!   the previous segment stored ([`EaEnd`]); the exit is looked up in the
+//!   start's piece first (two compares).
+//! - **Empty space.** A segment in one piece with no extinction at either
+//!   end has `d = 0` and costs one more compare; one whose ends lie in
+//!   different pieces of one run of zero-extinction pieces
+//!   ([`super::tf::ClearRun`], built with the transfer function) is skipped
+//!   by one compare of the two run numbers, with no piece loop. The image
+//!   model's integrand is `c tau exp(-L)`, zero wherever `tau` is: nothing
+//!   is dropped.
+//!
+//! ## The error bound of the short polynomials
+//! With `x >= 0`, `|exp(-x) - (1 - x + x^2/2 - x^3/6)| <= x^4 / 24`. The
+//! depth `D(u)` along the piece rises from 0 to `d` (`tau >= 0`), so the
+//! polynomial's `T` and `J` are each off by at most `d^4 / 24`, and the
+//! piece's colour `c0 - c1 T + (c1 - c0) J` (colours in `[0, 1]`) by at most
+//! `d^4 / 12 <= d / 6144` per channel for `d <= 1/8`. Along a ray the error
+//! of piece `i` is seen through the transmittance `T_i` before it, and
+//! `sum T_i d_i <= (1/8) / (1 - exp(-1/8)) sum T_i (1 - exp(-d_i)) <= 1.065`,
+//! so the colour gathered directly is off by at most `1.065 / 6144 = 1.7e-4`.
+//! Each piece's `T` is off by a relative `(d^4/24) e^d <= 9.2e-5 d`, so the
+//! transmittance after optical depth `L` is off by a relative
+//! `9.2e-5 L` at most: opacity by `9.2e-5 L e^-L <= 3.4e-5`, and the colour
+//! behind it by at most `9.2e-5 int_0^inf L e^-L dL = 9.2e-5`. A pixel is
+//! thus within `2.7e-4` per channel of the exact integral, whatever the
+//! number of segments, a seventh of the image model's `2e-3`. The unit and
+//! property tests check the per-piece bound against quadrature and a long
+//! ray against the closed form.
+//!
+//! ## Thick pieces
+//! A piece with `d > 1/8` (or a non-finite one) takes the closed form
+//! ([`ea_piece`]): `J = int_0^1 exp(-(a u + b u^2)) du` with `a = tau0 l`,
+//! `b = (tau1 - tau0) l / 2` is evaluated by a short series about the
+//! piece's midpoint (see `j_series`), accurate to 3e-8 while the piece's
+//! steepest optical slope `m = l max(tau0, tau1)` is at most 1. Thicker
+//! pieces keep only their prefix of optical depth 60 (the rest is hidden
+//! below `exp(-60)`), cut into at most 121 sub-pieces of slope at most 1
+//! (`ea_thick`), so any finite extinction gives a finite colour. Each piece
+//! is exact to better than 1e-7; the unit tests check it against
+//! quadrature. Its colour is linear in the end colours, so it yields the
+//! weights `g` and `h` by taking the end "colours" `(wa, 1)` and `(wb, 1)`.
+//!
+//! The other optics (absorption, emission, maximum intensity, the
+//! diagnostics) keep their closed forms per piece through
+//! [`for_each_piece`].
 
 use super::tf::{PieceRec, TransferFunction};
 
@@ -776,6 +834,7 @@ impl Optics for Crossings {
 
 #[cfg(test)]
 mod tests {
+    use super::super::tf::ClearRun;
     use super::*;
 
     /// Brute-force midpoint integration of one linear piece.
@@ -934,5 +993,164 @@ mod tests {
         MaxIntensity.segment(&mut m, &tf, 0.7, 0.4, 1.0);
         assert_eq!(m.max, 0.7);
         assert_eq!(MaxIntensity.finish(&m)[3], 1.0);
+    }
+
+    /// The old path: the closed form of every piece, composited.
+    fn closed_form(tf: &TransferFunction, segs: &[(f64, f64, f64)]) -> ([f64; 3], f64, f64) {
+        let (mut col, mut tr, mut bound) = ([0.0; 3], 1.0, 0.0);
+        for &(s0, s1, len) in segs {
+            for_each_piece(tf, s0, s1, len, |t0, t1, c0, c1, l| {
+                let d = 0.5 * l * (t0 + t1);
+                if d <= FAST_DEPTH {
+                    // Per piece: colour d^4/12, transmittance (d^4/24) e^d
+                    // relative, seen by everything behind (colours <= 1).
+                    bound += d.powi(4) * (1.0 / 12.0 + FAST_DEPTH.exp() / 24.0);
+                }
+                let (c, t) = ea_piece(t0, t1, c0, c1, l);
+                for (a, c) in col.iter_mut().zip(c) {
+                    *a += tr * c;
+                }
+                tr *= t;
+            });
+        }
+        (col, tr, bound)
+    }
+
+    fn ea_ray(tf: &TransferFunction, segs: &[(f64, f64, f64)]) -> ([f64; 3], f64) {
+        let ea = EmissionAbsorption { eps: 0.0 };
+        let mut acc = ea.start();
+        for &(s0, s1, len) in segs {
+            ea.segment(&mut acc, tf, s0, s1, len);
+        }
+        (acc.colour(), acc.t)
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::test_runner::Config {
+            cases: 64,
+            ..proptest::test_runner::Config::default()
+        })]
+
+        /// The short polynomials' `T` and `J` are each within `d^4 / 24` of
+        /// the exact ones (quadrature), over the whole range they serve.
+        #[test]
+        fn thin_weights_meet_their_bound(d in 1e-7..=FAST_DEPTH, y in -1.0..=1.0f64) {
+            let b = y * d;
+            let (g, w1) = thin_weights(d, b);
+            let (t, j) = (1.0 - g, w1 + 1.0 - g);
+            let bound = d.powi(4) / 24.0 + 1e-10;
+            proptest::prop_assert!((t - (-d).exp()).abs() <= bound, "T at d {d} y {y}");
+            proptest::prop_assert!((j - j_ref(d - b, b)).abs() <= bound, "J at d {d} y {y}");
+        }
+
+        /// A segment across random pieces (zero extinction included) agrees
+        /// with the closed form per piece within the derived bound.
+        #[test]
+        fn segments_agree_with_the_closed_form_within_the_bound(
+            taus in proptest::collection::vec(proptest::prop_oneof![proptest::strategy::Just(0.0), 0.0..4.0f64], 2..6),
+            cols in proptest::collection::vec(0.0..=1.0f64, 6),
+            s0 in -1.0..7.0f64,
+            s1 in -1.0..7.0f64,
+            len in 0.0..1.5f64,
+        ) {
+            let pts: Vec<[f64; 5]> = taus
+                .iter()
+                .enumerate()
+                .map(|(i, &t)| [i as f64 * 1.3, cols[i % 6], cols[(i + 2) % 6], cols[(i + 4) % 6], t])
+                .collect();
+            let tf = TransferFunction::from_points(&pts).unwrap();
+            // Two segments, the second starting where the first ended (the
+            // walk's hand-over) and going back.
+            let segs = [(s0, s1, len), (s1, 0.5 * (s0 + s1), 0.5 * len)];
+            let (want, want_t, bound) = closed_form(&tf, &segs);
+            let (got, got_t) = ea_ray(&tf, &segs);
+            for ch in 0..3 {
+                proptest::prop_assert!((got[ch] - want[ch]).abs() <= bound + 1e-6, "{got:?} vs {want:?}");
+            }
+            proptest::prop_assert!((got_t - want_t).abs() <= bound + 1e-9, "T {got_t} vs {want_t}");
+        }
+    }
+
+    /// A long ray of thin segments at the worst depth stays within the whole
+    /// ray's bound of the module doc (2.7e-4), however many segments.
+    #[test]
+    fn a_long_ray_stays_within_the_pixel_bound() {
+        let tf = TransferFunction::auto(0.0, 1.0, 12.0);
+        // Slope 1 per world unit at the top: length 1/8 gives depth 1/8.
+        let mut segs = Vec::new();
+        let mut s = 0.0;
+        for i in 0..4000u32 {
+            let next = ((i as f64 * 0.618_034).fract() * 1.1).min(1.05);
+            segs.push((s, next, 0.125 / (0.3 + 0.7 * next.min(1.0))));
+            s = next;
+        }
+        let (want, want_t, bound) = closed_form(&tf, &segs);
+        let (got, got_t) = ea_ray(&tf, &segs);
+        for ch in 0..3 {
+            assert!((got[ch] - want[ch]).abs() < 2.7e-4, "{got:?} vs {want:?}");
+        }
+        assert!((got_t - want_t).abs() < 3.4e-5);
+    }
+
+    /// Empty space: a segment inside a run of zero-extinction pieces leaves
+    /// the accumulator as it was, bit for bit, whether its ends share a
+    /// piece or not; leaving the run integrates again.
+    #[test]
+    fn empty_space_adds_nothing_and_ends_where_it_should() {
+        let tf = TransferFunction::from_points(&[
+            [-1.0, 1.0, 0.0, 0.0, 2.0],
+            [0.0, 0.0, 1.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0, 1.0, 0.0],
+            [2.0, 1.0, 1.0, 0.0, 0.0],
+            [3.0, 0.5, 0.5, 0.5, 1.0],
+        ])
+        .unwrap();
+        // Pieces 2 and 3 ([0, 1] and [1, 2]) have no extinction.
+        let runs: Vec<ClearRun> = (0..=tf.len()).map(|k| tf.piece_rec(k).clear).collect();
+        assert!(runs[2].same_run(runs[3]) && !runs[2].same_run(runs[1]));
+        assert!(!runs[3].same_run(runs[4]) && !runs[0].same_run(runs[0]));
+        let ea = EmissionAbsorption { eps: 0.0 };
+        let mut acc = ea.start();
+        ea.segment(&mut acc, &tf, -0.5, 0.2, 0.3);
+        let before = (acc.colour(), acc.t);
+        for &(s0, s1) in &[(0.2, 0.7), (0.7, 1.9), (1.9, 0.1), (0.1, 1.99)] {
+            ea.segment(&mut acc, &tf, s0, s1, 5.0);
+            assert_eq!((acc.colour(), acc.t), before, "{s0} -> {s1}");
+        }
+        let segs = [
+            (-0.5, 0.2, 0.3),
+            (0.2, 1.9, 5.0),
+            (1.9, 2.6, 0.4),
+            (2.6, -0.7, 0.2),
+        ];
+        let (want, want_t, bound) = closed_form(&tf, &segs);
+        let (got, got_t) = ea_ray(&tf, &segs);
+        assert!(got_t < before.1);
+        for ch in 0..3 {
+            assert!((got[ch] - want[ch]).abs() <= bound + 1e-6);
+        }
+        assert!((got_t - want_t).abs() <= bound + 1e-9);
+    }
+
+    /// Extinctions far beyond any fast path stay finite and show the colour
+    /// where the ray enters.
+    #[test]
+    fn thick_pieces_are_finite_and_show_the_entry_colour() {
+        for tau in [1e7, 1e300] {
+            let tf = TransferFunction::from_points(&[
+                [0.0, 0.2, 0.6, 1.0, tau],
+                [1.0, 1.0, 0.0, 0.0, tau],
+            ])
+            .unwrap();
+            let (c, t) = ea_ray(&tf, &[(0.25, 0.75, 0.5), (0.75, 0.5, 0.5)]);
+            let entry = tf.eval(0.25).0;
+            for ch in 0..3 {
+                assert!(
+                    c[ch].is_finite() && (c[ch] - entry[ch]).abs() < 2e-3,
+                    "{tau}: {c:?}"
+                );
+            }
+            assert!(t.is_finite() && t < 1e-20);
+        }
     }
 }
