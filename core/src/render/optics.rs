@@ -1084,7 +1084,7 @@ mod tests {
             segs.push((s, next, 0.125 / (0.3 + 0.7 * next.min(1.0))));
             s = next;
         }
-        let (want, want_t, bound) = closed_form(&tf, &segs);
+        let (want, want_t, _) = closed_form(&tf, &segs);
         let (got, got_t) = ea_ray(&tf, &segs);
         for ch in 0..3 {
             assert!((got[ch] - want[ch]).abs() < 2.7e-4, "{got:?} vs {want:?}");
