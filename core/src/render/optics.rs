@@ -19,12 +19,12 @@
 //! ## Why the hot path looks like this
 //! A segment costs the walk's step plus this integral, so the integral is
 //! kept to a few dozen instructions for the segments that matter: those
-//! whose two ends lie in one transfer-function piece (all but 0.7% of the
-//! Blunt Fin's segments at its automatic transfer function, all but a
-//! third of Post's, whose field sits on a breakpoint over large regions)
-//! and whose optical depth `d = l (tau0 + tau1) / 2` is at most
-//! [`FAST_DEPTH`] `= 1/8` (every one of the four real sets' segments at
-//! 128², by the callgrind line counts).
+//! whose two ends lie in one transfer-function piece (at the automatic
+//! transfer functions, 128², counted by callgrind: all but 0.7% of the
+//! Blunt Fin's segments, 4.0% of Combustion's, 2.7% of SPX's and 33% of
+//! Post's) and whose optical depth `d = l (tau0 + tau1) / 2` is at most
+//! [`FAST_DEPTH`] `= 1/8` (all pieces on the Blunt Fin and Post; all but
+//! 85 on Combustion and 99 on SPX).
 //! - **Piece coordinates, not colours.** Inside piece `k` colour and
 //!   extinction are linear in the piece's own coordinate `w`
 //!   ([`PieceRec::coord`]): `c = c0 + dc w`. So a segment's colour is
