@@ -72,9 +72,8 @@ use std::path::Path;
 use std::rc::Rc;
 use std::time::{Duration, Instant};
 use tetcast_core::render::camera::Camera;
-use tetcast_core::render::metrics::display8;
 use tetcast_core::render::tf::TransferFunction;
-use tetcast_core::render::{OpticsKind, Quantity, RenderOptions, Renderer, Scene};
+use tetcast_core::render::{OpticsKind, Output, Quantity, RenderOptions, Renderer, Scene};
 use tetcast_scheduler::{ConfigSet, Decision, MonotonicClock, Scheduler, Ticks};
 
 /// Target rates the `+` and `-` keys step through, Hz.
@@ -433,11 +432,11 @@ fn scheduler(set: &ConfigSet, errors: &Errors, hz: f64) -> anyhow::Result<Schedu
         .map_err(|e| anyhow::anyhow!("scheduler: {e}"))
 }
 
-/// Show the frame `r` just rendered: its image converted into the window's
-/// `0RGB` buffer (the one place the viewer reads the renderer's image).
+/// Show the frame `r` just rendered: its 8-bit display image into the
+/// window's `0RGB` buffer (the one place the viewer reads the renderer's
+/// image).
 fn blit(r: &Renderer, fb: &mut [u32]) {
-    for (d, &px) in fb.iter_mut().zip(r.image()) {
-        let [cr, cg, cb] = display8(px, BACKGROUND);
+    for (d, &[cr, cg, cb, _]) in fb.iter_mut().zip(r.display_image()) {
         *d = u32::from(cr) << 16 | u32::from(cg) << 8 | u32::from(cb);
     }
 }
@@ -620,6 +619,13 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
     let set = lm.config_set((w, h))?;
     let errors = choose_errors(&a.errors, &set, &mut renderers, &controls.scene, lm)?;
     let mut sched = scheduler(&set, &errors, a.hz)?;
+    // The window shows the 8-bit display image, made straight by the
+    // reconstruction (the calibration above read the raw one).
+    for r in &mut renderers {
+        r.set_output(Output::Display {
+            background: BACKGROUND,
+        });
+    }
     let end_frame = match (&script, a.frames) {
         (_, Some(n)) => Some(n),
         (Some(s), None) => Some(s.end(a.hz)),

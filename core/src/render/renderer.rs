@@ -30,7 +30,7 @@ use super::pool::Workers;
 use super::project::Bins;
 use super::reconstruct::{blank_tiles, fill_unfinished_tiles, reconstruct, Rebuild, Target};
 use super::stats::{Counters, FrameStats};
-use super::store::{Projected, Run, SampleStore, Samples, TileBits, Tiles};
+use super::store::{Projected, Run, SampleStore, Samples, Shading, TileBits, Tiles};
 use super::tf::TransferFunction;
 use super::tile::TileCtx;
 use super::types::{
@@ -79,6 +79,8 @@ pub struct Renderer {
     pub(super) tile_bits: TileBits,
     /// What `sample_store` and `tile_bits` hold for the next frame.
     pub(super) held: Samples,
+    /// The scene's shading, which `held` is tagged with.
+    pub(super) shading: Shading,
     pub(super) width: u32,
     pub(super) height: u32,
     pub(super) workers: Arc<Workers>,
@@ -124,6 +126,7 @@ impl Renderer {
             mask: vec![0; pixels],
             tile_bits: TileBits::new(ntiles),
             held: Samples::Stale,
+            shading: Shading::new(),
             width: 0,
             height: 0,
             workers,
@@ -138,8 +141,10 @@ impl Renderer {
         for (d, &v) in self.vcache.scalar.iter_mut().zip(s) {
             *d = v as f64;
         }
-        // Cached records carry the scalar: invalidate them.
+        // Cached records carry the scalar: invalidate them, and the samples
+        // shaded with the old scalars.
         self.epoch = self.epoch.wrapping_add(1);
+        self.shading.scalars_changed();
         Ok(())
     }
 
@@ -317,7 +322,8 @@ impl Renderer {
                 return Err(RenderError::Block(p));
             }
         }
-        let start = self.begin(mode, view);
+        let shading = self.shading.observe(scene);
+        let start = self.begin(mode, view, shading);
         let eps = scene.eps.unwrap_or(0.0);
         let tf = &scene.tf;
         let reuse = start.reuse;
@@ -352,6 +358,7 @@ impl Renderer {
             self.held = Samples::BlockRun(Run {
                 p,
                 view,
+                shading,
                 rays_left,
                 projected,
             });
@@ -359,9 +366,10 @@ impl Renderer {
         Ok(stats)
     }
 
-    /// The sample state's transition for a frame of `mode` on `view`: reset
-    /// the tile bits unless the frame builds on what they record.
-    fn begin(&mut self, mode: Mode, view: View) -> Start {
+    /// The sample state's transition for a frame of `mode` on `view` shaded
+    /// as `shading` ([`Shading`]): reset the tile bits unless the frame
+    /// builds on what they record, samples of the same view and shading.
+    fn begin(&mut self, mode: Mode, view: View, shading: u64) -> Start {
         let tiles = Tiles::of(view.width, view.height);
         let resized = (view.width, view.height) != (self.width, self.height);
         let last = std::mem::replace(&mut self.held, Samples::Stale);
@@ -369,9 +377,12 @@ impl Renderer {
             // These frames overwrite the samples a refinement relies on.
             Mode::Exact | Mode::Block { .. } | Mode::Masked => Start::fresh(),
             Mode::BlockAnytime { p, resume, .. } => {
-                let Samples::BlockRun(run) = last else {
-                    self.tile_bits.reset(tiles, 0);
-                    return Start::run(None, grid(view, p));
+                let run = match last {
+                    Samples::BlockRun(run) if run.shading == shading => run,
+                    _ => {
+                        self.tile_bits.reset(tiles, 0);
+                        return Start::run(None, grid(view, p));
+                    }
                 };
                 if resume && run.view == view && run.p == p {
                     // Continue the run: the tile bits say what is done.
@@ -401,11 +412,11 @@ impl Renderer {
                 }
             }
             Mode::Refine { restart, .. } | Mode::Anytime { restart, .. } => {
-                if restart || resized || last != Samples::Progressive {
+                if restart || resized || last != (Samples::Progressive { shading }) {
                     // Only the tiles of this frame are read.
                     self.tile_bits.reset(tiles, 0);
                 }
-                self.held = Samples::Progressive;
+                self.held = Samples::Progressive { shading };
                 Start::fresh()
             }
         }

@@ -9,6 +9,7 @@
 //! one mapping between a tile's number and its position.
 
 use super::camera::View;
+use super::types::{OpticsKind, Quantity, Scene};
 use std::marker::PhantomData;
 use std::sync::atomic::{AtomicU8, Ordering};
 
@@ -203,9 +204,13 @@ pub(crate) enum Samples {
     /// and masked frames.
     Stale,
     /// A progressive refinement (of the last frame's size, which the frame
-    /// checks against its own before it builds on it): the bits record
-    /// the levels of [`LEVELS`](super::LEVELS) traced.
-    Progressive,
+    /// checks against its own before it builds on it) shaded as
+    /// [`Shading::generation`] said: the bits record the levels of
+    /// [`LEVELS`](super::LEVELS) traced.
+    Progressive {
+        /// The shading of its samples.
+        shading: u64,
+    },
     /// The last frame was a block anytime frame: the bits record the levels
     /// of its run traced.
     BlockRun(Run),
@@ -218,9 +223,75 @@ pub(crate) struct Run {
     pub(crate) p: u32,
     /// The camera's view (before any nudge).
     pub(crate) view: View,
+    /// The shading of its samples ([`Shading::generation`]).
+    pub(crate) shading: u64,
     /// Rays still to trace (0: the run is finished).
     pub(crate) rays_left: u64,
     /// What the run's last frame projected, which a frame continuing the
     /// run reuses.
     pub(crate) projected: Projected,
+}
+
+/// Everything besides the view that a sample's value depends on: the
+/// transfer function, the optics, the quantity, the termination threshold
+/// and the mesh's scalars. Samples are built on only when their shading is
+/// the frame's; a caller that changes the scene with the camera still (a
+/// viewer's transfer-function or field key, a frame loop over several
+/// renderers whose last run on a view is older than the change) starts
+/// over rather than showing samples of the old scene.
+///
+/// The generation counts the changes: [`Shading::observe`] compares the
+/// scene with the last one seen (the transfer function point by point,
+/// bit for bit, in a buffer reused across frames) and
+/// [`Shading::scalars_changed`] is called when the scalars are replaced.
+pub(crate) struct Shading {
+    /// The last transfer function seen: `[s, r, g, b, tau]` bits per point.
+    tf: Vec<[u64; 5]>,
+    optics: OpticsKind,
+    quantity: Quantity,
+    eps: Option<u64>,
+    generation: u64,
+}
+
+/// Transfer-function points kept without growing the buffer.
+const TF_POINTS: usize = 64;
+
+impl Shading {
+    pub(crate) fn new() -> Shading {
+        Shading {
+            tf: Vec::with_capacity(TF_POINTS),
+            optics: OpticsKind::default(),
+            quantity: Quantity::default(),
+            eps: None,
+            generation: 0,
+        }
+    }
+
+    /// The generation of `scene`'s shading: the last one's, unless the
+    /// scene differs from it.
+    pub(crate) fn observe(&mut self, scene: &Scene) -> u64 {
+        let tf = &scene.tf;
+        let point = |k: usize| {
+            let c = tf.rgb[k];
+            [tf.s[k], c[0], c[1], c[2], tf.tau[k]].map(f64::to_bits)
+        };
+        let eps = scene.eps.map(f64::to_bits);
+        let same = self.optics == scene.optics
+            && self.quantity == scene.quantity
+            && self.eps == eps
+            && self.tf.len() == tf.len()
+            && (0..tf.len()).all(|k| self.tf[k] == point(k));
+        if !same {
+            self.tf.clear();
+            self.tf.extend((0..tf.len()).map(point));
+            (self.optics, self.quantity, self.eps) = (scene.optics, scene.quantity, eps);
+            self.generation += 1;
+        }
+        self.generation
+    }
+
+    /// The scalars the samples were shaded with were replaced.
+    pub(crate) fn scalars_changed(&mut self) {
+        self.generation += 1;
+    }
 }

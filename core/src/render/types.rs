@@ -110,9 +110,10 @@ pub enum Mode {
     /// With `resume`, the frame is one of a *run* on a still view, whose
     /// image the caller shows when the run completes (a frame not cut). It
     /// continues the previous frame if that was a block anytime frame of
-    /// the same `p` and camera view (the caller keeps the rest of the scene
-    /// the same), or, when the previous run was of `2p` or `4p` on this view
-    /// and finished, starts from that run's samples (its grid is this one's
+    /// the same `p`, camera view and shading (transfer function, optics,
+    /// quantity, `eps` and scalars all unchanged), or, when the previous run
+    /// was of `2p` or `4p` on this view and shading and finished, starts
+    /// from that run's samples (its grid is this one's
     /// first levels); else it starts over. [`FrameStats::resumed`](super::FrameStats::resumed) says
     /// which, and [`FrameStats::rays_left`](super::FrameStats::rays_left) what the run has still to trace.
     /// A continuing frame reuses the previous frame's projection and traces
@@ -136,7 +137,8 @@ pub enum Mode {
     /// Progressive refinement of a still view: each call traces the next
     /// level of the hierarchy (the `p = 8` grid, then what `p = 4` adds, then
     /// 2, then 1), reusing every sample already traced. `restart` begins a
-    /// new view.
+    /// new view; a changed shading (transfer function, optics, quantity,
+    /// `eps`, scalars) starts over by itself.
     Refine {
         /// Start over (a new view).
         restart: bool,
