@@ -5,7 +5,10 @@
 //!
 //! Both loops render the same knobs, so they are built here once: a viewer
 //! that built its levels differently from replay would be scheduled on a
-//! different set than the one replay measures.
+//! different set than the one replay measures. Both also [`warm`] every
+//! renderer before the first timed frame: a level's first frame would
+//! otherwise pay for faulting in its buffers and growing its bins, and
+//! miss its budget for that alone.
 
 use crate::cli::MeshArgs;
 use crate::frame::BLOCKS;
@@ -13,8 +16,9 @@ use crate::load::{load, Loaded};
 use crate::pyramid::{default_path, load_pyramid};
 use anyhow::Context;
 use std::path::PathBuf;
+use std::time::{Duration, Instant};
 use tetcast_core::lod::LodOptions;
-use tetcast_core::render::{RenderOptions, Renderer};
+use tetcast_core::render::{RenderOptions, Renderer, Scene};
 use tetcast_core::Mesh;
 use tetcast_scheduler::{ConfigSet, LevelInfo};
 
@@ -112,4 +116,27 @@ impl LoopMeshes {
         }
         Ok(renderers)
     }
+}
+
+/// Warm `renderers` (each level's, and any other a loop renders with) for
+/// `w x h` frames of `scene` before the timed loop starts
+/// ([`Renderer::warm`]: one untimed block 9 frame each, all on the shared
+/// workers); returns how long it took.
+pub fn warm(
+    renderers: &mut [&mut Renderer],
+    scene: &Scene,
+    (w, h): (u32, u32),
+) -> anyhow::Result<Duration> {
+    let Some(workers) = renderers.first().map(|r| r.workers()) else {
+        return Ok(Duration::ZERO);
+    };
+    let t0 = Instant::now();
+    workers.install(|| {
+        for (l, r) in renderers.iter_mut().enumerate() {
+            r.warm(scene, w, h)
+                .with_context(|| format!("warming renderer {l} for {w}x{h}"))?;
+        }
+        anyhow::Ok(())
+    })?;
+    Ok(t0.elapsed())
 }

@@ -626,6 +626,10 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
             background: BACKGROUND,
         });
     }
+    let warmed = {
+        let mut all: Vec<&mut Renderer> = renderers.iter_mut().collect();
+        crate::levels::warm(&mut all, &controls.scene, (w, h))?
+    };
     let end_frame = match (&script, a.frames) {
         (_, Some(n)) => Some(n),
         (Some(s), None) => Some(s.end(a.hz)),
@@ -645,6 +649,11 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
         }
     );
     println!("error model     {}", errors.what);
+    println!(
+        "warmed          {} renderers in {:.1} ms (an untimed block 9 frame each)",
+        renderers.len(),
+        warmed.as_secs_f64() * 1e3
+    );
     let session = Session {
         size: (w, h),
         end_frame,

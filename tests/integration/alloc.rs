@@ -11,7 +11,8 @@
 //! eager), every mode at 1920x1080 making the raw and the display image,
 //! and a replay-like loop over three levels of detail, one renderer each
 //! on the process's shared workers, switching level and block size from
-//! frame to frame.
+//! frame to frame; and the first frame of each level after
+//! `Renderer::warm`, as a loop's first timed frames are.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -324,14 +325,8 @@ fn measure_1080p() -> Measured {
 /// workers, making the display image; the frames switch level, block size
 /// and kind (block, exact, cut block anytime frames, runs) on a moving
 /// and then a still camera, all inside one session.
-fn measure_levels() -> Measured {
-    let mesh = demo_mesh_sized(DemoSize::Small).unwrap();
-    let opts = LodOptions::default();
-    let levels: Vec<Mesh> = [50.0, 25.0]
-        .iter()
-        .map(|&pc| build_level(&mesh, pc, &opts).unwrap().mesh)
-        .collect();
-    let (lo, hi, tf) = bounds_tf(&mesh);
+fn measure_levels(mesh: &Mesh, levels: &[Mesh]) -> Measured {
+    let (lo, hi, tf) = bounds_tf(mesh);
     let (w, h) = (96, 80);
     let ro = RenderOptions {
         threads: 2,
@@ -339,15 +334,7 @@ fn measure_levels() -> Measured {
         max_height: h,
         ..Default::default()
     };
-    let mut rs: Vec<Renderer> = std::iter::once(&mesh)
-        .chain(&levels)
-        .map(|m| Renderer::new(m, ro).unwrap())
-        .collect();
-    for r in &mut rs {
-        r.set_output(Output::Display {
-            background: [0.0; 3],
-        });
-    }
+    let mut rs = display_renderers(mesh, levels, ro);
     let workers = rs[0].workers();
     assert!(
         rs.iter()
@@ -417,6 +404,80 @@ fn measure_levels() -> Measured {
     measured(&stats)
 }
 
+/// The Small demo and levels of 50 and 25 % of its vertices.
+fn demo_levels() -> (Mesh, Vec<Mesh>) {
+    let mesh = demo_mesh_sized(DemoSize::Small).unwrap();
+    let opts = LodOptions::default();
+    let levels: Vec<Mesh> = [50.0, 25.0]
+        .iter()
+        .map(|&pc| build_level(&mesh, pc, &opts).unwrap().mesh)
+        .collect();
+    (mesh, levels)
+}
+
+/// One renderer per level, `mesh` first, making the display image.
+fn display_renderers(mesh: &Mesh, levels: &[Mesh], ro: RenderOptions) -> Vec<Renderer> {
+    let mut rs: Vec<Renderer> = std::iter::once(mesh)
+        .chain(levels)
+        .map(|m| Renderer::new(m, ro).unwrap())
+        .collect();
+    for r in &mut rs {
+        r.set_output(Output::Display {
+            background: [0.0; 3],
+        });
+    }
+    rs
+}
+
+/// The first timed frames of a loop (issue 13: a level's first frame
+/// missed its budget): fresh renderers of the three levels at 1280x720,
+/// each warmed once (`Renderer::warm`, as replay and view do before
+/// their loops), then the first frame of each level, a moving frame cut at
+/// its deadline as the scheduler's are, with the counter armed. `warm`
+/// false leaves the warming out, to show that the check can fail.
+fn measure_first_frames(mesh: &Mesh, levels: &[Mesh], warm: bool) -> Measured {
+    let (lo, hi, tf) = bounds_tf(mesh);
+    let (w, h) = (1280, 720);
+    let ro = RenderOptions {
+        threads: 2,
+        max_width: w,
+        max_height: h,
+        ..Default::default()
+    };
+    let mut rs = display_renderers(mesh, levels, ro);
+    let start = scene(Camera::auto(lo, hi), &tf);
+    let workers = rs[0].workers();
+    if warm {
+        workers.install(|| {
+            for r in &mut rs {
+                r.warm(&start, w, h).unwrap();
+            }
+        });
+    }
+    let mut stats = Vec::with_capacity(rs.len());
+    workers.install(|| {
+        ARMED.store(true, Ordering::SeqCst);
+        for (l, r) in rs.iter_mut().enumerate() {
+            let mode = Mode::BlockAnytime {
+                p: 2 + l as u32,
+                deadline: std::time::Instant::now(),
+                reconstruct: Reconstruct::Bilinear,
+                resume: false,
+            };
+            push(&mut stats, r.render_mode(&start, w, h, mode));
+        }
+        ARMED.store(false, Ordering::SeqCst);
+    });
+    let allocs = std::mem::take(&mut *RECORDS.lock().unwrap());
+    if warm {
+        check(&stats);
+    }
+    Measured {
+        frames: stats.len(),
+        allocs,
+    }
+}
+
 fn report(m: &Measured, what: &str) -> String {
     let bytes: usize = m.allocs.iter().map(|a| a.0).sum();
     format!(
@@ -433,7 +494,7 @@ fn report(m: &Measured, what: &str) -> String {
 /// binary is a plain program on one thread plus the renderer's workers.
 fn main() {
     warm_frames_allocate_nothing();
-    println!("alloc: warm frames allocate nothing (lazy and eager; at 1920x1080; over three levels of detail): ok");
+    println!("alloc: warm frames allocate nothing (lazy and eager; at 1920x1080; over three levels of detail; the first frames of warmed renderers): ok");
 }
 
 fn warm_frames_allocate_nothing() {
@@ -454,6 +515,16 @@ fn warm_frames_allocate_nothing() {
     }
     let m = measure_1080p();
     assert!(m.allocs.is_empty(), "{}", report(&m, "1920x1080"));
-    let m = measure_levels();
+    let (mesh, levels) = demo_levels();
+    let m = measure_levels(&mesh, &levels);
     assert!(m.allocs.is_empty(), "{}", report(&m, "levels of detail"));
+    let m = measure_first_frames(&mesh, &levels, true);
+    assert!(m.allocs.is_empty(), "{}", report(&m, "first frames, warmed"));
+    // Cold, the same first frames do allocate (the face bins grow to the
+    // view): the check above can fail.
+    let m = measure_first_frames(&mesh, &levels, false);
+    assert!(
+        !m.allocs.is_empty(),
+        "the first frames of cold renderers allocated nothing: the warmed check shows nothing"
+    );
 }

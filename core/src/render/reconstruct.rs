@@ -26,8 +26,13 @@
 //!   [`display_rgba8`] (no fused multiply-add, the same roundings), so the
 //!   image is the same bit for bit; elsewhere the scalar code runs.
 //! - A *blank* tile ([`blank_tiles`]), one whose every pixel reads only
-//!   samples of tiles no ray could enter, is one fill with the empty ray's
-//!   value: a frame of empty screen costs a memory fill.
+//!   samples of tiles no ray could enter, is filled with the empty ray's
+//!   value, a run of them along a row in one fill (of 32-bit words for
+//!   the display image): a frame of empty screen costs a memory fill. The
+//!   blank tiles themselves are two sliding-window passes over the tile
+//!   grid, a few steps per tile whatever the reach.
+//! - The bilinear weights of a row are computed once per row, not per
+//!   tile.
 
 use super::metrics::display_rgba8;
 use super::store::{SampleStore, TileBits, Tiles, TILE};
@@ -144,7 +149,14 @@ impl Row for DisplayRow<'_> {
     }
     #[inline(always)]
     fn blank(&mut self, lo: usize, hi: usize) {
-        self.px[lo..hi].fill(self.empty);
+        // As 32-bit words, which the compiler fills with vector stores.
+        // SAFETY: a `[u8; 4]` and a `u32` have the same size and every bit
+        // pattern is a valid `u32`; `align_to_mut` gives the aligned middle
+        // and the (whole-pixel) unaligned ends.
+        let (head, mid, tail) = unsafe { self.px[lo..hi].align_to_mut::<u32>() };
+        mid.fill(u32::from_ne_bytes(self.empty));
+        head.fill(self.empty);
+        tail.fill(self.empty);
     }
 }
 
@@ -177,18 +189,35 @@ pub(crate) fn blank_tiles(
     tmp: &mut [bool],
     blank: &mut [bool],
 ) {
-    let r = reach.div_ceil(TILE) as i64;
-    let (nx, ny) = (i64::from(tiles.x), i64::from(tiles.y));
-    let at = |x: i64, y: i64| (y * nx + x) as usize;
-    // Along the rows, then down the columns of that.
-    for y in 0..ny {
-        for x in 0..nx {
-            tmp[at(x, y)] = ((x - r).max(0)..=(x + r).min(nx - 1)).all(|u| empty(at(u, y)));
-        }
+    let r = reach.div_ceil(TILE) as usize;
+    let (nx, ny) = (tiles.x as usize, tiles.y as usize);
+    for (t, b) in blank[..nx * ny].iter_mut().enumerate() {
+        *b = empty(t);
     }
+    // Along the rows, then down the columns of that: a tile is blank when
+    // its window holds no tile that is not.
     for y in 0..ny {
-        for x in 0..nx {
-            blank[at(x, y)] = ((y - r).max(0)..=(y + r).min(ny - 1)).all(|v| tmp[at(x, v)]);
+        dilate(nx, r, |x| blank[y * nx + x], |x, v| tmp[y * nx + x] = v);
+    }
+    for x in 0..nx {
+        dilate(ny, r, |y| tmp[y * nx + x], |y, v| blank[y * nx + x] = v);
+    }
+}
+
+/// Over `n` cells, `set(i, true)` exactly when every cell within `r` of
+/// `i` is `clear`: a sliding count of the cells that are not, one step per
+/// cell whatever `r`.
+#[inline]
+fn dilate(n: usize, r: usize, clear: impl Fn(usize) -> bool, mut set: impl FnMut(usize, bool)) {
+    let full = |i: usize| usize::from(!clear(i));
+    let mut count: usize = (0..=r.min(n - 1)).map(full).sum();
+    for i in 0..n {
+        set(i, count == 0);
+        if i + r + 1 < n {
+            count += full(i + r + 1);
+        }
+        if i >= r {
+            count -= full(i - r);
         }
     }
 }
@@ -337,21 +366,46 @@ fn blend4(s: &[[f32; 4]; 4], fx: f32, fy: f32) -> [f32; 4] {
 /// modes' spacings are at most 9).
 const FX_TABLE: usize = 16;
 
-/// Row `j` of the `w x h` image, tile by tile.
+/// Row `j` of the `w x h` image, tile by tile; a run of blank tiles is one
+/// fill, and the row's bilinear weights are computed once.
 #[inline(always)]
 fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, out: &mut R) {
     let q = how.step;
     let tiles = Tiles::of(w, h);
     let (last_i, last_j) = ((w - 1) / q * q, (h - 1) / q * q);
     let ty = j / TILE;
-    for tx in 0..tiles.x {
-        let (x0, x1) = (tx * TILE, ((tx + 1) * TILE).min(w));
-        if how.blank[tiles.index(tx, ty)] {
-            out.blank(x0 as usize, x1 as usize);
+    let blank = &how.blank[tiles.index(0, ty)..tiles.index(0, ty) + tiles.x as usize];
+    // The row's samples and weights (bilinear): `j <= h - 1`, so
+    // `j / q * q <= last_j`: no clamp.
+    let j0 = j / q * q;
+    let j1 = (j0 + q).min(last_j);
+    let fy = if j1 > j0 {
+        (j - j0) as f32 / q as f32
+    } else {
+        0.0
+    };
+    // `fx` of the pixel `k` past its sample column, as `bilinear` computes
+    // it (`k / q`), without a division per pixel.
+    let mut fxs = [0.0f32; FX_TABLE];
+    if q > 1 && how.recon == Reconstruct::Bilinear {
+        for (k, f) in fxs.iter_mut().enumerate().take(q as usize) {
+            *f = k as f32 / q as f32;
+        }
+    }
+    let mut tx = 0;
+    while tx < tiles.x {
+        if blank[tx as usize] {
+            let first = tx;
+            while tx < tiles.x && blank[tx as usize] {
+                tx += 1;
+            }
+            out.blank((first * TILE) as usize, (tx * TILE).min(w) as usize);
             continue;
         }
+        let (x0, x1) = (tx * TILE, ((tx + 1) * TILE).min(w));
+        tx += 1;
         if q == 1 {
-            let src = store.tile_row(tx, ty, j % TILE);
+            let src = store.tile_row(x0 / TILE, ty, j % TILE);
             for i in x0..x1 {
                 out.put(i as usize, src[(i - x0) as usize]);
             }
@@ -366,21 +420,6 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
                 }
             }
             Reconstruct::Bilinear => {
-                // `j <= h - 1`, so `j / q * q <= last_j`: no clamp.
-                let j0 = j / q * q;
-                let j1 = (j0 + q).min(last_j);
-                let fy = if j1 > j0 {
-                    (j - j0) as f32 / q as f32
-                } else {
-                    0.0
-                };
-                // `fx` of the pixel `k` past its sample column, as
-                // `bilinear` computes it (`k / q`), without a division per
-                // pixel.
-                let mut fxs = [0.0f32; FX_TABLE];
-                for (k, f) in fxs.iter_mut().enumerate().take(q as usize) {
-                    *f = k as f32 / q as f32;
-                }
                 let mut i = x0;
                 while i < x1 {
                     // The pixels up to the next sample column share their

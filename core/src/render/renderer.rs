@@ -295,6 +295,31 @@ impl Renderer {
         }
     }
 
+    /// Make the first timed frame of a loop at `width x height` as warm as
+    /// the ones after it: one untimed block 9 frame of `scene` (a loop's
+    /// start camera), which writes a sample in every tile of the store
+    /// (a tile's samples are one page) and every pixel of the images the
+    /// output makes, grows the face bins and near-cell lists to that view,
+    /// and runs the workers' deques through a frame of that size; and the
+    /// mask of that size written once. Afterwards the first frame at that
+    /// size allocates nothing and faults in no page of the renderer's
+    /// buffers (`tests/integration/alloc.rs`). The sample state is left as
+    /// a block frame leaves it: nothing to build on.
+    pub fn warm(
+        &mut self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+    ) -> Result<FrameStats, RenderError> {
+        self.check_size(width, height)?;
+        self.mask_mut(width, height).fill(0);
+        let mode = Mode::Block {
+            p: 9,
+            reconstruct: Reconstruct::Bilinear,
+        };
+        self.render_mode(scene, width, height, mode)
+    }
+
     /// Render one exact frame of `scene` at `width x height`.
     pub fn render(
         &mut self,

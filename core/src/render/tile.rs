@@ -9,7 +9,9 @@
 //!   (a ray never enters through a face the walk would not leave by).
 //! - The lists are one flat buffer per worker (count, prefix sum, scatter),
 //!   each short list sorted by depth with an insertion sort: no allocation,
-//!   and the buffer is reused by every item the worker takes.
+//!   and the buffer is reused by every item the worker takes. They are
+//!   built over the item's traced pixels only, so a block 9 tile's lists
+//!   cost a few steps, not a pass over the tile's 256 pixels.
 //! - A tile whose fragments overflow the buffer is scanned per pixel
 //!   instead, counted in [`FrameStats::list_fallbacks`](super::FrameStats).
 //! - A tile no face's box meets, with the eye outside the mesh, can be
@@ -36,6 +38,9 @@ pub(crate) struct Scratch {
     frags: Vec<Frag>,
     sorted: Vec<Frag>,
     count: Vec<u32>,
+    /// Per pixel of the tile, its fragments' count, then its list's
+    /// cursor while they are scattered.
+    cursor: Vec<u32>,
 }
 
 impl Scratch {
@@ -44,6 +49,7 @@ impl Scratch {
             frags: Vec::with_capacity(TILE_PX * FRAGS_PER_PIXEL),
             sorted: vec![Frag::default(); TILE_PX * FRAGS_PER_PIXEL],
             count: vec![0; TILE_PX + 1],
+            cursor: vec![0; TILE_PX],
         }
     }
 }
@@ -86,17 +92,26 @@ impl Region<'_> {
         ((j - self.y0) * TILE + (i - self.x0)) as usize
     }
 
-    /// Give every traced pixel `v` (its index in the tile); returns how many.
-    fn fill(&self, v: [f32; 4], write: impl Fn(usize, [f32; 4])) -> u64 {
-        let mut n = 0;
+    /// Call `f` with the index in the tile of every traced pixel, in
+    /// increasing order.
+    #[inline(always)]
+    fn each(&self, mut f: impl FnMut(usize)) {
         for j in (self.first(self.y0)..self.y1).step_by(self.step as usize) {
             for i in (self.first(self.x0)..self.x1).step_by(self.step as usize) {
                 if self.traced(i, j) {
-                    write(self.local(i, j), v);
-                    n += 1;
+                    f(self.local(i, j));
                 }
             }
         }
+    }
+
+    /// Give every traced pixel `v` (its index in the tile); returns how many.
+    fn fill(&self, v: [f32; 4], write: impl Fn(usize, [f32; 4])) -> u64 {
+        let mut n = 0;
+        self.each(|lp| {
+            write(lp, v);
+            n += 1;
+        });
         n
     }
 }
@@ -153,7 +168,7 @@ impl TileCtx<'_> {
             sc.count.iter_mut().for_each(|c| *c = 0);
             counters.fallbacks += 1;
         } else {
-            lists(sc);
+            lists(sc, &reg);
         }
         let mut c = Counters::default();
         self.walk_pixels::<P, O, LAZY>(
@@ -294,30 +309,46 @@ impl TileCtx<'_> {
 }
 
 /// Step 2: per-pixel lists in one flat buffer: count, prefix sum, scatter, then
-/// order each short list by depth. Afterwards `sc.count[p]` is the end of
-/// pixel `p`'s list in `sc.sorted`, and its start the previous pixel's end.
-fn lists(sc: &mut Scratch) {
-    let counts = &mut sc.count;
-    counts.iter_mut().for_each(|c| *c = 0);
-    for f in &sc.frags {
-        counts[f.pix as usize + 1] += 1;
+/// order each short list by depth, over the traced pixels of `reg` only
+/// (at block 9, 3 or 4 of the tile's 256). Afterwards, for each traced
+/// pixel `p`, `sc.count[p]` is the end of its list in `sc.sorted` and
+/// `sc.count[p - 1]` its start (0 for `p = 0`): the lists are contiguous in
+/// pixel order, so where `p - 1` is traced too its end is that start.
+fn lists(sc: &mut Scratch, reg: &Region) {
+    let Scratch {
+        frags,
+        sorted,
+        count,
+        cursor,
+    } = sc;
+    reg.each(|lp| cursor[lp] = 0);
+    for f in frags.iter() {
+        cursor[f.pix as usize] += 1;
     }
-    for i in 0..TILE_PX {
-        counts[i + 1] += counts[i];
-    }
-    for f in &sc.frags {
-        let slot = &mut counts[f.pix as usize];
-        sc.sorted[*slot as usize] = *f;
+    let mut end = 0u32;
+    reg.each(|lp| {
+        if lp > 0 {
+            count[lp - 1] = end;
+        }
+        let n = cursor[lp];
+        cursor[lp] = end;
+        end += n;
+        count[lp] = end;
+    });
+    for f in frags.iter() {
+        let slot = &mut cursor[f.pix as usize];
+        sorted[*slot as usize] = *f;
         *slot += 1;
     }
     let mut start = 0usize;
-    for &end in counts.iter().take(TILE_PX) {
+    reg.each(|lp| {
+        let end = count[lp] as usize;
         // Most lists of a coarse grid's tile are empty, or one entry long.
-        if end as usize > start + 1 {
-            insertion_sort(&mut sc.sorted[start..end as usize]);
+        if end > start + 1 {
+            insertion_sort(&mut sorted[start..end]);
         }
-        start = end as usize;
-    }
+        start = end;
+    });
 }
 
 /// Order entries by depth, ties by face id.

@@ -105,6 +105,8 @@ struct Replay {
     /// With --check-exact: a renderer of its own for the exact images, so
     /// that the frames' renderers keep their runs' samples.
     exact: Option<Renderer>,
+    /// How many renderers were warmed before the loop, and how long it took.
+    warmed: (usize, std::time::Duration),
 }
 
 /// Run `tetcast replay`.
@@ -245,11 +247,15 @@ fn prepare(
     for r in &mut renderers {
         r.set_output(output);
     }
-    let exact = if a.check_exact {
+    let mut exact = if a.check_exact {
         Some(Renderer::new(&loaded.mesh, opts).context("preparing the exact renderer")?)
     } else {
         None
     };
+    // Every renderer the loop uses, warm before the first timed frame.
+    let mut all: Vec<&mut Renderer> = renderers.iter_mut().chain(exact.as_mut()).collect();
+    let warmed = crate::levels::warm(&mut all, &scene, (w, h))?;
+    let warmed = (all.len(), warmed);
     Ok(Replay {
         name: loaded.name.clone(),
         frames,
@@ -263,6 +269,7 @@ fn prepare(
         errors,
         renderers,
         exact,
+        warmed,
     })
 }
 
@@ -288,6 +295,12 @@ fn print_header(rp: &Replay, a: &ReplayArgs) {
         println!("                block size 1..=9 on one level of detail");
     }
     println!("                error model: {}", rp.errors.what);
+    let (n, t) = rp.warmed;
+    println!(
+        "                warmed {n} renderer{} at {w}x{h} in {:.1} ms (an untimed block 9 frame each at the start camera)",
+        if n == 1 { "" } else { "s" },
+        t.as_secs_f64() * 1e3
+    );
 }
 
 /// A progress bar on a terminal, else a hidden one.
