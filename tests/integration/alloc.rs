@@ -519,7 +519,11 @@ fn warm_frames_allocate_nothing() {
     let m = measure_levels(&mesh, &levels);
     assert!(m.allocs.is_empty(), "{}", report(&m, "levels of detail"));
     let m = measure_first_frames(&mesh, &levels, true);
-    assert!(m.allocs.is_empty(), "{}", report(&m, "first frames, warmed"));
+    assert!(
+        m.allocs.is_empty(),
+        "{}",
+        report(&m, "first frames, warmed")
+    );
     // Cold, the same first frames do allocate (the face bins grow to the
     // view): the check above can fail.
     let m = measure_first_frames(&mesh, &levels, false);

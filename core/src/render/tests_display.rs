@@ -204,7 +204,11 @@ fn runs_resumed_after_cuts_and_scene_changes_show_the_current_scene() {
     let st = l.frame(&scene(v1, &tb), run_frame(2, true, true));
     assert!(st.cut);
     l.run(&scene(v1, &ta), 2, true);
-    l.shows(&scene(v1, &ta), block(2), "run continued across a tf change");
+    l.shows(
+        &scene(v1, &ta),
+        block(2),
+        "run continued across a tf change",
+    );
 }
 
 #[test]
