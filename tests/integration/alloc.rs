@@ -328,13 +328,7 @@ fn measure_1080p() -> Measured {
 fn measure_levels(mesh: &Mesh, levels: &[Mesh]) -> Measured {
     let (lo, hi, tf) = bounds_tf(mesh);
     let (w, h) = (96, 80);
-    let ro = RenderOptions {
-        threads: 2,
-        max_width: w,
-        max_height: h,
-        ..Default::default()
-    };
-    let mut rs = display_renderers(mesh, levels, ro);
+    let mut rs = display_renderers(mesh, levels, (w, h));
     let workers = rs[0].workers();
     assert!(
         rs.iter()
@@ -415,8 +409,15 @@ fn demo_levels() -> (Mesh, Vec<Mesh>) {
     (mesh, levels)
 }
 
-/// One renderer per level, `mesh` first, making the display image.
-fn display_renderers(mesh: &Mesh, levels: &[Mesh], ro: RenderOptions) -> Vec<Renderer> {
+/// One renderer per level, `mesh` first, on 2 threads for `w x h` frames,
+/// making the display image.
+fn display_renderers(mesh: &Mesh, levels: &[Mesh], (w, h): (u32, u32)) -> Vec<Renderer> {
+    let ro = RenderOptions {
+        threads: 2,
+        max_width: w,
+        max_height: h,
+        ..Default::default()
+    };
     let mut rs: Vec<Renderer> = std::iter::once(mesh)
         .chain(levels)
         .map(|m| Renderer::new(m, ro).unwrap())
@@ -438,13 +439,7 @@ fn display_renderers(mesh: &Mesh, levels: &[Mesh], ro: RenderOptions) -> Vec<Ren
 fn measure_first_frames(mesh: &Mesh, levels: &[Mesh], warm: bool) -> Measured {
     let (lo, hi, tf) = bounds_tf(mesh);
     let (w, h) = (1280, 720);
-    let ro = RenderOptions {
-        threads: 2,
-        max_width: w,
-        max_height: h,
-        ..Default::default()
-    };
-    let mut rs = display_renderers(mesh, levels, ro);
+    let mut rs = display_renderers(mesh, levels, (w, h));
     let start = scene(Camera::auto(lo, hi), &tf);
     let workers = rs[0].workers();
     if warm {

@@ -38,12 +38,15 @@ fn renderer(m: &Mesh, output: Output) -> Renderer {
     r
 }
 
+/// The image model's colour scene.
 fn scene(camera: Camera, tf: &TransferFunction) -> Scene {
+    let (optics, quantity) = (OpticsKind::EmissionAbsorption, Quantity::Color);
+    let tf = tf.clone();
     Scene {
         camera,
-        tf: tf.clone(),
-        optics: OpticsKind::EmissionAbsorption,
-        quantity: Quantity::Color,
+        tf,
+        optics,
+        quantity,
         eps: None,
     }
 }
