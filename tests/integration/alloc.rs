@@ -431,7 +431,8 @@ fn display_renderers(mesh: &Mesh, levels: &[Mesh], (w, h): (u32, u32)) -> Vec<Re
 }
 
 /// The first timed frames of a loop (issue 13: a level's first frame
-/// missed its budget): fresh renderers of the three levels at 1280x720,
+/// missed its budget): fresh renderers of the three levels at 1280x720 on
+/// a close view,
 /// each warmed once (`Renderer::warm`, as replay and view do before
 /// their loops), then the first frame of each level, a moving frame cut at
 /// its deadline as the scheduler's are, with the counter armed. `warm`
@@ -440,7 +441,14 @@ fn measure_first_frames(mesh: &Mesh, levels: &[Mesh], warm: bool) -> Measured {
     let (lo, hi, tf) = bounds_tf(mesh);
     let (w, h) = (1280, 720);
     let mut rs = display_renderers(mesh, levels, (w, h));
-    let start = scene(Camera::auto(lo, hi), &tf);
+    // Close to the mesh's side, so the faces nearest the eye cover much of
+    // the screen and the face bins outgrow what a renderer starts with.
+    let c: [f64; 3] = std::array::from_fn(|a| 0.5 * (lo[a] + hi[a]));
+    let eye = [c[0], lo[1] - 0.02 * (hi[1] - lo[1]), c[2]];
+    let start = scene(
+        cam(eye, c, Projection::Perspective { fov_y_deg: 70.0 }),
+        &tf,
+    );
     let workers = rs[0].workers();
     if warm {
         workers.install(|| {
@@ -520,7 +528,7 @@ fn warm_frames_allocate_nothing() {
         report(&m, "first frames, warmed")
     );
     // Cold, the same first frames do allocate (the face bins grow to the
-    // view): the check above can fail.
+    // close view): the check above can fail.
     let m = measure_first_frames(&mesh, &levels, false);
     assert!(
         !m.allocs.is_empty(),
