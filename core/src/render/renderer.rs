@@ -30,7 +30,7 @@ use super::pool::Workers;
 use super::project::Bins;
 use super::reconstruct::{blank_tiles, fill_unfinished_tiles, reconstruct, Rebuild, Target};
 use super::stats::{Counters, FrameStats};
-use super::store::{Projected, Run, SampleStore, Samples, TileBits, Tiles};
+use super::store::{Projected, Run, SampleStore, Samples, Shading, TileBits, Tiles};
 use super::tf::TransferFunction;
 use super::tile::TileCtx;
 use super::types::{
@@ -79,6 +79,8 @@ pub struct Renderer {
     pub(super) tile_bits: TileBits,
     /// What `sample_store` and `tile_bits` hold for the next frame.
     pub(super) held: Samples,
+    /// The scene's shading, which `held` is tagged with.
+    pub(super) shading: Shading,
     pub(super) width: u32,
     pub(super) height: u32,
     pub(super) workers: Arc<Workers>,
@@ -121,6 +123,7 @@ impl Renderer {
             mask: vec![0; pixels],
             tile_bits: TileBits::new(ntiles),
             held: Samples::Stale,
+            shading: Shading::new(),
             width: 0,
             height: 0,
             workers,
@@ -133,8 +136,10 @@ impl Renderer {
             return Err(RenderError::NoField);
         }
         self.vcache.scalar.copy_from_slice(s);
-        // Cached records carry the scalar: invalidate them.
+        // Cached records carry the scalar: invalidate them, and the samples
+        // shaded with the old scalars.
         self.epoch = self.epoch.wrapping_add(1);
+        self.shading.scalars_changed();
         Ok(())
     }
 
@@ -285,6 +290,31 @@ impl Renderer {
         }
     }
 
+    /// Make the first timed frame of a loop at `width x height` as warm as
+    /// the ones after it: one untimed block 9 frame of `scene` (a loop's
+    /// start camera), which writes a sample in every tile of the store
+    /// (a tile's samples are one page) and every pixel of the images the
+    /// output makes, grows the face bins and near-cell lists to that view,
+    /// and runs the workers' deques through a frame of that size; and the
+    /// mask of that size written once. Afterwards the first frame at that
+    /// size allocates nothing and faults in no page of the renderer's
+    /// buffers (`tests/integration/alloc.rs`). The sample state is left as
+    /// a block frame leaves it: nothing to build on.
+    pub fn warm(
+        &mut self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+    ) -> Result<FrameStats, RenderError> {
+        self.check_size(width, height)?;
+        self.mask_mut(width, height).fill(0);
+        let mode = Mode::Block {
+            p: 9,
+            reconstruct: Reconstruct::Bilinear,
+        };
+        self.render_mode(scene, width, height, mode)
+    }
+
     /// Render one exact frame of `scene` at `width x height`.
     pub fn render(
         &mut self,
@@ -312,7 +342,8 @@ impl Renderer {
                 return Err(RenderError::Block(p));
             }
         }
-        let start = self.begin(mode, view);
+        let shading = self.shading.observe(scene);
+        let start = self.begin(mode, view, shading);
         let eps = scene.eps.unwrap_or(0.0);
         let tf = &scene.tf;
         let reuse = start.reuse;
@@ -347,6 +378,7 @@ impl Renderer {
             self.held = Samples::BlockRun(Run {
                 p,
                 view,
+                shading,
                 rays_left,
                 projected,
             });
@@ -354,9 +386,10 @@ impl Renderer {
         Ok(stats)
     }
 
-    /// The sample state's transition for a frame of `mode` on `view`: reset
-    /// the tile bits unless the frame builds on what they record.
-    fn begin(&mut self, mode: Mode, view: View) -> Start {
+    /// The sample state's transition for a frame of `mode` on `view` shaded
+    /// as `shading` ([`Shading`]): reset the tile bits unless the frame
+    /// builds on what they record, samples of the same view and shading.
+    fn begin(&mut self, mode: Mode, view: View, shading: u64) -> Start {
         let tiles = Tiles::of(view.width, view.height);
         let resized = (view.width, view.height) != (self.width, self.height);
         let last = std::mem::replace(&mut self.held, Samples::Stale);
@@ -364,9 +397,12 @@ impl Renderer {
             // These frames overwrite the samples a refinement relies on.
             Mode::Exact | Mode::Block { .. } | Mode::Masked => Start::fresh(),
             Mode::BlockAnytime { p, resume, .. } => {
-                let Samples::BlockRun(run) = last else {
-                    self.tile_bits.reset(tiles, 0);
-                    return Start::run(None, grid(view, p));
+                let run = match last {
+                    Samples::BlockRun(run) if run.shading == shading => run,
+                    _ => {
+                        self.tile_bits.reset(tiles, 0);
+                        return Start::run(None, grid(view, p));
+                    }
                 };
                 if resume && run.view == view && run.p == p {
                     // Continue the run: the tile bits say what is done.
@@ -396,11 +432,11 @@ impl Renderer {
                 }
             }
             Mode::Refine { restart, .. } | Mode::Anytime { restart, .. } => {
-                if restart || resized || last != Samples::Progressive {
+                if restart || resized || last != (Samples::Progressive { shading }) {
                     // Only the tiles of this frame are read.
                     self.tile_bits.reset(tiles, 0);
                 }
-                self.held = Samples::Progressive;
+                self.held = Samples::Progressive { shading };
                 Start::fresh()
             }
         }
