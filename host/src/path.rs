@@ -177,7 +177,9 @@ fn orientation(c: &Camera) -> (DQuat, f64) {
     let eye = DVec3::from(c.eye);
     let d = DVec3::from(c.target) - eye;
     let f = d.normalize();
-    let r = f.cross(DVec3::from(c.up)).normalize();
+    // The hint scaled as the camera scales it, so a tiny or huge `up` that
+    // the camera accepts does not underflow here.
+    let r = f.cross(c.up_dir()).normalize();
     let u = r.cross(f);
     (DQuat::from_mat3(&DMat3::from_cols(r, u, -f)), d.length())
 }
@@ -429,6 +431,27 @@ mod tests {
             }
             assert_eq!(p.camera_at(-1.0), p.keyframes[0].camera);
             assert_eq!(p.camera_at(1e9), p.keyframes.last().unwrap().camera);
+        }
+    }
+
+    #[test]
+    fn a_tiny_or_huge_up_interpolates_to_a_finite_camera() {
+        // The camera accepts an `up` of any finite non-zero size; a path
+        // between such keyframes must stay finite (1e-300 once gave NaN).
+        for scale in [1e-300, 1e-200, 1e150] {
+            let a = base();
+            let mut b = base();
+            b.eye = [5.0, 0.0, 0.0];
+            b.up = [0.0, scale, 0.0];
+            b.validate().unwrap();
+            for s in [0.0, 0.5, 1.0] {
+                let v = interpolate(&a, &b, s).view(32, 16).unwrap();
+                assert!(
+                    [v.eye, v.r, v.u, v.f].iter().all(|d| d.is_finite()),
+                    "up scale {scale}, s = {s}: {v:?}"
+                );
+                assert!((v.r.length() - 1.0).abs() < 1e-12 && (v.u.length() - 1.0).abs() < 1e-12);
+            }
         }
     }
 

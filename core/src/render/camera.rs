@@ -232,7 +232,7 @@ impl Camera {
     /// The up hint, scaled to unit size when it is so small or large that
     /// its cross product would underflow or overflow (a hint of ordinary
     /// size is used as it is, so the basis is what it always was).
-    fn up_dir(&self) -> DVec3 {
+    pub fn up_dir(&self) -> DVec3 {
         let up = DVec3::from(self.up);
         let m = up.abs().max_element();
         if (1e-100..=1e100).contains(&m) {
