@@ -1,8 +1,9 @@
 //! The walk: one ray from its entries through the mesh, cell to cell.
 //!
 //! ## Why the loop looks like this
-//! - A step reads one 32-byte [`CellRec`] (four vertex ids, four packed
-//!   neighbours) and one new vertex, takes that vertex's offset from the ray
+//! - A step reads one [`CellRec`] (four vertex ids and four packed
+//!   neighbours: two 16-byte records of the mesh's shared arrays) and one
+//!   new vertex, takes that vertex's offset from the ray
 //!   ([`plucker::rel`]: two products) and evaluates three Plücker sides as
 //!   2D crosses of offsets (two products each); the entry face's three
 //!   sides, vertices and offsets are carried in registers from the previous
