@@ -31,6 +31,11 @@
 //!   the display image): a frame of empty screen costs a memory fill. The
 //!   blank tiles themselves are two sliding-window passes over the tile
 //!   grid, a few steps per tile whatever the reach.
+//! - A blank tile that the images already hold blank ([`Rebuild::held`]:
+//!   the last rebuild left it blank, for the same size, output and empty
+//!   value, and nothing has written the images since) is not written at
+//!   all: a frame of empty screen that stays empty costs no memory
+//!   traffic, which at 1920x1080 (an 8 MB display image) is most of it.
 //! - The bilinear weights of a row are computed once per row, not per
 //!   tile.
 
@@ -231,6 +236,10 @@ pub(crate) struct Rebuild<'b> {
     pub(crate) recon: Reconstruct,
     pub(crate) blank: &'b [bool],
     pub(crate) empty: [f32; 4],
+    /// Per tile, whether the target images already hold it blank with
+    /// `empty` (so a blank tile there is left as it is); `None`: nothing
+    /// is known, every blank tile is filled.
+    pub(crate) held: Option<&'b [bool]>,
 }
 
 /// Rebuild the `w x h` image into `target` (call inside the renderer's
@@ -374,7 +383,9 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
     let tiles = Tiles::of(w, h);
     let (last_i, last_j) = ((w - 1) / q * q, (h - 1) / q * q);
     let ty = j / TILE;
-    let blank = &how.blank[tiles.index(0, ty)..tiles.index(0, ty) + tiles.x as usize];
+    let base = tiles.index(0, ty);
+    let blank = &how.blank[base..base + tiles.x as usize];
+    let held = |tx: u32| how.held.is_some_and(|h| h[base + tx as usize]);
     // The row's samples and weights (bilinear): `j <= h - 1`, so
     // `j / q * q <= last_j`: no clamp.
     let j0 = j / q * q;
@@ -395,11 +406,15 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
     let mut tx = 0;
     while tx < tiles.x {
         if blank[tx as usize] {
-            let first = tx;
-            while tx < tiles.x && blank[tx as usize] {
+            // A run of blank tiles that the images hold blank already, or
+            // a run to fill.
+            let (first, kept) = (tx, held(tx));
+            while tx < tiles.x && blank[tx as usize] && held(tx) == kept {
                 tx += 1;
             }
-            out.blank((first * TILE) as usize, (tx * TILE).min(w) as usize);
+            if !kept {
+                out.blank((first * TILE) as usize, (tx * TILE).min(w) as usize);
+            }
             continue;
         }
         let (x0, x1) = (tx * TILE, ((tx + 1) * TILE).min(w));

@@ -73,6 +73,8 @@ pub struct Renderer {
     /// the empty value, and scratch to compute it.
     pub(super) blank: Vec<bool>,
     pub(super) blank_tmp: Vec<bool>,
+    /// Which tiles the images hold blank, and for what ([`HeldBlank`]).
+    pub(super) shown_blank: HeldBlank,
     /// Pixels to trace in [`Mode::Masked`] frames, row-major.
     pub(super) mask: Vec<u8>,
     /// Per tile of the frame, the levels of its plan traced.
@@ -120,6 +122,10 @@ impl Renderer {
             empty: [0.0; 4],
             blank: vec![false; ntiles],
             blank_tmp: vec![false; ntiles],
+            shown_blank: HeldBlank {
+                key: None,
+                tiles: vec![false; ntiles],
+            },
             mask: vec![0; pixels],
             tile_bits: TileBits::new(ntiles),
             held: Samples::Stale,
@@ -190,6 +196,7 @@ impl Renderer {
             Some(_) => {}
         }
         self.output = output;
+        self.shown_blank.key = None;
     }
 
     /// What frames make ([`Renderer::set_output`]).
@@ -282,6 +289,7 @@ impl Renderer {
             return;
         }
         let idx = (j * self.width + i) as usize;
+        self.shown_blank.key = None;
         if let Some(p) = self.raw.get_mut(idx) {
             *p = v;
         }
@@ -652,6 +660,7 @@ impl Renderer {
         } else {
             // Not even the coarsest level finished: a blank frame, counted.
             let n = (w * h) as usize;
+            self.shown_blank.key = None;
             if let Some(raw) = self.raw.get_mut(..n) {
                 raw.fill([0.0; 4]);
             }
@@ -697,11 +706,21 @@ impl Renderer {
             // What blending equal samples gives (`x + 0`: -0 becomes +0).
             empty = empty.map(|x| x + 0.0);
         }
+        let key = HeldKey {
+            width: w,
+            height: h,
+            output: self.output,
+            empty: empty.map(f32::to_bits),
+        };
+        let n = Tiles::of(w, h).count();
+        let held = &mut self.shown_blank;
+        let known = held.key == Some(key);
         let how = Rebuild {
             step,
             recon,
             blank: &self.blank,
             empty,
+            held: known.then_some(&held.tiles[..n]),
         };
         let store = &self.sample_store;
         let target = match (self.output, &mut self.raw, &mut self.rgba) {
@@ -711,7 +730,29 @@ impl Renderer {
         };
         self.workers
             .install(|| reconstruct(store, target, (w, h), how));
+        // Every blank tile now holds `empty`; every other tile was written.
+        held.tiles[..n].copy_from_slice(&self.blank[..n]);
+        held.key = Some(key);
     }
+}
+
+/// What the images hold blank: the tiles the last rebuild left blank, for
+/// the size, output and empty value in `key`. `key` is `None` when nothing
+/// is known (before the first rebuild, or after anything else wrote the
+/// images: a blank frame, a pixel set by hand, a change of output).
+pub(super) struct HeldBlank {
+    pub(super) key: Option<HeldKey>,
+    pub(super) tiles: Vec<bool>,
+}
+
+/// What a [`HeldBlank`]'s tiles were left blank with.
+#[derive(Clone, Copy, PartialEq)]
+pub(super) struct HeldKey {
+    width: u32,
+    height: u32,
+    output: Output,
+    /// The empty value's bits (so `-0` and `+0` differ, as the pixels do).
+    empty: [u32; 4],
 }
 
 /// Samples in the `p` grid of `view`.

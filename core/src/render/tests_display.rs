@@ -231,3 +231,92 @@ fn refinement_restarts_when_the_scene_changes() {
         l.shows(&sc, Mode::Exact, "refined to the end");
     }
 }
+
+/// `c` moved `back` times as far from its target and translated by `dx`
+/// along x (eye and target), so the mesh covers a few tiles off centre.
+fn far(c: Camera, back: f64, dx: f64) -> Camera {
+    let mut c = c;
+    for k in 0..3 {
+        c.eye[k] = c.target[k] + (c.eye[k] - c.target[k]) * back;
+    }
+    c.eye[0] += dx;
+    c.target[0] += dx;
+    c
+}
+
+#[test]
+fn blank_tiles_left_as_they_were_hold_the_current_frame() {
+    // The reconstruction leaves a blank tile unwritten when the images hold
+    // it blank already; frames that move the mesh between tiles, look away
+    // and come back, change block size, reconstruction and output must each
+    // show the fresh frame, in both images.
+    let m = mesh();
+    let (ta, _) = tfs(&m);
+    let v = Camera::framing(&m);
+    let d = m.diagonal() as f64;
+    let left = far(v, 3.0, -0.6 * d);
+    let right = far(v, 3.0, 0.6 * d);
+    let mut away = v;
+    for k in 0..3 {
+        away.target[k] = 2.0 * v.eye[k] - v.target[k];
+    }
+    let modes = [
+        Mode::Block {
+            p: 3,
+            reconstruct: Reconstruct::Nearest,
+        },
+        block(2),
+        Mode::Exact,
+    ];
+    let mut l = Loop::new(&m);
+    let mut display = renderer(&m, Output::Display { background: BG });
+    let mut blank_frames = 0;
+    for mode in modes {
+        for cam in [left, right, away, away, left, left, away, right, right] {
+            let sc = scene(cam, &ta);
+            let st = l.frame(&sc, mode);
+            blank_frames += usize::from(st.rays_hit == 0);
+            l.shows(&sc, mode, "after moving between tiles");
+            display.render_mode(&sc, W, H, mode).expect("display frame");
+            let want: Vec<[u8; 4]> = (l.truth.image().iter())
+                .map(|&p| display_rgba8(p, BG))
+                .collect();
+            assert!(
+                display.display_image() == want.as_slice(),
+                "step {} ({mode:?}): the display-only image is not the fresh frame",
+                l.steps
+            );
+        }
+        // A frame of another size (another tile grid) on the display-only
+        // renderer: the next frame of the loop's size must not keep tiles
+        // of it.
+        let (w2, h2) = (48, 40);
+        // (After an empty frame, so every tile of the loop's grid is held
+        // blank.)
+        display
+            .render_mode(&scene(away, &ta), W, H, mode)
+            .expect("away");
+        display
+            .render_mode(&scene(v, &ta), w2, h2, mode)
+            .expect("other size");
+        assert_eq!(display.display_image().len(), (w2 * h2) as usize);
+        for cam in [away, v] {
+            let sc = scene(cam, &ta);
+            display.render_mode(&sc, W, H, mode).expect("display frame");
+            l.truth.render_mode(&sc, W, H, mode).expect("truth");
+            let want: Vec<[u8; 4]> = (l.truth.image().iter())
+                .map(|&p| display_rgba8(p, BG))
+                .collect();
+            assert!(
+                display.display_image() == want.as_slice(),
+                "{mode:?}: after a frame of another size, not the fresh frame"
+            );
+        }
+        // A change of output between frames: the images newly made are
+        // rebuilt whole.
+        l.r.set_output(Output::Display { background: BG });
+        l.r.set_output(Output::Both { background: BG });
+    }
+    // The sequence did show empty frames (the away view traces nothing).
+    assert!(blank_frames >= 3, "{blank_frames} empty frames");
+}
