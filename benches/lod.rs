@@ -141,7 +141,7 @@ fn accuracy(name: &str) {
                 continue;
             }
         };
-        for l in &p.levels {
+        for l in p.levels() {
             let s = &l.stats;
             let Some((t, img, fails)) = render(&l.mesh, &scene) else {
                 eprintln!("{name} {}%: does not render", s.percent);

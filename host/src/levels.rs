@@ -72,7 +72,7 @@ impl LoopMeshes {
                 None => cached()?,
             };
             let p = load_pyramid(&loaded.mesh, &loaded.name, args.lod_file.as_deref())?;
-            (p.levels.into_iter().map(|l| l.mesh).collect(), file)
+            (p.into_meshes(), file)
         } else {
             (Vec::new(), cached()?)
         };

@@ -55,9 +55,9 @@ fn info(a: &LodInfoArgs) -> anyhow::Result<()> {
     println!(
         "{}: key {:016x}, field {:?}, {} boundary",
         a.file.display(),
-        p.key,
-        p.field,
-        if p.options.simplify_boundary {
+        p.key(),
+        p.field(),
+        if p.options().simplify_boundary {
             "simplified"
         } else {
             "kept"

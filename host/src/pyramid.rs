@@ -104,7 +104,7 @@ pub fn load_pyramid(mesh: &Mesh, name: &str, file: Option<&Path>) -> anyhow::Res
         Some(f) => {
             let bytes = std::fs::read(f).with_context(|| format!("reading {}", f.display()))?;
             let p = cache::decode(&bytes).with_context(|| format!("{}", f.display()))?;
-            if lod::content_key(mesh, &p.options) != p.key {
+            if lod::content_key(mesh, p.options()) != p.key() {
                 bail!(
                     "{} was built from another mesh or field than {name}",
                     f.display()
@@ -148,11 +148,10 @@ pub fn load_level(
                 ..opts
             };
             let path = default_path(mesh, name, &one)?;
-            let mut p = build_or_load(mesh, name, &one, &path)?;
+            let p = build_or_load(mesh, name, &one, &path)?;
             return p
-                .levels
+                .into_meshes()
                 .pop()
-                .map(|l| l.mesh)
                 .with_context(|| format!("{}: no level in the file", path.display()));
         }
     }
@@ -161,7 +160,7 @@ pub fn load_level(
         bail!(
             "--lod {level}: the pyramid has levels 0..={} ({}% ...)",
             p.len() - 1,
-            p.options
+            p.options()
                 .levels
                 .iter()
                 .map(|l| l.to_string())
@@ -169,5 +168,5 @@ pub fn load_level(
                 .join("%, ")
         );
     }
-    Ok(p.levels[level - 1].mesh.clone())
+    Ok(p.levels()[level - 1].mesh.clone())
 }

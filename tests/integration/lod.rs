@@ -160,7 +160,7 @@ fn demo_pyramid_levels_are_conforming_and_render() {
         .collect();
     let diag = m.diagonal() as f64;
     let mut within = 0;
-    for l in &p.levels {
+    for l in p.levels() {
         within += l.stats.within_tolerance as usize;
         let s = &l.stats;
         // The clustering reaches S within 1%, or, where the counts of the
@@ -267,7 +267,7 @@ fn demo_simplified_boundary_levels_render() {
         ..LodOptions::default()
     };
     let p = lod::build_pyramid(&m, &opts, &Silent).expect("pyramid");
-    for l in &p.levels {
+    for l in p.levels() {
         let s = &l.stats;
         assert!(s.boundary_vertices < m.boundary_vertex_count(), "{s:?}");
         assert!(s.coverage > 0.8 && s.coverage < 1.0 + 1e-9, "{s:?}");
@@ -293,8 +293,11 @@ fn cache_round_trips_and_rejects_corruption() {
     let (q, o) = lod::load_or_build(&m, &opts, &path, &Silent).expect("load");
     assert_eq!(o, Origin::Cached);
     assert_eq!(cache::encode(&q), bytes);
-    assert_eq!(q.levels[0].mesh.positions(), p.levels[0].mesh.positions());
-    assert_eq!(q.levels[0].mesh.tets(), p.levels[0].mesh.tets());
+    assert_eq!(
+        q.levels()[0].mesh.positions(),
+        p.levels()[0].mesh.positions()
+    );
+    assert_eq!(q.levels()[0].mesh.tets(), p.levels()[0].mesh.tets());
     // Any flipped byte is caught.
     for at in [
         0,
@@ -325,9 +328,12 @@ fn cache_round_trips_and_rejects_corruption() {
     assert!(matches!(o, Origin::BuiltRejected(_)), "{o:?}");
     // The rebuilt file holds the same levels (only the build times differ).
     let r = cache::decode(&std::fs::read(&path).expect("rewritten")).expect("valid");
-    assert_eq!(r.levels[0].mesh.positions(), p.levels[0].mesh.positions());
-    assert_eq!(r.levels[0].mesh.tets(), p.levels[0].mesh.tets());
-    assert_eq!(r.levels[0].mesh.fields(), p.levels[0].mesh.fields());
+    assert_eq!(
+        r.levels()[0].mesh.positions(),
+        p.levels()[0].mesh.positions()
+    );
+    assert_eq!(r.levels()[0].mesh.tets(), p.levels()[0].mesh.tets());
+    assert_eq!(r.levels()[0].mesh.fields(), p.levels()[0].mesh.fields());
     // Changed input: rebuilt.
     let other = LodOptions {
         ghost_offset: 0.05,

@@ -396,7 +396,7 @@ impl Levels {
     /// The mesh of level `l`.
     fn mesh(&self, l: usize) -> &Mesh {
         match (&self.pyramid, l) {
-            (Some(p), l) if l > 0 => &p.levels[l - 1].mesh,
+            (Some(p), l) if l > 0 => &p.levels()[l - 1].mesh,
             _ => &self.loaded.mesh,
         }
     }
