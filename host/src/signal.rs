@@ -16,6 +16,11 @@
 //! created under the same lock ([`create`]), so none is ever made after the
 //! sweep. `kill -9` cannot be caught; [`crate::output`] names temporaries
 //! with their process id so that a later run removes those of dead ones.
+//!
+//! The core writes some files itself (the level-of-detail cache, `gen`'s
+//! meshes, the trade-off chart) through `tetcast_core::io::write_atomic`;
+//! [`install`] gives it hooks that create and unlist its temporaries here,
+//! under the same lock, so an interrupt removes those too.
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -51,9 +56,14 @@ impl Drop for Temp {
         if !self.done {
             let _ = std::fs::remove_file(&self.path);
         }
-        if let Some(i) = list.iter().rposition(|p| *p == self.path) {
-            list.swap_remove(i);
-        }
+        unlist(&mut list, &self.path);
+    }
+}
+
+/// Forget the last listing of `path` in `list`.
+fn unlist(list: &mut Vec<PathBuf>, path: &Path) {
+    if let Some(i) = list.iter().rposition(|p| p == path) {
+        list.swap_remove(i);
     }
 }
 
@@ -67,6 +77,21 @@ pub fn create(path: PathBuf) -> std::io::Result<(File, Temp)> {
         .open(&path)?;
     list.push(path.clone());
     Ok((file, Temp { path, done: false }))
+}
+
+/// The core's `write_atomic` creating its temporary `path` (a leftover of
+/// the same name is truncated, as the core does without hooks): created
+/// and listed under the lock, like [`create`]'s.
+fn create_listed(path: &Path) -> std::io::Result<File> {
+    let mut list = temps();
+    let file = File::create(path)?;
+    list.push(path.to_path_buf());
+    Ok(file)
+}
+
+/// The core's `write_atomic` has renamed or removed its temporary `path`.
+fn forget_listed(path: &Path) {
+    unlist(&mut temps(), path);
 }
 
 /// Remove every registered temporary, then die of `sig` as if no handler
@@ -122,10 +147,15 @@ mod unix {
     }
 }
 
-/// Install the SIGINT and SIGTERM handlers and start their thread. Without
+/// Install the SIGINT and SIGTERM handlers and start their thread, and the
+/// hooks of the core's atomic writes (whatever the platform). Without
 /// them (a platform without signals, or no pipe or thread to be had) an
 /// interrupt leaves temporaries for the next run to remove.
 pub fn install() {
+    tetcast_core::io::set_temp_hooks(tetcast_core::io::TempHooks {
+        create: create_listed,
+        forget: forget_listed,
+    });
     #[cfg(unix)]
     {
         let mut fds = [0 as libc::c_int; 2];

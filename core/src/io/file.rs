@@ -308,9 +308,31 @@ pub(crate) fn build_mesh(path: &Path, parts: MeshParts) -> Result<Mesh, ReadErro
     Mesh::new(parts).map_err(|e| ReadError::new(path, At::File, Problem::Mesh(e)))
 }
 
+/// How [`write_atomic`] creates its temporary and says it is gone. By
+/// default it creates a plain file and tells no one; a program that removes
+/// its live temporaries on a signal installs its own ([`set_temp_hooks`]),
+/// so that the temporary is listed from the moment it exists until it is
+/// renamed or removed.
+#[derive(Clone, Copy, Debug)]
+pub struct TempHooks {
+    /// Create (or truncate) the temporary `path` for writing, and list it.
+    pub create: fn(&Path) -> std::io::Result<std::fs::File>,
+    /// The temporary `path` was renamed or removed: unlist it.
+    pub forget: fn(&Path),
+}
+
+static TEMP_HOOKS: std::sync::OnceLock<TempHooks> = std::sync::OnceLock::new();
+
+/// Install the hooks of [`write_atomic`]'s temporaries, once per process;
+/// false (and nothing changed) when some were installed before.
+pub fn set_temp_hooks(hooks: TempHooks) -> bool {
+    TEMP_HOOKS.set(hooks).is_ok()
+}
+
 /// Write `bytes` to `path` atomically: a temporary file in the same folder,
 /// flushed and then renamed over the target, so a failed write never leaves a
 /// half-written file where the user's output (or an older good one) was.
+/// The temporary goes through the [`TempHooks`] installed, if any.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     use std::io::Write;
     let dir = match path.parent() {
@@ -324,14 +346,21 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     // Named as the host names its temporaries (`.NAME.PID.tetcast-tmp`),
     // so that a later run removes one a killed process left.
     let tmp = dir.join(format!(".{name}.{}.tetcast-tmp", std::process::id()));
+    let hooks = TEMP_HOOKS.get();
     let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
+        let mut f = match hooks {
+            Some(h) => (h.create)(&tmp)?,
+            None => std::fs::File::create(&tmp)?,
+        };
         f.write_all(bytes)?;
         f.sync_all()?;
         std::fs::rename(&tmp, path)
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
+    }
+    if let Some(h) = hooks {
+        (h.forget)(&tmp);
     }
     result
 }
