@@ -11,6 +11,12 @@ mod lod;
 mod outputs;
 mod readers;
 mod render;
+mod render_analytic;
+mod render_determinism;
+mod render_eye;
+mod render_golden;
+mod render_grids;
+mod render_reference;
 mod report;
 mod tradeoff;
 // The viewer is the host's `view` feature (on by default).
