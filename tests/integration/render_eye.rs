@@ -68,13 +68,7 @@ fn eye_inside_the_mesh() {
 fn eye_inside_a_non_convex_mesh() {
     // (f) The eye in one arm of a U looking across the gap into the other:
     // rays leave the mesh and re-enter it.
-    let g = Grid::new(
-        [6, 4, 3],
-        V3::ZERO,
-        V3::new(0.25, 0.25, 0.25),
-        [0.0; 3],
-        Keep::U,
-    );
+    let g = quarter_grid(Keep::U);
     let mesh = g.mesh(|p| p.x + p.y);
     let reference = Reference::new(&mesh);
     // In the left arm (cells i = 0), upper half in j, looking along +x (off
@@ -163,6 +157,18 @@ fn faces_crossing_the_eye_plane() {
     );
 }
 
+/// The grid of 5 x 3 x 2 cells of 0.25 from the origin (or the part
+/// `keep` keeps) that the eye-inside cases stand in.
+fn quarter_grid(keep: Keep) -> Grid {
+    Grid::new(
+        [6, 4, 3],
+        V3::ZERO,
+        V3::new(0.25, 0.25, 0.25),
+        [0.0; 3],
+        keep,
+    )
+}
+
 /// Thickness of every pixel of a perspective view from `eye` inside the
 /// unit-spaced grid `g`, against the analytic distance to the boundary.
 fn eye_inside_case(g: &Grid, eye: [f64; 3], target: [f64; 3]) {
@@ -181,13 +187,7 @@ fn eye_exactly_on_an_interior_vertex() {
     // the renderer once returned thickness 0 everywhere here, because every
     // edge through the eye has a zero Plücker product; it now moves the eye
     // off the mesh's edges and vertices by 1e-9 of the diagonal.)
-    let g = Grid::new(
-        [6, 4, 3],
-        V3::ZERO,
-        V3::new(0.25, 0.25, 0.25),
-        [0.0; 3],
-        Keep::All,
-    );
+    let g = quarter_grid(Keep::All);
     eye_inside_case(&g, [0.25, 0.5, 0.25], [1.25, 0.55, 0.25]);
 }
 
@@ -197,13 +197,7 @@ fn eye_exactly_on_an_interior_edge() {
     // the midpoint of the quad's diagonal, an edge of six tetrahedra. Its
     // end points are exactly opposite about the eye, so the edge's Plücker
     // coordinates are exactly zero.
-    let g = Grid::new(
-        [6, 4, 3],
-        V3::ZERO,
-        V3::new(0.25, 0.25, 0.25),
-        [0.0; 3],
-        Keep::All,
-    );
+    let g = quarter_grid(Keep::All);
     eye_inside_case(&g, [0.125, 0.625, 0.25], [1.125, 0.675, 0.25]);
     // (2) The eye on the grid line x = y = 0.25 (an edge along z) looking
     // horizontally: the edge's camera coordinates are (0, Y, 0), so again
@@ -248,13 +242,7 @@ fn eye_on_or_just_outside_a_boundary_face() {
 fn eye_on_an_interior_face_and_near_a_vertex() {
     // Controls for the two cases above: on a face (not on an edge), and
     // 1e-12 off the vertex.
-    let g = Grid::new(
-        [6, 4, 3],
-        V3::ZERO,
-        V3::new(0.25, 0.25, 0.25),
-        [0.0; 3],
-        Keep::All,
-    );
+    let g = quarter_grid(Keep::All);
     eye_inside_case(&g, [0.125, 0.3, 0.25], [1.125, 0.35, 0.25]);
     eye_inside_case(
         &g,

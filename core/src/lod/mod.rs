@@ -115,7 +115,7 @@ pub use context::Ghosts;
 pub use fnv::Fnv;
 pub use key::content_key;
 pub use load::{load_or_build, load_or_build_summary, CacheFileError, Origin};
-pub use pyramid::{Pyramid, Summary};
+pub use pyramid::{Levels, Pyramid, Summary};
 
 use crate::mesh::{Mesh, MeshError};
 use delaunay::DelaunayError;
