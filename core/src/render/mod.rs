@@ -78,6 +78,7 @@ mod mode;
 mod near;
 mod pool;
 mod project;
+mod px;
 mod reconstruct;
 mod renderer;
 mod stats;

@@ -20,11 +20,14 @@
 //! - Rows are independent and rebuilt in parallel, each walking the store's
 //!   tiles left to right; bilinear loads its four samples once per sample
 //!   interval, not once per pixel, and `step = 1` copies the tile's row.
-//! - On x86-64 the blend and the display value are computed on the four
-//!   channels at once with SSE2 (part of the x86-64 baseline), operation
-//!   for operation the scalar `f32` and `f64` arithmetic of `bilinear` and
+//! - Each pixel stays in a register ([`Px`]) from the sample loads through
+//!   the blend to the 8-bit (or raw) store: on x86-64 the blend and the
+//!   display value are SSE2 operations on the four channels at once,
+//!   operation for operation the scalar `f32` arithmetic of `bilinear` and
 //!   [`display_rgba8`] (no fused multiply-add, the same roundings), so the
-//!   image is the same bit for bit; elsewhere the scalar code runs.
+//!   image is the same bit for bit. A sample interval's pixels are written
+//!   as one span (one bounds check, a slice walk), their fractions read
+//!   from a per-row table of splatted weights.
 //! - A *blank* tile ([`blank_tiles`]), one whose every pixel reads only
 //!   samples of tiles no ray could enter, is filled with the empty ray's
 //!   value, a run of them along a row in one fill (of 32-bit words for
@@ -40,6 +43,7 @@
 //!   tile.
 
 use super::metrics::display_rgba8;
+use super::px::Px;
 use super::store::{SampleStore, TileBits, Tiles, TILE};
 use super::types::Reconstruct;
 
@@ -119,7 +123,9 @@ pub(crate) enum Target<'a> {
 /// One row of a [`Target`].
 trait Row {
     /// Pixel `i` is `v`.
-    fn put(&mut self, i: usize, v: [f32; 4]);
+    fn put(&mut self, i: usize, v: Px);
+    /// Pixels from `lo` on are `vals`, in order (as far as the row goes).
+    fn span(&mut self, lo: usize, vals: impl Iterator<Item = Px>);
     /// Pixels `lo..hi` are the empty ray's value.
     fn blank(&mut self, lo: usize, hi: usize);
 }
@@ -131,8 +137,17 @@ struct RawRow<'r> {
 
 impl Row for RawRow<'_> {
     #[inline(always)]
-    fn put(&mut self, i: usize, v: [f32; 4]) {
-        self.px[i] = v;
+    fn put(&mut self, i: usize, v: Px) {
+        if let Some(p) = self.px.get_mut(i) {
+            v.store(p);
+        }
+    }
+    #[inline(always)]
+    fn span(&mut self, lo: usize, vals: impl Iterator<Item = Px>) {
+        let px = self.px.get_mut(lo..).unwrap_or_default();
+        for (p, v) in px.iter_mut().zip(vals) {
+            v.store(p);
+        }
     }
     #[inline(always)]
     fn blank(&mut self, lo: usize, hi: usize) {
@@ -143,14 +158,23 @@ impl Row for RawRow<'_> {
 struct DisplayRow<'r> {
     px: &'r mut [[u8; 4]],
     /// The background, 0 in the alpha lane.
-    bg: [f32; 4],
+    bg: Px,
     empty: [u8; 4],
 }
 
 impl Row for DisplayRow<'_> {
     #[inline(always)]
-    fn put(&mut self, i: usize, v: [f32; 4]) {
-        self.px[i] = display4(v, self.bg);
+    fn put(&mut self, i: usize, v: Px) {
+        if let Some(p) = self.px.get_mut(i) {
+            *p = v.display(self.bg);
+        }
+    }
+    #[inline(always)]
+    fn span(&mut self, lo: usize, vals: impl Iterator<Item = Px>) {
+        let px = self.px.get_mut(lo..).unwrap_or_default();
+        for (p, v) in px.iter_mut().zip(vals) {
+            *p = v.display(self.bg);
+        }
     }
     #[inline(always)]
     fn blank(&mut self, lo: usize, hi: usize) {
@@ -169,9 +193,18 @@ struct BothRow<'r>(RawRow<'r>, DisplayRow<'r>);
 
 impl Row for BothRow<'_> {
     #[inline(always)]
-    fn put(&mut self, i: usize, v: [f32; 4]) {
+    fn put(&mut self, i: usize, v: Px) {
         self.0.put(i, v);
         self.1.put(i, v);
+    }
+    #[inline(always)]
+    fn span(&mut self, lo: usize, vals: impl Iterator<Item = Px>) {
+        let raw = self.0.px.get_mut(lo..).unwrap_or_default();
+        let disp = self.1.px.get_mut(lo..).unwrap_or_default();
+        for ((r, d), v) in raw.iter_mut().zip(disp.iter_mut()).zip(vals) {
+            v.store(r);
+            *d = v.display(self.1.bg);
+        }
     }
     #[inline(always)]
     fn blank(&mut self, lo: usize, hi: usize) {
@@ -269,7 +302,7 @@ pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32
                     j as u32,
                     &mut DisplayRow {
                         px,
-                        bg: [bg[0], bg[1], bg[2], 0.0],
+                        bg: Px::load(&[bg[0], bg[1], bg[2], 0.0]),
                         empty,
                     },
                 );
@@ -286,7 +319,7 @@ pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32
                         RawRow { px: a, empty },
                         DisplayRow {
                             px: b,
-                            bg: [bg[0], bg[1], bg[2], 0.0],
+                            bg: Px::load(&[bg[0], bg[1], bg[2], 0.0]),
                             empty: empty8,
                         },
                     );
@@ -294,81 +327,6 @@ pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32
                 })
         }
     }
-}
-
-/// [`display_rgba8`] over `bg` (0 in the alpha lane), the four channels
-/// at once (module doc).
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn display4(px: [f32; 4], bg: [f32; 4]) -> [u8; 4] {
-    use std::arch::x86_64::*;
-    // SAFETY: SSE2 is in the x86-64 baseline; the loads read whole
-    // `[f32; 4]`s.
-    let rgb = unsafe {
-        let p = _mm_loadu_ps(px.as_ptr());
-        let b = _mm_loadu_ps(bg.as_ptr());
-        let a = _mm_shuffle_ps::<0xFF>(p, p);
-        // c + (1 - A) bg
-        let v = _mm_add_ps(p, _mm_mul_ps(_mm_sub_ps(_mm_set1_ps(1.0), a), b));
-        // clamp to [0, 1]: a NaN or -0 becomes +0, which rounds as they do.
-        let v = _mm_min_ps(_mm_max_ps(v, _mm_setzero_ps()), _mm_set1_ps(1.0));
-        let x = _mm_mul_ps(v, _mm_set1_ps(255.0));
-        // (f64(x) + 0.5) truncated, as `round255`.
-        let half = _mm_set1_pd(0.5);
-        let lo = _mm_cvttpd_epi32(_mm_add_pd(_mm_cvtps_pd(x), half));
-        let hi = _mm_cvttpd_epi32(_mm_add_pd(_mm_cvtps_pd(_mm_movehl_ps(x, x)), half));
-        let n = _mm_unpacklo_epi64(lo, hi);
-        let bytes = _mm_packus_epi16(_mm_packs_epi32(n, n), _mm_setzero_si128());
-        _mm_cvtsi128_si32(bytes) as u32
-    };
-    let [r, g, b, _] = rgb.to_le_bytes();
-    [r, g, b, 255]
-}
-
-/// [`display_rgba8`] (no SIMD here).
-#[cfg(not(target_arch = "x86_64"))]
-#[inline(always)]
-fn display4(px: [f32; 4], bg: [f32; 4]) -> [u8; 4] {
-    display_rgba8(px, [bg[0], bg[1], bg[2]])
-}
-
-/// The bilinear blend `top + (bot - top) fy` of `top = a + ab fx` and
-/// `bot = c + cd fx`, as `bilinear` computes it, the four channels at once.
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn blend4(s: &[[f32; 4]; 4], fx: f32, fy: f32) -> [f32; 4] {
-    use std::arch::x86_64::*;
-    let mut o = [0.0f32; 4];
-    // SAFETY: SSE2 is in the x86-64 baseline; loads and the store are of
-    // whole `[f32; 4]`s.
-    unsafe {
-        let (fx, fy) = (_mm_set1_ps(fx), _mm_set1_ps(fy));
-        let top = _mm_add_ps(
-            _mm_loadu_ps(s[0].as_ptr()),
-            _mm_mul_ps(_mm_loadu_ps(s[1].as_ptr()), fx),
-        );
-        let bot = _mm_add_ps(
-            _mm_loadu_ps(s[2].as_ptr()),
-            _mm_mul_ps(_mm_loadu_ps(s[3].as_ptr()), fx),
-        );
-        let v = _mm_add_ps(top, _mm_mul_ps(_mm_sub_ps(bot, top), fy));
-        _mm_storeu_ps(o.as_mut_ptr(), v);
-    }
-    o
-}
-
-/// The bilinear blend (no SIMD here).
-#[cfg(not(target_arch = "x86_64"))]
-#[inline(always)]
-fn blend4(s: &[[f32; 4]; 4], fx: f32, fy: f32) -> [f32; 4] {
-    let [a, ab, c, cd] = s;
-    let mut o = [0.0f32; 4];
-    for ch in 0..4 {
-        let top = a[ch] + ab[ch] * fx;
-        let bot = c[ch] + cd[ch] * fx;
-        o[ch] = top + (bot - top) * fy;
-    }
-    o
 }
 
 /// Spacings up to this have their bilinear fractions tabled per row (the
@@ -397,12 +355,14 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
     };
     // `fx` of the pixel `k` past its sample column, as `bilinear` computes
     // it (`k / q`), without a division per pixel.
-    let mut fxs = [0.0f32; FX_TABLE];
-    if q > 1 && how.recon == Reconstruct::Bilinear {
+    let mut fxs = [Px::splat(0.0); FX_TABLE];
+    let tabled = q as usize <= FX_TABLE;
+    if q > 1 && how.recon == Reconstruct::Bilinear && tabled {
         for (k, f) in fxs.iter_mut().enumerate().take(q as usize) {
-            *f = k as f32 / q as f32;
+            *f = Px::splat(k as f32 / q as f32);
         }
     }
+    let fy = Px::splat(fy);
     let mut tx = 0;
     while tx < tiles.x {
         if blank[tx as usize] {
@@ -421,9 +381,8 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
         tx += 1;
         if q == 1 {
             let src = store.tile_row(x0 / TILE, ty, j % TILE);
-            for i in x0..x1 {
-                out.put(i as usize, src[(i - x0) as usize]);
-            }
+            let n = (x1 - x0) as usize;
+            out.span(x0 as usize, src[..n].iter().map(Px::load));
             continue;
         }
         match how.recon {
@@ -431,38 +390,40 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
                 let sj = ((j + q / 2) / q * q).min(last_j);
                 for i in x0..x1 {
                     let si = ((i + q / 2) / q * q).min(last_i);
-                    out.put(i as usize, store.get(si, sj));
+                    out.put(i as usize, Px::load(&store.get(si, sj)));
                 }
             }
             Reconstruct::Bilinear => {
                 let mut i = x0;
                 while i < x1 {
                     // The pixels up to the next sample column share their
-                    // four samples.
+                    // four samples, loaded once; each pixel is then blended
+                    // and converted in registers, as `bilinear` computes
+                    // it operation for operation.
                     let i0 = i / q * q;
                     let i1 = (i0 + q).min(last_i);
                     let end = (i0 + q).min(x1);
-                    let (a, b) = (store.get(i0, j0), store.get(i1, j0));
-                    let (c, d) = (store.get(i0, j1), store.get(i1, j1));
-                    let (mut ab, mut cd) = ([0.0f32; 4], [0.0f32; 4]);
-                    for ch in 0..4 {
-                        ab[ch] = b[ch] - a[ch];
-                        cd[ch] = d[ch] - c[ch];
+                    let a = Px::load(&store.get(i0, j0));
+                    let c = Px::load(&store.get(i0, j1));
+                    let ab = Px::load(&store.get(i1, j0)).sub(a);
+                    let cd = Px::load(&store.get(i1, j1)).sub(c);
+                    let blend = |fx: Px| {
+                        let top = a.lerp(ab, fx);
+                        top.lerp(c.lerp(cd, fx).sub(top), fy)
+                    };
+                    let (k0, k1) = ((i - i0) as usize, (end - i0) as usize);
+                    let at = i0 as usize;
+                    if i1 == i0 {
+                        // The last column: `fx = 0` throughout.
+                        let v = blend(Px::splat(0.0));
+                        out.span(at + k0, std::iter::repeat_n(v, k1 - k0));
+                    } else if tabled {
+                        out.span(at + k0, fxs[k0..k1].iter().map(|&fx| blend(fx)));
+                    } else {
+                        let fx = |k: usize| Px::splat(k as f32 / q as f32);
+                        out.span(at + k0, (k0..k1).map(|k| blend(fx(k))));
                     }
-                    let s4 = [a, ab, c, cd];
-                    while i < end {
-                        // As `bilinear`, operation for operation.
-                        let k = (i - i0) as usize;
-                        let fx = if i1 == i0 {
-                            0.0
-                        } else if k < FX_TABLE {
-                            fxs[k]
-                        } else {
-                            k as f32 / q as f32
-                        };
-                        out.put(i as usize, blend4(&s4, fx, fy));
-                        i += 1;
-                    }
+                    i = end;
                 }
             }
         }

@@ -1,0 +1,194 @@
+//! [`Px`]: one pixel's four `f32` channels, `(R, G, B, A)`, held in a
+//! register through the reconstruction, from the sample loads through the
+//! bilinear blend to the 8-bit display value or the raw store.
+//!
+//! ## Why it looks like this
+//! The reconstruction is the one pass over every pixel of a frame, so its
+//! few operations per pixel are the frame's `c`. Blending in `[f32; 4]`
+//! arrays and converting from them made the compiler move each pixel
+//! through the stack between the two (about a quarter of the pass's
+//! instructions); a value of this type stays in one SSE register on x86-64
+//! (SSE2 is part of the x86-64 baseline) and its operations are single
+//! instructions. Elsewhere it is the array and the same operations run
+//! per channel.
+//!
+//! Each operation is the scalar `f32` operation lane by lane: no fused
+//! multiply-add, the same roundings, so a blend written with these is bit
+//! for bit the scalar blend. [`Px::display`] is bit for bit
+//! [`display_rgba8`](super::metrics::display_rgba8), which rounds
+//! `x = 255 v` (`v` clamped to `[0, 1]`) half up as `trunc(f64(x) + 0.5)`;
+//! here that is `t + (x - t >= 0.5)` with `t = trunc(x)`, whose subtraction
+//! is exact (`t` is an integer at most `x < 256`, so `x - t` is `x`'s
+//! fractional bits), so both are `floor(x + 0.5)` of the same `x`.
+
+#[cfg(target_arch = "x86_64")]
+use std::arch::x86_64::*;
+
+/// One pixel's `(R, G, B, A)` in a register (module doc).
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+pub(crate) struct Px(__m128);
+
+/// One pixel's `(R, G, B, A)` (module doc; no SIMD on this target).
+#[cfg(not(target_arch = "x86_64"))]
+#[derive(Clone, Copy)]
+pub(crate) struct Px([f32; 4]);
+
+#[cfg(target_arch = "x86_64")]
+impl Px {
+    /// The pixel `v`.
+    #[inline(always)]
+    pub(crate) fn load(v: &[f32; 4]) -> Px {
+        // SAFETY: SSE2 is in the x86-64 baseline; the load reads the four
+        // `f32`s of `v`.
+        Px(unsafe { _mm_loadu_ps(v.as_ptr()) })
+    }
+
+    /// `x` in every channel.
+    #[inline(always)]
+    pub(crate) fn splat(x: f32) -> Px {
+        // SAFETY: SSE2 is in the x86-64 baseline.
+        Px(unsafe { _mm_set1_ps(x) })
+    }
+
+    /// Write the pixel to `out`.
+    #[inline(always)]
+    pub(crate) fn store(self, out: &mut [f32; 4]) {
+        // SAFETY: SSE2 is in the x86-64 baseline; the store writes the
+        // four `f32`s of `out`.
+        unsafe { _mm_storeu_ps(out.as_mut_ptr(), self.0) }
+    }
+
+    /// `self - o`, per channel.
+    #[inline(always)]
+    pub(crate) fn sub(self, o: Px) -> Px {
+        // SAFETY: SSE2 is in the x86-64 baseline.
+        Px(unsafe { _mm_sub_ps(self.0, o.0) })
+    }
+
+    /// `self + d * f`, per channel (two roundings, as the scalar code).
+    #[inline(always)]
+    pub(crate) fn lerp(self, d: Px, f: Px) -> Px {
+        // SAFETY: SSE2 is in the x86-64 baseline.
+        Px(unsafe { _mm_add_ps(self.0, _mm_mul_ps(d.0, f.0)) })
+    }
+
+    /// The 8-bit display value over `bg` (0 in the alpha lane): bit for
+    /// bit [`display_rgba8`](super::metrics::display_rgba8) (module doc).
+    #[inline(always)]
+    pub(crate) fn display(self, bg: Px) -> [u8; 4] {
+        // SAFETY: SSE2 is in the x86-64 baseline; register operations only.
+        let word = unsafe {
+            let p = self.0;
+            let a = _mm_shuffle_ps::<0xFF>(p, p);
+            // c + (1 - A) bg
+            let one = _mm_set1_ps(1.0);
+            let v = _mm_add_ps(p, _mm_mul_ps(_mm_sub_ps(one, a), bg.0));
+            // Clamp to [0, 1]: a NaN or -0 becomes +0, which rounds as
+            // they do (`maxps` returns its second operand on a NaN).
+            let v = _mm_min_ps(_mm_max_ps(v, _mm_setzero_ps()), one);
+            let x = _mm_mul_ps(v, _mm_set1_ps(255.0));
+            // floor(x + 0.5) = t + (x - t >= 0.5), t = trunc(x) (module doc).
+            let t = _mm_cvttps_epi32(x);
+            let up = _mm_cmpge_ps(_mm_sub_ps(x, _mm_cvtepi32_ps(t)), _mm_set1_ps(0.5));
+            // The mask is -1 where the fraction rounds up.
+            let n = _mm_sub_epi32(t, _mm_castps_si128(up));
+            let bytes = _mm_packus_epi16(_mm_packs_epi32(n, n), _mm_setzero_si128());
+            _mm_cvtsi128_si32(bytes) as u32
+        };
+        let [r, g, b, _] = word.to_le_bytes();
+        [r, g, b, 255]
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl Px {
+    /// The pixel `v`.
+    #[inline(always)]
+    pub(crate) fn load(v: &[f32; 4]) -> Px {
+        Px(*v)
+    }
+
+    /// `x` in every channel.
+    #[inline(always)]
+    pub(crate) fn splat(x: f32) -> Px {
+        Px([x; 4])
+    }
+
+    /// Write the pixel to `out`.
+    #[inline(always)]
+    pub(crate) fn store(self, out: &mut [f32; 4]) {
+        *out = self.0;
+    }
+
+    /// `self - o`, per channel.
+    #[inline(always)]
+    pub(crate) fn sub(self, o: Px) -> Px {
+        Px([0, 1, 2, 3].map(|c| self.0[c] - o.0[c]))
+    }
+
+    /// `self + d * f`, per channel.
+    #[inline(always)]
+    pub(crate) fn lerp(self, d: Px, f: Px) -> Px {
+        Px([0, 1, 2, 3].map(|c| self.0[c] + d.0[c] * f.0[c]))
+    }
+
+    /// The 8-bit display value over `bg` (0 in the alpha lane).
+    #[inline(always)]
+    pub(crate) fn display(self, bg: Px) -> [u8; 4] {
+        super::metrics::display_rgba8(self.0, [bg.0[0], bg.0[1], bg.0[2]])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::metrics::display_rgba8;
+
+    fn check(px: [f32; 4], bg: [f32; 3]) {
+        let got = Px::load(&px).display(Px::load(&[bg[0], bg[1], bg[2], 0.0]));
+        assert_eq!(got, display_rgba8(px, bg), "{px:?} over {bg:?}");
+    }
+
+    #[test]
+    fn display_rounds_as_display_rgba8_at_every_half_step() {
+        // Every value whose 255 v lies at, just below and just above each
+        // k + 1/2 (where half-up and other roundings differ), the ends,
+        // tiny, negative, huge and non-finite values, over black and grey.
+        let mut vs = vec![0.0f32, -0.0, 1.0, 1e-30, -1e-30, 2.0, -3.0, f32::NAN];
+        vs.extend([f32::INFINITY, f32::NEG_INFINITY, f32::MIN_POSITIVE, 1e-45]);
+        for k in 0..=255u32 {
+            let v = (k as f32 + 0.5) / 255.0;
+            vs.extend([v, v.next_down(), v.next_up(), k as f32 / 255.0]);
+        }
+        for &v in &vs {
+            for a in [0.0, 0.25, 1.0, v] {
+                for bg in [[0.0; 3], [0.5, 0.25, 1.0]] {
+                    check([v, v * 0.5, 1.0 - v, a], bg);
+                }
+            }
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn display_is_display_rgba8(
+            c in proptest::array::uniform4(proptest::num::f32::ANY),
+            bg in proptest::array::uniform3(0.0f32..=1.0),
+        ) {
+            check(c, bg);
+        }
+
+        #[test]
+        fn lerp_and_sub_are_the_scalar_operations(
+            a in proptest::array::uniform4(-1e3f32..1e3),
+            d in proptest::array::uniform4(-1e3f32..1e3),
+            f in 0.0f32..=1.0,
+        ) {
+            let mut got = [0.0f32; 4];
+            Px::load(&a).lerp(Px::load(&d).sub(Px::load(&a)), Px::splat(f)).store(&mut got);
+            let want = [0, 1, 2, 3].map(|c| a[c] + (d[c] - a[c]) * f);
+            proptest::prop_assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits));
+        }
+    }
+}
