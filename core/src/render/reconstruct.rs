@@ -18,8 +18,13 @@
 //!   target and of reconstruction is decided once per frame; each row then
 //!   runs straight (generic over the row's [`Row`] writer).
 //! - Rows are independent and rebuilt in parallel, each walking the store's
-//!   tiles left to right; bilinear loads its four samples once per sample
-//!   interval, not once per pixel, and `step = 1` copies the tile's row.
+//!   tiles left to right; `step = 1` copies the tile's row. Bilinear rows
+//!   go a *band* at a time: the `q` rows between two sample rows share
+//!   their four samples per interval and, per pixel, the top and bottom
+//!   blends, so a band computes those once per tile column (in registers,
+//!   16 pixels) and each of its rows adds its `fy` share: two operations
+//!   a pixel for the blend instead of seven, the same operations on the
+//!   same values, so the same bits.
 //! - Each pixel stays in a register ([`Px`]) from the sample loads through
 //!   the blend to the 8-bit (or raw) store: on x86-64 the blend and the
 //!   display value are SSE2 operations on the four channels at once,
@@ -275,56 +280,215 @@ pub(crate) struct Rebuild<'b> {
     pub(crate) held: Option<&'b [bool]>,
 }
 
+/// The rows of one task's share of a [`Target`]: `Row` writers for each.
+trait Rows {
+    type Row<'r>: Row
+    where
+        Self: 'r;
+    /// Row `r` of the share.
+    fn row(&mut self, r: usize) -> Self::Row<'_>;
+}
+
+struct RawRows<'r> {
+    px: &'r mut [[f32; 4]],
+    w: usize,
+    empty: [f32; 4],
+}
+
+impl Rows for RawRows<'_> {
+    type Row<'r>
+        = RawRow<'r>
+    where
+        Self: 'r;
+    #[inline(always)]
+    fn row(&mut self, r: usize) -> RawRow<'_> {
+        let px = self
+            .px
+            .get_mut(r * self.w..(r + 1) * self.w)
+            .unwrap_or_default();
+        RawRow {
+            px,
+            empty: self.empty,
+        }
+    }
+}
+
+struct DisplayRows<'r> {
+    px: &'r mut [[u8; 4]],
+    w: usize,
+    bg: Px,
+    empty: [u8; 4],
+}
+
+impl Rows for DisplayRows<'_> {
+    type Row<'r>
+        = DisplayRow<'r>
+    where
+        Self: 'r;
+    #[inline(always)]
+    fn row(&mut self, r: usize) -> DisplayRow<'_> {
+        let px = self
+            .px
+            .get_mut(r * self.w..(r + 1) * self.w)
+            .unwrap_or_default();
+        DisplayRow {
+            px,
+            bg: self.bg,
+            empty: self.empty,
+        }
+    }
+}
+
+struct BothRows<'r>(RawRows<'r>, DisplayRows<'r>);
+
+impl Rows for BothRows<'_> {
+    type Row<'r>
+        = BothRow<'r>
+    where
+        Self: 'r;
+    #[inline(always)]
+    fn row(&mut self, r: usize) -> BothRow<'_> {
+        BothRow(self.0.row(r), self.1.row(r))
+    }
+}
+
 /// Rebuild the `w x h` image into `target` (call inside the renderer's
 /// pool).
 pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32), how: Rebuild) {
     use rayon::prelude::*;
     let n = (w * h) as usize;
+    let dims = (w, h);
     let w = w as usize;
     let empty = how.empty;
+    // Bilinear rows are rebuilt a band of `q` rows at a time (the rows
+    // between two sample rows, which share their samples); the others a
+    // row at a time.
+    let band = if banded(how) { how.step as usize } else { 1 };
+    let rows = band * w;
+    let bg4 = |bg: [f32; 3]| Px::load(&[bg[0], bg[1], bg[2], 0.0]);
     match target {
-        Target::Raw(raw) => raw[..n].par_chunks_mut(w).enumerate().for_each(|(j, px)| {
-            row(
-                store,
-                how,
-                (w as u32, h),
-                j as u32,
-                &mut RawRow { px, empty },
-            );
-        }),
+        Target::Raw(raw) => raw[..n]
+            .par_chunks_mut(rows)
+            .enumerate()
+            .for_each(|(b, px)| share(store, how, dims, b * band, RawRows { px, w, empty })),
         Target::Display(disp, bg) => {
             let empty = display_rgba8(empty, bg);
-            disp[..n].par_chunks_mut(w).enumerate().for_each(|(j, px)| {
-                row(
-                    store,
-                    how,
-                    (w as u32, h),
-                    j as u32,
-                    &mut DisplayRow {
-                        px,
-                        bg: Px::load(&[bg[0], bg[1], bg[2], 0.0]),
-                        empty,
-                    },
-                );
-            })
+            let bg = bg4(bg);
+            disp[..n]
+                .par_chunks_mut(rows)
+                .enumerate()
+                .for_each(|(b, px)| {
+                    let out = DisplayRows { px, w, bg, empty };
+                    share(store, how, dims, b * band, out);
+                })
         }
         Target::Both(raw, disp, bg) => {
             let empty8 = display_rgba8(empty, bg);
+            let bg = bg4(bg);
             raw[..n]
-                .par_chunks_mut(w)
-                .zip(disp[..n].par_chunks_mut(w))
+                .par_chunks_mut(rows)
+                .zip(disp[..n].par_chunks_mut(rows))
                 .enumerate()
-                .for_each(|(j, (a, b))| {
-                    let mut out = BothRow(
-                        RawRow { px: a, empty },
-                        DisplayRow {
-                            px: b,
-                            bg: Px::load(&[bg[0], bg[1], bg[2], 0.0]),
+                .for_each(|(b, (a, d))| {
+                    let out = BothRows(
+                        RawRows { px: a, w, empty },
+                        DisplayRows {
+                            px: d,
+                            w,
+                            bg,
                             empty: empty8,
                         },
                     );
-                    row(store, how, (w as u32, h), j as u32, &mut out);
+                    share(store, how, dims, b * band, out);
                 })
+        }
+    }
+}
+
+/// Whether `how` is rebuilt in bands ([`band`]).
+fn banded(how: Rebuild) -> bool {
+    how.recon == Reconstruct::Bilinear && how.step > 1 && how.step as usize <= FX_TABLE
+}
+
+/// One task's rows, from row `j`: a band, or a single row.
+#[inline(always)]
+fn share<R: Rows>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: usize, mut out: R) {
+    if banded(how) {
+        band(store, how, (w, h), j as u32, &mut out);
+    } else {
+        row(store, how, (w, h), j as u32, &mut out.row(0));
+    }
+}
+
+/// The bilinear rows `j0..j0 + q` (`j0` on the sample grid, `q <=
+/// FX_TABLE`), tile column by tile column: the rows share their samples
+/// `j0` and `j1`, so per pixel the top and bottom blends and their
+/// difference are computed once for the band, and each row adds its `fy`
+/// share (operation for operation the per-row blend, so bit for bit
+/// `bilinear`). A band spans at most two tile rows; a tile of a row that
+/// is blank is filled (or left, when held) as in [`row`].
+fn band<R: Rows>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, out: &mut R) {
+    let q = how.step;
+    let tiles = Tiles::of(w, h);
+    let (last_i, last_j) = ((w - 1) / q * q, (h - 1) / q * q);
+    let j1 = (j0 + q).min(last_j);
+    let rows = q.min(h - j0);
+    let mut fxs = [Px::splat(0.0); FX_TABLE];
+    for (k, f) in fxs.iter_mut().enumerate().take(q as usize) {
+        *f = Px::splat(k as f32 / q as f32);
+    }
+    // Each row's `fy`, as `row` computes it.
+    let mut fys = [Px::splat(0.0); FX_TABLE];
+    if j1 > j0 {
+        for (r, f) in fys.iter_mut().enumerate().take(rows as usize) {
+            *f = Px::splat(r as f32 / q as f32);
+        }
+    }
+    let blank = |tx: u32, j: u32| how.blank[tiles.index(tx, j / TILE)];
+    let held = |tx: u32, j: u32| how.held.is_some_and(|hd| hd[tiles.index(tx, j / TILE)]);
+    let mut top = [Px::splat(0.0); TILE as usize];
+    let mut diff = [Px::splat(0.0); TILE as usize];
+    for tx in 0..tiles.x {
+        let (x0, x1) = (tx * TILE, ((tx + 1) * TILE).min(w));
+        let (first, last) = (j0, j0 + rows - 1);
+        // Blank rows of the column: filled unless held, never blended.
+        let traced = !blank(tx, first) || !blank(tx, last);
+        if traced {
+            // The band's top and bottom blends, pixel by pixel.
+            let mut i = x0;
+            while i < x1 {
+                let i0 = i / q * q;
+                let i1 = (i0 + q).min(last_i);
+                let end = (i0 + q).min(x1);
+                let a = Px::load(&store.get(i0, j0));
+                let c = Px::load(&store.get(i0, j1));
+                let ab = Px::load(&store.get(i1, j0)).sub(a);
+                let cd = Px::load(&store.get(i1, j1)).sub(c);
+                for x in i..end {
+                    let k = (x - i0) as usize;
+                    // `fx = 0` in the last column (`i1 == i0`).
+                    let fx = if i1 == i0 { Px::splat(0.0) } else { fxs[k] };
+                    let t = a.lerp(ab, fx);
+                    let l = (x - x0) as usize;
+                    top[l] = t;
+                    diff[l] = c.lerp(cd, fx).sub(t);
+                }
+                i = end;
+            }
+        }
+        let n = (x1 - x0) as usize;
+        for r in 0..rows {
+            let j = j0 + r;
+            let mut px = out.row(r as usize);
+            if blank(tx, j) {
+                if !held(tx, j) {
+                    px.blank(x0 as usize, x1 as usize);
+                }
+                continue;
+            }
+            let fy = fys[r as usize];
+            let vals = top[..n].iter().zip(&diff[..n]);
+            px.span(x0 as usize, vals.map(|(&t, &d)| t.lerp(d, fy)));
         }
     }
 }

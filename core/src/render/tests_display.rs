@@ -320,3 +320,86 @@ fn blank_tiles_left_as_they_were_hold_the_current_frame() {
     // The sequence did show empty frames (the away view traces nothing).
     assert!(blank_frames >= 3, "{blank_frames} empty frames");
 }
+
+/// The bilinear blend of the image model's block reconstruction, scalar
+/// `f32` per channel: the four samples around `(i, j)` on the `q` grid
+/// (the last sample row or column holding beyond), `top + (bot - top) fy`.
+fn bilinear_at(
+    s: impl Fn(u32, u32) -> [f32; 4],
+    (w, h): (u32, u32),
+    q: u32,
+    i: u32,
+    j: u32,
+) -> [f32; 4] {
+    let (li, lj) = ((w - 1) / q * q, (h - 1) / q * q);
+    let (i0, j0) = (i / q * q, j / q * q);
+    let (i1, j1) = ((i0 + q).min(li), (j0 + q).min(lj));
+    let fx = if i1 > i0 {
+        (i - i0) as f32 / q as f32
+    } else {
+        0.0
+    };
+    let fy = if j1 > j0 {
+        (j - j0) as f32 / q as f32
+    } else {
+        0.0
+    };
+    let (a, b, c, d) = (s(i0, j0), s(i1, j0), s(i0, j1), s(i1, j1));
+    [0, 1, 2, 3].map(|ch| {
+        let top = a[ch] + (b[ch] - a[ch]) * fx;
+        let bot = c[ch] + (d[ch] - c[ch]) * fx;
+        top + (bot - top) * fy
+    })
+}
+
+#[test]
+fn bilinear_rebuild_is_the_scalar_blend_bit_for_bit_for_every_spacing_and_output() {
+    // Irregular samples (a hash of the position, premultiplied-looking, a
+    // few negative zeros and values past 1), on sizes that end inside a
+    // sample interval and inside a tile, so bands are cut short and span
+    // two tile rows.
+    let sample = |i: u32, j: u32| {
+        let x = (i.wrapping_mul(2_654_435_761) ^ j.wrapping_mul(40_503)) % 1000;
+        let v = x as f32 / 700.0;
+        [
+            v,
+            1.0 - v,
+            if x % 7 == 0 { -0.0 } else { v * v },
+            (v * 0.9).min(1.0),
+        ]
+    };
+    let m = mesh();
+    for output in [
+        Output::Raw,
+        Output::Display { background: BG },
+        Output::Both { background: BG },
+    ] {
+        let mut r = renderer(&m, output);
+        for (w, h) in [(79u32, 61u32), (33, 17)] {
+            r.width = w;
+            r.height = h;
+            for j in 0..h {
+                for i in 0..w {
+                    r.sample_store.set(i, j, sample(i, j));
+                }
+            }
+            for q in 2..=9 {
+                r.reconstruct(q, Reconstruct::Bilinear);
+                let want: Vec<[f32; 4]> = (0..h)
+                    .flat_map(|j| (0..w).map(move |i| (i, j)))
+                    .map(|(i, j)| bilinear_at(sample, (w, h), q, i, j))
+                    .collect();
+                if output.raw() {
+                    assert!(bits(r.image()) == bits(&want), "raw, q {q}, {w}x{h}");
+                }
+                if output.display().is_some() {
+                    let want8: Vec<[u8; 4]> = want.iter().map(|&p| display_rgba8(p, BG)).collect();
+                    assert!(
+                        r.display_image() == want8.as_slice(),
+                        "display, q {q}, {w}x{h}"
+                    );
+                }
+            }
+        }
+    }
+}
