@@ -449,3 +449,62 @@ fn baselines_hand_back_the_record_of_each_frame() {
     assert_eq!((rec.config, rec.actual), (Config::new(0, 1), twice));
     assert!((vtk.distance() - 2f64.sqrt()).abs() < 1e-12);
 }
+
+/// The Blunt Fin's pyramid at 1024², as issue 13's replay meets it: five
+/// levels (cells as built), blocks 1..=9, 30 Hz; time linear in rays with a
+/// small fixed part, a ray's cost growing like cells^(1/3); level 4 at
+/// p = 4 takes 26 ms of the 33 ms budget (it fits the 92 % deadline with
+/// 15 % to spare), p = 5 18 ms. Errors as the calibrated table has them:
+/// the block's part falling like p^1.76 (p = 5: 0.237 %, p = 4: 0.160 %),
+/// the level's small.
+fn bluntfin_1024() -> Scenario {
+    let cells = [187_395u64, 174_376, 121_932, 71_614, 41_116];
+    let levels = cells.map(LevelInfo::new);
+    let set = ConfigSet::grid(1024, 1024, &levels, &[1, 2, 3, 4, 5, 6, 7, 8, 9]).unwrap();
+    let rays_ref = 256 * 256;
+    let c4 = cells[4] as f64;
+    let surface: Vec<(f64, f64)> = cells
+        .iter()
+        .map(|&c| {
+            let s = c as f64 / c4;
+            (0.004 * s, 0.022 * s.cbrt())
+        })
+        .collect();
+    let surface = tetcast_scheduler::sim::CostSurface::new(&surface, rays_ref, 1.0).unwrap();
+    let mut table = ErrorTable::new();
+    for l in 0..5u8 {
+        for p in 1..=9u8 {
+            let e = 0.160 * (f64::from(p) / 4.0).powf(1.76) + 0.003 * f64::from(l);
+            table.push(l, p, e).unwrap();
+        }
+    }
+    let errors = ErrorModel::from_table(&set, &table).unwrap();
+    Scenario::new(set, errors, surface, Ticks::from_nanos(1_000_000_000 / 30)).unwrap()
+}
+
+#[test]
+fn the_expected_error_rule_takes_the_finer_block_that_fits_at_1024() {
+    let sc = bluntfin_1024();
+    let mut params = ControllerParams::new(sc.budget);
+    params.rule = Rule::ExpectedError;
+    params.deadline_fraction = 0.92;
+    let mut s = scheduler(&sc, params);
+    let recs = run(&sc, &mut s, &Trace::steady(900).with_noise(0.05, 11));
+    let late = &recs[300..];
+    let mut count = std::collections::BTreeMap::new();
+    for r in late {
+        *count
+            .entry((r.config.level, r.config.block))
+            .or_insert(0usize) += 1;
+    }
+    // It takes p <= 4 (whole, or a finer block cut at the deadline, which
+    // the error model rates better still), never settling at p = 5 that
+    // the real replay showed: there p = 4 did not fit, here it does.
+    let fine = late.iter().filter(|r| r.config.block <= 4).count();
+    assert!(
+        fine * 10 >= late.len() * 8,
+        "p <= 4 in {fine} of {}: {count:?}",
+        late.len()
+    );
+    assert!(late.iter().all(FrameRecord::hit), "{count:?}");
+}
