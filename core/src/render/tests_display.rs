@@ -364,7 +364,7 @@ fn bilinear_rebuild_is_the_scalar_blend_bit_for_bit_for_every_spacing_and_output
         [
             v,
             1.0 - v,
-            if x % 7 == 0 { -0.0 } else { v * v },
+            if x.is_multiple_of(7) { -0.0 } else { v * v },
             (v * 0.9).min(1.0),
         ]
     };
