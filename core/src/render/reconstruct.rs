@@ -280,78 +280,6 @@ pub(crate) struct Rebuild<'b> {
     pub(crate) held: Option<&'b [bool]>,
 }
 
-/// The rows of one task's share of a [`Target`]: `Row` writers for each.
-trait Rows {
-    type Row<'r>: Row
-    where
-        Self: 'r;
-    /// Row `r` of the share.
-    fn row(&mut self, r: usize) -> Self::Row<'_>;
-}
-
-struct RawRows<'r> {
-    px: &'r mut [[f32; 4]],
-    w: usize,
-    empty: [f32; 4],
-}
-
-impl Rows for RawRows<'_> {
-    type Row<'r>
-        = RawRow<'r>
-    where
-        Self: 'r;
-    #[inline(always)]
-    fn row(&mut self, r: usize) -> RawRow<'_> {
-        let px = self
-            .px
-            .get_mut(r * self.w..(r + 1) * self.w)
-            .unwrap_or_default();
-        RawRow {
-            px,
-            empty: self.empty,
-        }
-    }
-}
-
-struct DisplayRows<'r> {
-    px: &'r mut [[u8; 4]],
-    w: usize,
-    bg: Px,
-    empty: [u8; 4],
-}
-
-impl Rows for DisplayRows<'_> {
-    type Row<'r>
-        = DisplayRow<'r>
-    where
-        Self: 'r;
-    #[inline(always)]
-    fn row(&mut self, r: usize) -> DisplayRow<'_> {
-        let px = self
-            .px
-            .get_mut(r * self.w..(r + 1) * self.w)
-            .unwrap_or_default();
-        DisplayRow {
-            px,
-            bg: self.bg,
-            empty: self.empty,
-        }
-    }
-}
-
-struct BothRows<'r>(RawRows<'r>, DisplayRows<'r>);
-
-impl Rows for BothRows<'_> {
-    type Row<'r>
-        = BothRow<'r>
-    where
-        Self: 'r;
-    #[inline(always)]
-    fn row(&mut self, r: usize) -> BothRow<'_> {
-        BothRow(self.0.row(r), self.1.row(r))
-    }
-}
-
 /// Rebuild the `w x h` image into `target` (call inside the renderer's
 /// pool).
 pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32), how: Rebuild) {
@@ -370,7 +298,7 @@ pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32
         Target::Raw(raw) => raw[..n]
             .par_chunks_mut(rows)
             .enumerate()
-            .for_each(|(b, px)| share(store, how, dims, b * band, RawRows { px, w, empty })),
+            .for_each(|(b, px)| share(store, how, dims, b * band, RawRow { px, empty })),
         Target::Display(disp, bg) => {
             let empty = display_rgba8(empty, bg);
             let bg = bg4(bg);
@@ -378,7 +306,7 @@ pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32
                 .par_chunks_mut(rows)
                 .enumerate()
                 .for_each(|(b, px)| {
-                    let out = DisplayRows { px, w, bg, empty };
+                    let out = DisplayRow { px, bg, empty };
                     share(store, how, dims, b * band, out);
                 })
         }
@@ -390,11 +318,10 @@ pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32
                 .zip(disp[..n].par_chunks_mut(rows))
                 .enumerate()
                 .for_each(|(b, (a, d))| {
-                    let out = BothRows(
-                        RawRows { px: a, w, empty },
-                        DisplayRows {
+                    let out = BothRow(
+                        RawRow { px: a, empty },
+                        DisplayRow {
                             px: d,
-                            w,
                             bg,
                             empty: empty8,
                         },
@@ -410,24 +337,26 @@ fn banded(how: Rebuild) -> bool {
     how.recon == Reconstruct::Bilinear && how.step > 1 && how.step as usize <= FX_TABLE
 }
 
-/// One task's rows, from row `j`: a band, or a single row.
+/// One task's rows, from row `j` (`out` holds them, row after row): a
+/// band, or a single row.
 #[inline(always)]
-fn share<R: Rows>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: usize, mut out: R) {
+fn share<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: usize, mut out: R) {
     if banded(how) {
         band(store, how, (w, h), j as u32, &mut out);
     } else {
-        row(store, how, (w, h), j as u32, &mut out.row(0));
+        row(store, how, (w, h), j as u32, &mut out);
     }
 }
 
 /// The bilinear rows `j0..j0 + q` (`j0` on the sample grid, `q <=
-/// FX_TABLE`), tile column by tile column: the rows share their samples
+/// FX_TABLE`) into `out`, which holds them row after row, tile column by
+/// tile column: the rows share their samples
 /// `j0` and `j1`, so per pixel the top and bottom blends and their
 /// difference are computed once for the band, and each row adds its `fy`
 /// share (operation for operation the per-row blend, so bit for bit
 /// `bilinear`). A band spans at most two tile rows; a tile of a row that
 /// is blank is filled (or left, when held) as in [`row`].
-fn band<R: Rows>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, out: &mut R) {
+fn band<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, out: &mut R) {
     let q = how.step;
     let tiles = Tiles::of(w, h);
     let (last_i, last_j) = ((w - 1) / q * q, (h - 1) / q * q);
@@ -479,16 +408,17 @@ fn band<R: Rows>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32,
         let n = (x1 - x0) as usize;
         for r in 0..rows {
             let j = j0 + r;
-            let mut px = out.row(r as usize);
+            // Where the row's pixel `x0` is in `out`.
+            let at = (r * w + x0) as usize;
             if blank(tx, j) {
                 if !held(tx, j) {
-                    px.blank(x0 as usize, x1 as usize);
+                    out.blank(at, at + n);
                 }
                 continue;
             }
             let fy = fys[r as usize];
             let vals = top[..n].iter().zip(&diff[..n]);
-            px.span(x0 as usize, vals.map(|(&t, &d)| t.lerp(d, fy)));
+            out.span(at, vals.map(|(&t, &d)| t.lerp(d, fy)));
         }
     }
 }
