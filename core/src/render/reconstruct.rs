@@ -18,13 +18,21 @@
 //!   target and of reconstruction is decided once per frame; each row then
 //!   runs straight (generic over the row's [`Row`] writer).
 //! - Rows are independent and rebuilt in parallel, each walking the store's
-//!   tiles left to right; bilinear loads its four samples once per sample
-//!   interval, not once per pixel, and `step = 1` copies the tile's row.
-//! - On x86-64 the blend and the display value are computed on the four
-//!   channels at once with SSE2 (part of the x86-64 baseline), operation
-//!   for operation the scalar `f32` and `f64` arithmetic of `bilinear` and
+//!   tiles left to right; `step = 1` copies the tile's row. Bilinear rows
+//!   go a *band* at a time: the `q` rows between two sample rows share
+//!   their four samples per interval and, per pixel, the top and bottom
+//!   blends, so a band computes those once per tile column (in registers,
+//!   16 pixels) and each of its rows adds its `fy` share: two operations
+//!   a pixel for the blend instead of seven, the same operations on the
+//!   same values, so the same bits.
+//! - Each pixel stays in a register ([`Px`]) from the sample loads through
+//!   the blend to the 8-bit (or raw) store: on x86-64 the blend and the
+//!   display value are SSE2 operations on the four channels at once,
+//!   operation for operation the scalar `f32` arithmetic of `bilinear` and
 //!   [`display_rgba8`] (no fused multiply-add, the same roundings), so the
-//!   image is the same bit for bit; elsewhere the scalar code runs.
+//!   image is the same bit for bit. A sample interval's pixels are written
+//!   as one span (one bounds check, a slice walk), their fractions read
+//!   from a per-row table of splatted weights.
 //! - A *blank* tile ([`blank_tiles`]), one whose every pixel reads only
 //!   samples of tiles no ray could enter, is filled with the empty ray's
 //!   value, a run of them along a row in one fill (of 32-bit words for
@@ -40,6 +48,7 @@
 //!   tile.
 
 use super::metrics::display_rgba8;
+use super::px::Px;
 use super::store::{SampleStore, TileBits, Tiles, TILE};
 use super::types::Reconstruct;
 
@@ -119,7 +128,9 @@ pub(crate) enum Target<'a> {
 /// One row of a [`Target`].
 trait Row {
     /// Pixel `i` is `v`.
-    fn put(&mut self, i: usize, v: [f32; 4]);
+    fn put(&mut self, i: usize, v: Px);
+    /// Pixels from `lo` on are `vals`, in order (as far as the row goes).
+    fn span(&mut self, lo: usize, vals: impl Iterator<Item = Px>);
     /// Pixels `lo..hi` are the empty ray's value.
     fn blank(&mut self, lo: usize, hi: usize);
 }
@@ -131,8 +142,17 @@ struct RawRow<'r> {
 
 impl Row for RawRow<'_> {
     #[inline(always)]
-    fn put(&mut self, i: usize, v: [f32; 4]) {
-        self.px[i] = v;
+    fn put(&mut self, i: usize, v: Px) {
+        if let Some(p) = self.px.get_mut(i) {
+            v.store(p);
+        }
+    }
+    #[inline(always)]
+    fn span(&mut self, lo: usize, vals: impl Iterator<Item = Px>) {
+        let px = self.px.get_mut(lo..).unwrap_or_default();
+        for (p, v) in px.iter_mut().zip(vals) {
+            v.store(p);
+        }
     }
     #[inline(always)]
     fn blank(&mut self, lo: usize, hi: usize) {
@@ -143,14 +163,23 @@ impl Row for RawRow<'_> {
 struct DisplayRow<'r> {
     px: &'r mut [[u8; 4]],
     /// The background, 0 in the alpha lane.
-    bg: [f32; 4],
+    bg: Px,
     empty: [u8; 4],
 }
 
 impl Row for DisplayRow<'_> {
     #[inline(always)]
-    fn put(&mut self, i: usize, v: [f32; 4]) {
-        self.px[i] = display4(v, self.bg);
+    fn put(&mut self, i: usize, v: Px) {
+        if let Some(p) = self.px.get_mut(i) {
+            *p = v.display(self.bg);
+        }
+    }
+    #[inline(always)]
+    fn span(&mut self, lo: usize, vals: impl Iterator<Item = Px>) {
+        let px = self.px.get_mut(lo..).unwrap_or_default();
+        for (p, v) in px.iter_mut().zip(vals) {
+            *p = v.display(self.bg);
+        }
     }
     #[inline(always)]
     fn blank(&mut self, lo: usize, hi: usize) {
@@ -169,9 +198,18 @@ struct BothRow<'r>(RawRow<'r>, DisplayRow<'r>);
 
 impl Row for BothRow<'_> {
     #[inline(always)]
-    fn put(&mut self, i: usize, v: [f32; 4]) {
+    fn put(&mut self, i: usize, v: Px) {
         self.0.put(i, v);
         self.1.put(i, v);
+    }
+    #[inline(always)]
+    fn span(&mut self, lo: usize, vals: impl Iterator<Item = Px>) {
+        let raw = self.0.px.get_mut(lo..).unwrap_or_default();
+        let disp = self.1.px.get_mut(lo..).unwrap_or_default();
+        for ((r, d), v) in raw.iter_mut().zip(disp.iter_mut()).zip(vals) {
+            v.store(r);
+            *d = v.display(self.1.bg);
+        }
     }
     #[inline(always)]
     fn blank(&mut self, lo: usize, hi: usize) {
@@ -247,128 +285,142 @@ pub(crate) struct Rebuild<'b> {
 pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32), how: Rebuild) {
     use rayon::prelude::*;
     let n = (w * h) as usize;
+    let dims = (w, h);
     let w = w as usize;
     let empty = how.empty;
+    // Bilinear rows are rebuilt a band of `q` rows at a time (the rows
+    // between two sample rows, which share their samples); the others a
+    // row at a time.
+    let band = if banded(how) { how.step as usize } else { 1 };
+    let rows = band * w;
+    let bg4 = |bg: [f32; 3]| Px::load(&[bg[0], bg[1], bg[2], 0.0]);
     match target {
-        Target::Raw(raw) => raw[..n].par_chunks_mut(w).enumerate().for_each(|(j, px)| {
-            row(
-                store,
-                how,
-                (w as u32, h),
-                j as u32,
-                &mut RawRow { px, empty },
-            );
-        }),
+        Target::Raw(raw) => raw[..n]
+            .par_chunks_mut(rows)
+            .enumerate()
+            .for_each(|(b, px)| share(store, how, dims, b * band, RawRow { px, empty })),
         Target::Display(disp, bg) => {
             let empty = display_rgba8(empty, bg);
-            disp[..n].par_chunks_mut(w).enumerate().for_each(|(j, px)| {
-                row(
-                    store,
-                    how,
-                    (w as u32, h),
-                    j as u32,
-                    &mut DisplayRow {
-                        px,
-                        bg: [bg[0], bg[1], bg[2], 0.0],
-                        empty,
-                    },
-                );
-            })
+            let bg = bg4(bg);
+            disp[..n]
+                .par_chunks_mut(rows)
+                .enumerate()
+                .for_each(|(b, px)| {
+                    let out = DisplayRow { px, bg, empty };
+                    share(store, how, dims, b * band, out);
+                })
         }
         Target::Both(raw, disp, bg) => {
             let empty8 = display_rgba8(empty, bg);
+            let bg = bg4(bg);
             raw[..n]
-                .par_chunks_mut(w)
-                .zip(disp[..n].par_chunks_mut(w))
+                .par_chunks_mut(rows)
+                .zip(disp[..n].par_chunks_mut(rows))
                 .enumerate()
-                .for_each(|(j, (a, b))| {
-                    let mut out = BothRow(
+                .for_each(|(b, (a, d))| {
+                    let out = BothRow(
                         RawRow { px: a, empty },
                         DisplayRow {
-                            px: b,
-                            bg: [bg[0], bg[1], bg[2], 0.0],
+                            px: d,
+                            bg,
                             empty: empty8,
                         },
                     );
-                    row(store, how, (w as u32, h), j as u32, &mut out);
+                    share(store, how, dims, b * band, out);
                 })
         }
     }
 }
 
-/// [`display_rgba8`] over `bg` (0 in the alpha lane), the four channels
-/// at once (module doc).
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn display4(px: [f32; 4], bg: [f32; 4]) -> [u8; 4] {
-    use std::arch::x86_64::*;
-    // SAFETY: SSE2 is in the x86-64 baseline; the loads read whole
-    // `[f32; 4]`s.
-    let rgb = unsafe {
-        let p = _mm_loadu_ps(px.as_ptr());
-        let b = _mm_loadu_ps(bg.as_ptr());
-        let a = _mm_shuffle_ps::<0xFF>(p, p);
-        // c + (1 - A) bg
-        let v = _mm_add_ps(p, _mm_mul_ps(_mm_sub_ps(_mm_set1_ps(1.0), a), b));
-        // clamp to [0, 1]: a NaN or -0 becomes +0, which rounds as they do.
-        let v = _mm_min_ps(_mm_max_ps(v, _mm_setzero_ps()), _mm_set1_ps(1.0));
-        let x = _mm_mul_ps(v, _mm_set1_ps(255.0));
-        // (f64(x) + 0.5) truncated, as `round255`.
-        let half = _mm_set1_pd(0.5);
-        let lo = _mm_cvttpd_epi32(_mm_add_pd(_mm_cvtps_pd(x), half));
-        let hi = _mm_cvttpd_epi32(_mm_add_pd(_mm_cvtps_pd(_mm_movehl_ps(x, x)), half));
-        let n = _mm_unpacklo_epi64(lo, hi);
-        let bytes = _mm_packus_epi16(_mm_packs_epi32(n, n), _mm_setzero_si128());
-        _mm_cvtsi128_si32(bytes) as u32
-    };
-    let [r, g, b, _] = rgb.to_le_bytes();
-    [r, g, b, 255]
+/// Whether `how` is rebuilt in bands ([`band`]).
+fn banded(how: Rebuild) -> bool {
+    how.recon == Reconstruct::Bilinear && how.step > 1 && how.step as usize <= FX_TABLE
 }
 
-/// [`display_rgba8`] (no SIMD here).
-#[cfg(not(target_arch = "x86_64"))]
+/// One task's rows, from row `j` (`out` holds them, row after row): a
+/// band, or a single row.
 #[inline(always)]
-fn display4(px: [f32; 4], bg: [f32; 4]) -> [u8; 4] {
-    display_rgba8(px, [bg[0], bg[1], bg[2]])
-}
-
-/// The bilinear blend `top + (bot - top) fy` of `top = a + ab fx` and
-/// `bot = c + cd fx`, as `bilinear` computes it, the four channels at once.
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn blend4(s: &[[f32; 4]; 4], fx: f32, fy: f32) -> [f32; 4] {
-    use std::arch::x86_64::*;
-    let mut o = [0.0f32; 4];
-    // SAFETY: SSE2 is in the x86-64 baseline; loads and the store are of
-    // whole `[f32; 4]`s.
-    unsafe {
-        let (fx, fy) = (_mm_set1_ps(fx), _mm_set1_ps(fy));
-        let top = _mm_add_ps(
-            _mm_loadu_ps(s[0].as_ptr()),
-            _mm_mul_ps(_mm_loadu_ps(s[1].as_ptr()), fx),
-        );
-        let bot = _mm_add_ps(
-            _mm_loadu_ps(s[2].as_ptr()),
-            _mm_mul_ps(_mm_loadu_ps(s[3].as_ptr()), fx),
-        );
-        let v = _mm_add_ps(top, _mm_mul_ps(_mm_sub_ps(bot, top), fy));
-        _mm_storeu_ps(o.as_mut_ptr(), v);
+fn share<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: usize, mut out: R) {
+    if banded(how) {
+        band(store, how, (w, h), j as u32, &mut out);
+    } else {
+        row(store, how, (w, h), j as u32, &mut out);
     }
-    o
 }
 
-/// The bilinear blend (no SIMD here).
-#[cfg(not(target_arch = "x86_64"))]
-#[inline(always)]
-fn blend4(s: &[[f32; 4]; 4], fx: f32, fy: f32) -> [f32; 4] {
-    let [a, ab, c, cd] = s;
-    let mut o = [0.0f32; 4];
-    for ch in 0..4 {
-        let top = a[ch] + ab[ch] * fx;
-        let bot = c[ch] + cd[ch] * fx;
-        o[ch] = top + (bot - top) * fy;
+/// The bilinear rows `j0..j0 + q` (`j0` on the sample grid, `q <=
+/// FX_TABLE`) into `out`, which holds them row after row, tile column by
+/// tile column: the rows share their samples
+/// `j0` and `j1`, so per pixel the top and bottom blends and their
+/// difference are computed once for the band, and each row adds its `fy`
+/// share (operation for operation the per-row blend, so bit for bit
+/// `bilinear`). A band spans at most two tile rows; a tile of a row that
+/// is blank is filled (or left, when held) as in [`row`].
+fn band<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, out: &mut R) {
+    let q = how.step;
+    let tiles = Tiles::of(w, h);
+    let (last_i, last_j) = ((w - 1) / q * q, (h - 1) / q * q);
+    let j1 = (j0 + q).min(last_j);
+    let rows = q.min(h - j0);
+    let mut fxs = [Px::splat(0.0); FX_TABLE];
+    for (k, f) in fxs.iter_mut().enumerate().take(q as usize) {
+        *f = Px::splat(k as f32 / q as f32);
     }
-    o
+    // Each row's `fy`, as `row` computes it.
+    let mut fys = [Px::splat(0.0); FX_TABLE];
+    if j1 > j0 {
+        for (r, f) in fys.iter_mut().enumerate().take(rows as usize) {
+            *f = Px::splat(r as f32 / q as f32);
+        }
+    }
+    let blank = |tx: u32, j: u32| how.blank[tiles.index(tx, j / TILE)];
+    let held = |tx: u32, j: u32| how.held.is_some_and(|hd| hd[tiles.index(tx, j / TILE)]);
+    let mut top = [Px::splat(0.0); TILE as usize];
+    let mut diff = [Px::splat(0.0); TILE as usize];
+    for tx in 0..tiles.x {
+        let (x0, x1) = (tx * TILE, ((tx + 1) * TILE).min(w));
+        let (first, last) = (j0, j0 + rows - 1);
+        // Blank rows of the column: filled unless held, never blended.
+        let traced = !blank(tx, first) || !blank(tx, last);
+        if traced {
+            // The band's top and bottom blends, pixel by pixel.
+            let mut i = x0;
+            while i < x1 {
+                let i0 = i / q * q;
+                let i1 = (i0 + q).min(last_i);
+                let end = (i0 + q).min(x1);
+                let a = Px::load(&store.get(i0, j0));
+                let c = Px::load(&store.get(i0, j1));
+                let ab = Px::load(&store.get(i1, j0)).sub(a);
+                let cd = Px::load(&store.get(i1, j1)).sub(c);
+                for x in i..end {
+                    let k = (x - i0) as usize;
+                    // `fx = 0` in the last column (`i1 == i0`).
+                    let fx = if i1 == i0 { Px::splat(0.0) } else { fxs[k] };
+                    let t = a.lerp(ab, fx);
+                    let l = (x - x0) as usize;
+                    top[l] = t;
+                    diff[l] = c.lerp(cd, fx).sub(t);
+                }
+                i = end;
+            }
+        }
+        let n = (x1 - x0) as usize;
+        for r in 0..rows {
+            let j = j0 + r;
+            // Where the row's pixel `x0` is in `out`.
+            let at = (r * w + x0) as usize;
+            if blank(tx, j) {
+                if !held(tx, j) {
+                    out.blank(at, at + n);
+                }
+                continue;
+            }
+            let fy = fys[r as usize];
+            let vals = top[..n].iter().zip(&diff[..n]);
+            out.span(at, vals.map(|(&t, &d)| t.lerp(d, fy)));
+        }
+    }
 }
 
 /// Spacings up to this have their bilinear fractions tabled per row (the
@@ -397,12 +449,14 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
     };
     // `fx` of the pixel `k` past its sample column, as `bilinear` computes
     // it (`k / q`), without a division per pixel.
-    let mut fxs = [0.0f32; FX_TABLE];
-    if q > 1 && how.recon == Reconstruct::Bilinear {
+    let mut fxs = [Px::splat(0.0); FX_TABLE];
+    let tabled = q as usize <= FX_TABLE;
+    if q > 1 && how.recon == Reconstruct::Bilinear && tabled {
         for (k, f) in fxs.iter_mut().enumerate().take(q as usize) {
-            *f = k as f32 / q as f32;
+            *f = Px::splat(k as f32 / q as f32);
         }
     }
+    let fy = Px::splat(fy);
     let mut tx = 0;
     while tx < tiles.x {
         if blank[tx as usize] {
@@ -421,9 +475,8 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
         tx += 1;
         if q == 1 {
             let src = store.tile_row(x0 / TILE, ty, j % TILE);
-            for i in x0..x1 {
-                out.put(i as usize, src[(i - x0) as usize]);
-            }
+            let n = (x1 - x0) as usize;
+            out.span(x0 as usize, src[..n].iter().map(Px::load));
             continue;
         }
         match how.recon {
@@ -431,38 +484,40 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
                 let sj = ((j + q / 2) / q * q).min(last_j);
                 for i in x0..x1 {
                     let si = ((i + q / 2) / q * q).min(last_i);
-                    out.put(i as usize, store.get(si, sj));
+                    out.put(i as usize, Px::load(&store.get(si, sj)));
                 }
             }
             Reconstruct::Bilinear => {
                 let mut i = x0;
                 while i < x1 {
                     // The pixels up to the next sample column share their
-                    // four samples.
+                    // four samples, loaded once; each pixel is then blended
+                    // and converted in registers, as `bilinear` computes
+                    // it operation for operation.
                     let i0 = i / q * q;
                     let i1 = (i0 + q).min(last_i);
                     let end = (i0 + q).min(x1);
-                    let (a, b) = (store.get(i0, j0), store.get(i1, j0));
-                    let (c, d) = (store.get(i0, j1), store.get(i1, j1));
-                    let (mut ab, mut cd) = ([0.0f32; 4], [0.0f32; 4]);
-                    for ch in 0..4 {
-                        ab[ch] = b[ch] - a[ch];
-                        cd[ch] = d[ch] - c[ch];
+                    let a = Px::load(&store.get(i0, j0));
+                    let c = Px::load(&store.get(i0, j1));
+                    let ab = Px::load(&store.get(i1, j0)).sub(a);
+                    let cd = Px::load(&store.get(i1, j1)).sub(c);
+                    let blend = |fx: Px| {
+                        let top = a.lerp(ab, fx);
+                        top.lerp(c.lerp(cd, fx).sub(top), fy)
+                    };
+                    let (k0, k1) = ((i - i0) as usize, (end - i0) as usize);
+                    let at = i0 as usize;
+                    if i1 == i0 {
+                        // The last column: `fx = 0` throughout.
+                        let v = blend(Px::splat(0.0));
+                        out.span(at + k0, std::iter::repeat_n(v, k1 - k0));
+                    } else if tabled {
+                        out.span(at + k0, fxs[k0..k1].iter().map(|&fx| blend(fx)));
+                    } else {
+                        let fx = |k: usize| Px::splat(k as f32 / q as f32);
+                        out.span(at + k0, (k0..k1).map(|k| blend(fx(k))));
                     }
-                    let s4 = [a, ab, c, cd];
-                    while i < end {
-                        // As `bilinear`, operation for operation.
-                        let k = (i - i0) as usize;
-                        let fx = if i1 == i0 {
-                            0.0
-                        } else if k < FX_TABLE {
-                            fxs[k]
-                        } else {
-                            k as f32 / q as f32
-                        };
-                        out.put(i as usize, blend4(&s4, fx, fy));
-                        i += 1;
-                    }
+                    i = end;
                 }
             }
         }
