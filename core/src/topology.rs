@@ -115,95 +115,210 @@ fn sorted_face(tets: &[[VertId; 4]], s: u32) -> [u32; 3] {
     k
 }
 
-/// Slots per parallel run of buckets: large enough to amortise a task,
-/// small enough to balance two to a few dozen threads.
-const RUN_SLOTS: usize = 1 << 16;
+/// The smallest vertex id of each of a cell's four faces (face `i` is
+/// opposite vertex `i`): the cell's smallest id, or for the face opposite
+/// it, the second smallest. The same as `sorted_face(..)[0]` for each slot,
+/// at a fraction of its cost.
+#[inline]
+fn face_mins(t: &[VertId; 4]) -> [u32; 4] {
+    let v = t.map(|x| x.0);
+    let mut low = 0;
+    for i in 1..4 {
+        if v[i] < v[low] {
+            low = i;
+        }
+    }
+    let mut second = u32::MAX;
+    for (i, &x) in v.iter().enumerate() {
+        if i != low && x < second {
+            second = x;
+        }
+    }
+    [0, 1, 2, 3].map(|i| if i == low { second } else { v[low] })
+}
+
+/// The bucketing of the face slots: which vertices share a bin, and how
+/// the cells are cut into chunks for the two counting passes.
+#[derive(Clone, Copy, Debug)]
+struct Bins {
+    /// A vertex `v` is in bin `v >> shift`.
+    shift: u32,
+    /// Number of bins.
+    count: usize,
+    /// Cells per chunk of the counting and scattering passes.
+    chunk: usize,
+}
+
+/// Vertices per bin at least (a bin's local counts fit the L1 cache).
+const MIN_BIN_SHIFT: u32 = 10;
+/// At most this many bins, and this many chunks of cells, so the per-chunk
+/// counts stay small (at most 16 MiB) whatever the mesh's size.
+const MAX_BINS: usize = 1 << 14;
+const MAX_CHUNKS: usize = 256;
+/// Cells per chunk at least: a task's worth of work.
+const MIN_CHUNK: usize = 1 << 14;
+
+impl Bins {
+    fn new(nv: usize, nt: usize) -> Bins {
+        let mut shift = MIN_BIN_SHIFT;
+        while (nv >> shift) + 1 > MAX_BINS {
+            shift += 1;
+        }
+        Bins {
+            shift,
+            count: (nv >> shift) + 1,
+            chunk: nt.div_ceil(MAX_CHUNKS).max(MIN_CHUNK),
+        }
+    }
+
+    #[inline]
+    fn of(&self, v: u32) -> usize {
+        (v >> self.shift) as usize
+    }
+}
+
+/// A thread's scratch for matching the slots of one bin.
+#[derive(Default)]
+struct BinScratch {
+    /// Per slot of the bin: (other two vertices, slot), in slot order.
+    keyed: Vec<(u64, u32)>,
+    /// Per slot of the bin: its smallest vertex, less the bin's first.
+    local: Vec<u32>,
+    /// The same, counting-sorted by smallest vertex.
+    sorted: Vec<(u64, u32)>,
+    /// Bucket starts in `sorted`, per vertex of the bin.
+    start: Vec<u32>,
+    /// The next free position of each bucket while scattering.
+    fill: Vec<u32>,
+}
 
 /// The face slots bucketed by smallest vertex, each bucket sorted by
 /// (other two vertices, slot), with `matched(group)` called on every group
 /// of one or two slots (one face), in parallel. Returns the slot array and
 /// the boundary slots (groups of one) in bucket order.
+///
+/// Two counting sorts, both parallel and deterministic: the cells are cut
+/// into fixed chunks, each chunk counts its slots per bin of vertices and
+/// then scatters them to its own positions in each bin (so a bin holds its
+/// slots in slot order whatever the thread count); then each bin, on its
+/// own, counting-sorts its slots by smallest vertex and sorts each
+/// vertex's bucket. No stage has a serial pass over the slots.
 fn match_faces(
     nv: usize,
     tets: &[[VertId; 4]],
     matched: impl Fn(&[u32]) + Sync,
-) -> Result<(Vec<u32>, Vec<u32>), MeshError> {
+) -> Result<(Vec<AtomicU32>, Vec<u32>), MeshError> {
     let slots_n = tets.len() * 4;
-    // Bucket start per smallest vertex (counting sort).
-    let mut start = vec![0u32; nv + 1];
-    for s in 0..slots_n as u32 {
-        start[sorted_face(tets, s)[0] as usize + 1] += 1;
-    }
-    for v in 0..nv {
-        start[v + 1] += start[v];
-    }
-    let mut slots = vec![0u32; slots_n];
-    {
-        let mut fill = start.clone();
-        for s in 0..slots_n as u32 {
-            let pos = &mut fill[sorted_face(tets, s)[0] as usize];
-            slots[*pos as usize] = s;
-            *pos += 1;
-        }
-    }
-    // Runs of whole buckets, about RUN_SLOTS slots each.
-    let mut runs: Vec<(usize, usize)> = Vec::new();
-    let mut v0 = 0;
-    for v in 0..nv {
-        if (start[v + 1] - start[v0]) as usize >= RUN_SLOTS || v + 1 == nv {
-            runs.push((v0, v + 1));
-            v0 = v + 1;
-        }
-    }
-    let mut parts: Vec<(usize, usize, &mut [u32])> = Vec::with_capacity(runs.len());
-    let mut rest: &mut [u32] = &mut slots;
-    for &(a, b) in &runs {
-        let (head, tail) = rest.split_at_mut((start[b] - start[a]) as usize);
-        parts.push((a, b, head));
-        rest = tail;
-    }
-    let start = &start;
-    let results: Vec<Result<Vec<u32>, MeshError>> = parts
-        .into_par_iter()
-        .map(|(a, b, run)| {
-            let base = start[a] as usize;
-            let mut keyed: Vec<(u64, u32)> = Vec::new();
-            let mut boundary = Vec::new();
-            for v in a..b {
-                let bucket = &mut run[start[v] as usize - base..start[v + 1] as usize - base];
-                keyed.clear();
-                keyed.extend(bucket.iter().map(|&s| {
-                    let k = sorted_face(tets, s);
-                    (((k[1] as u64) << 32) | k[2] as u64, s)
-                }));
-                keyed.sort_unstable();
-                for (d, &(_, s)) in bucket.iter_mut().zip(&keyed) {
-                    *d = s;
+    let bins = Bins::new(nv, tets.len());
+    // Per chunk of cells, its slots per bin.
+    let mut place: Vec<Vec<u32>> = tets
+        .par_chunks(bins.chunk)
+        .map(|chunk| {
+            let mut count = vec![0u32; bins.count];
+            for t in chunk {
+                for m in face_mins(t) {
+                    count[bins.of(m)] += 1;
                 }
+            }
+            count
+        })
+        .collect();
+    // Bin starts, and each chunk's first position in each bin (chunks in
+    // order within a bin).
+    let mut bin_start = vec![0u32; bins.count + 1];
+    let mut at = 0u32;
+    for b in 0..bins.count {
+        bin_start[b] = at;
+        for chunk in place.iter_mut() {
+            let n = chunk[b];
+            chunk[b] = at;
+            at += n;
+        }
+    }
+    bin_start[bins.count] = at;
+    let slots: Vec<AtomicU32> = (0..slots_n)
+        .into_par_iter()
+        .map(|_| AtomicU32::new(0))
+        .collect();
+    tets.par_chunks(bins.chunk)
+        .zip(place.par_iter_mut())
+        .enumerate()
+        .for_each(|(c, (chunk, pos))| {
+            let first = (c * bins.chunk * 4) as u32;
+            for (k, t) in chunk.iter().enumerate() {
+                for (i, m) in face_mins(t).into_iter().enumerate() {
+                    let p = &mut pos[bins.of(m)];
+                    slots[*p as usize].store(first + (4 * k + i) as u32, Ordering::Relaxed);
+                    *p += 1;
+                }
+            }
+        });
+    drop(place);
+    let results: Vec<Result<Vec<u32>, MeshError>> = (0..bins.count)
+        .into_par_iter()
+        .map_init(BinScratch::default, |s, b| {
+            let region = &slots[bin_start[b] as usize..bin_start[b + 1] as usize];
+            let first_v = (b as u32) << bins.shift;
+            let width = (1usize << bins.shift).min(nv.saturating_sub(first_v as usize));
+            s.keyed.clear();
+            s.local.clear();
+            s.start.clear();
+            s.start.resize(width + 1, 0);
+            for slot in region {
+                let id = slot.load(Ordering::Relaxed);
+                let k = sorted_face(tets, id);
+                let v = k[0] - first_v;
+                s.keyed.push((((k[1] as u64) << 32) | k[2] as u64, id));
+                s.local.push(v);
+                s.start[v as usize + 1] += 1;
+            }
+            for v in 0..width {
+                s.start[v + 1] += s.start[v];
+            }
+            s.sorted.clear();
+            s.sorted.resize(s.keyed.len(), (0, 0));
+            s.fill.clear();
+            s.fill.extend_from_slice(&s.start);
+            for (e, &v) in s.keyed.iter().zip(&s.local) {
+                let p = &mut s.fill[v as usize];
+                s.sorted[*p as usize] = *e;
+                *p += 1;
+            }
+            let mut boundary = Vec::new();
+            let mut group = [0u32; 2];
+            for v in 0..width {
+                let bucket = &mut s.sorted[s.start[v] as usize..s.start[v + 1] as usize];
+                bucket.sort_unstable();
                 let mut i = 0;
-                while i < keyed.len() {
-                    let key = keyed[i].0;
+                while i < bucket.len() {
+                    let key = bucket[i].0;
                     let mut j = i + 1;
-                    while j < keyed.len() && keyed[j].0 == key {
+                    while j < bucket.len() && bucket[j].0 == key {
                         j += 1;
                     }
                     if j - i > 2 {
                         return Err(MeshError::NonManifold {
-                            face: [v as u32, (key >> 32) as u32, key as u32],
+                            face: [first_v + v as u32, (key >> 32) as u32, key as u32],
                             count: j - i,
-                            first: keyed[i..j]
+                            first: bucket[i..j]
                                 .iter()
                                 .take(3)
                                 .map(|e| (e.1 / 4) as usize)
                                 .collect(),
                         });
                     }
-                    if j - i == 1 {
-                        boundary.push(bucket[i]);
+                    for (g, e) in group.iter_mut().zip(&bucket[i..j]) {
+                        *g = e.1;
                     }
-                    matched(&bucket[i..j]);
+                    if j - i == 1 {
+                        boundary.push(group[0]);
+                    }
+                    matched(&group[..j - i]);
                     i = j;
                 }
+            }
+            for (slot, e) in region.iter().zip(s.sorted.iter()) {
+                slot.store(e.1, Ordering::Relaxed);
             }
             Ok(boundary)
         })
@@ -219,6 +334,7 @@ fn match_faces(
 /// vertices, in parallel; the same whatever the thread count.
 pub fn build_adjacency(nv: usize, tets: &[[VertId; 4]]) -> Result<Adjacency, MeshError> {
     let nb: Vec<AtomicU32> = (0..tets.len() * 4)
+        .into_par_iter()
         .map(|_| AtomicU32::new(Neighbor::NONE.bits()))
         .collect();
     let link = |from: u32, to: u32| {
@@ -263,7 +379,7 @@ pub fn face_table(nv: usize, tets: &[[VertId; 4]], neighbors: &[[Neighbor; 4]]) 
     let mut tet_faces = vec![[FaceId::NONE; 4]; nt];
     let mut boundary_faces = Vec::new();
     let mut boundary_vertex = vec![false; nv];
-    for s in slots {
+    for s in slots.into_iter().map(AtomicU32::into_inner) {
         let (t, l) = ((s / 4) as usize, (s % 4) as usize);
         let other = neighbors[t][l].get();
         if let Some((n, back)) = other {
@@ -384,9 +500,10 @@ mod tests {
 
     #[test]
     fn same_result_whatever_the_thread_count() {
-        // 40,000 cells: 160,000 slots, so several parallel runs.
+        // 40,000 cells: three chunks of cells and ten bins of vertices.
         let (nv, tets) = block(21);
-        assert!(tets.len() * 4 > 2 * RUN_SLOTS);
+        let bins = Bins::new(nv, tets.len());
+        assert!(bins.count > 2 && tets.len() > 2 * bins.chunk);
         let run = |threads| {
             rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
