@@ -40,6 +40,7 @@
 //!   ([`MeshError::NonManifold`]).
 
 use crate::ids::{Neighbor, TetId, VertId};
+use crate::progress::{Progress, Silent};
 pub use crate::topology::Topology;
 use crate::topology::{build_adjacency, face_table, BoundarySlot};
 use glam::Vec3;
@@ -77,7 +78,7 @@ impl Field {
 
     /// The number of NaN and infinite values.
     pub fn non_finite(&self) -> usize {
-        self.values.iter().filter(|v| !v.is_finite()).count()
+        self.values.par_iter().filter(|v| !v.is_finite()).count()
     }
 
     /// Check that every value is finite, naming the first point that is not:
@@ -96,9 +97,35 @@ impl Field {
 
     /// Minimum and maximum over finite values, or `None` when there is none.
     pub fn range(&self) -> Option<(f32, f32)> {
-        let mut it = self.values.iter().copied().filter(|v| v.is_finite());
-        let first = it.next()?;
-        Some(it.fold((first, first), |(lo, hi), v| (lo.min(v), hi.max(v))))
+        // Min and max are exact, so the parallel reduction is the
+        // sequential fold's result.
+        let empty = || (f32::INFINITY, f32::NEG_INFINITY);
+        let (lo, hi) = self
+            .values
+            .par_iter()
+            .filter(|v| v.is_finite())
+            .fold(empty, |(lo, hi), &v| (least(lo, v), most(hi, v)))
+            .reduce(empty, |(a, b), (c, d)| (least(a, c), most(b, d)));
+        (lo <= hi).then_some((lo, hi))
+    }
+}
+
+/// The lesser of two finite values, `-0` below `0`, so a parallel
+/// reduction gives the same zero whatever its order.
+fn least(a: f32, b: f32) -> f32 {
+    if b < a || (b == a && b.is_sign_negative()) {
+        b
+    } else {
+        a
+    }
+}
+
+/// The greater of two finite values, `0` above `-0`.
+fn most(a: f32, b: f32) -> f32 {
+    if b > a || (b == a && b.is_sign_positive()) {
+        b
+    } else {
+        a
     }
 }
 
@@ -225,6 +252,11 @@ pub struct Mesh {
     fields: Vec<Field>,
     active: usize,
     report: MeshReport,
+    /// The bounding box, found while the positions were checked.
+    bounds: (Vec3, Vec3),
+    /// The sum of the cells' volumes ([`Mesh::volume`]), taken in the
+    /// parallel pass that reorients them.
+    volume: f64,
 }
 
 impl fmt::Debug for Mesh {
@@ -278,6 +310,14 @@ impl Mesh {
     /// assert_eq!(mesh.boundary().len(), 4);
     /// ```
     pub fn new(parts: MeshParts) -> Result<Mesh, MeshError> {
+        Mesh::new_with(parts, &Silent)
+    }
+
+    /// [`Mesh::new`], saying to `progress` which stage is under way (a
+    /// note on the caller's current work: the checks of the points and
+    /// cells, then the topology), so a long load's report moves while the
+    /// mesh is built. Only notes are given, no steps.
+    pub fn new_with(parts: MeshParts, progress: &dyn Progress) -> Result<Mesh, MeshError> {
         let MeshParts {
             positions,
             mut tets,
@@ -300,13 +340,18 @@ impl Mesh {
         }
         // Every pass below is a parallel map, count or first-position
         // search, so its result does not depend on the thread count.
-        if let Some(i) = positions.par_iter().position_first(|p| !p.is_finite()) {
+        progress.advance(0, "checking the points");
+        let (lo, hi, finite) = bounds(&positions);
+        if !finite {
+            let i = positions
+                .par_iter()
+                .position_first(|p| !p.is_finite())
+                .unwrap_or(0);
             return Err(MeshError::NonFinite {
                 vertex: i,
                 value: positions[i].to_array(),
             });
         }
-        let (lo, hi) = bounds(&positions);
         let diagonal = (hi.as_dvec3() - lo.as_dvec3()).length();
         if nv > 0 && diagonal > f32::MAX as f64 {
             return Err(MeshError::Extent(diagonal));
@@ -324,32 +369,38 @@ impl Mesh {
             warnings,
             ..MeshReport::default()
         };
-        let out_of_range = |t: &[VertId; 4]| t.iter().find(|v| v.idx() >= nv).copied();
-        if let Some(i) = tets
-            .par_iter()
-            .position_first(|t| out_of_range(t).is_some())
-        {
+        progress.advance(0, "checking the cells");
+        // One pass over the cells: indices, repeated vertices and the
+        // orientation by the exact predicate; then one tally of the result.
+        let mut signs: Vec<Sign> = tets.par_iter().map(|t| Sign::of(t, &positions)).collect();
+        let tally = Tally::of(&signs);
+        if tally.out_of_range > 0 {
+            let i = signs
+                .par_iter()
+                .position_first(|&s| s == Sign::OutOfRange)
+                .unwrap_or(0);
             return Err(MeshError::IndexOutOfRange {
                 tet: i,
-                vertex: out_of_range(&tets[i]).map_or(u32::MAX, |v| v.0),
+                vertex: tets[i]
+                    .iter()
+                    .find(|v| v.idx() >= nv)
+                    .map_or(u32::MAX, |v| v.0),
                 vertices: nv,
             });
         }
-        let repeats = |t: &[VertId; 4]| {
-            let [a, b, c, d] = *t;
-            a == b || a == c || a == d || b == c || b == d || c == d
-        };
-        report.dropped_repeated = tets.par_iter().filter(|t| repeats(t)).count();
+        report.dropped_repeated = tally.repeats;
         // Input positions of the kept cells, for error messages; `None`
         // while they are the identity (no cell dropped), which costs nothing.
         let mut input_index: Option<Vec<u32>> = None;
         if report.dropped_repeated > 0 {
             input_index = Some(
                 (0..tets.len() as u32)
-                    .filter(|&i| !repeats(&tets[i as usize]))
+                    .filter(|&i| signs[i as usize] != Sign::Repeats)
                     .collect(),
             );
-            tets.retain(|t| !repeats(t));
+            let keep: Vec<bool> = signs.par_iter().map(|&s| s != Sign::Repeats).collect();
+            retain_by(&mut tets, &keep);
+            retain_by(&mut signs, &keep);
             report.warnings.push(format!(
                 "dropped {} tetrahedra that repeat a vertex id",
                 report.dropped_repeated
@@ -361,33 +412,25 @@ impl Mesh {
                 n => MeshError::AllRepeated(n),
             });
         }
-        // Orientation by the exact predicate.
-        let mut signs: Vec<i8> = tets
-            .par_iter()
-            .map(|t| {
-                let v = orient(
-                    positions[t[0].idx()],
-                    positions[t[1].idx()],
-                    positions[t[2].idx()],
-                    positions[t[3].idx()],
-                );
-                if v > 0.0 {
-                    1
-                } else if v < 0.0 {
-                    -1
-                } else {
-                    0
-                }
-            })
-            .collect();
-        let negative = signs.par_iter().filter(|&&s| s < 0).count();
-        let positive = signs.par_iter().filter(|&&s| s > 0).count();
+        let (negative, positive) = (tally.negative, tally.positive);
         let flip_flat = negative > positive;
-        tets.par_iter_mut().zip(&signs).for_each(|(t, &s)| {
-            if s < 0 || (s == 0 && flip_flat) {
-                t.swap(2, 3);
-            }
-        });
+        // Reoriented and summed in one pass, by fixed chunks of cells.
+        let mut volume: f64 = tets
+            .par_chunks_mut(VOLUME_CHUNK)
+            .zip(signs.par_chunks(VOLUME_CHUNK))
+            .map(|(ts, ss)| {
+                let mut sum = 0.0;
+                for (t, &s) in ts.iter_mut().zip(ss) {
+                    if s == Sign::Negative || (s == Sign::Flat && flip_flat) {
+                        t.swap(2, 3);
+                    }
+                    sum += signed_volume(&positions, t);
+                }
+                sum
+            })
+            .collect::<Vec<f64>>()
+            .into_iter()
+            .sum();
         let in_input = |e: MeshError, input_index: &Option<Vec<u32>>| match (e, input_index) {
             (MeshError::NonManifold { face, count, first }, Some(ix)) => MeshError::NonManifold {
                 face,
@@ -396,6 +439,7 @@ impl Mesh {
             },
             (other, _) => other,
         };
+        progress.advance(0, "building the topology");
         // Repeated cells show in the adjacency: twins (a cell whose four
         // neighbours are one cell) or, with three copies, a face of three.
         let adjacency = match build_adjacency(nv, &tets) {
@@ -410,6 +454,7 @@ impl Mesh {
                     retain_by(&mut tets, &keep);
                     retain_by(&mut ix, &keep);
                     retain_by(&mut signs, &keep);
+                    volume = total_volume(&positions, &tets);
                     input_index = Some(ix);
                     report.dropped_duplicate = dropped;
                     report.warnings.push(format!(
@@ -420,12 +465,14 @@ impl Mesh {
             }
         };
         drop(input_index);
-        let zero_volume: Vec<bool> = signs.par_iter().map(|&s| s == 0).collect();
-        let negative = signs.par_iter().filter(|&&s| s < 0).count();
-        let positive = signs.par_iter().filter(|&&s| s > 0).count();
-        report.inverted = positive.min(negative);
-        report.reoriented = negative;
-        report.zero_volume = zero_volume.par_iter().filter(|&&z| z).count();
+        let zero_volume: Vec<bool> = signs.par_iter().map(|&s| s == Sign::Flat).collect();
+        let tally = match report.dropped_duplicate {
+            0 => tally,
+            _ => Tally::of(&signs),
+        };
+        report.inverted = tally.positive.min(tally.negative);
+        report.reoriented = tally.negative;
+        report.zero_volume = tally.flat;
         drop(signs);
         Ok(Mesh {
             positions: positions.into(),
@@ -436,6 +483,8 @@ impl Mesh {
             fields,
             active: 0,
             report,
+            bounds: (lo, hi),
+            volume,
         })
     }
 
@@ -581,7 +630,7 @@ impl Mesh {
 
     /// Axis-aligned bounding box `(min, max)`.
     pub fn bounds(&self) -> (Vec3, Vec3) {
-        bounds(&self.positions)
+        self.bounds
     }
 
     /// Length of the bounding-box diagonal.
@@ -604,16 +653,36 @@ impl Mesh {
 
     /// Signed volume of tetrahedron `t`, in f64.
     pub fn tet_volume(&self, t: TetId) -> f64 {
-        let [a, b, c, d] = self.tet_points(t).map(|p| p.as_dvec3());
-        (b - a).cross(c - a).dot(d - a) / 6.0
+        signed_volume(&self.positions, &self.tets[t.idx()])
     }
 
-    /// Sum of all tetrahedron volumes, in f64.
+    /// Sum of all tetrahedron volumes, in f64: [`Mesh::tet_volume`] summed
+    /// in order within fixed chunks of [`VOLUME_CHUNK`] cells, and the
+    /// chunks' sums in order, so the same whatever the thread count (and a
+    /// plain sequential sum for a mesh of one chunk). Taken once, when the
+    /// mesh is built.
     pub fn volume(&self) -> f64 {
-        (0..self.tets.len())
-            .map(|t| self.tet_volume(TetId(t as u32)))
-            .sum()
+        self.volume
     }
+}
+
+/// Cells per chunk of the volume's sum ([`Mesh::volume`]).
+pub const VOLUME_CHUNK: usize = 1 << 16;
+
+/// The signed volume of cell `t`, in f64.
+#[inline]
+fn signed_volume(positions: &[Vec3], t: &[VertId; 4]) -> f64 {
+    let [a, b, c, d] = t.map(|v| positions[v.idx()].as_dvec3());
+    (b - a).cross(c - a).dot(d - a) / 6.0
+}
+
+/// The sum of the cells' volumes, as [`Mesh::volume`] defines it.
+fn total_volume(positions: &[Vec3], tets: &[[VertId; 4]]) -> f64 {
+    tets.par_chunks(VOLUME_CHUNK)
+        .map(|ts| ts.iter().map(|t| signed_volume(positions, t)).sum::<f64>())
+        .collect::<Vec<f64>>()
+        .into_iter()
+        .sum()
 }
 
 /// Whether some cell shares all four faces with one other cell (the two have
@@ -649,14 +718,93 @@ fn retain_by<T>(v: &mut Vec<T>, keep: &[bool]) {
     v.retain(|_| k.next().copied().unwrap_or(true));
 }
 
-/// The axis-aligned bounding box of `positions` (min and max are exact, so
-/// the parallel reduction is the sequential fold's result).
-fn bounds(positions: &[Vec3]) -> (Vec3, Vec3) {
-    let empty = || (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+/// The axis-aligned bounding box of `positions` and whether every
+/// coordinate is finite, in one pass (min and max are exact, so the
+/// parallel reduction is the sequential fold's result).
+fn bounds(positions: &[Vec3]) -> (Vec3, Vec3, bool) {
+    let empty = || {
+        (
+            Vec3::splat(f32::INFINITY),
+            Vec3::splat(f32::NEG_INFINITY),
+            true,
+        )
+    };
     positions
         .par_iter()
-        .fold(empty, |(lo, hi), &p| (lo.min(p), hi.max(p)))
-        .reduce(empty, |(a, b), (c, d)| (a.min(c), b.max(d)))
+        .fold(empty, |(lo, hi, ok), &p| {
+            (lo.min(p), hi.max(p), ok && p.is_finite())
+        })
+        .reduce(empty, |(a, b, x), (c, d, y)| (a.min(c), b.max(d), x && y))
+}
+
+/// What the first pass over the cells finds in one: its orientation by
+/// the exact predicate, or why it has none.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Sign {
+    /// Negative volume: reoriented.
+    Negative,
+    /// Exactly flat: kept, in the majority's orientation.
+    Flat,
+    /// Positive volume.
+    Positive,
+    /// Repeats a vertex id: dropped.
+    Repeats,
+    /// Names a vertex that does not exist: an error.
+    OutOfRange,
+}
+
+impl Sign {
+    #[inline]
+    fn of(t: &[VertId; 4], positions: &[Vec3]) -> Sign {
+        let [a, b, c, d] = *t;
+        let [Some(&pa), Some(&pb), Some(&pc), Some(&pd)] = t.map(|v| positions.get(v.idx()))
+        else {
+            return Sign::OutOfRange;
+        };
+        if a == b || a == c || a == d || b == c || b == d || c == d {
+            return Sign::Repeats;
+        }
+        let v = orient(pa, pb, pc, pd);
+        if v > 0.0 {
+            Sign::Positive
+        } else if v < 0.0 {
+            Sign::Negative
+        } else {
+            Sign::Flat
+        }
+    }
+}
+
+/// How many cells have each [`Sign`].
+#[derive(Clone, Copy, Debug, Default)]
+struct Tally {
+    negative: usize,
+    flat: usize,
+    positive: usize,
+    repeats: usize,
+    out_of_range: usize,
+}
+
+impl Tally {
+    fn of(signs: &[Sign]) -> Tally {
+        let add = |mut t: Tally, s: &Sign| {
+            match s {
+                Sign::Negative => t.negative += 1,
+                Sign::Flat => t.flat += 1,
+                Sign::Positive => t.positive += 1,
+                Sign::Repeats => t.repeats += 1,
+                Sign::OutOfRange => t.out_of_range += 1,
+            }
+            t
+        };
+        signs.par_iter().fold(Tally::default, add).reduce(Tally::default, |a, b| Tally {
+            negative: a.negative + b.negative,
+            flat: a.flat + b.flat,
+            positive: a.positive + b.positive,
+            repeats: a.repeats + b.repeats,
+            out_of_range: a.out_of_range + b.out_of_range,
+        })
+    }
 }
 
 #[cfg(test)]

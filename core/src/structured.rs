@@ -52,39 +52,59 @@ pub fn tet_count(dims: [usize; 3]) -> usize {
 
 /// The five tetrahedra of cell `(i, j, k)`, central one first.
 pub fn cell_tets(dims: [usize; 3], i: usize, j: usize, k: usize) -> [[VertId; 4]; 5] {
-    let table = if (i + j + k).is_multiple_of(2) {
-        &EVEN
-    } else {
-        &ODD
-    };
-    let base = point_id(dims, i, j, k);
-    // Corner (a, b, c) is `a + ni b + ni nj c` past the cell's first point.
-    let (di, dj) = (dims[0], dims[0] * dims[1]);
-    table.map(|tet| tet.map(|(a, b, c)| VertId((base + a + di * b + dj * c) as u32)))
+    Offsets::new(dims).cell(dims, i, j, k)
+}
+
+/// Each table entry's corners as id offsets from the cell's first point
+/// (corner `(a, b, c)` is `a + ni b + ni nj c` past it), for one grid:
+/// taken once per split, so a cell is twenty additions.
+struct Offsets {
+    even: [[u32; 4]; 5],
+    odd: [[u32; 4]; 5],
+}
+
+impl Offsets {
+    fn new(dims: [usize; 3]) -> Offsets {
+        let (di, dj) = (dims[0], dims[0] * dims[1]);
+        let off = |table: &[[Corner; 4]; 5]| {
+            table.map(|tet| tet.map(|(a, b, c)| (a + di * b + dj * c) as u32))
+        };
+        Offsets {
+            even: off(&EVEN),
+            odd: off(&ODD),
+        }
+    }
+
+    #[inline]
+    fn cell(&self, dims: [usize; 3], i: usize, j: usize, k: usize) -> [[VertId; 4]; 5] {
+        let table = if (i + j + k).is_multiple_of(2) {
+            &self.even
+        } else {
+            &self.odd
+        };
+        let base = point_id(dims, i, j, k) as u32;
+        table.map(|tet| tet.map(|o| VertId(base + o)))
+    }
 }
 
 /// Split a whole grid of `dims` points, cells in `i`-fastest order.
 ///
-/// Rows of cells (fixed `j`, `k`) are split in parallel, each straight
-/// into its place in the output, so the result is the same whatever the
-/// thread count. The caller is responsible for `ni * nj * nk` fitting a
-/// `u32`.
+/// Cells are split in parallel, each collected straight into its place in
+/// the output (no array filled first and then overwritten), so the result
+/// is the same whatever the thread count. The caller is responsible for
+/// `ni * nj * nk` fitting a `u32`.
 pub fn split(dims: [usize; 3]) -> Vec<[VertId; 4]> {
-    let n = tet_count(dims);
-    let mut out = vec![[VertId(0); 4]; n];
+    let n = tet_count(dims) / 5;
     if n == 0 {
-        return out;
+        return Vec::new();
     }
-    let rows = dims[1] - 1;
-    out.par_chunks_mut(5 * (dims[0] - 1))
-        .enumerate()
-        .for_each(|(r, row)| {
-            let (j, k) = (r % rows, r / rows);
-            for (i, cell) in row.chunks_exact_mut(5).enumerate() {
-                cell.copy_from_slice(&cell_tets(dims, i, j, k));
-            }
-        });
-    out
+    let (ci, cj) = (dims[0] - 1, dims[1] - 1);
+    let offsets = Offsets::new(dims);
+    let cells: Vec<[[VertId; 4]; 5]> = (0..n)
+        .into_par_iter()
+        .map(|c| offsets.cell(dims, c % ci, (c / ci) % cj, c / (ci * cj)))
+        .collect();
+    cells.into_flattened()
 }
 
 #[cfg(test)]

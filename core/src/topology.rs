@@ -116,25 +116,14 @@ fn sorted_face(tets: &[[VertId; 4]], s: u32) -> [u32; 3] {
 }
 
 /// The smallest vertex id of each of a cell's four faces (face `i` is
-/// opposite vertex `i`): the cell's smallest id, or for the face opposite
-/// it, the second smallest. The same as `sorted_face(..)[0]` for each slot,
-/// at a fraction of its cost.
+/// opposite vertex `i`), from the minima of the two vertex pairs: six
+/// branch-free minima, the same as `sorted_face(..)[0]` for each slot at a
+/// fraction of its cost (the counting passes take it twice per cell).
 #[inline]
 fn face_mins(t: &[VertId; 4]) -> [u32; 4] {
-    let v = t.map(|x| x.0);
-    let mut low = 0;
-    for i in 1..4 {
-        if v[i] < v[low] {
-            low = i;
-        }
-    }
-    let mut second = u32::MAX;
-    for (i, &x) in v.iter().enumerate() {
-        if i != low && x < second {
-            second = x;
-        }
-    }
-    [0, 1, 2, 3].map(|i| if i == low { second } else { v[low] })
+    let [a, b, c, d] = t.map(|x| x.0);
+    let (ab, cd) = (a.min(b), c.min(d));
+    [b.min(cd), a.min(cd), ab.min(d), ab.min(c)]
 }
 
 /// The bucketing of the face slots: which vertices share a bin, and how

@@ -266,9 +266,11 @@ impl<'a> Loading<'a> {
         Loading(progress)
     }
 
-    /// The mesh is being built (validation and topology): no more bytes.
-    pub(crate) fn building(&self) {
+    /// Build the mesh of `parts` (validation and topology: no more bytes),
+    /// its stages shown as notes.
+    pub(crate) fn building(&self, path: &Path, parts: MeshParts) -> Result<Mesh, ReadError> {
         self.0.advance(0, "building the mesh");
+        build_mesh(path, parts, self.0)
     }
 }
 
@@ -298,14 +300,17 @@ pub(crate) fn load_whole(
         extra: 0,
     };
     limit::check(need, "the parsed mesh").map_err(|p| ReadError::new(path, At::File, p))?;
-    loading.building();
-    build_mesh(path, parts)
+    loading.building(path, parts)
 }
 
 /// Validate parsed arrays into a [`Mesh`]; a rejection is an error about the
 /// file as a whole.
-pub(crate) fn build_mesh(path: &Path, parts: MeshParts) -> Result<Mesh, ReadError> {
-    Mesh::new(parts).map_err(|e| ReadError::new(path, At::File, Problem::Mesh(e)))
+pub(crate) fn build_mesh(
+    path: &Path,
+    parts: MeshParts,
+    progress: &dyn Progress,
+) -> Result<Mesh, ReadError> {
+    Mesh::new_with(parts, progress).map_err(|e| ReadError::new(path, At::File, Problem::Mesh(e)))
 }
 
 /// Write `bytes` to `path` atomically: a temporary file in the same folder,

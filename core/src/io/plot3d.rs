@@ -33,7 +33,7 @@
 //! image model.
 
 use super::error::{At, Fail, Problem, ReadError};
-use super::file::{build_mesh, size_of, Input, Loading};
+use super::file::{size_of, Input, Loading};
 use super::limit::{self, Need};
 use super::source::Source;
 use crate::mesh::{Field, Mesh, MeshParts};
@@ -343,7 +343,9 @@ fn read_grid(
     progress: &dyn Progress,
 ) -> Result<Grid, ReadError> {
     let n = l.n;
-    let mut positions = vec![Vec3::ZERO; n];
+    // Set in parallel (and so faulted in by the threads that decode), not
+    // by one serial fill.
+    let mut positions: Vec<Vec3> = (0..n).into_par_iter().map(|_| Vec3::ZERO).collect();
     let array = |k: u64| At32 {
         src,
         off: 12 + 4 * k * n as u64,
@@ -622,7 +624,7 @@ pub fn load_with(
         fields: u64::from(q_path.is_some()) * 5 + u64::from(l.iblank),
         extra: xyz.held(),
     };
-    limit::check(need, "the grid's dimensions").map_err(|p| err(path, At::Byte(0), p))?;
+    limit::check(need, "the grid's dimensions").map_err(|p| err(path, At::File, p))?;
     let grid = read_grid(path, &xyz.source(), &l, progress)?;
     drop(xyz);
     let parts = match &q_path {
@@ -658,8 +660,7 @@ pub fn load_with(
             parts
         }
     };
-    loading.building();
-    build_mesh(path, parts)
+    loading.building(path, parts)
 }
 
 #[cfg(test)]
