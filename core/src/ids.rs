@@ -110,6 +110,7 @@ impl Neighbor {
     }
 
     /// A neighbour from its packed bits.
+    #[cfg(test)]
     #[inline(always)]
     pub(crate) fn from_bits(bits: u32) -> Neighbor {
         Neighbor(bits)

@@ -322,10 +322,15 @@ fn match_faces(
 /// Build the compact adjacency of positively oriented tetrahedra over `nv`
 /// vertices, in parallel; the same whatever the thread count.
 pub fn build_adjacency(nv: usize, tets: &[[VertId; 4]]) -> Result<Adjacency, MeshError> {
-    let nb: Vec<AtomicU32> = (0..tets.len() * 4)
-        .into_par_iter()
-        .map(|_| AtomicU32::new(Neighbor::NONE.bits()))
-        .collect();
+    // The shared array itself, set to "no neighbour" in parallel, then
+    // written slot by slot by the matching: no second array, no copy.
+    let mut raw = Arc::<[[Neighbor; 4]]>::new_uninit_slice(tets.len());
+    Arc::make_mut(&mut raw).par_iter_mut().for_each(|c| {
+        c.write([Neighbor::NONE; 4]);
+    });
+    // SAFETY: every element was written just above.
+    let mut neighbors = unsafe { raw.assume_init() };
+    let nb = atomic_view(Arc::make_mut(&mut neighbors));
     let link = |from: u32, to: u32| {
         let n = Neighbor::new(TetId(to / 4), (to % 4) as usize);
         nb[from as usize].store(n.bits(), Ordering::Relaxed);
@@ -337,11 +342,6 @@ pub fn build_adjacency(nv: usize, tets: &[[VertId; 4]]) -> Result<Adjacency, Mes
         }
     })?;
     drop(slots);
-    // Collected straight into the shared array (one allocation, exact size).
-    let neighbors = nb
-        .chunks_exact(4)
-        .map(|c| [0, 1, 2, 3].map(|i| Neighbor::from_bits(c[i].load(Ordering::Relaxed))))
-        .collect();
     Ok(Adjacency {
         neighbors,
         boundary: boundary
@@ -352,6 +352,24 @@ pub fn build_adjacency(nv: usize, tets: &[[VertId; 4]]) -> Result<Adjacency, Mes
             })
             .collect(),
     })
+}
+
+// A neighbour is one `u32`, laid out as an `AtomicU32`.
+const _: () = assert!(
+    std::mem::size_of::<Neighbor>() == std::mem::size_of::<AtomicU32>()
+        && std::mem::align_of::<Neighbor>() == std::mem::align_of::<AtomicU32>()
+);
+
+/// The cells' neighbours as one atomic word per face slot (`4 t + i`), so
+/// the matching's parallel buckets can each write the slots they hold
+/// (relaxed stores: plain writes, each slot written by one bucket).
+fn atomic_view(cells: &mut [[Neighbor; 4]]) -> &[AtomicU32] {
+    let len = cells.len() * 4;
+    // SAFETY: `Neighbor` is `repr(transparent)` over a `u32`, whose size,
+    // alignment and bit validity are those of `AtomicU32` (asserted above),
+    // and every `u32` is a valid `Neighbor`; the exclusive borrow of the
+    // cells lasts as long as the view, so nothing else touches them.
+    unsafe { std::slice::from_raw_parts(cells.as_mut_ptr().cast::<AtomicU32>(), len) }
 }
 
 /// The full face table of `tets` over `nv` vertices, whose neighbours are
