@@ -757,8 +757,7 @@ impl Sign {
     #[inline]
     fn of(t: &[VertId; 4], positions: &[Vec3]) -> Sign {
         let [a, b, c, d] = *t;
-        let [Some(&pa), Some(&pb), Some(&pc), Some(&pd)] = t.map(|v| positions.get(v.idx()))
-        else {
+        let [Some(&pa), Some(&pb), Some(&pc), Some(&pd)] = t.map(|v| positions.get(v.idx())) else {
             return Sign::OutOfRange;
         };
         if a == b || a == c || a == d || b == c || b == d || c == d {
@@ -797,13 +796,16 @@ impl Tally {
             }
             t
         };
-        signs.par_iter().fold(Tally::default, add).reduce(Tally::default, |a, b| Tally {
-            negative: a.negative + b.negative,
-            flat: a.flat + b.flat,
-            positive: a.positive + b.positive,
-            repeats: a.repeats + b.repeats,
-            out_of_range: a.out_of_range + b.out_of_range,
-        })
+        signs
+            .par_iter()
+            .fold(Tally::default, add)
+            .reduce(Tally::default, |a, b| Tally {
+                negative: a.negative + b.negative,
+                flat: a.flat + b.flat,
+                positive: a.positive + b.positive,
+                repeats: a.repeats + b.repeats,
+                out_of_range: a.out_of_range + b.out_of_range,
+            })
     }
 }
 
@@ -977,6 +979,71 @@ mod tests {
             assert_eq!(m.zero_volume(), one.zero_volume());
             assert_eq!(m.report(), one.report());
         }
+    }
+
+    #[test]
+    fn volume_is_the_chunked_sum_on_any_thread_count() {
+        // 29^3 warped cubes: 121,945 cells, two full volume chunks and a part.
+        let n = 30;
+        let positions: Vec<Vec3> = (0..n * n * n)
+            .map(|i| {
+                let (x, y, z) = ((i % n) as f32, ((i / n) % n) as f32, (i / (n * n)) as f32);
+                Vec3::new(
+                    x + 0.2 * (y * 0.7).sin(),
+                    y * 1.1,
+                    z + 0.2 * (x * 0.3).cos(),
+                )
+            })
+            .collect();
+        let parts = MeshParts {
+            positions,
+            tets: crate::structured::split([n, n, n]),
+            ..Default::default()
+        };
+        let run = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| Mesh::new_with(parts.clone(), &Silent).unwrap())
+        };
+        let one = run(1);
+        assert!(one.tet_count() > 2 * VOLUME_CHUNK);
+        // Independent of the mesh's pass: each cell's volume, summed by chunks.
+        let want: f64 = (0..one.tet_count())
+            .collect::<Vec<_>>()
+            .chunks(VOLUME_CHUNK)
+            .map(|c| {
+                c.iter()
+                    .map(|&t| one.tet_volume(TetId(t as u32)))
+                    .sum::<f64>()
+            })
+            .sum();
+        assert_eq!(one.volume().to_bits(), want.to_bits());
+        let plain: f64 = (0..one.tet_count())
+            .map(|t| one.tet_volume(TetId(t as u32)))
+            .sum();
+        assert!((one.volume() - plain).abs() <= 1e-12 * plain);
+        let three = run(3);
+        assert_eq!(three.volume().to_bits(), one.volume().to_bits());
+        assert_eq!(three.bounds(), one.bounds());
+        let lo = parts
+            .positions
+            .iter()
+            .fold(Vec3::INFINITY, |a, &p| a.min(p));
+        assert_eq!(one.bounds().0, lo);
+    }
+
+    #[test]
+    fn field_range_takes_the_same_zero_whatever_the_order() {
+        let f = Field::new("z", vec![0.0, -0.0, 3.0, f32::NAN, -0.0, 0.0]);
+        let (lo, hi) = f.range().unwrap();
+        assert!(lo == 0.0 && lo.is_sign_negative());
+        assert_eq!(hi, 3.0);
+        let g = Field::new("z", vec![-0.0, 0.0, -0.0]);
+        let (lo, hi) = g.range().unwrap();
+        assert!(lo.is_sign_negative() && hi.is_sign_positive());
+        assert_eq!(Field::new("n", vec![f32::NAN]).range(), None);
     }
 
     #[test]

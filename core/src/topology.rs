@@ -6,17 +6,23 @@
 //!
 //! # Why it is built this way
 //! Both are built from one bucketing of the `4n` face slots (`4 t + i`, face
-//! `i` of cell `t`): a counting sort by each face's smallest vertex id into
-//! one flat `u32` array (4 bytes per slot, the only large transient), then
-//! each short bucket sorted by the face's other two vertex ids and its slot,
-//! read from the tetrahedra (nothing per slot is stored beside its id). The
-//! buckets are sorted and matched in parallel (rayon over runs of whole
-//! buckets); each slot is written by the one bucket that holds it, so the
-//! result is the same whatever the thread count, and a non-manifold face is
-//! reported as the first in bucket order, as a sequential scan finds it.
-//! Face ids follow the bucket order, as the boundary list does, so the face
-//! table and the boundary order are those of the sequential build before
-//! the adjacency became compact.
+//! `i` of cell `t`) by each face's smallest vertex id into one flat `u32`
+//! array (4 bytes per slot, the only large transient), then each short
+//! bucket sorted by the face's other two vertex ids and its slot, read from
+//! the tetrahedra (nothing per slot is stored beside its id). No stage is a
+//! serial pass over the slots, which on two threads was most of a load's
+//! critical path: fixed chunks of cells count their slots per *bin* of
+//! vertices and then scatter them to their own positions in each bin (a
+//! bin then holds its slots in slot order, whatever the thread count), and
+//! each bin, in parallel, counting-sorts its slots by smallest vertex in a
+//! scratch of its own, sorts and matches each vertex's bucket, and writes
+//! the neighbours of the slots it holds straight into the mesh's shared
+//! array. Each slot is written by the one bucket that holds it, so the
+//! result is the same whatever the thread count, and a non-manifold face
+//! is reported as the first in bucket order, as a sequential scan finds
+//! it. Face ids follow the bucket order, as the boundary list does, so the
+//! face table and the boundary order are those of the sequential build
+//! before the adjacency became compact.
 
 use crate::ids::{FaceId, Neighbor, TetId, VertId};
 use crate::mesh::{MeshError, LOCAL_FACES};
@@ -216,8 +222,8 @@ fn match_faces(
     // order within a bin).
     let mut bin_start = vec![0u32; bins.count + 1];
     let mut at = 0u32;
-    for b in 0..bins.count {
-        bin_start[b] = at;
+    for (b, start) in bin_start.iter_mut().take(bins.count).enumerate() {
+        *start = at;
         for chunk in place.iter_mut() {
             let n = chunk[b];
             chunk[b] = at;

@@ -180,8 +180,9 @@ fn limits_refuse_a_mesh_beyond_memory_before_allocating() {
     let tets = 5 * 899u64 * 899 * 899;
     let (ok, err) = run_env(MEMORY_ENV, "16G", &["info", p.to_str().unwrap()]);
     assert!(!ok, "{err}");
+    // About the file as a whole, as the other limit errors are: no byte offset.
     assert!(
-        err.contains("hugexyz.bin") && err.contains("too large for this machine"),
+        err.contains("hugexyz.bin: file: too large for this machine") && !err.contains("byte 0"),
         "{err}"
     );
     assert!(

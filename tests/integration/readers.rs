@@ -905,6 +905,7 @@ struct Count {
     total: std::sync::atomic::AtomicU64,
     done: std::sync::atomic::AtomicU64,
     finished: std::sync::atomic::AtomicU64,
+    notes: std::sync::Mutex<Vec<String>>,
 }
 
 impl tetcast_core::progress::Progress for Count {
@@ -912,9 +913,14 @@ impl tetcast_core::progress::Progress for Count {
         self.total
             .store(total, std::sync::atomic::Ordering::Relaxed);
     }
-    fn advance(&self, steps: u64, _: &str) {
+    fn advance(&self, steps: u64, note: &str) {
         self.done
             .fetch_add(steps, std::sync::atomic::Ordering::Relaxed);
+        if !note.is_empty() {
+            if let Ok(mut notes) = self.notes.lock() {
+                notes.push(note.to_string());
+            }
+        }
     }
     fn finish(&self) {
         self.finished
@@ -924,8 +930,10 @@ impl tetcast_core::progress::Progress for Count {
 
 /// A PLOT3D grid of several read chunks per array, 60 points wide (its
 /// first byte is `<`, which is not markup), loaded from its files on 1 and
-/// 3 threads, is the mesh parsed from memory, and the load reports exactly
-/// the bytes of both files, then finishes once (also on an error).
+/// 3 threads, is the mesh parsed from memory (topology, volume and bounds
+/// included, bit for bit), and the load reports exactly the bytes of both
+/// files, then the mesh's stages up to its topology, then finishes once
+/// (also on an error).
 #[test]
 fn streamed_plot3d_is_the_in_memory_parse_on_any_thread_count() {
     let dims = [60, 40, 36];
@@ -945,7 +953,19 @@ fn streamed_plot3d_is_the_in_memory_parse_on_any_thread_count() {
         assert_eq!(m.positions(), want.positions(), "{threads}");
         assert_eq!(m.tets(), want.tets(), "{threads}");
         assert_eq!(m.fields(), want.fields(), "{threads}");
-        assert_eq!(m.report().warnings, want.report().warnings);
+        assert_eq!(m.neighbors(), want.neighbors(), "{threads}");
+        assert_eq!(m.boundary(), want.boundary(), "{threads}");
+        assert_eq!(m.report(), want.report(), "{threads}");
+        assert_eq!(m.volume().to_bits(), want.volume().to_bits(), "{threads}");
+        assert_eq!(m.bounds(), want.bounds(), "{threads}");
+        let notes = count.notes.lock().unwrap().clone();
+        let stage = |s: &str| notes.iter().position(|n| n == s);
+        assert!(
+            stage("building the mesh") < stage("checking the cells")
+                && stage("checking the cells") < stage("building the topology")
+                && stage("checking the points").is_some(),
+            "{notes:?}"
+        );
         let files = (xyz.len() + q.len()) as u64;
         let get = |a: &std::sync::atomic::AtomicU64| a.load(std::sync::atomic::Ordering::Relaxed);
         assert_eq!(get(&count.total), files);
@@ -970,5 +990,40 @@ fn streamed_plot3d_is_the_in_memory_parse_on_any_thread_count() {
         "{e}"
     );
     assert_eq!(count.finished.load(std::sync::atomic::Ordering::Relaxed), 1);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `info` on a generated grid of several chunks of every parallel pass
+/// (read chunks, cell chunks, vertex bins, volume chunks) prints the same
+/// text on 1 and 3 threads, but for the load time.
+#[test]
+fn info_is_the_same_on_any_thread_count() {
+    let dir = std::env::temp_dir().join(format!("tetcast-info-threads-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let xyz = dir.join("gridxyz.bin");
+    let run = |threads: &str, args: &[&str]| {
+        let out = std::process::Command::new(crate::tetcast())
+            .env("RAYON_NUM_THREADS", threads)
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .filter(|l| !l.starts_with("load time"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    run(
+        "1",
+        &["gen", "--dims", "41x30x62", "--out", xyz.to_str().unwrap()],
+    );
+    let one = run("1", &["info", xyz.to_str().unwrap()]);
+    assert!(one.contains("353,800") && one.contains("volume"), "{one}");
+    assert_eq!(run("3", &["info", xyz.to_str().unwrap()]), one);
     std::fs::remove_dir_all(&dir).unwrap();
 }
