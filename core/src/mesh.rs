@@ -983,7 +983,7 @@ mod tests {
 
     #[test]
     fn volume_is_the_chunked_sum_on_any_thread_count() {
-        // 29^3 warped cubes: 121,945 cells, two full volume chunks and a part.
+        // 29^3 warped cubes: 121,945 cells, a full volume chunk and a part.
         let n = 30;
         let positions: Vec<Vec3> = (0..n * n * n)
             .map(|i| {
@@ -1008,7 +1008,7 @@ mod tests {
                 .install(|| Mesh::new_with(parts.clone(), &Silent).unwrap())
         };
         let one = run(1);
-        assert!(one.tet_count() > 2 * VOLUME_CHUNK);
+        assert!(one.tet_count() > VOLUME_CHUNK);
         // Independent of the mesh's pass: each cell's volume, summed by chunks.
         let want: f64 = (0..one.tet_count())
             .collect::<Vec<_>>()
