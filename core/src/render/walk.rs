@@ -45,39 +45,6 @@ use crate::mesh::LOCAL_FACES;
 /// `f64::MIN_POSITIVE`): the ray lies in the face's plane.
 const DEGENERATE: f64 = 1e-290;
 
-/// The next slot of the entry triple's cycle, per slot.
-const NEXT: [usize; 3] = [1, 2, 0];
-/// The previous slot of the entry triple's cycle, per slot.
-const PREV: [usize; 3] = [2, 0, 1];
-
-/// The exit tests of one step as bits: bit k is set when the face opposite
-/// triple slot k passes (`s(v, next(k)) > 0 && s(v, prev(k)) < 0`, with
-/// `sv[j]` the side from the new vertex to triple vertex j). Made of
-/// compares and bit operations only, so the choice costs no branch.
-#[derive(Clone, Copy)]
-struct ExitTests(u32);
-
-/// Per [`ExitTests`] value, the exit slot, or [`NO_EXIT`].
-const EXIT_SLOT: [u8; 8] = [NO_EXIT, 0, 1, NO_EXIT, 2, NO_EXIT, NO_EXIT, NO_EXIT];
-/// No face passes, or more than one (which signs of one line cannot give).
-const NO_EXIT: u8 = 3;
-
-impl ExitTests {
-    #[inline(always)]
-    fn of(sv: [Side; 3]) -> ExitTests {
-        let pos = sv.map(|x| (x > 0.0) as u32);
-        let neg = sv.map(|x| (x < 0.0) as u32);
-        ExitTests((pos[1] & neg[2]) | (pos[2] & neg[0]) << 1 | (pos[0] & neg[1]) << 2)
-    }
-
-    /// The exit slot, when exactly one face passes.
-    #[inline(always)]
-    fn exit(self) -> Option<usize> {
-        let k = EXIT_SLOT[(self.0 & 7) as usize];
-        (k != NO_EXIT).then_some(k as usize)
-    }
-}
-
 /// An entry of a ray into the mesh: the depth along the ray, the boundary
 /// face, and the pixel in its tile.
 #[derive(Clone, Copy, Debug, Default)]
@@ -271,28 +238,39 @@ impl Walker<'_> {
                 side::<P>(ray, &v, rv, &w.v[2], w.r[2], tol),
             ];
             // The exit face is the other face the line passes through: the
-            // one opposite triple vertex k, made of v and the other two;
-            // its test is `s(v, next) > 0 && s(v, prev) < 0`. At most one k
-            // passes (two would need a side both positive and negative).
-            // The exit is close to a fair three-way choice, which branches
-            // on the tests got wrong more than once per step, so the tests
-            // are combined as bits ([`ExitTests`]) and k looked up, with
-            // one branch (never taken) for a walk failure. Vertex k is
-            // replaced by v in place: the triple stays a positive cycle,
-            // and only the two sides at slot k change; the third is the
-            // side of the edge the entry and exit faces share.
-            let Some(k) = ExitTests::of(sv).exit() else {
+            // one opposite triple vertex k, made of v and the other two.
+            // Vertex k is replaced by v in place: the triple stays a
+            // positive cycle, and only the two sides at slot k change; the
+            // third is the side of the edge the entry and exit faces share.
+            let (opp, shared);
+            if sv[1] > 0.0 && sv[2] < 0.0 {
+                opp = w.id[0];
+                w.s[2] = -sv[2];
+                w.s[0] = sv[1];
+                shared = w.s[1];
+                w.id[0] = vid;
+                w.v[0] = v;
+                w.r[0] = rv;
+            } else if sv[2] > 0.0 && sv[0] < 0.0 {
+                opp = w.id[1];
+                w.s[0] = -sv[0];
+                w.s[1] = sv[2];
+                shared = w.s[2];
+                w.id[1] = vid;
+                w.v[1] = v;
+                w.r[1] = rv;
+            } else if sv[0] > 0.0 && sv[1] < 0.0 {
+                opp = w.id[2];
+                w.s[1] = -sv[1];
+                w.s[2] = sv[0];
+                shared = w.s[0];
+                w.id[2] = vid;
+                w.v[2] = v;
+                w.r[2] = rv;
+            } else {
                 steps -= 1;
                 break Outcome::Fail;
-            };
-            let (kn, kp) = (NEXT[k], PREV[k]);
-            let shared = w.s[kn];
-            w.s[kp] = -sv[kp];
-            w.s[k] = sv[kn];
-            let opp = w.id[k];
-            w.id[k] = vid;
-            w.v[k] = v;
-            w.r[k] = rv;
+            }
             let sum = w.s[0] + w.s[1] + w.s[2];
             let (t_out, s_out) = if sum < DEGENERATE || (near_edge(shared) && !flat_in) {
                 // All three sides too close to call: the ray lies in the
@@ -440,42 +418,5 @@ fn hit_canonical(id: [u32; 3], v: [FVert; 3], s: [f64; 3]) -> (f64, f64) {
             (wv[0].2.z + wv[1].2.z + wv[2].2.z) / 3.0,
             (wv[0].2.s + wv[1].2.s + wv[2].2.s) / 3.0,
         )
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The exit tests by their definition, with float compares.
-    fn by_compares(sv: [Side; 3]) -> Option<usize> {
-        (0..3).find(|&k| sv[(k + 1) % 3] > 0.0 && sv[(k + 2) % 3] < 0.0)
-    }
-
-    /// Every combination of signs a side can have (including the exact
-    /// path's `+-TIE`, `+-CLOSE` and zero), at several magnitudes: the bit
-    /// form picks the slot the compares pick, and fails where they do.
-    #[test]
-    fn exit_tests_match_the_compares_on_every_sign_pattern() {
-        let vals = [
-            -1e300,
-            -3.5,
-            -2.0 * f64::MIN_POSITIVE,
-            -f64::MIN_POSITIVE,
-            0.0,
-            -0.0,
-            f64::MIN_POSITIVE,
-            2.0 * f64::MIN_POSITIVE,
-            1e-200,
-            7.25,
-        ];
-        for &a in &vals {
-            for &b in &vals {
-                for &c in &vals {
-                    let sv = [a, b, c];
-                    assert_eq!(ExitTests::of(sv).exit(), by_compares(sv), "{sv:?}");
-                }
-            }
-        }
     }
 }
