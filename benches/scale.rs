@@ -9,6 +9,11 @@
 //! `TETCAST_SCALE_BIG=1` adds 8 M and 50 M cells (121^3 and 216^3 points),
 //! and `TETCAST_SCALE_CELLS=200k,1M,8M` sets the list outright. Each size's
 //! files are written to a temporary folder and removed after.
+//! `TETCAST_SCALE_ONCE=1` runs each stage once, timed directly, instead of
+//! criterion's ten samples or more (a 50 M level-of-detail build takes
+//! minutes), and `TETCAST_SCALE_LOD_MAX=8M` leaves the level-of-detail stage
+//! out above that many cells. Every figure printed says how many runs it is
+//! the median of.
 //!
 //! - **load** is `io::load` of the PLOT3D pair (read, parse, `Mesh::new`
 //!   with its topology); **topology** the topology build alone;
@@ -19,7 +24,8 @@
 //!   so each stage's peak is its own (otherwise the figure is the process
 //!   peak so far, printed as such).
 
-use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
+use criterion::measurement::WallTime;
+use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion, Throughput};
 use std::cell::RefCell;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -115,6 +121,36 @@ fn timed<T>(iters: u64, seconds: &RefCell<Vec<f64>>, mut f: impl FnMut() -> T) -
     d
 }
 
+/// Whether each stage runs once (`TETCAST_SCALE_ONCE`).
+fn once() -> bool {
+    std::env::var_os("TETCAST_SCALE_ONCE").is_some()
+}
+
+/// The largest mesh the level-of-detail stage runs on
+/// (`TETCAST_SCALE_LOD_MAX`, default: every size).
+fn lod_max() -> u64 {
+    std::env::var("TETCAST_SCALE_LOD_MAX")
+        .ok()
+        .and_then(|s| parse_count(&s))
+        .unwrap_or(u64::MAX)
+}
+
+/// One stage: through criterion, or run once and timed directly.
+fn stage<T>(
+    g: &mut BenchmarkGroup<'_, WallTime>,
+    name: String,
+    seconds: &RefCell<Vec<f64>>,
+    mut f: impl FnMut() -> T,
+) {
+    if once() {
+        timed(1, seconds, &mut f);
+    } else {
+        g.bench_function(name, |b| {
+            b.iter_custom(|iters| timed(iters, seconds, &mut f))
+        });
+    }
+}
+
 fn bench(c: &mut Criterion) {
     let mut rows = Vec::new();
     for cells in sizes() {
@@ -144,8 +180,8 @@ fn bench(c: &mut Criterion) {
         let opts = LoadOptions { q: Some(q.clone()) };
 
         reset_peak();
-        g.bench_function(format!("load/{n}"), |b| {
-            b.iter_custom(|iters| timed(iters, &stage_times[0], || io::load(&xyz, &opts)))
+        stage(&mut g, format!("load/{n}"), &stage_times[0], || {
+            io::load(&xyz, &opts)
         });
         row.peak[0] = peak_rss();
         let mesh = match io::load(&xyz, &opts) {
@@ -158,12 +194,8 @@ fn bench(c: &mut Criterion) {
 
         reset_peak();
         let nv = mesh.vertex_count();
-        g.bench_function(format!("topology/{n}"), |b| {
-            b.iter_custom(|iters| {
-                timed(iters, &stage_times[1], || {
-                    build_adjacency(nv, mesh.tets()).map(|a| a.boundary.len())
-                })
-            })
+        stage(&mut g, format!("topology/{n}"), &stage_times[1], || {
+            build_adjacency(nv, mesh.tets()).map(|a| a.boundary.len())
         });
         row.peak[1] = peak_rss();
 
@@ -174,31 +206,20 @@ fn bench(c: &mut Criterion) {
             max_height: FRAME,
             ..Default::default()
         };
-        g.bench_function(format!("first_frame/{n}"), |b| {
-            b.iter_custom(|iters| {
-                timed(iters, &stage_times[2], || {
-                    Renderer::new(&mesh, ropts)
-                        .and_then(|mut r| r.render(&scene, FRAME, FRAME).map(|s| s.walk_failures))
-                })
-            })
+        stage(&mut g, format!("first_frame/{n}"), &stage_times[2], || {
+            Renderer::new(&mesh, ropts)
+                .and_then(|mut r| r.render(&scene, FRAME, FRAME).map(|s| s.walk_failures))
         });
         row.peak[2] = peak_rss();
 
         reset_peak();
         let lopts = LodOptions::default();
-        g.bench_function(format!("lod/{n}"), |b| {
-            b.iter_batched(
-                || (),
-                |()| {
-                    let t = Instant::now();
-                    let p = lod::build_pyramid(&mesh, &lopts, &Silent).map(|p| p.len());
-                    stage_times[3].borrow_mut().push(t.elapsed().as_secs_f64());
-                    p
-                },
-                BatchSize::PerIteration,
-            )
-        });
-        row.peak[3] = peak_rss();
+        if n <= lod_max() {
+            stage(&mut g, format!("lod/{n}"), &stage_times[3], || {
+                lod::build_pyramid(&mesh, &lopts, &Silent).map(|p| p.len())
+            });
+            row.peak[3] = peak_rss();
+        }
         g.finish();
         for (s, t) in row.seconds.iter_mut().zip(stage_times) {
             *s = t.into_inner();
@@ -211,7 +232,7 @@ fn bench(c: &mut Criterion) {
 }
 
 fn report(rows: &[Row], per_stage_peak: bool) {
-    println!("\nscale: median seconds per run and peak RSS per stage");
+    println!("\nscale: median seconds per run [of how many runs] and peak RSS per stage");
     println!(
         "{:>11} {:>24} {:>24} {:>24} {:>24}",
         "cells", STAGES[0], STAGES[1], STAGES[2], STAGES[3]
@@ -219,7 +240,8 @@ fn report(rows: &[Row], per_stage_peak: bool) {
     for r in rows {
         let cols: Vec<String> = (0..4)
             .map(|s| {
-                let t = median(&r.seconds[s]).map_or("-".into(), |t| format!("{t:.3} s"));
+                let k = r.seconds[s].len();
+                let t = median(&r.seconds[s]).map_or("-".into(), |t| format!("{t:.3} s [{k}]"));
                 let m = r.peak[s].map_or("-".into(), |b| {
                     format!(
                         "{:.0} MB ({:.0} B/cell)",
