@@ -139,7 +139,7 @@ impl ReplaySummary {
         if let (Some(m), Some(w)) = (s.real_mae_mean, s.real_mae_worst) {
             let psnr = |p: Option<f64>| p.map_or("inf".into(), |p| format!("{p:.1} dB"));
             println!(
-                "real error      mean abs RGB {:.2}% mean, {:.2}% worst; PSNR {} mean, {} worst",
+                "real error      mean abs RGB {:.3}% mean, {:.3}% worst; PSNR {} mean, {} worst",
                 m * 100.0,
                 w * 100.0,
                 psnr(s.real_psnr_mean),
