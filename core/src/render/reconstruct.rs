@@ -348,6 +348,40 @@ fn share<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: usize
     }
 }
 
+/// The pixels from `i` up to the next sample column (at most `x1`) between
+/// sample rows `j0` and `j1`: they share four samples, loaded once, kept as
+/// the left ones and their differences to the right ones (`i1 == i0` in the
+/// last column). The band and the row rebuild read them alike.
+#[derive(Clone, Copy)]
+struct Interval {
+    i0: u32,
+    i1: u32,
+    end: u32,
+    a: Px,
+    ab: Px,
+    c: Px,
+    cd: Px,
+}
+
+impl Interval {
+    #[inline(always)]
+    fn at(store: &SampleStore, i: u32, q: u32, x1: u32, last_i: u32, j0: u32, j1: u32) -> Self {
+        let i0 = i / q * q;
+        let i1 = (i0 + q).min(last_i);
+        let a = Px::load(&store.get(i0, j0));
+        let c = Px::load(&store.get(i0, j1));
+        Interval {
+            i0,
+            i1,
+            end: (i0 + q).min(x1),
+            a,
+            ab: Px::load(&store.get(i1, j0)).sub(a),
+            c,
+            cd: Px::load(&store.get(i1, j1)).sub(c),
+        }
+    }
+}
+
 /// The bilinear rows `j0..j0 + q` (`j0` on the sample grid, `q <=
 /// FX_TABLE`) into `out`, which holds them row after row, tile column by
 /// tile column: the rows share their samples
@@ -386,13 +420,15 @@ fn band<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, 
             // The band's top and bottom blends, pixel by pixel.
             let mut i = x0;
             while i < x1 {
-                let i0 = i / q * q;
-                let i1 = (i0 + q).min(last_i);
-                let end = (i0 + q).min(x1);
-                let a = Px::load(&store.get(i0, j0));
-                let c = Px::load(&store.get(i0, j1));
-                let ab = Px::load(&store.get(i1, j0)).sub(a);
-                let cd = Px::load(&store.get(i1, j1)).sub(c);
+                let Interval {
+                    i0,
+                    i1,
+                    end,
+                    a,
+                    ab,
+                    c,
+                    cd,
+                } = Interval::at(store, i, q, x1, last_i, j0, j1);
                 for x in i..end {
                     let k = (x - i0) as usize;
                     // `fx = 0` in the last column (`i1 == i0`).
@@ -494,13 +530,15 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
                     // four samples, loaded once; each pixel is then blended
                     // and converted in registers, as `bilinear` computes
                     // it operation for operation.
-                    let i0 = i / q * q;
-                    let i1 = (i0 + q).min(last_i);
-                    let end = (i0 + q).min(x1);
-                    let a = Px::load(&store.get(i0, j0));
-                    let c = Px::load(&store.get(i0, j1));
-                    let ab = Px::load(&store.get(i1, j0)).sub(a);
-                    let cd = Px::load(&store.get(i1, j1)).sub(c);
+                    let Interval {
+                        i0,
+                        i1,
+                        end,
+                        a,
+                        ab,
+                        c,
+                        cd,
+                    } = Interval::at(store, i, q, x1, last_i, j0, j1);
                     let blend = |fx: Px| {
                         let top = a.lerp(ab, fx);
                         top.lerp(c.lerp(cd, fx).sub(top), fy)
