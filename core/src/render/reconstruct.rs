@@ -380,6 +380,24 @@ impl Interval {
             cd: Px::load(&store.get(i1, j1)).sub(c),
         }
     }
+
+    /// The last sample column: no right samples, `fx = 0` throughout.
+    #[inline(always)]
+    fn last(&self) -> bool {
+        self.i1 == self.i0
+    }
+
+    /// The blend along the top sample row at `fx`.
+    #[inline(always)]
+    fn top(&self, fx: Px) -> Px {
+        self.a.lerp(self.ab, fx)
+    }
+
+    /// The blend along the bottom sample row at `fx`.
+    #[inline(always)]
+    fn bottom(&self, fx: Px) -> Px {
+        self.c.lerp(self.cd, fx)
+    }
 }
 
 /// The bilinear rows `j0..j0 + q` (`j0` on the sample grid, `q <=
@@ -420,25 +438,16 @@ fn band<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, 
             // The band's top and bottom blends, pixel by pixel.
             let mut i = x0;
             while i < x1 {
-                let Interval {
-                    i0,
-                    i1,
-                    end,
-                    a,
-                    ab,
-                    c,
-                    cd,
-                } = Interval::at(store, i, q, x1, last_i, j0, j1);
-                for x in i..end {
-                    let k = (x - i0) as usize;
-                    // `fx = 0` in the last column (`i1 == i0`).
-                    let fx = if i1 == i0 { Px::splat(0.0) } else { fxs[k] };
-                    let t = a.lerp(ab, fx);
+                let s = Interval::at(store, i, q, x1, last_i, j0, j1);
+                for x in i..s.end {
+                    let k = (x - s.i0) as usize;
+                    let fx = if s.last() { Px::splat(0.0) } else { fxs[k] };
+                    let t = s.top(fx);
                     let l = (x - x0) as usize;
                     top[l] = t;
-                    diff[l] = c.lerp(cd, fx).sub(t);
+                    diff[l] = s.bottom(fx).sub(t);
                 }
-                i = end;
+                i = s.end;
             }
         }
         let n = (x1 - x0) as usize;
@@ -530,22 +539,14 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
                     // four samples, loaded once; each pixel is then blended
                     // and converted in registers, as `bilinear` computes
                     // it operation for operation.
-                    let Interval {
-                        i0,
-                        i1,
-                        end,
-                        a,
-                        ab,
-                        c,
-                        cd,
-                    } = Interval::at(store, i, q, x1, last_i, j0, j1);
+                    let s = Interval::at(store, i, q, x1, last_i, j0, j1);
                     let blend = |fx: Px| {
-                        let top = a.lerp(ab, fx);
-                        top.lerp(c.lerp(cd, fx).sub(top), fy)
+                        let top = s.top(fx);
+                        top.lerp(s.bottom(fx).sub(top), fy)
                     };
-                    let (k0, k1) = ((i - i0) as usize, (end - i0) as usize);
-                    let at = i0 as usize;
-                    if i1 == i0 {
+                    let (k0, k1) = ((i - s.i0) as usize, (s.end - s.i0) as usize);
+                    let at = s.i0 as usize;
+                    if s.last() {
                         // The last column: `fx = 0` throughout.
                         let v = blend(Px::splat(0.0));
                         out.span(at + k0, std::iter::repeat_n(v, k1 - k0));
@@ -555,7 +556,7 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
                         let fx = |k: usize| Px::splat(k as f32 / q as f32);
                         out.span(at + k0, (k0..k1).map(|k| blend(fx(k))));
                     }
-                    i = end;
+                    i = s.end;
                 }
             }
         }
