@@ -7,7 +7,8 @@
 //! # Why it is built this way
 //! Both are built from one bucketing of the `4n` face slots (`4 t + i`, face
 //! `i` of cell `t`) by each face's smallest vertex id into one flat `u32`
-//! array (4 bytes per slot, the only large transient), then each short
+//! array (4 bytes per slot; each bin's scratch adds about 36 bytes per slot
+//! of that bin while it is matched), then each short
 //! bucket sorted by the face's other two vertex ids and its slot, read from
 //! the tetrahedra (nothing per slot is stored beside its id). No stage is a
 //! serial pass over the slots, which on two threads was most of a load's
@@ -327,6 +328,11 @@ fn match_faces(
 
 /// Build the compact adjacency of positively oriented tetrahedra over `nv`
 /// vertices, in parallel; the same whatever the thread count.
+///
+/// The cells must be validated as [`crate::Mesh::new`] validates them:
+/// every vertex id below `nv`, fewer than 2^30 cells. This function does
+/// not check again (it is on the load's critical path); an id of `nv` or
+/// more panics on an index.
 pub fn build_adjacency(nv: usize, tets: &[[VertId; 4]]) -> Result<Adjacency, MeshError> {
     // The shared array itself, set to "no neighbour" in parallel, then
     // written slot by slot by the matching: no second array, no copy.
