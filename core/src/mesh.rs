@@ -718,9 +718,21 @@ fn retain_by<T>(v: &mut Vec<T>, keep: &[bool]) {
     v.retain(|_| k.next().copied().unwrap_or(true));
 }
 
+/// [`least`] of each coordinate.
+fn least3(a: Vec3, b: Vec3) -> Vec3 {
+    Vec3::new(least(a.x, b.x), least(a.y, b.y), least(a.z, b.z))
+}
+
+/// [`most`] of each coordinate.
+fn most3(a: Vec3, b: Vec3) -> Vec3 {
+    Vec3::new(most(a.x, b.x), most(a.y, b.y), most(a.z, b.z))
+}
+
 /// The axis-aligned bounding box of `positions` and whether every
-/// coordinate is finite, in one pass (min and max are exact, so the
-/// parallel reduction is the sequential fold's result).
+/// coordinate is finite, in one pass. Min and max are exact, and [`least3`]
+/// and [`most3`] order `-0` before `0` (where `Vec3::min` may return
+/// either), so the parallel reduction is the sequential fold's result bit
+/// for bit, whatever the thread count.
 fn bounds(positions: &[Vec3]) -> (Vec3, Vec3, bool) {
     let empty = || {
         (
@@ -732,9 +744,11 @@ fn bounds(positions: &[Vec3]) -> (Vec3, Vec3, bool) {
     positions
         .par_iter()
         .fold(empty, |(lo, hi, ok), &p| {
-            (lo.min(p), hi.max(p), ok && p.is_finite())
+            (least3(lo, p), most3(hi, p), ok && p.is_finite())
         })
-        .reduce(empty, |(a, b, x), (c, d, y)| (a.min(c), b.max(d), x && y))
+        .reduce(empty, |(a, b, x), (c, d, y)| {
+            (least3(a, c), most3(b, d), x && y)
+        })
 }
 
 /// What the first pass over the cells finds in one: its orientation by
@@ -1044,6 +1058,46 @@ mod tests {
         let (lo, hi) = g.range().unwrap();
         assert!(lo.is_sign_negative() && hi.is_sign_positive());
         assert_eq!(Field::new("n", vec![f32::NAN]).range(), None);
+    }
+
+    #[test]
+    fn bounds_take_the_same_zero_whatever_the_thread_count() {
+        // x is only ever a zero of either sign, ending on +0: the least is
+        // -0 and the greatest +0 by the convention of `least` and `most`,
+        // which a fold keeping the last of equal values gets wrong.
+        let positions: Vec<Vec3> = (0..200_000)
+            .map(|i| {
+                let x = if i % 3 == 1 { -0.0 } else { 0.0 };
+                Vec3::new(x, i as f32, -(i as f32))
+            })
+            .collect();
+        let on = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .map(|pool| pool.install(|| bounds(&positions)))
+                .ok()
+        };
+        let one = on(1);
+        assert!(one.is_some(), "no thread pool");
+        for threads in [2, 3, 7] {
+            let (lo, hi, ok) = on(threads).unwrap_or((Vec3::ZERO, Vec3::ZERO, false));
+            assert!(ok);
+            assert!(
+                lo.x == 0.0 && lo.x.is_sign_negative(),
+                "{threads} threads: lo {lo}"
+            );
+            assert!(
+                hi.x == 0.0 && hi.x.is_sign_positive(),
+                "{threads} threads: hi {hi}"
+            );
+            assert_eq!(lo.y, 0.0);
+            assert_eq!(hi.y, 199_999.0);
+            assert_eq!(lo.z, -199_999.0);
+            let bits = |v: Vec3| v.to_array().map(f32::to_bits);
+            let (lo1, hi1, _) = one.unwrap_or((Vec3::ZERO, Vec3::ZERO, false));
+            assert_eq!((bits(lo), bits(hi)), (bits(lo1), bits(hi1)));
+        }
     }
 
     #[test]
