@@ -71,20 +71,18 @@ fn unlist(list: &mut Vec<PathBuf>, path: &Path) {
 /// an interrupt removes it.
 pub fn create(path: PathBuf) -> std::io::Result<(File, Temp)> {
     let mut list = temps();
-    let file = std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&path)?;
+    let file = tetcast_core::io::create_new(&path)?;
     list.push(path.clone());
     Ok((file, Temp { path, done: false }))
 }
 
-/// The core's `write_atomic` creating its temporary `path` (a leftover of
-/// the same name is truncated, as the core does without hooks): created
-/// and listed under the lock, like [`create`]'s.
+/// The core's `write_atomic` creating its temporary `path` (it removed any
+/// leftover of the same name first): made new and listed under the lock,
+/// like [`create`]'s. Being new, it cannot be a fifo whose open would block
+/// under the lock, and so block the sweep of an interrupt.
 fn create_listed(path: &Path) -> std::io::Result<File> {
     let mut list = temps();
-    let file = File::create(path)?;
+    let file = tetcast_core::io::create_new(path)?;
     list.push(path.to_path_buf());
     Ok(file)
 }

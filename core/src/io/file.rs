@@ -320,7 +320,8 @@ pub(crate) fn build_mesh(
 /// renamed or removed.
 #[derive(Clone, Copy, Debug)]
 pub struct TempHooks {
-    /// Create (or truncate) the temporary `path` for writing, and list it.
+    /// Create the new temporary `path` for writing (it does not exist:
+    /// [`write_atomic`] removed any leftover), and list it.
     pub create: fn(&Path) -> std::io::Result<std::fs::File>,
     /// The temporary `path` was renamed or removed: unlist it.
     pub forget: fn(&Path),
@@ -338,6 +339,11 @@ pub fn set_temp_hooks(hooks: TempHooks) -> bool {
 /// flushed and then renamed over the target, so a failed write never leaves a
 /// half-written file where the user's output (or an older good one) was.
 /// The temporary goes through the [`TempHooks`] installed, if any.
+///
+/// A leftover at the temporary's name (a killed process of the same id) is
+/// removed first and the temporary made new (`O_EXCL`): whatever sat there,
+/// a symlink is never followed (its target is not written) and a fifo is
+/// never opened (which would block until a reader came).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     use std::io::Write;
     let dir = match path.parent() {
@@ -353,9 +359,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let tmp = dir.join(format!(".{name}.{}.tetcast-tmp", std::process::id()));
     let hooks = TEMP_HOOKS.get();
     let result = (|| {
+        match std::fs::remove_file(&tmp) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
+            _ => {}
+        }
         let mut f = match hooks {
             Some(h) => (h.create)(&tmp)?,
-            None => std::fs::File::create(&tmp)?,
+            None => create_new(&tmp)?,
         };
         f.write_all(bytes)?;
         f.sync_all()?;
@@ -370,12 +380,44 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     result
 }
 
+/// Create the file `path`, which must not exist (`O_EXCL`: a symlink or a
+/// fifo there is an error, never followed or opened).
+pub fn create_new(path: &Path) -> std::io::Result<std::fs::File> {
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(path)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn temp(name: &str) -> PathBuf {
         std::env::temp_dir().join(format!("tetcast-file-{}-{name}", std::process::id()))
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_leftover_symlink_at_the_temporary_is_not_followed() {
+        // A symlink where write_atomic puts its temporary: the file it
+        // points at is someone's, and must come through untouched.
+        let dir = temp("leftover");
+        std::fs::create_dir_all(&dir).unwrap();
+        let victim = dir.join("victim.txt");
+        std::fs::write(&victim, b"keep me").unwrap();
+        let out = dir.join("out.txt");
+        let tmp = dir.join(format!(".out.txt.{}.tetcast-tmp", std::process::id()));
+        std::os::unix::fs::symlink(&victim, &tmp).unwrap();
+        write_atomic(&out, b"new bytes").unwrap();
+        assert_eq!(std::fs::read(&victim).unwrap(), b"keep me");
+        assert_eq!(std::fs::read(&out).unwrap(), b"new bytes");
+        assert!(!std::fs::symlink_metadata(&out)
+            .unwrap()
+            .file_type()
+            .is_symlink());
+        assert!(std::fs::symlink_metadata(&tmp).is_err(), "temporary left");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -42,7 +42,9 @@ pub mod vtk;
 pub mod vtu;
 
 pub use error::{At, Problem, ReadError};
-pub use file::{read_text, set_temp_hooks, write_atomic, TempHooks, STREAM_LIMIT, TEXT_LIMIT};
+pub use file::{
+    create_new, read_text, set_temp_hooks, write_atomic, TempHooks, STREAM_LIMIT, TEXT_LIMIT,
+};
 
 /// Options for [`load`].
 #[derive(Clone, Debug, Default)]
