@@ -10,16 +10,42 @@ use tetcast_core::render::{OpticsKind, Quantity, Renderer};
 use tetcast_tests::camera::SpecView;
 use tetcast_tests::{RefOptics, RefTf, Reference, Rng, Tally, V3};
 
+/// What every comparison here starts from: the mesh's f64 reference, its
+/// box and the automatic transfer function of its active field.
+struct Golden {
+    reference: Reference,
+    lo: [f64; 3],
+    hi: [f64; 3],
+    tf: TransferFunction,
+}
+
+impl Golden {
+    fn new(mesh: &tetcast_core::Mesh) -> Self {
+        let reference = Reference::new(mesh);
+        let (lo, hi) = bounds_of(mesh);
+        let (slo, shi) = field_range(mesh);
+        let tf = TransferFunction::auto(slo, shi, reference.mesh.diag());
+        Golden {
+            reference,
+            lo,
+            hi,
+            tf,
+        }
+    }
+}
+
 // --------------------------------------------- (a) the demo, random views
 
 #[test]
 fn demo_small_random_views_match_reference() {
     let mesh = demo_mesh_sized(DemoSize::Small).unwrap();
-    let reference = Reference::new(&mesh);
-    let (lo, hi) = bounds_of(&mesh);
-    let (slo, shi) = field_range(&mesh);
+    let Golden {
+        reference,
+        lo,
+        hi,
+        tf,
+    } = Golden::new(&mesh);
     let diag = reference.mesh.diag();
-    let tf = TransferFunction::auto(slo, shi, diag);
     let centre = (V3::from_array(lo) + V3::from_array(hi)) * 0.5;
     let mut rng = Rng(2024);
     let mut cams = vec![Camera::auto(lo, hi)];
@@ -53,10 +79,12 @@ fn demo_small_random_views_match_reference() {
 #[test]
 fn demo_default_few_pixels_match_reference() {
     let mesh = demo_mesh_sized(DemoSize::Default).unwrap();
-    let reference = Reference::new(&mesh);
-    let (lo, hi) = bounds_of(&mesh);
-    let (slo, shi) = field_range(&mesh);
-    let tf = TransferFunction::auto(slo, shi, reference.mesh.diag());
+    let Golden {
+        reference,
+        lo,
+        hi,
+        tf,
+    } = Golden::new(&mesh);
     let mut rng = Rng(99);
     // Pixels that hit, mostly: the middle of the frame.
     let px: Vec<(u32, u32)> = (0..40)
@@ -100,10 +128,12 @@ fn real_data(name: &str, files: &[&str], field: Option<&str>) {
             mesh.field_names()
         );
     }
-    let reference = Reference::new(&mesh);
-    let (lo, hi) = bounds_of(&mesh);
-    let (slo, shi) = field_range(&mesh);
-    let tf = TransferFunction::auto(slo, shi, reference.mesh.diag());
+    let Golden {
+        reference,
+        lo,
+        hi,
+        tf,
+    } = Golden::new(&mesh);
     let mut rng = Rng(5);
     let (w, h) = (64, 64);
     // 80 pixels that meet the mesh and 20 anywhere.
@@ -157,11 +187,12 @@ fn real_spx_matches_reference() {
 #[test]
 fn demo_small_whole_frame_matches_reference() {
     let mesh = demo_mesh_sized(DemoSize::Small).unwrap();
-    let reference = Reference::new(&mesh);
-    let (lo, hi) = bounds_of(&mesh);
-    let (slo, shi) = field_range(&mesh);
-    let diag = reference.mesh.diag();
-    let tf = TransferFunction::auto(slo, shi, diag);
+    let Golden {
+        reference,
+        lo,
+        hi,
+        tf,
+    } = Golden::new(&mesh);
     let cam = Camera::auto(lo, hi);
     let (w, h) = (64, 64);
     let px = all_pixels(w, h);
