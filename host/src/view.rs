@@ -50,313 +50,41 @@
 //! the framebuffer (with a warning) where that fails.
 
 mod grab;
+mod input;
 mod orbit;
 mod overlay;
+mod presets;
+mod record;
 mod script;
 
 use crate::args::{camera_arg, check_hz, check_parent, parse_size, tf_arg};
 use crate::cli::ViewArgs;
 use crate::frame::{render_decision, FrameResult};
 use crate::levels::LoopMeshes;
-use crate::load::Loaded;
 use crate::output::{write_file, write_png};
-use crate::path::{CameraPath, Keyframe, MAX_FRAMES};
+use crate::path::{CameraPath, MAX_FRAMES};
 use crate::replay::{choose_errors, tetcast_params, Errors};
 use anyhow::{bail, Context};
-use minifb::{Key, MouseButton, MouseMode, Window, WindowOptions};
+use input::{next_rate, KeyPresses, HELP};
+use input::{Action, FrameInput};
+use minifb::{Window, WindowOptions};
 use orbit::Orbit;
 use overlay::{Overlay, OverlayInfo};
+use presets::{tf_json, Presets};
+use record::Recorder;
 use script::{Player, Script};
-use std::cell::Cell;
 use std::path::Path;
-use std::rc::Rc;
 use std::time::{Duration, Instant};
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::tf::TransferFunction;
 use tetcast_core::render::{OpticsKind, Output, Quantity, RenderOptions, Renderer, Scene};
 use tetcast_scheduler::{ConfigSet, Decision, MonotonicClock, Scheduler, Ticks};
 
-/// Target rates the `+` and `-` keys step through, Hz.
-const RATES: [f64; 12] = [
-    5.0, 10.0, 15.0, 20.0, 24.0, 30.0, 40.0, 50.0, 60.0, 75.0, 90.0, 120.0,
-];
-
 /// The view's background (frames are composited over black).
 const BACKGROUND: [f32; 3] = [0.0; 3];
 
 /// Largest window side.
 const MAX_SIDE: u32 = 4096;
-
-/// What a key does.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Action {
-    /// Make the next field active.
-    NextField,
-    /// Switch to the next transfer-function preset.
-    NextTf,
-    /// Next higher target rate.
-    RateUp,
-    /// Next lower target rate.
-    RateDown,
-    /// Target rate 10 k Hz for digit k.
-    Rate(u8),
-    /// Back to the initial camera.
-    Reset,
-    /// Switch the overlay off or on.
-    Overlay,
-    /// Print the keys.
-    Help,
-    /// End the session.
-    Quit,
-}
-
-impl Action {
-    /// The action of a key name in scripts.
-    pub fn from_name(s: &str) -> Option<Action> {
-        Some(match s {
-            "f" => Action::NextField,
-            "t" => Action::NextTf,
-            "plus" | "+" => Action::RateUp,
-            "minus" | "-" => Action::RateDown,
-            "r" => Action::Reset,
-            "o" => Action::Overlay,
-            "h" => Action::Help,
-            "q" | "esc" => Action::Quit,
-            d if d.len() == 1 && ("1"..="9").contains(&d) => Action::Rate(d.as_bytes()[0] - b'0'),
-            _ => return None,
-        })
-    }
-}
-
-/// Keys and what they do.
-const KEYS: [(Key, Action); 20] = [
-    (Key::F, Action::NextField),
-    (Key::T, Action::NextTf),
-    (Key::Equal, Action::RateUp),
-    (Key::NumPadPlus, Action::RateUp),
-    (Key::Minus, Action::RateDown),
-    (Key::NumPadMinus, Action::RateDown),
-    (Key::R, Action::Reset),
-    (Key::O, Action::Overlay),
-    (Key::H, Action::Help),
-    (Key::Q, Action::Quit),
-    (Key::Escape, Action::Quit),
-    (Key::Key1, Action::Rate(1)),
-    (Key::Key2, Action::Rate(2)),
-    (Key::Key3, Action::Rate(3)),
-    (Key::Key4, Action::Rate(4)),
-    (Key::Key5, Action::Rate(5)),
-    (Key::Key6, Action::Rate(6)),
-    (Key::Key7, Action::Rate(7)),
-    (Key::Key8, Action::Rate(8)),
-    (Key::Key9, Action::Rate(9)),
-];
-
-// One bit per key in `KeyPresses`.
-const _: () = assert!(KEYS.len() <= 32);
-
-const HELP: &str = "keys: drag = orbit, wheel = zoom, f = next field, t = next transfer function, \
-+/- or 1..9 = target rate (10..90 Hz), r = reset view, o = overlay, q/Esc = quit";
-
-/// Most actions kept per frame (more key presses in one frame are dropped).
-const MAX_ACTIONS: usize = 8;
-
-/// One frame's input, from the window or a script; fixed size, so polling
-/// allocates nothing.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct FrameInput {
-    /// Pointer position in pixels, if in the window.
-    pub pos: Option<(f64, f64)>,
-    /// Left button down.
-    pub down: bool,
-    /// Wheel notches this frame (positive: closer).
-    pub wheel: f64,
-    actions: [Option<Action>; MAX_ACTIONS],
-    n: usize,
-}
-
-impl FrameInput {
-    /// Add a key action (dropped past `MAX_ACTIONS`).
-    pub fn push(&mut self, a: Action) {
-        if self.n < MAX_ACTIONS {
-            self.actions[self.n] = Some(a);
-            self.n += 1;
-        }
-    }
-
-    /// The key actions of the frame, in order.
-    pub fn actions(&self) -> impl Iterator<Item = Action> + '_ {
-        self.actions[..self.n].iter().flatten().copied()
-    }
-
-    /// Read the window's pointer, button and wheel, and the key presses
-    /// `keys` collected since the last frame.
-    fn poll(window: &Window, keys: &KeyPresses) -> FrameInput {
-        let mut input = FrameInput {
-            pos: window
-                .get_mouse_pos(MouseMode::Discard)
-                .map(|(x, y)| (x as f64, y as f64)),
-            down: window.get_mouse_down(MouseButton::Left),
-            wheel: window.get_scroll_wheel().map_or(0.0, |(_, y)| y as f64),
-            ..FrameInput::default()
-        };
-        let pressed = keys.0.replace(0);
-        for (i, (_, action)) in KEYS.iter().enumerate() {
-            if pressed & (1 << i) != 0 {
-                input.push(*action);
-            }
-        }
-        input
-    }
-}
-
-/// Key presses since the last frame, one bit per entry of `KEYS`, set from
-/// minifb's key callback. Polling key levels once a frame would miss a tap
-/// pressed and released between two frames; the callback sees every press.
-#[derive(Clone, Default)]
-struct KeyPresses(Rc<Cell<u32>>);
-
-impl minifb::InputCallback for KeyPresses {
-    fn add_char(&mut self, _: u32) {}
-
-    fn set_key_state(&mut self, key: Key, down: bool) {
-        if down {
-            if let Some(i) = KEYS.iter().position(|(k, _)| *k == key) {
-                self.0.set(self.0.get() | 1 << i);
-            }
-        }
-    }
-}
-
-/// The transfer functions `t` cycles through, for the active field: the
-/// user's (`--tf`, or the automatic ramp), then the built-in presets made
-/// from the automatic ramp's range.
-struct Presets {
-    items: Vec<(String, TransferFunction)>,
-}
-
-impl Presets {
-    /// Presets for `loaded`'s active field; `user` is `--tf` (a file is
-    /// read once, at start, and kept).
-    fn new(loaded: &Loaded, user: Option<&(String, TransferFunction)>) -> anyhow::Result<Presets> {
-        let auto = tf_arg(None, loaded)?;
-        let scaled = |k: f64| {
-            let pts: Vec<[f64; 5]> = (0..auto.len())
-                .map(|i| {
-                    let c = auto.rgb[i];
-                    [auto.s[i], c[0], c[1], c[2], auto.tau[i] * k]
-                })
-                .collect();
-            TransferFunction::from_points(&pts)
-        };
-        // The ramp's 1st and 99th percentile and its top extinction.
-        let (lo, hi) = (auto.s[0], auto.s[auto.len() - 1]);
-        let top = auto.max_tau();
-        let at = |f: f64| lo + (hi - lo) * f;
-        let band = TransferFunction::from_points(&[
-            [at(0.55), 1.0, 0.55, 0.1, 0.0],
-            [at(0.7), 1.0, 0.75, 0.3, 3.0 * top],
-            [at(0.85), 1.0, 0.55, 0.1, 0.0],
-        ]);
-        let grey = TransferFunction::from_points(&[
-            [lo, 1.0, 1.0, 1.0, 0.0],
-            [hi, 1.0, 1.0, 1.0, 0.5 * top],
-        ]);
-        let mut items = Vec::new();
-        match user {
-            Some(u) => items.push(u.clone()),
-            None => items.push(("auto".to_string(), auto.clone())),
-        }
-        let built = [
-            ("glass", scaled(0.25)),
-            ("dense", scaled(3.0)),
-            ("band", band),
-            ("grey", grey),
-        ];
-        for (name, tf) in built {
-            let tf = tf.with_context(|| format!("building the {name} transfer function"))?;
-            items.push((name.to_string(), tf));
-        }
-        if user.is_some() {
-            items.insert(1, ("auto".to_string(), auto));
-        }
-        Ok(Presets { items })
-    }
-}
-
-/// The transfer function as the image model's JSON (`{"points": [[s, r, g,
-/// b, tau], ...]}`); `TransferFunction::from_json` reads it back exactly.
-fn tf_json(tf: &TransferFunction) -> String {
-    let points: Vec<[f64; 5]> = (0..tf.len())
-        .map(|i| {
-            let c = tf.rgb[i];
-            [tf.s[i], c[0], c[1], c[2], tf.tau[i]]
-        })
-        .collect();
-    serde_json::to_string_pretty(&serde_json::json!({ "points": points })).unwrap_or_default()
-}
-
-/// Builds the camera path of a session: a keyframe on every frame whose
-/// camera changed, and one at the last frame of each still period (a hold
-/// is two equal keyframes).
-struct Recorder {
-    keys: Vec<Keyframe>,
-    last: Option<(f64, Camera)>,
-}
-
-impl Recorder {
-    fn new() -> Recorder {
-        Recorder {
-            keys: Vec::with_capacity(4096),
-            last: None,
-        }
-    }
-
-    /// The frame shown at time `t` (increasing) had camera `cam`.
-    fn frame(&mut self, t: f64, cam: Camera) {
-        if let Some((lt, lc)) = self.last {
-            if lc == cam {
-                self.last = Some((lt.max(t), cam));
-                return;
-            }
-        }
-        self.close_hold();
-        match self.keys.last_mut() {
-            // Two frames at one time stamp: the later camera wins.
-            Some(k) if k.t >= t => k.camera = cam,
-            _ => self.keys.push(Keyframe { t, camera: cam }),
-        }
-        self.last = Some((t, cam));
-    }
-
-    /// End the still period up to the last frame with a keyframe there.
-    fn close_hold(&mut self) {
-        if let Some((lt, lc)) = self.last {
-            if self.keys.last().is_some_and(|k| k.t < lt) {
-                self.keys.push(Keyframe { t: lt, camera: lc });
-            }
-        }
-    }
-
-    /// The path, for a `w x h` view.
-    fn finish(mut self, w: u32, h: u32) -> CameraPath {
-        self.close_hold();
-        CameraPath {
-            size: [w, h],
-            keyframes: self.keys,
-        }
-    }
-}
-
-/// The rate after `a` from `hz`.
-fn next_rate(hz: f64, a: Action) -> f64 {
-    match a {
-        Action::RateUp => RATES.iter().copied().find(|&r| r > hz).unwrap_or(hz),
-        Action::RateDown => RATES.iter().rev().copied().find(|&r| r < hz).unwrap_or(hz),
-        Action::Rate(k) => 10.0 * f64::from(k),
-        _ => hz,
-    }
-}
 
 /// What a session ends with.
 struct Finish {
@@ -999,93 +727,6 @@ fn screenshot(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn cam(x: f64) -> Camera {
-        let mut c = Camera::auto([-1.0; 3], [1.0; 3]);
-        c.eye[0] += x;
-        c
-    }
-
-    #[test]
-    fn recorder_keeps_holds_and_moves() {
-        let mut r = Recorder::new();
-        // Still 0..=2, moving 3..=4, still 5..=7.
-        let cams = [0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0, 1.0];
-        for (i, &x) in cams.iter().enumerate() {
-            r.frame(i as f64 * 0.1, cam(x));
-        }
-        let p = r.finish(32, 24);
-        p.validate().unwrap();
-        let ts: Vec<f64> = p.keyframes.iter().map(|k| k.t).collect();
-        let want = [0.0, 0.2, 0.3, 0.4, 0.7];
-        assert_eq!(ts.len(), want.len(), "{ts:?}");
-        for (a, b) in ts.iter().zip(want) {
-            assert!((a - b).abs() < 1e-12, "{ts:?}");
-        }
-        // Every frame's camera is the path's camera at its time.
-        for (i, &x) in cams.iter().enumerate() {
-            assert_eq!(p.camera_at(i as f64 * 0.1), cam(x), "frame {i}");
-        }
-        // A still session is one keyframe held to its end.
-        let mut r = Recorder::new();
-        r.frame(0.0, cam(0.0));
-        r.frame(0.5, cam(0.0));
-        let p = r.finish(8, 8);
-        assert_eq!(p.keyframes.len(), 2);
-        assert_eq!(p.camera_at(0.25), cam(0.0));
-    }
-
-    #[test]
-    fn rates_step_and_digits_set() {
-        assert_eq!(next_rate(30.0, Action::RateUp), 40.0);
-        assert_eq!(next_rate(30.0, Action::RateDown), 24.0);
-        assert_eq!(next_rate(120.0, Action::RateUp), 120.0);
-        assert_eq!(next_rate(5.0, Action::RateDown), 5.0);
-        assert_eq!(next_rate(33.0, Action::RateDown), 30.0);
-        assert_eq!(next_rate(30.0, Action::Rate(6)), 60.0);
-        assert_eq!(Action::from_name("7"), Some(Action::Rate(7)));
-        assert_eq!(Action::from_name("0"), None);
-        assert_eq!(Action::from_name("esc"), Some(Action::Quit));
-    }
-
-    #[test]
-    fn tf_json_round_trips_exactly() {
-        let tf = TransferFunction::auto(-0.3, 7.1, 2.9);
-        let back = TransferFunction::from_json(&tf_json(&tf)).unwrap();
-        assert_eq!(back, tf);
-    }
-
-    #[test]
-    fn presets_are_distinct_and_valid() {
-        let mesh = tetcast_core::demo::demo_mesh_sized(tetcast_core::demo::DemoSize::Small);
-        let Ok(mesh) = mesh else {
-            panic!("demo mesh");
-        };
-        let loaded = Loaded {
-            mesh,
-            name: "demo".into(),
-            load_time: Duration::ZERO,
-        };
-        let p = Presets::new(&loaded, None).unwrap();
-        assert_eq!(p.items[0].0, "auto");
-        assert_eq!(p.items[0].1, tf_arg(None, &loaded).unwrap());
-        for i in 0..p.items.len() {
-            for j in 0..i {
-                assert_ne!(
-                    p.items[i].1, p.items[j].1,
-                    "{} {}",
-                    p.items[i].0, p.items[j].0
-                );
-            }
-        }
-        let user = Some((
-            "mine.json".to_string(),
-            TransferFunction::auto(0.0, 1.0, 1.0),
-        ));
-        let p = Presets::new(&loaded, user.as_ref()).unwrap();
-        assert_eq!(p.items[0].0, "mine.json");
-        assert_eq!(p.items[1].0, "auto");
-    }
 
     #[test]
     fn refuses_bad_flags_without_a_window() {
