@@ -122,20 +122,56 @@ pub(crate) fn camera_around(
     }
 }
 
-/// Compare the frame of `cam` at `w x h` with the reference on `pixels`:
-/// every optical model, thickness and crossings.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn compare_pixels(
+/// A mesh with what every comparison of it against the reference starts
+/// from: its f64 reference, its box and the automatic transfer function of
+/// its active field.
+pub(crate) struct Golden<'m> {
+    pub(crate) mesh: &'m Mesh,
+    pub(crate) reference: Reference,
+    pub(crate) lo: [f64; 3],
+    pub(crate) hi: [f64; 3],
+    pub(crate) tf: TransferFunction,
+}
+
+impl<'m> Golden<'m> {
+    pub(crate) fn new(mesh: &'m Mesh) -> Self {
+        let reference = Reference::new(mesh);
+        let (lo, hi) = bounds_of(mesh);
+        let (slo, shi) = field_range(mesh);
+        let tf = TransferFunction::auto(slo, shi, reference.mesh.diag());
+        Golden {
+            mesh,
+            reference,
+            lo,
+            hi,
+            tf,
+        }
+    }
+
+    /// Compare the frame of `cam` at `w x h` with the reference on
+    /// `pixels`: every optical model (or emission-absorption only, without
+    /// `all_optics`), thickness and crossings.
+    pub(crate) fn compare(
+        &self,
+        label: &str,
+        cam: Camera,
+        (w, h): (u32, u32),
+        pixels: &[(u32, u32)],
+        all_optics: bool,
+    ) {
+        compare_pixels(self, label, cam, (w, h), pixels, all_optics);
+    }
+}
+
+fn compare_pixels(
+    g: &Golden<'_>,
     label: &str,
-    mesh: &Mesh,
-    reference: &Reference,
-    tf: &TransferFunction,
     cam: Camera,
-    w: u32,
-    h: u32,
+    (w, h): (u32, u32),
     pixels: &[(u32, u32)],
     all_optics: bool,
 ) {
+    let (mesh, reference, tf) = (g.mesh, &g.reference, &g.tf);
     let diag = reference.mesh.diag();
     let view = SpecView::new(&cam, w, h);
     let refs: Vec<PixelRef> = pixels

@@ -5,50 +5,20 @@
 use crate::render::*;
 use tetcast_core::demo::{demo_mesh_sized, DemoSize};
 use tetcast_core::render::camera::Camera;
-use tetcast_core::render::tf::TransferFunction;
 use tetcast_core::render::{OpticsKind, Quantity, Renderer};
 use tetcast_tests::camera::SpecView;
-use tetcast_tests::{RefOptics, RefTf, Reference, Rng, Tally, V3};
-
-/// What every comparison here starts from: the mesh's f64 reference, its
-/// box and the automatic transfer function of its active field.
-struct Golden {
-    reference: Reference,
-    lo: [f64; 3],
-    hi: [f64; 3],
-    tf: TransferFunction,
-}
-
-impl Golden {
-    fn new(mesh: &tetcast_core::Mesh) -> Self {
-        let reference = Reference::new(mesh);
-        let (lo, hi) = bounds_of(mesh);
-        let (slo, shi) = field_range(mesh);
-        let tf = TransferFunction::auto(slo, shi, reference.mesh.diag());
-        Golden {
-            reference,
-            lo,
-            hi,
-            tf,
-        }
-    }
-}
+use tetcast_tests::{RefOptics, RefTf, Rng, Tally, V3};
 
 // --------------------------------------------- (a) the demo, random views
 
 #[test]
 fn demo_small_random_views_match_reference() {
     let mesh = demo_mesh_sized(DemoSize::Small).unwrap();
-    let Golden {
-        reference,
-        lo,
-        hi,
-        tf,
-    } = Golden::new(&mesh);
-    let diag = reference.mesh.diag();
-    let centre = (V3::from_array(lo) + V3::from_array(hi)) * 0.5;
+    let g = Golden::new(&mesh);
+    let diag = g.reference.mesh.diag();
+    let centre = (V3::from_array(g.lo) + V3::from_array(g.hi)) * 0.5;
     let mut rng = Rng(2024);
-    let mut cams = vec![Camera::auto(lo, hi)];
+    let mut cams = vec![Camera::auto(g.lo, g.hi)];
     for k in 0..4 {
         let dir = rng.unit();
         cams.push(camera_around(
@@ -62,42 +32,23 @@ fn demo_small_random_views_match_reference() {
     for (n, cam) in cams.into_iter().enumerate() {
         let (w, h) = (48, 40);
         let px = random_pixels(&mut rng, w, h, 120);
-        compare_pixels(
-            &format!("demo small view {n}"),
-            &mesh,
-            &reference,
-            &tf,
-            cam,
-            w,
-            h,
-            &px,
-            true,
-        );
+        g.compare(&format!("demo small view {n}"), cam, (w, h), &px, true);
     }
 }
 
 #[test]
 fn demo_default_few_pixels_match_reference() {
     let mesh = demo_mesh_sized(DemoSize::Default).unwrap();
-    let Golden {
-        reference,
-        lo,
-        hi,
-        tf,
-    } = Golden::new(&mesh);
+    let g = Golden::new(&mesh);
     let mut rng = Rng(99);
     // Pixels that hit, mostly: the middle of the frame.
     let px: Vec<(u32, u32)> = (0..40)
         .map(|_| (16 + rng.below(32), 16 + rng.below(32)))
         .collect();
-    compare_pixels(
+    g.compare(
         "demo default",
-        &mesh,
-        &reference,
-        &tf,
-        Camera::auto(lo, hi),
-        64,
-        64,
+        Camera::auto(g.lo, g.hi),
+        (64, 64),
         &px,
         false,
     );
@@ -128,22 +79,17 @@ fn real_data(name: &str, files: &[&str], field: Option<&str>) {
             mesh.field_names()
         );
     }
-    let Golden {
-        reference,
-        lo,
-        hi,
-        tf,
-    } = Golden::new(&mesh);
+    let g = Golden::new(&mesh);
     let mut rng = Rng(5);
     let (w, h) = (64, 64);
     // 80 pixels that meet the mesh and 20 anywhere.
-    let cam = Camera::auto(lo, hi);
+    let cam = Camera::auto(g.lo, g.hi);
     let view = SpecView::new(&cam, w, h);
     let mut px = random_pixels(&mut rng, w, h, 20);
     for _ in 0..2000 {
         let (i, j) = (rng.below(w), rng.below(h));
         let (o, d) = view.ray(i, j);
-        if reference.mesh.trace(o, d).thickness > 0.0 {
+        if g.reference.mesh.trace(o, d).thickness > 0.0 {
             px.push((i, j));
             if px.len() == 100 {
                 break;
@@ -151,7 +97,7 @@ fn real_data(name: &str, files: &[&str], field: Option<&str>) {
         }
     }
     assert_eq!(px.len(), 100, "{name}: too few pixels meet the mesh");
-    compare_pixels(name, &mesh, &reference, &tf, cam, w, h, &px, true);
+    g.compare(name, cam, (w, h), &px, true);
 }
 
 #[test]
@@ -187,40 +133,25 @@ fn real_spx_matches_reference() {
 #[test]
 fn demo_small_whole_frame_matches_reference() {
     let mesh = demo_mesh_sized(DemoSize::Small).unwrap();
-    let Golden {
-        reference,
-        lo,
-        hi,
-        tf,
-    } = Golden::new(&mesh);
-    let cam = Camera::auto(lo, hi);
+    let g = Golden::new(&mesh);
+    let cam = Camera::auto(g.lo, g.hi);
     let (w, h) = (64, 64);
     let px = all_pixels(w, h);
-    compare_pixels(
-        "demo small frame",
-        &mesh,
-        &reference,
-        &tf,
-        cam,
-        w,
-        h,
-        &px,
-        true,
-    );
+    g.compare("demo small frame", cam, (w, h), &px, true);
 
     // Early ray termination at eps may only drop what is behind a
     // transmittance below eps.
     let view = SpecView::new(&cam, w, h);
-    let rtf = RefTf::from_core(&tf);
+    let rtf = RefTf::from_core(&g.tf);
     let mut r = Renderer::new(&mesh, opts(w, h)).unwrap();
     let eps = 0.05;
-    let mut s = scene(cam, &tf, OpticsKind::EmissionAbsorption, Quantity::Color);
+    let mut s = scene(cam, &g.tf, OpticsKind::EmissionAbsorption, Quantity::Color);
     s.eps = Some(eps);
     render(&mut r, &s, w, h, "eps");
     let mut t = Tally::new("demo small early termination");
     let mut hit = 0;
     for (i, j) in px {
-        let p = reference.pixel(&view, i, j);
+        let p = g.reference.pixel(&view, i, j);
         if p.excluded.is_some() {
             continue;
         }
