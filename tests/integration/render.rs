@@ -159,76 +159,65 @@ impl<'m> Golden<'m> {
         pixels: &[(u32, u32)],
         all_optics: bool,
     ) {
-        compare_pixels(self, label, cam, (w, h), pixels, all_optics);
-    }
-}
-
-fn compare_pixels(
-    g: &Golden<'_>,
-    label: &str,
-    cam: Camera,
-    (w, h): (u32, u32),
-    pixels: &[(u32, u32)],
-    all_optics: bool,
-) {
-    let (mesh, reference, tf) = (g.mesh, &g.reference, &g.tf);
-    let diag = reference.mesh.diag();
-    let view = SpecView::new(&cam, w, h);
-    let refs: Vec<PixelRef> = pixels
-        .iter()
-        .map(|&(i, j)| reference.pixel(&view, i, j))
-        .collect();
-    let rtf = RefTf::from_core(tf);
-    let mut r = Renderer::new(mesh, opts(w, h)).expect("renderer");
-    let optics: &[(OpticsKind, RefOptics)] = if all_optics {
-        &optics_pairs()
-    } else {
-        &optics_pairs()[..1]
-    };
-    for &(kind, rk) in optics {
-        let mut t = Tally::new(format!("{label} {kind:?}"));
-        render(&mut r, &scene(cam, tf, kind, Quantity::Color), w, h, label);
+        let (mesh, reference, tf) = (self.mesh, &self.reference, &self.tf);
+        let diag = reference.mesh.diag();
+        let view = SpecView::new(&cam, w, h);
+        let refs: Vec<PixelRef> = pixels
+            .iter()
+            .map(|&(i, j)| reference.pixel(&view, i, j))
+            .collect();
+        let rtf = RefTf::from_core(tf);
+        let mut r = Renderer::new(mesh, opts(w, h)).expect("renderer");
+        let optics: &[(OpticsKind, RefOptics)] = if all_optics {
+            &optics_pairs()
+        } else {
+            &optics_pairs()[..1]
+        };
+        for &(kind, rk) in optics {
+            let mut t = Tally::new(format!("{label} {kind:?}"));
+            render(&mut r, &scene(cam, tf, kind, Quantity::Color), w, h, label);
+            for (&(i, j), p) in pixels.iter().zip(&refs) {
+                match p.excluded {
+                    Some(why) => t.exclude(why),
+                    None => t.color((i, j), r.pixel(i, j), p.value(&rtf, rk)),
+                }
+            }
+            t.finish();
+        }
+        let mut t = Tally::new(format!("{label} thickness"));
+        render(
+            &mut r,
+            &scene(cam, tf, OpticsKind::EmissionAbsorption, Quantity::Thickness),
+            w,
+            h,
+            label,
+        );
         for (&(i, j), p) in pixels.iter().zip(&refs) {
             match p.excluded {
                 Some(why) => t.exclude(why),
-                None => t.color((i, j), r.pixel(i, j), p.value(&rtf, rk)),
+                None => t.thickness((i, j), r.pixel(i, j)[0], p.trace.thickness, diag),
+            }
+        }
+        t.finish();
+        let mut t = Tally::new(format!("{label} crossings"));
+        render(
+            &mut r,
+            &scene(cam, tf, OpticsKind::EmissionAbsorption, Quantity::Crossings),
+            w,
+            h,
+            label,
+        );
+        for (&(i, j), p) in pixels.iter().zip(&refs) {
+            if p.excluded.is_some() {
+                continue;
+            }
+            // In general position the bounds are equal: the exact count.
+            if let Some(b) = reference.stable_crossings(p.ray.0, p.ray.1, 1e-9 * diag) {
+                t.crossings((i, j), r.pixel(i, j)[0], b);
             }
         }
         t.finish();
     }
-    let mut t = Tally::new(format!("{label} thickness"));
-    render(
-        &mut r,
-        &scene(cam, tf, OpticsKind::EmissionAbsorption, Quantity::Thickness),
-        w,
-        h,
-        label,
-    );
-    for (&(i, j), p) in pixels.iter().zip(&refs) {
-        match p.excluded {
-            Some(why) => t.exclude(why),
-            None => t.thickness((i, j), r.pixel(i, j)[0], p.trace.thickness, diag),
-        }
-    }
-    t.finish();
-    let mut t = Tally::new(format!("{label} crossings"));
-    render(
-        &mut r,
-        &scene(cam, tf, OpticsKind::EmissionAbsorption, Quantity::Crossings),
-        w,
-        h,
-        label,
-    );
-    for (&(i, j), p) in pixels.iter().zip(&refs) {
-        if p.excluded.is_some() {
-            continue;
-        }
-        // In general position the bounds are equal: the exact count.
-        if let Some(b) = reference.stable_crossings(p.ray.0, p.ray.1, 1e-9 * diag) {
-            t.crossings((i, j), r.pixel(i, j)[0], b);
-        }
-    }
-    t.finish();
 }
 
 pub(crate) fn random_pixels(rng: &mut Rng, w: u32, h: u32, n: usize) -> Vec<(u32, u32)> {
