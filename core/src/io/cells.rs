@@ -272,31 +272,127 @@ pub fn tetrahedralize(
     offsets: &[usize],
     conn: &[i64],
 ) -> Result<CellSplit, Problem> {
-    if offsets.len() != types.len().saturating_add(1) {
+    split_cells(npoints, types, offsets, conn)
+}
+
+/// A column of integers as a reader holds it (see [`Column`]).
+pub(crate) trait Ints {
+    /// Entries.
+    fn count(&self) -> usize;
+    /// Entry `i` (`i < count()`).
+    fn at(&self, i: usize) -> i64;
+}
+
+impl Ints for [i64] {
+    fn count(&self) -> usize {
+        self.len()
+    }
+    fn at(&self, i: usize) -> i64 {
+        self.get(i).copied().unwrap_or(-1)
+    }
+}
+
+/// Cell offsets: entry `i` is where cell `i` starts in the connectivity
+/// (one entry more than there are cells).
+pub(crate) trait Offsets {
+    /// Entries.
+    fn count(&self) -> usize;
+    /// Entry `i` (`i < count()`).
+    fn at(&self, i: usize) -> usize;
+}
+
+impl Offsets for [usize] {
+    fn count(&self) -> usize {
+        self.len()
+    }
+    fn at(&self, i: usize) -> usize {
+        self.get(i).copied().unwrap_or(usize::MAX)
+    }
+}
+
+/// An integer array decoded as narrow as its values allow: the streamed
+/// readers keep connectivity and offsets as `u32` and cell types as `u8`
+/// when every value fits (the usual case), `i64` otherwise, so no
+/// full-size `i64` copy of a big array is held.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) enum Column {
+    /// Values in `0..=255`.
+    U8(Vec<u8>),
+    /// Values in `0..=u32::MAX`.
+    U32(Vec<u32>),
+    /// Any values.
+    I64(Vec<i64>),
+}
+
+impl Ints for Column {
+    fn count(&self) -> usize {
+        match self {
+            Column::U8(v) => v.len(),
+            Column::U32(v) => v.len(),
+            Column::I64(v) => v.len(),
+        }
+    }
+    #[inline]
+    fn at(&self, i: usize) -> i64 {
+        let v = match self {
+            Column::U8(v) => v.get(i).map(|&x| i64::from(x)),
+            Column::U32(v) => v.get(i).map(|&x| i64::from(x)),
+            Column::I64(v) => v.get(i).copied(),
+        };
+        v.unwrap_or(-1)
+    }
+}
+
+/// Offsets read as the end of each cell (`offsets` of a `.vtu`, `OFFSETS`
+/// without its leading 0): a 0 is put in front. Entries must not be
+/// negative (checked before).
+pub(crate) struct Ends<'a>(pub(crate) &'a Column);
+
+impl Offsets for Ends<'_> {
+    fn count(&self) -> usize {
+        self.0.count().saturating_add(1)
+    }
+    #[inline]
+    fn at(&self, i: usize) -> usize {
+        match i.checked_sub(1) {
+            None => 0,
+            Some(j) => usize::try_from(self.0.at(j)).unwrap_or(usize::MAX),
+        }
+    }
+}
+
+/// [`tetrahedralize`] over columns as the readers hold them; the same
+/// tetrahedra, warnings and errors.
+pub(crate) fn split_cells<T: Ints + ?Sized, O: Offsets + ?Sized, C: Ints + ?Sized>(
+    npoints: usize,
+    types: &T,
+    offsets: &O,
+    conn: &C,
+) -> Result<CellSplit, Problem> {
+    if offsets.count() != types.count().saturating_add(1) {
         return Err(Problem::Value(format!(
             "{} cell offsets for {} cell types",
-            offsets.len(),
-            types.len()
+            offsets.count(),
+            types.count()
         )));
     }
     let mut out = CellSplit {
-        tets: Vec::with_capacity(types.len()),
+        tets: Vec::with_capacity(types.count()),
         warnings: Vec::new(),
     };
     let mut skipped: BTreeMap<i64, usize> = BTreeMap::new();
     let mut unsupported: BTreeMap<i64, usize> = BTreeMap::new();
     let mut ids = [0u32; 8];
-    for (i, (&ty, w)) in types.iter().zip(offsets.windows(2)).enumerate() {
-        let (s, e) = (w[0], w[1]);
-        let cell = match conn.get(s..e) {
-            Some(c) if s <= e => c,
-            _ => {
-                return Err(Problem::Value(format!(
-                    "cell {i}: points {s}..{e} are outside the {} connectivity entries",
-                    conn.len()
-                )))
-            }
-        };
+    for i in 0..types.count() {
+        let ty = types.at(i);
+        let (s, e) = (offsets.at(i), offsets.at(i + 1));
+        if s > e || e > conn.count() {
+            return Err(Problem::Value(format!(
+                "cell {i}: points {s}..{e} are outside the {} connectivity entries",
+                conn.count()
+            )));
+        }
+        let len = e - s;
         let need = match ty {
             cell_type::TETRA => 4,
             cell_type::VOXEL | cell_type::HEXAHEDRON => 8,
@@ -311,14 +407,14 @@ pub fn tetrahedralize(
                 continue;
             }
         };
-        if cell.len() != need {
+        if len != need {
             return Err(Problem::Value(format!(
-                "cell {i}: a {} needs {need} points, this one has {}",
+                "cell {i}: a {} needs {need} points, this one has {len}",
                 cell_type_name(ty),
-                cell.len()
             )));
         }
-        for (slot, &v) in ids.iter_mut().zip(cell) {
+        for (k, slot) in ids.iter_mut().take(need).enumerate() {
+            let v = conn.at(s + k);
             match u32::try_from(v) {
                 Ok(u) if (u as usize) < npoints => *slot = u,
                 _ => {

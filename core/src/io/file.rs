@@ -293,14 +293,22 @@ pub(crate) fn load_whole(
     let bytes = read_mesh(path, head, progress)?;
     let parts = parse(&bytes)?;
     drop(bytes);
-    let need = Need {
-        points: parts.positions.len() as u64,
-        tets: parts.tets.len() as u64,
-        fields: parts.fields.len() as u64,
-        extra: 0,
-    };
-    limit::check(need, "the parsed mesh").map_err(|p| ReadError::new(path, At::File, p))?;
-    loading.building(path, parts)
+    loading.parsed(path, parts)
+}
+
+impl Loading<'_> {
+    /// Check the parsed counts against the memory limit (the mesh's
+    /// topology is still to come) and build the mesh.
+    pub(crate) fn parsed(&self, path: &Path, parts: MeshParts) -> Result<Mesh, ReadError> {
+        let need = Need {
+            points: parts.positions.len() as u64,
+            tets: parts.tets.len() as u64,
+            fields: parts.fields.len() as u64,
+            extra: 0,
+        };
+        limit::check(need, "the parsed mesh").map_err(|p| ReadError::new(path, At::File, p))?;
+        self.building(path, parts)
+    }
 }
 
 /// Validate parsed arrays into a [`Mesh`]; a rejection is an error about the

@@ -67,12 +67,28 @@ enum Raw {
 pub(crate) fn decode_f64(bytes: &[u8], num: Num, big: bool) -> Vec<f64> {
     bytes
         .chunks_exact(num.size())
-        .map(|c| match num.raw(c, big) {
-            Raw::I(v) => v as f64,
-            Raw::Big(v) => v as f64,
-            Raw::F(v) => v,
-        })
+        .map(|c| float_at(c, num, big))
         .collect()
+}
+
+/// One packed element (its `size()` bytes) as a float, as [`decode_f64`]
+/// reads it.
+pub(crate) fn float_at(c: &[u8], num: Num, big: bool) -> f64 {
+    match num.raw(c, big) {
+        Raw::I(v) => v as f64,
+        Raw::Big(v) => v as f64,
+        Raw::F(v) => v,
+    }
+}
+
+/// One packed element as an integer, as [`decode_i64`] reads it: `None`
+/// when it is not an integer in `i64` range.
+pub(crate) fn int_at(c: &[u8], num: Num, big: bool) -> Option<i64> {
+    match num.raw(c, big) {
+        Raw::I(v) => Some(v),
+        Raw::Big(_) => None,
+        Raw::F(v) => float_to_int(v),
+    }
 }
 
 /// Decode packed elements as integers; `Err(index)` names the first element
@@ -80,11 +96,7 @@ pub(crate) fn decode_f64(bytes: &[u8], num: Num, big: bool) -> Vec<f64> {
 pub(crate) fn decode_i64(bytes: &[u8], num: Num, big: bool) -> Result<Vec<i64>, usize> {
     let mut out = Vec::with_capacity(bytes.len() / num.size());
     for (i, c) in bytes.chunks_exact(num.size()).enumerate() {
-        out.push(match num.raw(c, big) {
-            Raw::I(v) => v,
-            Raw::Big(_) => return Err(i),
-            Raw::F(v) => float_to_int(v).ok_or(i)?,
-        });
+        out.push(int_at(c, num, big).ok_or(i)?);
     }
     Ok(out)
 }

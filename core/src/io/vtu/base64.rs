@@ -16,7 +16,7 @@ use std::io::Read;
 
 /// The most bytes zlib can inflate from one compressed byte (its maximum
 /// ratio is about 1032:1), used to bound what a header may claim.
-const ZLIB_MAX_RATIO: u64 = 1032;
+pub(super) const ZLIB_MAX_RATIO: u64 = 1032;
 
 /// How binary data is framed.
 #[derive(Clone, Copy, Debug)]
@@ -296,7 +296,7 @@ pub(super) fn payload<'a>(src: &mut Src<'a>, f: Framing) -> Result<Cow<'a, [u8]>
 }
 
 /// Inflate one zlib block into `dst`, which must come out exactly full.
-fn inflate(k: usize, raw: &[u8], dst: &mut [u8], expect: u64) -> Result<(), Problem> {
+pub(super) fn inflate(k: usize, raw: &[u8], dst: &mut [u8], expect: u64) -> Result<(), Problem> {
     let mut d = flate2::read::ZlibDecoder::new(raw);
     let fail = |e: std::io::Error| Problem::Value(format!("compressed block {k}: {e}"));
     let mut got = 0usize;

@@ -32,6 +32,17 @@
 //! could produce from its compressed size. This module turns the arrays into
 //! points, cells and fields, piece by piece.
 //!
+//! # Loading a file
+//! [`load`] streams a file whose arrays are appended raw (compressed or
+//! not): `stream` reads the markup before `<AppendedData>`, then decodes
+//! each appended array by positioned reads in parallel straight into the
+//! final arrays, never holding the file whole nor a full-size `f64`/`i64`
+//! copy of an array (see `stream`). Files without an appended block
+//! (ASCII or inline base64 arrays), and base64 appended data, are read
+//! whole and parsed by [`parse`], as before; a pipe or device is read whole
+//! (bounded) and goes through the same two paths. Both give the same parts
+//! and the same errors.
+//!
 //! # Writer
 //! [`to_bytes`] / [`write()`] (in `write`) write points (`Float32`),
 //! tetrahedra (`Int64` connectivity and offsets, `UInt8` types) and every
@@ -41,6 +52,7 @@
 
 mod base64;
 mod markup;
+mod stream;
 mod write;
 
 pub use write::{to_bytes, write};
@@ -48,7 +60,7 @@ pub use write::{to_bytes, write};
 use self::base64::{payload, Framing, Src, B64};
 use super::cells::{tetrahedralize, CellSplit};
 use super::error::{At, Fail, Problem, ReadError};
-use super::file::load_whole;
+use super::file::{size_of, Input, Loading};
 use super::num::{decode_f64, decode_i64, field_from, parse_float, parse_int, Num};
 use crate::ids::VertId;
 use crate::mesh::{Field, Mesh, MeshParts};
@@ -65,7 +77,32 @@ pub fn load(path: &Path) -> Result<Mesh, ReadError> {
 
 /// [`load`], reporting the bytes read to `progress`.
 pub fn load_with(path: &Path, progress: &dyn Progress) -> Result<Mesh, ReadError> {
-    load_whole(path, head, progress, |b| parse(path, b))
+    let loading = Loading::start(progress, path, size_of(path));
+    let input = Input::open(path, head, progress)?;
+    let streamed = stream::parse(&input.source(), stream::CHUNK, progress)
+        .map_err(|(at, p)| ReadError::new(path, at, p))?;
+    let parts = match streamed {
+        Some(parts) => parts,
+        None => parse(path, &input.into_bytes(path, progress)?)?,
+    };
+    loading.parsed(path, parts)
+}
+
+/// Parse a `.vtu` held in memory as a file is loaded: its appended raw
+/// arrays streamed in chunks of `chunk` bytes (the rest parsed whole, as
+/// [`parse`] does). The same result as [`parse`].
+#[cfg(test)]
+pub(crate) fn parse_streamed(
+    path: &Path,
+    bytes: &[u8],
+    chunk: usize,
+) -> Result<MeshParts, ReadError> {
+    let src = super::source::Source::Mem(bytes);
+    match stream::parse(&src, chunk, &Silent) {
+        Ok(Some(parts)) => Ok(parts),
+        Ok(None) => parse(path, bytes),
+        Err((at, p)) => Err(ReadError::new(path, at, p)),
+    }
 }
 
 /// Whether `bytes` start like XML: `<` after any whitespace (and a
@@ -128,6 +165,16 @@ fn element_type(arr: &Array) -> Result<Num, Fail> {
             ))
         }
     })
+}
+
+impl Data<'_> {
+    /// For arrays inline in the markup (ASCII or base64): no appended block.
+    fn inline(framing: Framing) -> Self {
+        Data {
+            framing,
+            appended: None,
+        }
+    }
 }
 
 impl<'a> Data<'a> {
@@ -456,7 +503,9 @@ mod tests {
 
     /// Arrays of a two-tetrahedron mesh: points, connectivity, offsets,
     /// types, and a scalar, as little-endian bytes.
-    fn arrays() -> Vec<(&'static str, &'static str, &'static str, Vec<u8>, String)> {
+    type Arr = (&'static str, &'static str, &'static str, Vec<u8>, String);
+
+    fn arrays() -> Vec<Arr> {
         let pts: [f32; 15] = [0., 0., 0., 1., 0., 0., 0., 1., 0., 0., 0., 1., 1., 1., 1.];
         let conn: [i64; 8] = [0, 1, 2, 3, 4, 1, 3, 2];
         let offs: [i32; 2] = [4, 8];
@@ -531,6 +580,12 @@ mod tests {
     }
 
     fn file(mode: Mode) -> Vec<u8> {
+        file_of(mode, &arrays(), 5, 2, 16)
+    }
+
+    /// A file of `arrs` (points, connectivity, offsets, types, then point
+    /// arrays) for `np` points and `nc` cells, zlib blocks of `block` bytes.
+    fn file_of(mode: Mode, arrs: &[Arr], np: usize, nc: usize, block: usize) -> Vec<u8> {
         let (z, w64) = match mode {
             Mode::Ascii => (false, false),
             Mode::Inline { z, w64 } | Mode::Appended { z, w64, .. } => (z, w64),
@@ -539,7 +594,7 @@ mod tests {
         let mut xml = |name: &str, ty: &str, extra: &str, bytes: &[u8], text: &str| -> String {
             let enc = |bytes: &[u8]| -> (Vec<u8>, Vec<u8>) {
                 if z {
-                    compress(bytes, w64, 16)
+                    compress(bytes, w64, block)
                 } else {
                     (header(bytes.len(), w64), bytes.to_vec())
                 }
@@ -576,8 +631,11 @@ mod tests {
                 }
             }
         };
-        let a = arrays();
-        let da: Vec<String> = a.iter().map(|(n, t, e, b, s)| xml(n, t, e, b, s)).collect();
+        let da: Vec<String> = arrs
+            .iter()
+            .map(|(n, t, e, b, s)| xml(n, t, e, b, s))
+            .collect();
+        let point_data: String = da.iter().skip(4).cloned().collect();
         let comp = if z {
             " compressor=\"vtkZLibDataCompressor\""
         } else {
@@ -586,10 +644,10 @@ mod tests {
         let ht = if w64 { "UInt64" } else { "UInt32" };
         let mut s = format!(
             "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"{ht}\"{comp}>\n\
-             <UnstructuredGrid>\n<Piece NumberOfPoints=\"5\" NumberOfCells=\"2\">\n\
+             <UnstructuredGrid>\n<Piece NumberOfPoints=\"{np}\" NumberOfCells=\"{nc}\">\n\
              <PointData Scalars=\"s\">\n{}</PointData>\n<CellData><DataArray type=\"Int32\" Name=\"c\" format=\"ascii\">1 2</DataArray></CellData>\n\
              <Points>\n{}</Points>\n<Cells>\n{}{}{}</Cells>\n</Piece>\n</UnstructuredGrid>\n",
-            da[4], da[0], da[1], da[2], da[3]
+            point_data, da[0], da[1], da[2], da[3]
         )
         .into_bytes();
         if let Mode::Appended { b64, .. } = mode {
@@ -633,6 +691,204 @@ mod tests {
             assert_eq!(parts.fields[0].values, vec![0.5, 1.5, 2.5, 3.5, 4.5]);
             assert!(parts.warnings.iter().any(|w| w.contains("CellData")));
             Mesh::new(parts).unwrap();
+            same_as_whole(&f);
+            if let Mode::Appended { b64: false, .. } = mode {
+                assert!(streams(&f), "the streamed path is taken");
+            }
+        }
+    }
+
+    /// A parse's outcome as text: the parts (floats by their bits) or the
+    /// error's message.
+    fn describe(r: Result<MeshParts, ReadError>) -> String {
+        match r {
+            Ok(p) => {
+                let pos: Vec<[u32; 3]> = p
+                    .positions
+                    .iter()
+                    .map(|v| v.to_array().map(f32::to_bits))
+                    .collect();
+                let fields: Vec<(String, Vec<u32>)> = p
+                    .fields
+                    .iter()
+                    .map(|f| {
+                        (
+                            f.name.clone(),
+                            f.values.iter().map(|v| v.to_bits()).collect(),
+                        )
+                    })
+                    .collect();
+                format!("{pos:?} {:?} {fields:?} {:?}", p.tets, p.warnings)
+            }
+            Err(e) => format!("error: {e}"),
+        }
+    }
+
+    /// Whether the streamed reader reads `f` itself (not handing it back
+    /// to be read whole).
+    fn streams(f: &[u8]) -> bool {
+        let src = crate::io::source::Source::Mem(f);
+        !matches!(stream::parse(&src, 7, &Silent), Ok(None))
+    }
+
+    /// The streamed reader gives the whole-file reader's parts or error,
+    /// with chunks small enough to cross every boundary.
+    fn same_as_whole(f: &[u8]) {
+        let want = describe(parse(p(), f));
+        for chunk in [1, 3, 7, 64, 1 << 20] {
+            let got = describe(parse_streamed(p(), f, chunk));
+            assert_eq!(got, want, "chunk {chunk}\n{}", String::from_utf8_lossy(f));
+        }
+    }
+
+    #[test]
+    fn streamed_cuts_and_corruptions_match_the_whole_reader() {
+        for mode in all_modes() {
+            let f = file(mode);
+            for cut in 0..f.len() {
+                same_as_whole(&f[..cut]);
+            }
+            if let Mode::Appended { b64: false, .. } = mode {
+                let start = f.iter().position(|&c| c == b'_').unwrap();
+                for i in start..f.len() {
+                    for x in [0x01u8, 0x80, 0xff] {
+                        let mut g = f.clone();
+                        g[i] ^= x;
+                        same_as_whole(&g);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Little-endian bytes of values.
+    fn le_bytes<T: Copy>(v: &[T], f: impl Fn(T) -> Vec<u8>) -> Vec<u8> {
+        v.iter().flat_map(|&x| f(x)).collect()
+    }
+
+    /// A random mesh's arrays: points as Float32 or Float64, cells (tetra,
+    /// hexahedra, triangles, now and then an id out of range) with
+    /// connectivity, offsets and types of various integer types, a scalar
+    /// and a 3-component field.
+    fn random_arrays(seed: u64, np: usize, nc: usize) -> Vec<Arr> {
+        let mut x = seed | 1;
+        let mut rnd = move |n: u64| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x % n.max(1)
+        };
+        let pts: Vec<f64> = (0..3 * np)
+            .map(|_| rnd(2000) as f64 / 7.0 - 100.0)
+            .collect();
+        let mut conn: Vec<i64> = Vec::new();
+        let mut offs: Vec<i64> = Vec::new();
+        let mut types: Vec<i64> = Vec::new();
+        for _ in 0..nc {
+            let (ty, n) = match rnd(10) {
+                0 => (12, 8),
+                1 => (5, 3),
+                _ => (10, 4),
+            };
+            for _ in 0..n {
+                let bad = rnd(500) == 0;
+                conn.push(if bad {
+                    np as i64 + 3
+                } else {
+                    rnd(np as u64) as i64
+                });
+            }
+            offs.push(conn.len() as i64);
+            types.push(ty);
+        }
+        let ints = |v: &[i64], k: u64| -> (&'static str, Vec<u8>) {
+            match k {
+                0 => ("Int32", le_bytes(v, |x| (x as i32).to_le_bytes().to_vec())),
+                1 => ("UInt32", le_bytes(v, |x| (x as u32).to_le_bytes().to_vec())),
+                2 => ("UInt64", le_bytes(v, |x| (x as u64).to_le_bytes().to_vec())),
+                3 => (
+                    "Float64",
+                    le_bytes(v, |x| (x as f64).to_le_bytes().to_vec()),
+                ),
+                _ => ("Int64", le_bytes(v, |x| x.to_le_bytes().to_vec())),
+            }
+        };
+        let text = |v: &[f64]| {
+            v.iter()
+                .map(|x| x.to_string())
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let itext = |v: &[i64]| {
+            v.iter()
+                .map(|x| x.to_string())
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let (pt, pb) = if rnd(2) == 0 {
+            (
+                "Float32",
+                le_bytes(&pts, |v| (v as f32).to_le_bytes().to_vec()),
+            )
+        } else {
+            ("Float64", le_bytes(&pts, |v| v.to_le_bytes().to_vec()))
+        };
+        let (ct, cb) = ints(&conn, rnd(5));
+        let (ot, ob) = ints(&offs, rnd(5));
+        let (tt, tb) = if rnd(2) == 0 {
+            ("UInt8", types.iter().map(|&t| t as u8).collect())
+        } else {
+            ints(&types, rnd(5))
+        };
+        let s: Vec<f64> = (0..np).map(|_| rnd(1000) as f64 / 3.0).collect();
+        let v: Vec<f64> = (0..3 * np).map(|_| rnd(1000) as f64 / 9.0 - 50.0).collect();
+        vec![
+            ("Points", pt, "NumberOfComponents=\"3\"", pb, text(&pts)),
+            ("connectivity", ct, "", cb, itext(&conn)),
+            ("offsets", ot, "", ob, itext(&offs)),
+            ("types", tt, "", tb, itext(&types)),
+            (
+                "s",
+                "Float64",
+                "",
+                le_bytes(&s, |x| x.to_le_bytes().to_vec()),
+                text(&s),
+            ),
+            (
+                "v",
+                "Float32",
+                "NumberOfComponents=\"3\"",
+                le_bytes(&v, |x| (x as f32).to_le_bytes().to_vec()),
+                text(&v),
+            ),
+        ]
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        /// Random small meshes, zlib block sizes and chunk sizes: the
+        /// streamed reader gives the whole-file reader's parts (or error),
+        /// with one byte corrupted too.
+        #[test]
+        fn streamed_matches_whole_on_random_meshes(
+            seed in 1u64..u64::MAX,
+            np in 1usize..40,
+            nc in 0usize..30,
+            z in proptest::bool::ANY,
+            w64 in proptest::bool::ANY,
+            block in 1usize..80,
+            flip in 0usize..4000,
+        ) {
+            let a = random_arrays(seed, np, nc);
+            let f = file_of(Mode::Appended { z, b64: false, w64 }, &a, np, nc, block);
+            let whole = describe(parse(p(), &f));
+            proptest::prop_assert!(!whole.starts_with("error") || whole.contains("point"), "{whole}");
+            proptest::prop_assert!(streams(&f));
+            same_as_whole(&f);
+            let mut g = f.clone();
+            let i = flip % g.len();
+            g[i] ^= 0x5a;
+            same_as_whole(&g);
         }
     }
 
