@@ -101,6 +101,45 @@ pub(crate) fn decode_i64(bytes: &[u8], num: Num, big: bool) -> Result<Vec<i64>, 
     Ok(out)
 }
 
+/// Decode packed elements as integers into `out`, each stored by `put`
+/// (which refuses a value that does not fit): the same values as
+/// [`int_at`], one loop per element type. `Err(i)` names the first element
+/// that is not an integer in range or that `put` refuses.
+pub(crate) fn ints_into<T>(
+    bytes: &[u8],
+    num: Num,
+    big: bool,
+    out: &mut [T],
+    put: impl Fn(i64) -> Option<T>,
+) -> Result<(), usize> {
+    macro_rules! each {
+        ($n:literal, $conv:expr) => {{
+            for (i, (slot, c)) in out.iter_mut().zip(bytes.chunks_exact($n)).enumerate() {
+                let mut a = [0u8; $n];
+                a.copy_from_slice(c);
+                if big {
+                    a.reverse();
+                }
+                let v: Option<i64> = $conv(a);
+                *slot = v.and_then(&put).ok_or(i)?;
+            }
+            Ok(())
+        }};
+    }
+    match num {
+        Num::I8 => each!(1, |a: [u8; 1]| Some(a[0] as i8 as i64)),
+        Num::U8 => each!(1, |a: [u8; 1]| Some(a[0] as i64)),
+        Num::I16 => each!(2, |a| Some(i16::from_le_bytes(a) as i64)),
+        Num::U16 => each!(2, |a| Some(u16::from_le_bytes(a) as i64)),
+        Num::I32 => each!(4, |a| Some(i32::from_le_bytes(a) as i64)),
+        Num::U32 => each!(4, |a| Some(u32::from_le_bytes(a) as i64)),
+        Num::I64 => each!(8, |a| Some(i64::from_le_bytes(a))),
+        Num::U64 => each!(8, |a| i64::try_from(u64::from_le_bytes(a)).ok()),
+        Num::F32 => each!(4, |a| float_to_int(f32::from_le_bytes(a) as f64)),
+        Num::F64 => each!(8, |a| float_to_int(f64::from_le_bytes(a))),
+    }
+}
+
 /// An integral float as an integer.
 fn float_to_int(v: f64) -> Option<i64> {
     if v.fract() == 0.0 && v.abs() < 9.0e18 {
@@ -160,6 +199,41 @@ mod tests {
         assert_eq!(parse_int(b"7.0"), Some(7));
         assert_eq!(parse_int(b"7.5"), None);
         assert_eq!(parse_float(b"x"), None);
+    }
+
+    #[test]
+    fn ints_into_reads_as_decode_i64() {
+        let bytes: Vec<u8> = (0..64u32)
+            .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8)
+            .chain([0, 0, 0x80, 0x3f, 0, 0, 0, 0, 0, 0, 0xf0, 0x3f])
+            .collect();
+        for num in [
+            Num::I8,
+            Num::U8,
+            Num::I16,
+            Num::U16,
+            Num::I32,
+            Num::U32,
+            Num::I64,
+            Num::U64,
+            Num::F32,
+            Num::F64,
+        ] {
+            for big in [false, true] {
+                let n = bytes.len() / num.size();
+                let b = &bytes[..n * num.size()];
+                let want = decode_i64(b, num, big);
+                let mut out = vec![0i64; n];
+                let got = ints_into(b, num, big, &mut out, Some).map(|()| out);
+                assert_eq!(got, want, "{num:?} {big}");
+                // Per element too, so a refusal names the first element.
+                for (i, c) in b.chunks_exact(num.size()).enumerate() {
+                    let mut one = [0i64];
+                    let r = ints_into(c, num, big, &mut one, Some);
+                    assert_eq!(r.is_ok(), int_at(c, num, big).is_some(), "{num:?} {i}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -546,12 +546,38 @@ mod tests {
         ]
     }
 
+    thread_local! {
+        /// Whether the test files are written big-endian.
+        static BIG: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    }
+
     fn header(n: usize, word64: bool) -> Vec<u8> {
-        if word64 {
+        let mut b = if word64 {
             (n as u64).to_le_bytes().to_vec()
         } else {
             (n as u32).to_le_bytes().to_vec()
+        };
+        if BIG.get() {
+            b.reverse();
         }
+        b
+    }
+
+    /// Little-endian elements of the type named `ty` in the test files'
+    /// byte order.
+    fn ordered(ty: &str, bytes: &[u8]) -> Vec<u8> {
+        let size = match ty {
+            "Float64" | "Int64" | "UInt64" => 8,
+            "UInt8" | "Int8" => 1,
+            _ => 4,
+        };
+        if !BIG.get() {
+            return bytes.to_vec();
+        }
+        bytes
+            .chunks(size)
+            .flat_map(|c| c.iter().rev().copied().collect::<Vec<_>>())
+            .collect()
     }
 
     /// Compression framing: header words and compressed blocks of `block`
@@ -592,6 +618,7 @@ mod tests {
         };
         let mut appended: Vec<u8> = Vec::new();
         let mut xml = |name: &str, ty: &str, extra: &str, bytes: &[u8], text: &str| -> String {
+            let bytes = &ordered(ty, bytes)[..];
             let enc = |bytes: &[u8]| -> (Vec<u8>, Vec<u8>) {
                 if z {
                     compress(bytes, w64, block)
@@ -642,8 +669,13 @@ mod tests {
             ""
         };
         let ht = if w64 { "UInt64" } else { "UInt32" };
+        let order = if BIG.get() {
+            "BigEndian"
+        } else {
+            "LittleEndian"
+        };
         let mut s = format!(
-            "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"{ht}\"{comp}>\n\
+            "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"{order}\" header_type=\"{ht}\"{comp}>\n\
              <UnstructuredGrid>\n<Piece NumberOfPoints=\"{np}\" NumberOfCells=\"{nc}\">\n\
              <PointData Scalars=\"s\">\n{}</PointData>\n<CellData><DataArray type=\"Int32\" Name=\"c\" format=\"ascii\">1 2</DataArray></CellData>\n\
              <Points>\n{}</Points>\n<Cells>\n{}{}{}</Cells>\n</Piece>\n</UnstructuredGrid>\n",
@@ -739,6 +771,27 @@ mod tests {
             let got = describe(parse_streamed(p(), f, chunk));
             assert_eq!(got, want, "chunk {chunk}\n{}", String::from_utf8_lossy(f));
         }
+    }
+
+    #[test]
+    fn big_endian_files_read_the_same() {
+        let little: Vec<String> = all_modes()
+            .into_iter()
+            .map(|m| describe(parse(p(), &file(m))))
+            .collect();
+        BIG.set(true);
+        for (mode, want) in all_modes().into_iter().zip(little) {
+            let f = file(mode);
+            assert!(String::from_utf8_lossy(&f).contains("BigEndian"));
+            assert_eq!(describe(parse(p(), &f)), want);
+            if let Mode::Appended { b64: false, .. } = mode {
+                assert!(streams(&f), "the streamed path is taken");
+            }
+            same_as_whole(&f);
+            let a = random_arrays(7, 30, 25);
+            same_as_whole(&file_of(mode, &a, 30, 25, 13));
+        }
+        BIG.set(false);
     }
 
     #[test]

@@ -27,7 +27,7 @@ use crate::ids::VertId;
 use crate::io::cells::{split_cells, Column, Ends, Ints};
 use crate::io::error::{At, Fail, Problem};
 use crate::io::limit::{self, Need};
-use crate::io::num::{float_at, int_at, Num};
+use crate::io::num::{float_at, ints_into, Num};
 use crate::io::source::Source;
 use crate::mesh::{Field, MeshParts};
 use crate::progress::Progress;
@@ -596,13 +596,9 @@ impl Reader<'_> {
         self.hold(arr, (count * std::mem::size_of::<T>()) as u64)?;
         let mut dest = vec![T::default(); count];
         let put = |bytes: &[u8], part: &mut [T], first: usize| {
-            for (i, (slot, c)) in part.iter_mut().zip(bytes.chunks_exact(size)).enumerate() {
-                match int_at(c, num, big).and_then(|v| T::try_from(v).ok()) {
-                    Some(v) => *slot = v,
-                    None => return Some(first + i),
-                }
-            }
-            None
+            ints_into(bytes, num, big, part, |v| T::try_from(v).ok())
+                .err()
+                .map(|i| first + i)
         };
         let bad = self.decode(arr, p, size, &mut dest, true, &put)?;
         Ok(match bad {
