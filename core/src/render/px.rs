@@ -101,6 +101,100 @@ impl Px {
     }
 }
 
+/// Four pixels, channel-major (module doc): lane `k` of channel `c` is
+/// channel `c` of pixel `k`.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+pub(crate) struct Quad([__m128; 4]);
+
+/// Four pixels (no SIMD on this target: pixel-major, each a [`Px`]).
+#[cfg(not(target_arch = "x86_64"))]
+#[derive(Clone, Copy)]
+pub(crate) struct Quad([Px; 4]);
+
+#[cfg(target_arch = "x86_64")]
+impl Quad {
+    /// Pixels `p[0..4]` (`p` holds at least four).
+    #[inline(always)]
+    pub(crate) fn from_pixels(p: &[Px; 4]) -> Quad {
+        // SAFETY: SSE2 is in the x86-64 baseline; register operations only.
+        // A 4x4 transpose: rows are pixels, columns channels.
+        unsafe {
+            let t0 = _mm_unpacklo_ps(p[0].0, p[1].0);
+            let t1 = _mm_unpacklo_ps(p[2].0, p[3].0);
+            let t2 = _mm_unpackhi_ps(p[0].0, p[1].0);
+            let t3 = _mm_unpackhi_ps(p[2].0, p[3].0);
+            Quad([
+                _mm_movelh_ps(t0, t1),
+                _mm_movehl_ps(t1, t0),
+                _mm_movelh_ps(t2, t3),
+                _mm_movehl_ps(t3, t2),
+            ])
+        }
+    }
+
+    /// `self + d * f`, per pixel and channel: [`Px::lerp`] of each pixel.
+    #[inline(always)]
+    pub(crate) fn lerp(self, d: Quad, f: Px) -> Quad {
+        // SAFETY: SSE2 is in the x86-64 baseline.
+        Quad([0, 1, 2, 3].map(|c| unsafe { _mm_add_ps(self.0[c], _mm_mul_ps(d.0[c], f.0)) }))
+    }
+
+    /// The four pixels' 8-bit display values over `bg` (a quad of the
+    /// background pixel) into `out`: bit for bit [`Px::display`] of each,
+    /// the same operations lane by lane.
+    #[inline(always)]
+    pub(crate) fn display(self, bg: &Quad, out: &mut [[u8; 4]; 4]) {
+        // SAFETY: SSE2 is in the x86-64 baseline; the store writes the 16
+        // bytes of `out`.
+        unsafe {
+            let one = _mm_set1_ps(1.0);
+            let ia = _mm_sub_ps(one, self.0[3]);
+            let ch = |c: usize| {
+                let v = _mm_add_ps(self.0[c], _mm_mul_ps(ia, bg.0[c]));
+                let v = _mm_min_ps(_mm_max_ps(v, _mm_setzero_ps()), one);
+                let x = _mm_mul_ps(v, _mm_set1_ps(255.0));
+                let t = _mm_cvttps_epi32(x);
+                let up = _mm_cmpge_ps(_mm_sub_ps(x, _mm_cvtepi32_ps(t)), _mm_set1_ps(0.5));
+                _mm_sub_epi32(t, _mm_castps_si128(up))
+            };
+            // Each channel's lanes are integers in 0..=255, so a pixel's
+            // little-endian word is `r | g << 8 | b << 16 | 255 << 24`.
+            let (r, g, b) = (
+                ch(0),
+                _mm_slli_epi32::<8>(ch(1)),
+                _mm_slli_epi32::<16>(ch(2)),
+            );
+            let alpha = _mm_set1_epi32(0xFF00_0000_u32 as i32);
+            let u = _mm_or_si128(_mm_or_si128(r, g), _mm_or_si128(b, alpha));
+            _mm_storeu_si128(out.as_mut_ptr().cast::<__m128i>(), u);
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl Quad {
+    /// Pixels `p[0..4]`.
+    #[inline(always)]
+    pub(crate) fn from_pixels(p: &[Px; 4]) -> Quad {
+        Quad(*p)
+    }
+
+    /// `self + d * f`, per pixel and channel.
+    #[inline(always)]
+    pub(crate) fn lerp(self, d: Quad, f: Px) -> Quad {
+        Quad([0, 1, 2, 3].map(|k| self.0[k].lerp(d.0[k], f)))
+    }
+
+    /// The four pixels' 8-bit display values over `bg` into `out`.
+    #[inline(always)]
+    pub(crate) fn display(self, bg: &Quad, out: &mut [[u8; 4]; 4]) {
+        for (o, p) in out.iter_mut().zip(self.0) {
+            *o = p.display(bg.0[0]);
+        }
+    }
+}
+
 #[cfg(not(target_arch = "x86_64"))]
 impl Px {
     /// The pixel `v`.
@@ -170,6 +264,42 @@ mod tests {
         }
     }
 
+    fn check_quad(px: [[f32; 4]; 4], bg: [f32; 3], d: [[f32; 4]; 4], f: f32) {
+        let bgp = Px::load(&[bg[0], bg[1], bg[2], 0.0]);
+        let q = Quad::from_pixels(&px.map(|p| Px::load(&p)));
+        let mut got = [[0u8; 4]; 4];
+        q.display(&Quad::from_pixels(&[bgp; 4]), &mut got);
+        assert_eq!(got, px.map(|p| display_rgba8(p, bg)), "{px:?} over {bg:?}");
+        let l = q.lerp(Quad::from_pixels(&d.map(|p| Px::load(&p))), Px::splat(f));
+        l.display(&Quad::from_pixels(&[bgp; 4]), &mut got);
+        let want = [0, 1, 2, 3].map(|k| {
+            let mut v = [0.0f32; 4];
+            Px::load(&px[k])
+                .lerp(Px::load(&d[k]), Px::splat(f))
+                .store(&mut v);
+            display_rgba8(v, bg)
+        });
+        assert_eq!(got, want, "{px:?} + {d:?} * {f}");
+    }
+
+    #[test]
+    fn quad_display_is_display_rgba8_per_pixel_at_every_half_step() {
+        // The values of `display_rounds_as_display_rgba8_at_every_half_step`,
+        // four at a time in every channel and pixel position.
+        let mut vs = vec![0.0f32, -0.0, 1.0, 1e-30, 2.0, -3.0, f32::NAN, f32::INFINITY];
+        for k in 0..=255u32 {
+            let v = (k as f32 + 0.5) / 255.0;
+            vs.extend([v, v.next_down(), v.next_up()]);
+        }
+        for (n, w) in vs.windows(4).enumerate() {
+            let px = [0, 1, 2, 3].map(|k| [w[k], w[(k + 1) % 4], w[(k + 2) % 4], w[(k + n) % 4]]);
+            let d = px.map(|p| p.map(|x| x * 0.5));
+            for bg in [[0.0; 3], [0.5, 0.25, 1.0]] {
+                check_quad(px, bg, d, 0.375);
+            }
+        }
+    }
+
     proptest::proptest! {
         #[test]
         fn display_is_display_rgba8(
@@ -177,6 +307,16 @@ mod tests {
             bg in proptest::array::uniform3(0.0f32..=1.0),
         ) {
             check(c, bg);
+        }
+
+        #[test]
+        fn quad_display_and_lerp_are_those_of_each_pixel(
+            px in proptest::array::uniform4(proptest::array::uniform4(proptest::num::f32::ANY)),
+            d in proptest::array::uniform4(proptest::array::uniform4(-1e3f32..1e3)),
+            bg in proptest::array::uniform3(0.0f32..=1.0),
+            f in 0.0f32..=1.0,
+        ) {
+            check_quad(px, bg, d, f);
         }
 
         #[test]

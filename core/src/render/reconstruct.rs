@@ -48,7 +48,7 @@
 //!   tile.
 
 use super::metrics::display_rgba8;
-use super::px::Px;
+use super::px::{Px, Quad};
 use super::store::{SampleStore, TileBits, Tiles, TILE};
 use super::types::Reconstruct;
 
@@ -133,6 +133,16 @@ trait Row {
     fn span(&mut self, lo: usize, vals: impl Iterator<Item = Px>);
     /// Pixels `lo..hi` are the empty ray's value.
     fn blank(&mut self, lo: usize, hi: usize);
+    /// Whether [`Row::band_span`] reads the quads (the band makes them
+    /// only then).
+    const QUADS: bool = false;
+    /// A band's row from `lo` on: pixel `l` is `top[l] + diff[l] fy`;
+    /// `quads` holds the same `(top, diff)` four pixels at a time (made
+    /// only when [`Row::QUADS`]).
+    #[inline(always)]
+    fn band_span(&mut self, lo: usize, top: &[Px], diff: &[Px], _quads: &[(Quad, Quad)], fy: Px) {
+        self.span(lo, top.iter().zip(diff).map(|(&t, &d)| t.lerp(d, fy)));
+    }
 }
 
 struct RawRow<'r> {
@@ -164,6 +174,8 @@ struct DisplayRow<'r> {
     px: &'r mut [[u8; 4]],
     /// The background, 0 in the alpha lane.
     bg: Px,
+    /// Four of it.
+    bg4: Quad,
     empty: [u8; 4],
 }
 
@@ -179,6 +191,26 @@ impl Row for DisplayRow<'_> {
         let px = self.px.get_mut(lo..).unwrap_or_default();
         for (p, v) in px.iter_mut().zip(vals) {
             *p = v.display(self.bg);
+        }
+    }
+    const QUADS: bool = true;
+    #[inline(always)]
+    fn band_span(&mut self, lo: usize, top: &[Px], diff: &[Px], quads: &[(Quad, Quad)], fy: Px) {
+        let n = top.len().min(diff.len());
+        let Some(px) = self.px.get_mut(lo..lo + n) else {
+            return;
+        };
+        // Four pixels at a time, channel-major (`px.rs`), then the rest
+        // one by one: the same operations on the same values either way.
+        let mut chunks = px.chunks_exact_mut(4);
+        for (o, &(t, d)) in (&mut chunks).zip(quads) {
+            if let Ok(o) = <&mut [[u8; 4]; 4]>::try_from(o) {
+                t.lerp(d, fy).display(&self.bg4, o);
+            }
+        }
+        let done = n - chunks.into_remainder().len();
+        for ((o, &t), &d) in px[done..].iter_mut().zip(&top[done..]).zip(&diff[done..]) {
+            *o = t.lerp(d, fy).display(self.bg);
         }
     }
     #[inline(always)]
@@ -306,7 +338,8 @@ pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32
                 .par_chunks_mut(rows)
                 .enumerate()
                 .for_each(|(b, px)| {
-                    let out = DisplayRow { px, bg, empty };
+                    let bg4 = Quad::from_pixels(&[bg; 4]);
+                    let out = DisplayRow { px, bg, bg4, empty };
                     share(store, how, dims, b * band, out);
                 })
         }
@@ -323,6 +356,7 @@ pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32
                         DisplayRow {
                             px: d,
                             bg,
+                            bg4: Quad::from_pixels(&[bg; 4]),
                             empty: empty8,
                         },
                     );
@@ -429,6 +463,8 @@ fn band<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, 
     let held = |tx: u32, j: u32| how.held.is_some_and(|hd| hd[tiles.index(tx, j / TILE)]);
     let mut top = [Px::splat(0.0); TILE as usize];
     let mut diff = [Px::splat(0.0); TILE as usize];
+    let zero = Quad::from_pixels(&[Px::splat(0.0); 4]);
+    let mut quads = [(zero, zero); TILE as usize / 4];
     for tx in 0..tiles.x {
         let (x0, x1) = (tx * TILE, ((tx + 1) * TILE).min(w));
         let (first, last) = (j0, j0 + rows - 1);
@@ -449,6 +485,14 @@ fn band<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, 
                 }
                 i = s.end;
             }
+            if R::QUADS {
+                let (t4, d4) = (top.chunks_exact(4), diff.chunks_exact(4));
+                for ((q, t), d) in quads.iter_mut().zip(t4).zip(d4) {
+                    if let (Ok(t), Ok(d)) = (<&[Px; 4]>::try_from(t), <&[Px; 4]>::try_from(d)) {
+                        *q = (Quad::from_pixels(t), Quad::from_pixels(d));
+                    }
+                }
+            }
         }
         let n = (x1 - x0) as usize;
         for r in 0..rows {
@@ -462,8 +506,7 @@ fn band<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, 
                 continue;
             }
             let fy = fys[r as usize];
-            let vals = top[..n].iter().zip(&diff[..n]);
-            out.span(at, vals.map(|(&t, &d)| t.lerp(d, fy)));
+            out.band_span(at, &top[..n], &diff[..n], &quads[..n / 4], fy);
         }
     }
 }
