@@ -198,9 +198,7 @@ impl TileCtx<'_> {
         sc.frags.clear();
         let cap = sc.frags.capacity();
         for &fi in bin {
-            let f = &wk.bfaces[fi as usize];
             let b = self.bins.face_box(fi);
-            let p = f.v.map(|v| wk.vc.fetch::<LAZY>(v, &wk.k, counted));
             let (jb, je) = (
                 reg.first((b[1] as u32).max(reg.y0)),
                 (b[3] as u32).min(reg.y1 - 1),
@@ -209,6 +207,12 @@ impl TileCtx<'_> {
                 reg.first((b[0] as u32).max(reg.x0)),
                 (b[2] as u32).min(reg.x1 - 1),
             );
+            if jb > je || ib > ie {
+                // No pixel of the item's grid in the face's box (module doc).
+                continue;
+            }
+            let f = &wk.bfaces[fi as usize];
+            let p = f.v.map(|v| wk.vc.fetch::<LAZY>(v, &wk.k, counted));
             for j in (jb..=je).step_by(reg.step as usize) {
                 for i in (ib..=ie).step_by(reg.step as usize) {
                     if !reg.traced(i, j) {
