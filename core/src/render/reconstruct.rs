@@ -459,17 +459,31 @@ fn band<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, 
             *f = Px::splat(r as f32 / q as f32);
         }
     }
-    let blank = |tx: u32, j: u32| how.blank[tiles.index(tx, j / TILE)];
-    let held = |tx: u32, j: u32| how.held.is_some_and(|hd| hd[tiles.index(tx, j / TILE)]);
+    // The band's rows lie in at most two tile rows (`q <= TILE`): `ta`,
+    // and `tb` from row `split` on. Their blank and held bits, per column.
+    let (ta, tb) = (j0 / TILE, (j0 + rows - 1) / TILE);
+    let split = (ta + 1) * TILE;
+    let trow = |t: u32| {
+        let b = tiles.index(0, t);
+        b..b + tiles.x as usize
+    };
+    let (blank_a, blank_b) = (&how.blank[trow(ta)], &how.blank[trow(tb)]);
+    let held = how.held.map(|hd| (&hd[trow(ta)], &hd[trow(tb)]));
     let mut top = [Px::splat(0.0); TILE as usize];
     let mut diff = [Px::splat(0.0); TILE as usize];
     let zero = Quad::from_pixels(&[Px::splat(0.0); 4]);
     let mut quads = [(zero, zero); TILE as usize / 4];
     for tx in 0..tiles.x {
         let (x0, x1) = (tx * TILE, ((tx + 1) * TILE).min(w));
-        let (first, last) = (j0, j0 + rows - 1);
+        let t = tx as usize;
+        let (ba, bb) = (blank_a[t], blank_b[t]);
+        let (ha, hb) = held.map_or((false, false), |(a, b)| (a[t], b[t]));
+        if ba && bb && ha && hb {
+            // Every row of the column blank, and held so: nothing to write.
+            continue;
+        }
         // Blank rows of the column: filled unless held, never blended.
-        let traced = !blank(tx, first) || !blank(tx, last);
+        let traced = !ba || !bb;
         if traced {
             // The band's top and bottom blends, pixel by pixel.
             let mut i = x0;
@@ -499,8 +513,9 @@ fn band<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, 
             let j = j0 + r;
             // Where the row's pixel `x0` is in `out`.
             let at = (r * w + x0) as usize;
-            if blank(tx, j) {
-                if !held(tx, j) {
+            let (blank, held) = if j < split { (ba, ha) } else { (bb, hb) };
+            if blank {
+                if !held {
                     out.blank(at, at + n);
                 }
                 continue;
