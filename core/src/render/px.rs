@@ -20,6 +20,18 @@
 //! here that is `t + (x - t >= 0.5)` with `t = trunc(x)`, whose subtraction
 //! is exact (`t` is an integer at most `x < 256`, so `x - t` is `x`'s
 //! fractional bits), so both are `floor(x + 0.5)` of the same `x`.
+//!
+//! [`Quad`] is four pixels *channel-major* (one register per channel, a
+//! lane per pixel), for the bilinear band's display rows: one pixel per
+//! register left a quarter of each conversion idle in the alpha lane and
+//! paid the packing, the move out and the store per pixel (26 instructions
+//! a pixel in the band's loop). Four at a time, `1 - A` is one operation
+//! for four pixels, and the 8-bit words are assembled from the channels'
+//! integer lanes by shifts (each in `0..=255` after the clamp and the
+//! rounding) and stored as 16 bytes. Each lane sees the very operations of
+//! [`Px::lerp`] and [`Px::display`], so the bits are the same; tests check
+//! it per pixel. The band transposes its top and bottom blends to quads
+//! once per tile column; every row of the band reads them.
 
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;

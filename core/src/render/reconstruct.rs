@@ -32,7 +32,10 @@
 //!   [`display_rgba8`] (no fused multiply-add, the same roundings), so the
 //!   image is the same bit for bit. A sample interval's pixels are written
 //!   as one span (one bounds check, a slice walk), their fractions read
-//!   from a per-row table of splatted weights.
+//!   from a per-row table of splatted weights. The band's display rows go
+//!   four pixels at a time, channel-major ([`Quad`], `px.rs`): its top and
+//!   bottom blends are transposed once per tile column, and every row
+//!   blends and converts four pixels per channel register.
 //! - A *blank* tile ([`blank_tiles`]), one whose every pixel reads only
 //!   samples of tiles no ray could enter, is filled with the empty ray's
 //!   value, a run of them along a row in one fill (of 32-bit words for
@@ -615,6 +618,74 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
                         out.span(at + k0, (k0..k1).map(|k| blend(fx(k))));
                     }
                     i = s.end;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A band spans two tile rows whose blank tiles are held in one and
+    /// not the other: the held rows keep what the images hold, the others
+    /// are filled, and a traced tile next to them is blended. (Skipping a
+    /// band's column on the first tile row's held bit alone leaves the
+    /// second row's pixels stale.)
+    #[test]
+    fn a_band_over_held_and_unheld_blank_tile_rows_fills_only_the_unheld() {
+        let (w, h) = (40u32, 40u32);
+        let tiles = Tiles::of(w, h);
+        let mut store = SampleStore::new(tiles);
+        let empty = [0.0f32; 4];
+        let lit = [0.25f32, 0.5, 0.75, 1.0];
+        for j in 0..h {
+            for i in 0..w {
+                // Only tile (2, 2) holds anything but the empty value.
+                let v = if i >= 32 && j >= 32 { lit } else { empty };
+                store.set(i, j, v);
+            }
+        }
+        // Every tile blank but the lit one and its neighbours in reach;
+        // the first tile row held, the others not.
+        let mut blank = vec![true; tiles.count()];
+        for (t, b) in blank.iter_mut().enumerate() {
+            let (tx, ty) = (t as u32 % tiles.x, t as u32 / tiles.x);
+            *b = tx < 1 || ty < 1;
+        }
+        let held: Vec<bool> = (0..tiles.count()).map(|t| t < tiles.x as usize).collect();
+        let bg = [0.1f32, 0.2, 0.3];
+        let stale = [7u8, 7, 7, 7];
+        for q in [9u32, 5, 3] {
+            let mut disp = vec![stale; (w * h) as usize];
+            let how = Rebuild {
+                step: q,
+                recon: Reconstruct::Bilinear,
+                blank: &blank,
+                empty,
+                held: Some(&held),
+            };
+            reconstruct(&store, Target::Display(&mut disp, bg), (w, h), how);
+            let (mut raw, mut disp2) = (vec![[0.0f32; 4]; (w * h) as usize], disp.clone());
+            let unheld = Rebuild { held: None, ..how };
+            reconstruct(
+                &store,
+                Target::Both(&mut raw, &mut disp2, bg),
+                (w, h),
+                unheld,
+            );
+            for j in 0..h {
+                for i in 0..w {
+                    let t = tiles.index(i / TILE, j / TILE);
+                    let px = (j * w + i) as usize;
+                    let want = if blank[t] && held[t] {
+                        stale
+                    } else {
+                        display_rgba8(raw[px], bg)
+                    };
+                    assert_eq!(disp[px], want, "q {q}, pixel ({i}, {j})");
+                    assert_eq!(disp2[px], display_rgba8(raw[px], bg), "q {q}, ({i}, {j})");
                 }
             }
         }

@@ -12,6 +12,9 @@
 //!   and the buffer is reused by every item the worker takes. They are
 //!   built over the item's traced pixels only, so a block 9 tile's lists
 //!   cost a few steps, not a pass over the tile's 256 pixels.
+//! - A face of the bin whose pixel box holds no pixel of the item's grid
+//!   (most of them at block 9, where a tile has 3 or 4 samples) is
+//!   skipped on its box alone, before its vertices are fetched.
 //! - A tile whose fragments overflow the buffer is scanned per pixel
 //!   instead, counted in [`FrameStats::list_fallbacks`](super::FrameStats).
 //! - A tile no face's box meets, with the eye outside the mesh, can be
