@@ -32,7 +32,10 @@
 //!   [`display_rgba8`] (no fused multiply-add, the same roundings), so the
 //!   image is the same bit for bit. A sample interval's pixels are written
 //!   as one span (one bounds check, a slice walk), their fractions read
-//!   from a per-row table of splatted weights.
+//!   from a per-row table of splatted weights. The band's display rows go
+//!   four pixels at a time, channel-major ([`Quad`], `px.rs`): its top and
+//!   bottom blends are transposed once per tile column, and every row
+//!   blends and converts four pixels per channel register.
 //! - A *blank* tile ([`blank_tiles`]), one whose every pixel reads only
 //!   samples of tiles no ray could enter, is filled with the empty ray's
 //!   value, a run of them along a row in one fill (of 32-bit words for
@@ -48,7 +51,7 @@
 //!   tile.
 
 use super::metrics::display_rgba8;
-use super::px::Px;
+use super::px::{Px, Quad};
 use super::store::{SampleStore, TileBits, Tiles, TILE};
 use super::types::Reconstruct;
 
@@ -133,6 +136,16 @@ trait Row {
     fn span(&mut self, lo: usize, vals: impl Iterator<Item = Px>);
     /// Pixels `lo..hi` are the empty ray's value.
     fn blank(&mut self, lo: usize, hi: usize);
+    /// Whether [`Row::band_span`] reads the quads (the band makes them
+    /// only then).
+    const QUADS: bool = false;
+    /// A band's row from `lo` on: pixel `l` is `top[l] + diff[l] fy`;
+    /// `quads` holds the same `(top, diff)` four pixels at a time (made
+    /// only when [`Row::QUADS`]).
+    #[inline(always)]
+    fn band_span(&mut self, lo: usize, top: &[Px], diff: &[Px], _quads: &[(Quad, Quad)], fy: Px) {
+        self.span(lo, top.iter().zip(diff).map(|(&t, &d)| t.lerp(d, fy)));
+    }
 }
 
 struct RawRow<'r> {
@@ -164,6 +177,8 @@ struct DisplayRow<'r> {
     px: &'r mut [[u8; 4]],
     /// The background, 0 in the alpha lane.
     bg: Px,
+    /// Four of it.
+    bg4: Quad,
     empty: [u8; 4],
 }
 
@@ -179,6 +194,26 @@ impl Row for DisplayRow<'_> {
         let px = self.px.get_mut(lo..).unwrap_or_default();
         for (p, v) in px.iter_mut().zip(vals) {
             *p = v.display(self.bg);
+        }
+    }
+    const QUADS: bool = true;
+    #[inline(always)]
+    fn band_span(&mut self, lo: usize, top: &[Px], diff: &[Px], quads: &[(Quad, Quad)], fy: Px) {
+        let n = top.len().min(diff.len());
+        let Some(px) = self.px.get_mut(lo..lo + n) else {
+            return;
+        };
+        // Four pixels at a time, channel-major (`px.rs`), then the rest
+        // one by one: the same operations on the same values either way.
+        let mut chunks = px.chunks_exact_mut(4);
+        for (o, &(t, d)) in (&mut chunks).zip(quads) {
+            if let Ok(o) = <&mut [[u8; 4]; 4]>::try_from(o) {
+                t.lerp(d, fy).display(&self.bg4, o);
+            }
+        }
+        let done = n - chunks.into_remainder().len();
+        for ((o, &t), &d) in px[done..].iter_mut().zip(&top[done..]).zip(&diff[done..]) {
+            *o = t.lerp(d, fy).display(self.bg);
         }
     }
     #[inline(always)]
@@ -306,7 +341,8 @@ pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32
                 .par_chunks_mut(rows)
                 .enumerate()
                 .for_each(|(b, px)| {
-                    let out = DisplayRow { px, bg, empty };
+                    let bg4 = Quad::from_pixels(&[bg; 4]);
+                    let out = DisplayRow { px, bg, bg4, empty };
                     share(store, how, dims, b * band, out);
                 })
         }
@@ -323,6 +359,7 @@ pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32
                         DisplayRow {
                             px: d,
                             bg,
+                            bg4: Quad::from_pixels(&[bg; 4]),
                             empty: empty8,
                         },
                     );
@@ -425,15 +462,31 @@ fn band<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, 
             *f = Px::splat(r as f32 / q as f32);
         }
     }
-    let blank = |tx: u32, j: u32| how.blank[tiles.index(tx, j / TILE)];
-    let held = |tx: u32, j: u32| how.held.is_some_and(|hd| hd[tiles.index(tx, j / TILE)]);
+    // The band's rows lie in at most two tile rows (`q <= TILE`): `ta`,
+    // and `tb` from row `split` on. Their blank and held bits, per column.
+    let (ta, tb) = (j0 / TILE, (j0 + rows - 1) / TILE);
+    let split = (ta + 1) * TILE;
+    let trow = |t: u32| {
+        let b = tiles.index(0, t);
+        b..b + tiles.x as usize
+    };
+    let (blank_a, blank_b) = (&how.blank[trow(ta)], &how.blank[trow(tb)]);
+    let held = how.held.map(|hd| (&hd[trow(ta)], &hd[trow(tb)]));
     let mut top = [Px::splat(0.0); TILE as usize];
     let mut diff = [Px::splat(0.0); TILE as usize];
+    let zero = Quad::from_pixels(&[Px::splat(0.0); 4]);
+    let mut quads = [(zero, zero); TILE as usize / 4];
     for tx in 0..tiles.x {
         let (x0, x1) = (tx * TILE, ((tx + 1) * TILE).min(w));
-        let (first, last) = (j0, j0 + rows - 1);
+        let t = tx as usize;
+        let (ba, bb) = (blank_a[t], blank_b[t]);
+        let (ha, hb) = held.map_or((false, false), |(a, b)| (a[t], b[t]));
+        if ba && bb && ha && hb {
+            // Every row of the column blank, and held so: nothing to write.
+            continue;
+        }
         // Blank rows of the column: filled unless held, never blended.
-        let traced = !blank(tx, first) || !blank(tx, last);
+        let traced = !ba || !bb;
         if traced {
             // The band's top and bottom blends, pixel by pixel.
             let mut i = x0;
@@ -449,21 +502,29 @@ fn band<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, 
                 }
                 i = s.end;
             }
+            if R::QUADS {
+                let (t4, d4) = (top.chunks_exact(4), diff.chunks_exact(4));
+                for ((q, t), d) in quads.iter_mut().zip(t4).zip(d4) {
+                    if let (Ok(t), Ok(d)) = (<&[Px; 4]>::try_from(t), <&[Px; 4]>::try_from(d)) {
+                        *q = (Quad::from_pixels(t), Quad::from_pixels(d));
+                    }
+                }
+            }
         }
         let n = (x1 - x0) as usize;
         for r in 0..rows {
             let j = j0 + r;
             // Where the row's pixel `x0` is in `out`.
             let at = (r * w + x0) as usize;
-            if blank(tx, j) {
-                if !held(tx, j) {
+            let (blank, held) = if j < split { (ba, ha) } else { (bb, hb) };
+            if blank {
+                if !held {
                     out.blank(at, at + n);
                 }
                 continue;
             }
             let fy = fys[r as usize];
-            let vals = top[..n].iter().zip(&diff[..n]);
-            out.span(at, vals.map(|(&t, &d)| t.lerp(d, fy)));
+            out.band_span(at, &top[..n], &diff[..n], &quads[..n / 4], fy);
         }
     }
 }
@@ -557,6 +618,74 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
                         out.span(at + k0, (k0..k1).map(|k| blend(fx(k))));
                     }
                     i = s.end;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A band spans two tile rows whose blank tiles are held in one and
+    /// not the other: the held rows keep what the images hold, the others
+    /// are filled, and a traced tile next to them is blended. (Skipping a
+    /// band's column on the first tile row's held bit alone leaves the
+    /// second row's pixels stale.)
+    #[test]
+    fn a_band_over_held_and_unheld_blank_tile_rows_fills_only_the_unheld() {
+        let (w, h) = (40u32, 40u32);
+        let tiles = Tiles::of(w, h);
+        let mut store = SampleStore::new(tiles);
+        let empty = [0.0f32; 4];
+        let lit = [0.25f32, 0.5, 0.75, 1.0];
+        for j in 0..h {
+            for i in 0..w {
+                // Only tile (2, 2) holds anything but the empty value.
+                let v = if i >= 32 && j >= 32 { lit } else { empty };
+                store.set(i, j, v);
+            }
+        }
+        // Every tile blank but the lit one and its neighbours in reach;
+        // the first tile row held, the others not.
+        let mut blank = vec![true; tiles.count()];
+        for (t, b) in blank.iter_mut().enumerate() {
+            let (tx, ty) = (t as u32 % tiles.x, t as u32 / tiles.x);
+            *b = tx < 1 || ty < 1;
+        }
+        let held: Vec<bool> = (0..tiles.count()).map(|t| t < tiles.x as usize).collect();
+        let bg = [0.1f32, 0.2, 0.3];
+        let stale = [7u8, 7, 7, 7];
+        for q in [9u32, 5, 3] {
+            let mut disp = vec![stale; (w * h) as usize];
+            let how = Rebuild {
+                step: q,
+                recon: Reconstruct::Bilinear,
+                blank: &blank,
+                empty,
+                held: Some(&held),
+            };
+            reconstruct(&store, Target::Display(&mut disp, bg), (w, h), how);
+            let (mut raw, mut disp2) = (vec![[0.0f32; 4]; (w * h) as usize], disp.clone());
+            let unheld = Rebuild { held: None, ..how };
+            reconstruct(
+                &store,
+                Target::Both(&mut raw, &mut disp2, bg),
+                (w, h),
+                unheld,
+            );
+            for j in 0..h {
+                for i in 0..w {
+                    let t = tiles.index(i / TILE, j / TILE);
+                    let px = (j * w + i) as usize;
+                    let want = if blank[t] && held[t] {
+                        stale
+                    } else {
+                        display_rgba8(raw[px], bg)
+                    };
+                    assert_eq!(disp[px], want, "q {q}, pixel ({i}, {j})");
+                    assert_eq!(disp2[px], display_rgba8(raw[px], bg), "q {q}, ({i}, {j})");
                 }
             }
         }

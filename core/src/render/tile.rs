@@ -12,6 +12,9 @@
 //!   and the buffer is reused by every item the worker takes. They are
 //!   built over the item's traced pixels only, so a block 9 tile's lists
 //!   cost a few steps, not a pass over the tile's 256 pixels.
+//! - A face of the bin whose pixel box holds no pixel of the item's grid
+//!   (most of them at block 9, where a tile has 3 or 4 samples) is
+//!   skipped on its box alone, before its vertices are fetched.
 //! - A tile whose fragments overflow the buffer is scanned per pixel
 //!   instead, counted in [`FrameStats::list_fallbacks`](super::FrameStats).
 //! - A tile no face's box meets, with the eye outside the mesh, can be
@@ -198,9 +201,7 @@ impl TileCtx<'_> {
         sc.frags.clear();
         let cap = sc.frags.capacity();
         for &fi in bin {
-            let f = &wk.bfaces[fi as usize];
             let b = self.bins.face_box(fi);
-            let p = f.v.map(|v| wk.vc.fetch::<LAZY>(v, &wk.k, counted));
             let (jb, je) = (
                 reg.first((b[1] as u32).max(reg.y0)),
                 (b[3] as u32).min(reg.y1 - 1),
@@ -209,6 +210,12 @@ impl TileCtx<'_> {
                 reg.first((b[0] as u32).max(reg.x0)),
                 (b[2] as u32).min(reg.x1 - 1),
             );
+            if jb > je || ib > ie {
+                // No pixel of the item's grid in the face's box (module doc).
+                continue;
+            }
+            let f = &wk.bfaces[fi as usize];
+            let p = f.v.map(|v| wk.vc.fetch::<LAZY>(v, &wk.k, counted));
             for j in (jb..=je).step_by(reg.step as usize) {
                 for i in (ib..=ie).step_by(reg.step as usize) {
                     if !reg.traced(i, j) {
