@@ -21,6 +21,11 @@
 //! meshes, the trade-off chart) through `tetcast_core::io::write_atomic`;
 //! [`install`] gives it hooks that create and unlist its temporaries here,
 //! under the same lock, so an interrupt removes those too.
+//!
+//! For tests only, [`PAUSE_ENV`] names a fifo that the creation of a core
+//! temporary opens for writing once the temporary is listed and the lock
+//! released: the write then waits there (no reader comes), so a test can
+//! signal a process that certainly holds a live core temporary.
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -76,6 +81,10 @@ pub fn create(path: PathBuf) -> std::io::Result<(File, Temp)> {
     Ok((file, Temp { path, done: false }))
 }
 
+/// Tests only: a fifo opened for writing after each core temporary is
+/// listed (see the module doc).
+pub const PAUSE_ENV: &str = "TETCAST_TEST_PAUSE_AFTER_TEMP";
+
 /// The core's `write_atomic` creating its temporary `path` (it removed any
 /// leftover of the same name first): made new and listed under the lock,
 /// like [`create`]'s. Being new, it cannot be a fifo whose open would block
@@ -84,6 +93,10 @@ fn create_listed(path: &Path) -> std::io::Result<File> {
     let mut list = temps();
     let file = tetcast_core::io::create_new(path)?;
     list.push(path.to_path_buf());
+    drop(list);
+    if let Some(fifo) = std::env::var_os(PAUSE_ENV) {
+        let _ = std::fs::OpenOptions::new().write(true).open(fifo);
+    }
     Ok(file)
 }
 

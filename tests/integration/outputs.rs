@@ -318,69 +318,60 @@ fn sigint_and_sigterm_leave_no_temporary() {
 
 /// The temporary of a file the core writes itself (`gen --format vtu`,
 /// through `tetcast_core::io::write_atomic`) is removed by SIGINT and
-/// SIGTERM too. The temporary is made a fifo before tetcast starts (`sh`
-/// names it with its own process id, which tetcast keeps through `exec`),
-/// so the write stops in it: this test holds the read end open, reads
-/// nothing, and signals once the first bytes are in the pipe (the mesh is
-/// far larger than a pipe holds).
+/// SIGTERM too. `TETCAST_TEST_PAUSE_AFTER_TEMP` names a fifo with no
+/// reader, which tetcast opens once the temporary is made and listed: the
+/// write waits there, so the signal certainly meets a live temporary.
 #[test]
 #[cfg(unix)]
 fn a_signal_removes_the_temporary_of_a_core_write() {
-    use std::os::unix::ffi::OsStrExt;
     use std::os::unix::process::ExitStatusExt;
     for (name, sig) in [("int", libc::SIGINT), ("term", libc::SIGTERM)] {
         let dir = tmp(&format!("coresig{name}"));
         let out = dir.join("g.vtu");
         std::fs::write(&out, b"the old mesh").unwrap();
-        let script = r#"mkfifo "$1/.g.vtu.$$.tetcast-tmp" && exec "$2" gen --dims 20x20x20 --format vtu --out "$1/g.vtu""#;
-        let mut child = Command::new("sh")
-            .args(["-c", script, "sh", s(&dir), s(tetcast())])
-            .env("TETCAST_CACHE", dir.join("cache"))
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("spawning sh");
-        let fifo = dir.join(format!(".g.vtu.{}.tetcast-tmp", child.id()));
-        let c = std::ffi::CString::new(fifo.as_os_str().as_bytes()).unwrap();
+        let pause = dir.join("pause");
+        mkfifo(&pause);
+        let mut child = cmd(
+            &dir,
+            &[
+                "gen",
+                "--dims",
+                "5x5x5",
+                "--format",
+                "vtu",
+                "--out",
+                s(&out),
+            ],
+        )
+        .env("TETCAST_TEST_PAUSE_AFTER_TEMP", &pause)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawning tetcast");
+        let temp = dir.join(format!(".g.vtu.{}.tetcast-tmp", child.id()));
         // A guard against a hang, not a measurement.
         let start = Instant::now();
-        let mut guard = |what: &str| {
+        while !temp.exists() {
             if let Some(st) = child.try_wait().unwrap() {
-                panic!("{name}: tetcast ended ({st:?}) before {what}");
+                panic!("{name}: tetcast ended ({st:?}) before its temporary");
             }
             assert!(
                 start.elapsed() < Duration::from_secs(120),
-                "{name}: no {what} after 120 s"
+                "{name}: no temporary after 120 s"
             );
             std::thread::sleep(Duration::from_millis(5));
-        };
-        while !fifo.exists() {
-            guard("the fifo");
-        }
-        // SAFETY: opening the fifo's read end without waiting for a writer.
-        let fd = unsafe { libc::open(c.as_ptr(), libc::O_RDONLY | libc::O_NONBLOCK) };
-        assert!(fd >= 0, "{name}: opening the fifo");
-        loop {
-            let mut queued: libc::c_int = 0;
-            // SAFETY: FIONREAD writes the pipe's byte count into a live int.
-            assert_eq!(unsafe { libc::ioctl(fd, libc::FIONREAD, &mut queued) }, 0);
-            if queued > 0 {
-                break;
-            }
-            guard("bytes in the fifo");
         }
         let pid = libc::pid_t::try_from(child.id()).unwrap();
         // SAFETY: signalling our own child.
         assert_eq!(unsafe { libc::kill(pid, sig) }, 0);
         let st = child.wait().unwrap();
-        // SAFETY: closing the descriptor opened above.
-        unsafe { libc::close(fd) };
         assert_eq!(st.signal(), Some(sig), "{name}: {st:?}");
         assert!(
-            std::fs::symlink_metadata(&fifo).is_err(),
+            std::fs::symlink_metadata(&temp).is_err(),
             "{name}: the temporary {} is left",
-            fifo.display()
+            temp.display()
         );
+        assert_eq!(temps(&dir), Vec::<String>::new(), "{name}");
         assert_eq!(std::fs::read(&out).unwrap(), b"the old mesh", "{name}");
         std::fs::remove_dir_all(&dir).ok();
     }
