@@ -310,6 +310,17 @@ impl Offsets for [usize] {
     }
 }
 
+/// Offsets held narrow (the streamed legacy reader), leading 0 included.
+impl Offsets for [u32] {
+    fn count(&self) -> usize {
+        self.len()
+    }
+    #[inline]
+    fn at(&self, i: usize) -> usize {
+        self.get(i).map_or(usize::MAX, |&o| o as usize)
+    }
+}
+
 /// An integer array decoded as narrow as its values allow: the streamed
 /// readers keep connectivity and offsets as `u32` and cell types as `u8`
 /// when every value fits (the usual case), `i64` otherwise, so no

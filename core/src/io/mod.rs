@@ -1,9 +1,10 @@
 //! Readers and writers for real data: PLOT3D, VTK legacy, VTK XML (`.vtu`)
 //! and the OFF tetrahedral text format.
 //!
-//! The PLOT3D reader reads a regular file's arrays in parallel chunks
-//! straight into the mesh's arrays (`source`); the others work on the
-//! whole file in memory (`&[u8]`). Every reader returns a
+//! The PLOT3D reader, the `.vtu` reader for raw appended data and the
+//! legacy `.vtk` reader for `BINARY` data read a regular file's arrays in
+//! parallel chunks straight into the mesh's arrays (`source`); the others
+//! work on the whole file in memory (`&[u8]`). Every reader returns a
 //! [`ReadError`] naming the file, the position (byte offset or line) and the
 //! problem. None panics on any input, and none allocates more than the file can
 //! justify: a declared count is checked against the bytes that remain before
@@ -19,7 +20,8 @@
 //!   reading and atomic writing (`file`), at the bottom;
 //! - the shared parts of the VTK readers: number decoding (`num`) and the
 //!   splitting of VTK cells into tetrahedra ([`cells`]);
-//! - the readers, one per format: [`plot3d`], [`vtk`], [`vtu`] (a folder:
+//! - the readers, one per format: [`plot3d`], [`vtk`] (a folder: the
+//!   whole-file parser and the streamed binary walk), [`vtu`] (a folder:
 //!   markup walk, encoded-data decoding, writer) and [`off`];
 //! - this facade, which re-exports the error and file helpers and picks a
 //!   reader by extension or, for other names, by content ([`Format`],

@@ -31,10 +31,20 @@
 //! checked against the bytes that remain before anything is reserved for it,
 //! all arithmetic on counts is checked, and every error names the line (ASCII)
 //! or byte offset (binary).
+//!
+//! # Streaming
+//! A regular file with `BINARY` data is first walked by `stream`, which
+//! reads the keyword lines through a small window and the big blocks by
+//! positioned parallel chunk reads straight into the final arrays, so the
+//! file is never held whole. It gives this parser's result or hands the
+//! file back to it (anything it does not take, and every error), so the
+//! parts, warnings and errors are this parser's in every case.
+
+mod stream;
 
 use super::cells::tetrahedralize;
 use super::error::{At, Fail, Problem, ReadError};
-use super::file::load_whole;
+use super::file::{size_of, Input, Loading};
 use super::num::{decode_f64, decode_i64, field_from, parse_float, parse_int, Num};
 use crate::mesh::{Field, Mesh, MeshParts};
 use crate::progress::{Progress, Silent};
@@ -47,8 +57,41 @@ pub fn load(path: &Path) -> Result<Mesh, ReadError> {
 }
 
 /// [`load`], reporting the bytes read to `progress`.
+///
+/// A regular file with `BINARY` data is streamed (`stream`): its blocks
+/// are read by positioned reads straight into the mesh's arrays. Anything
+/// the streamed walk does not take (ASCII data, a pipe or device read
+/// whole, an error) is parsed whole by [`parse`].
 pub fn load_with(path: &Path, progress: &dyn Progress) -> Result<Mesh, ReadError> {
-    load_whole(path, head, progress, |b| parse(path, b))
+    let loading = Loading::start(progress, path, size_of(path));
+    let input = Input::open(path, head, progress)?;
+    let streamed = match &input {
+        Input::File(..) => stream::parse(&input.source(), stream::CHUNK, progress)
+            .map_err(|(at, p)| ReadError::new(path, at, p))?,
+        Input::Mem(_) => None,
+    };
+    let parts = match streamed {
+        Some(parts) => parts,
+        None => parse(path, &input.into_bytes(path, progress)?)?,
+    };
+    loading.parsed(path, parts)
+}
+
+/// Parse a `.vtk` held in memory as a regular file is loaded: streamed in
+/// chunks of `chunk` bytes when the walk takes it, else whole. The same
+/// result as [`parse`].
+#[cfg(test)]
+pub(crate) fn parse_streamed(
+    path: &Path,
+    bytes: &[u8],
+    chunk: usize,
+) -> Result<MeshParts, ReadError> {
+    let src = super::source::Source::Mem(bytes);
+    match stream::parse(&src, chunk, &Silent) {
+        Ok(Some(parts)) => Ok(parts),
+        Ok(None) => parse(path, bytes),
+        Err((at, p)) => Err(ReadError::new(path, at, p)),
+    }
 }
 
 /// Whether `bytes` start like a legacy VTK file.
