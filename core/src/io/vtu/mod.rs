@@ -66,7 +66,7 @@ use crate::ids::VertId;
 use crate::mesh::{Field, Mesh, MeshParts};
 use crate::progress::{Progress, Silent};
 use glam::Vec3;
-use markup::{syntax, walk, Array, Format, Piece};
+use markup::{syntax, walk, Array, Format, Markup, Piece};
 use std::borrow::Cow;
 use std::path::Path;
 
@@ -324,10 +324,80 @@ fn parse_inner(bytes: &[u8]) -> Result<MeshParts, Fail> {
         Some((pos, b64)) => Some(appended_block(bytes, pos, b64)?),
         None => None,
     };
-    let data = Data {
+    let mut data = Data {
         framing: m.framing,
         appended,
     };
+    assemble(&m, &mut data)
+}
+
+/// How one piece's arrays are read: from the file held whole ([`Data`]) or
+/// streamed (`stream`).
+trait PieceReader {
+    /// A piece's `Points` array (three components) as positions, `n3`
+    /// values expected.
+    fn positions(&mut self, arr: &Array, n3: Option<usize>) -> Result<Vec<Vec3>, Fail>;
+    /// A piece's cells as tetrahedra, with the piece's own point ids.
+    fn cells(&mut self, piece: &Piece) -> Result<CellSplit, Fail>;
+    /// A point array as the field `name`, `want` values expected (`what`
+    /// names them).
+    fn field(
+        &mut self,
+        arr: &Array,
+        name: String,
+        want: Option<usize>,
+        what: &str,
+    ) -> Result<Field, Fail>;
+
+    /// Append a piece's points to `positions`.
+    fn points(&mut self, piece: &Piece, positions: &mut Vec<Vec3>) -> Result<(), Fail> {
+        match &piece.points {
+            Some(arr) => {
+                if arr.ncomp != 3 {
+                    return Err((
+                        arr.at,
+                        Problem::Value(format!("Points has {} components, not 3", arr.ncomp)),
+                    ));
+                }
+                let v = self.positions(arr, piece.npoints.checked_mul(3))?;
+                if positions.is_empty() {
+                    *positions = v;
+                } else {
+                    positions.extend_from_slice(&v);
+                }
+                Ok(())
+            }
+            None if piece.npoints == 0 => Ok(()),
+            None => Err(syntax(piece.at, "Piece has no Points DataArray")),
+        }
+    }
+
+    /// A piece's point arrays as fields; a repeated name is dropped with a
+    /// warning.
+    fn point_arrays(
+        &mut self,
+        piece: &Piece,
+        warnings: &mut Vec<String>,
+    ) -> Result<Vec<Field>, Fail> {
+        let mut fields = Vec::new();
+        for (k, arr) in piece.point_arrays.iter().enumerate() {
+            let name = arr.name.clone().unwrap_or_else(|| format!("array{k}"));
+            if fields.iter().any(|f: &Field| f.name == name) {
+                warnings.push(format!("ignored a second point array named {name:?}"));
+                continue;
+            }
+            let want = piece.npoints.checked_mul(arr.ncomp.max(1));
+            let what = format!("point array {name:?}");
+            fields.push(self.field(arr, name, want, &what)?);
+        }
+        Ok(fields)
+    }
+}
+
+/// Read the pieces of `m` with `r` and put them together: points and
+/// tetrahedra concatenated, the fields every piece has, and the warnings
+/// for what is ignored.
+fn assemble(m: &Markup, r: &mut impl PieceReader) -> Result<MeshParts, Fail> {
     if m.pieces.is_empty() {
         return Err(syntax(At::File, "no <Piece> in <UnstructuredGrid>"));
     }
@@ -340,18 +410,22 @@ fn parse_inner(bytes: &[u8]) -> Result<MeshParts, Fail> {
     for piece in &m.pieces {
         let base = u32::try_from(positions.len())
             .map_err(|_| (piece.at, Problem::Header("too many points".into())))?;
-        read_points(&data, piece, &mut positions)?;
+        r.points(piece, &mut positions)?;
         if piece.ncells > 0 {
-            let split = read_cells(&data, piece)?;
-            tets.extend(
-                split
-                    .tets
-                    .iter()
-                    .map(|t| t.map(|v| VertId(v.0.saturating_add(base)))),
-            );
+            let split = r.cells(piece)?;
+            if tets.is_empty() && base == 0 {
+                tets = split.tets;
+            } else {
+                tets.extend(
+                    split
+                        .tets
+                        .iter()
+                        .map(|t| t.map(|v| VertId(v.0.saturating_add(base)))),
+                );
+            }
             warnings.extend(split.warnings);
         }
-        piece_fields.push(read_point_arrays(&data, piece, &mut warnings)?);
+        piece_fields.push(r.point_arrays(piece, &mut warnings)?);
         if scalars.is_none() {
             scalars.clone_from(&piece.scalars);
         }
@@ -377,83 +451,58 @@ fn parse_inner(bytes: &[u8]) -> Result<MeshParts, Fail> {
     })
 }
 
-/// Append a piece's points to `positions`.
-fn read_points(data: &Data<'_>, piece: &Piece, positions: &mut Vec<Vec3>) -> Result<(), Fail> {
-    let n3 = piece.npoints.checked_mul(3);
-    match &piece.points {
-        Some(arr) => {
-            if arr.ncomp != 3 {
-                return Err((
-                    arr.at,
-                    Problem::Value(format!("Points has {} components, not 3", arr.ncomp)),
-                ));
+impl PieceReader for Data<'_> {
+    fn positions(&mut self, arr: &Array, n3: Option<usize>) -> Result<Vec<Vec3>, Fail> {
+        let v = self.floats(arr)?;
+        expect_len(arr, v.len(), n3, "Points")?;
+        Ok(v.chunks_exact(3)
+            .map(|p| Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32))
+            .collect())
+    }
+
+    fn cells(&mut self, piece: &Piece) -> Result<CellSplit, Fail> {
+        let need = |a: &Option<Array>, what: &str| -> Result<Vec<i64>, Fail> {
+            let arr = a
+                .as_ref()
+                .ok_or_else(|| syntax(piece.at, format!("Cells has no {what} DataArray")))?;
+            self.ints(arr)
+        };
+        let conn = need(&piece.conn, "connectivity")?;
+        let offs = need(&piece.offsets, "offsets")?;
+        let types = need(&piece.types, "types")?;
+        for (a, v, what) in [
+            (&piece.offsets, &offs, "offsets"),
+            (&piece.types, &types, "types"),
+        ] {
+            if let Some(arr) = a {
+                expect_len(arr, v.len(), Some(piece.ncells), what)?;
             }
-            let v = data.floats(arr)?;
-            expect_len(arr, v.len(), n3, "Points")?;
-            positions.extend(
-                v.chunks_exact(3)
-                    .map(|p| Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32)),
-            );
-            Ok(())
         }
-        None if piece.npoints == 0 => Ok(()),
-        None => Err(syntax(piece.at, "Piece has no Points DataArray")),
+        let mut offsets = Vec::with_capacity(offs.len() + 1);
+        offsets.push(0usize);
+        for (i, &o) in offs.iter().enumerate() {
+            let o = usize::try_from(o).map_err(|_| {
+                (
+                    piece.at,
+                    Problem::Value(format!("offsets: entry {i} is negative ({o})")),
+                )
+            })?;
+            offsets.push(o);
+        }
+        tetrahedralize(piece.npoints, &types, &offsets, &conn).map_err(|p| (piece.at, p))
     }
-}
 
-/// A piece's cells as tetrahedra, with the piece's own point ids.
-fn read_cells(data: &Data<'_>, piece: &Piece) -> Result<CellSplit, Fail> {
-    let need = |a: &Option<Array>, what: &str| -> Result<Vec<i64>, Fail> {
-        let arr = a
-            .as_ref()
-            .ok_or_else(|| syntax(piece.at, format!("Cells has no {what} DataArray")))?;
-        data.ints(arr)
-    };
-    let conn = need(&piece.conn, "connectivity")?;
-    let offs = need(&piece.offsets, "offsets")?;
-    let types = need(&piece.types, "types")?;
-    for (a, v, what) in [
-        (&piece.offsets, &offs, "offsets"),
-        (&piece.types, &types, "types"),
-    ] {
-        if let Some(arr) = a {
-            expect_len(arr, v.len(), Some(piece.ncells), what)?;
-        }
+    fn field(
+        &mut self,
+        arr: &Array,
+        name: String,
+        want: Option<usize>,
+        what: &str,
+    ) -> Result<Field, Fail> {
+        let v = self.floats(arr)?;
+        expect_len(arr, v.len(), want, what)?;
+        Ok(field_from(name, &v, arr.ncomp))
     }
-    let mut offsets = Vec::with_capacity(offs.len() + 1);
-    offsets.push(0usize);
-    for (i, &o) in offs.iter().enumerate() {
-        let o = usize::try_from(o).map_err(|_| {
-            (
-                piece.at,
-                Problem::Value(format!("offsets: entry {i} is negative ({o})")),
-            )
-        })?;
-        offsets.push(o);
-    }
-    tetrahedralize(piece.npoints, &types, &offsets, &conn).map_err(|p| (piece.at, p))
-}
-
-/// A piece's point arrays as fields; a repeated name is dropped with a
-/// warning.
-fn read_point_arrays(
-    data: &Data<'_>,
-    piece: &Piece,
-    warnings: &mut Vec<String>,
-) -> Result<Vec<Field>, Fail> {
-    let mut fields = Vec::new();
-    for (k, arr) in piece.point_arrays.iter().enumerate() {
-        let name = arr.name.clone().unwrap_or_else(|| format!("array{k}"));
-        if fields.iter().any(|f: &Field| f.name == name) {
-            warnings.push(format!("ignored a second point array named {name:?}"));
-            continue;
-        }
-        let v = data.floats(arr)?;
-        let want = piece.npoints.checked_mul(arr.ncomp.max(1));
-        expect_len(arr, v.len(), want, &format!("point array {name:?}"))?;
-        fields.push(field_from(name, &v, arr.ncomp));
-    }
-    Ok(fields)
 }
 
 /// Keep the fields every piece has, in the first piece's order, each the

@@ -22,9 +22,8 @@
 
 use super::base64::{inflate, Framing, ZLIB_MAX_RATIO};
 use super::markup::{syntax, walk, Array, Format, Piece};
-use super::{element_type, expect_len, merge_fields, whole, Data};
-use crate::ids::VertId;
-use crate::io::cells::{split_cells, Column, Ends, Ints};
+use super::{assemble, element_type, expect_len, whole, Data, PieceReader};
+use crate::io::cells::{split_cells, CellSplit, Column, Ends, Ints};
 use crate::io::error::{At, Fail, Problem};
 use crate::io::limit::{self, Need};
 use crate::io::num::{float_at, ints_into, Num};
@@ -177,56 +176,7 @@ pub(super) fn parse(
         progress,
         held: 0,
     };
-    if m.pieces.is_empty() {
-        return Err(syntax(At::File, "no <Piece> in <UnstructuredGrid>"));
-    }
-    let mut positions: Vec<Vec3> = Vec::new();
-    let mut tets: Vec<[VertId; 4]> = Vec::new();
-    let mut warnings = Vec::new();
-    let mut piece_fields: Vec<Vec<Field>> = Vec::new();
-    let mut scalars: Option<String> = None;
-    for piece in &m.pieces {
-        let base = u32::try_from(positions.len())
-            .map_err(|_| (piece.at, Problem::Header("too many points".into())))?;
-        r.points(piece, &mut positions)?;
-        if piece.ncells > 0 {
-            let split = r.cells(piece)?;
-            if tets.is_empty() && base == 0 {
-                tets = split.tets;
-            } else {
-                tets.extend(
-                    split
-                        .tets
-                        .iter()
-                        .map(|t| t.map(|v| VertId(v.0.saturating_add(base)))),
-                );
-            }
-            warnings.extend(split.warnings);
-        }
-        piece_fields.push(r.point_arrays(piece, &mut warnings)?);
-        if scalars.is_none() {
-            scalars.clone_from(&piece.scalars);
-        }
-    }
-    if u32::try_from(positions.len()).is_err() {
-        return Err((At::File, Problem::Header("too many points".into())));
-    }
-    let fields = merge_fields(piece_fields, scalars, &mut warnings);
-    if m.cell_arrays > 0 {
-        warnings.push(format!(
-            "ignored {} CellData arrays (only point data is used)",
-            m.cell_arrays
-        ));
-    }
-    if m.field_data > 0 {
-        warnings.push(format!("ignored {} FieldData arrays", m.field_data));
-    }
-    Ok(Some(MeshParts {
-        positions,
-        tets,
-        fields,
-        warnings,
-    }))
+    assemble(&m, &mut r).map(Some)
 }
 
 /// The first error in order, else the first bad element.
@@ -606,35 +556,16 @@ impl Reader<'_> {
             Some(i) => Err(i),
         })
     }
+}
 
-    /// Append a piece's points to `positions`.
-    fn points(&mut self, piece: &Piece, positions: &mut Vec<Vec3>) -> Result<(), Fail> {
-        match &piece.points {
-            Some(arr) => {
-                if arr.ncomp != 3 {
-                    return Err((
-                        arr.at,
-                        Problem::Value(format!("Points has {} components, not 3", arr.ncomp)),
-                    ));
-                }
-                let n3 = piece.npoints.checked_mul(3);
-                let v = self.floats(arr, 3, n3, "Points", |p| {
-                    Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32)
-                })?;
-                if positions.is_empty() {
-                    *positions = v;
-                } else {
-                    positions.extend_from_slice(&v);
-                }
-                Ok(())
-            }
-            None if piece.npoints == 0 => Ok(()),
-            None => Err(syntax(piece.at, "Piece has no Points DataArray")),
-        }
+impl PieceReader for Reader<'_> {
+    fn positions(&mut self, arr: &Array, n3: Option<usize>) -> Result<Vec<Vec3>, Fail> {
+        self.floats(arr, 3, n3, "Points", |p| {
+            Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32)
+        })
     }
 
-    /// A piece's cells as tetrahedra, with the piece's own point ids.
-    fn cells(&mut self, piece: &Piece) -> Result<crate::io::cells::CellSplit, Fail> {
+    fn cells(&mut self, piece: &Piece) -> Result<CellSplit, Fail> {
         let mut need = |a: &Option<Array>, what: &str, small: bool| -> Result<Column, Fail> {
             let arr = a
                 .as_ref()
@@ -663,33 +594,22 @@ impl Reader<'_> {
         split_cells(piece.npoints, &types, &Ends(&offs), &conn).map_err(|p| (piece.at, p))
     }
 
-    /// A piece's point arrays as fields; a repeated name is dropped with a
-    /// warning.
-    fn point_arrays(
+    fn field(
         &mut self,
-        piece: &Piece,
-        warnings: &mut Vec<String>,
-    ) -> Result<Vec<Field>, Fail> {
-        let mut fields = Vec::new();
-        for (k, arr) in piece.point_arrays.iter().enumerate() {
-            let name = arr.name.clone().unwrap_or_else(|| format!("array{k}"));
-            if fields.iter().any(|f: &Field| f.name == name) {
-                warnings.push(format!("ignored a second point array named {name:?}"));
-                continue;
+        arr: &Array,
+        name: String,
+        want: Option<usize>,
+        what: &str,
+    ) -> Result<Field, Fail> {
+        let ncomp = arr.ncomp;
+        let v = self.floats(arr, ncomp.max(1), want, what, |t| {
+            if ncomp <= 1 {
+                t.first().copied().unwrap_or(0.0) as f32
+            } else {
+                t.iter().map(|v| v * v).sum::<f64>().sqrt() as f32
             }
-            let ncomp = arr.ncomp;
-            let want = piece.npoints.checked_mul(ncomp.max(1));
-            let what = format!("point array {name:?}");
-            let v = self.floats(arr, ncomp.max(1), want, &what, |t| {
-                if ncomp <= 1 {
-                    t.first().copied().unwrap_or(0.0) as f32
-                } else {
-                    t.iter().map(|v| v * v).sum::<f64>().sqrt() as f32
-                }
-            })?;
-            fields.push(Field::new(name, v));
-        }
-        Ok(fields)
+        })?;
+        Ok(Field::new(name, v))
     }
 }
 
