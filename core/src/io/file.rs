@@ -296,6 +296,20 @@ pub(crate) fn load_whole(
     loading.parsed(path, parts)
 }
 
+/// The parts a streamed reader gave (`streamed`: its error located in
+/// `path`), or, when it handed the input back (`None`), those of `whole`,
+/// the whole-file parse.
+pub(crate) fn streamed_or_whole(
+    path: &Path,
+    streamed: Result<Option<MeshParts>, Fail>,
+    whole: impl FnOnce() -> Result<MeshParts, ReadError>,
+) -> Result<MeshParts, ReadError> {
+    match streamed.map_err(|(at, p)| ReadError::new(path, at, p))? {
+        Some(parts) => Ok(parts),
+        None => whole(),
+    }
+}
+
 impl Loading<'_> {
     /// Check the parsed counts against the memory limit (the mesh's
     /// topology is still to come) and build the mesh.

@@ -32,6 +32,8 @@ use crate::progress::{Progress, Silent};
 use std::path::{Path, PathBuf};
 
 pub mod cells;
+#[cfg(test)]
+mod compare;
 mod error;
 mod file;
 pub mod limit;

@@ -44,7 +44,7 @@ mod stream;
 
 use super::cells::tetrahedralize;
 use super::error::{At, Fail, Problem, ReadError};
-use super::file::{size_of, Input, Loading};
+use super::file::{size_of, streamed_or_whole, Input, Loading};
 use super::num::{decode_f64, decode_i64, field_from, parse_float, parse_int, Num};
 use crate::mesh::{Field, Mesh, MeshParts};
 use crate::progress::{Progress, Silent};
@@ -66,14 +66,12 @@ pub fn load_with(path: &Path, progress: &dyn Progress) -> Result<Mesh, ReadError
     let loading = Loading::start(progress, path, size_of(path));
     let input = Input::open(path, head, progress)?;
     let streamed = match &input {
-        Input::File(..) => stream::parse(&input.source(), stream::CHUNK, progress)
-            .map_err(|(at, p)| ReadError::new(path, at, p))?,
-        Input::Mem(_) => None,
+        Input::File(..) => stream::parse(&input.source(), stream::CHUNK, progress),
+        Input::Mem(_) => Ok(None),
     };
-    let parts = match streamed {
-        Some(parts) => parts,
-        None => parse(path, &input.into_bytes(path, progress)?)?,
-    };
+    let parts = streamed_or_whole(path, streamed, || {
+        parse(path, &input.into_bytes(path, progress)?)
+    })?;
     loading.parsed(path, parts)
 }
 
@@ -87,11 +85,9 @@ pub(crate) fn parse_streamed(
     chunk: usize,
 ) -> Result<MeshParts, ReadError> {
     let src = super::source::Source::Mem(bytes);
-    match stream::parse(&src, chunk, &Silent) {
-        Ok(Some(parts)) => Ok(parts),
-        Ok(None) => parse(path, bytes),
-        Err((at, p)) => Err(ReadError::new(path, at, p)),
-    }
+    streamed_or_whole(path, stream::parse(&src, chunk, &Silent), || {
+        parse(path, bytes)
+    })
 }
 
 /// Whether `bytes` start like a legacy VTK file.

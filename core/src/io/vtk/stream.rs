@@ -624,37 +624,12 @@ fn field_block(
 mod tests {
     use super::super::{parse as parse_whole, parse_streamed};
     use super::*;
-    use crate::io::ReadError;
+    use crate::io::compare::describe;
     use crate::progress::Silent;
     use std::path::Path;
 
     fn p() -> &'static Path {
         Path::new("t.vtk")
-    }
-
-    /// Everything a parse gives, bit for bit, or its error's text.
-    fn describe(r: Result<MeshParts, ReadError>) -> String {
-        match r {
-            Ok(p) => {
-                let pos: Vec<[u32; 3]> = p
-                    .positions
-                    .iter()
-                    .map(|v| v.to_array().map(f32::to_bits))
-                    .collect();
-                let fields: Vec<(String, Vec<u32>)> = p
-                    .fields
-                    .iter()
-                    .map(|f| {
-                        (
-                            f.name.clone(),
-                            f.values.iter().map(|v| v.to_bits()).collect(),
-                        )
-                    })
-                    .collect();
-                format!("{pos:?} {:?} {fields:?} {:?}", p.tets, p.warnings)
-            }
-            Err(e) => format!("error: {e}"),
-        }
     }
 
     /// Whether the streamed walk reads `f` itself.
@@ -663,14 +638,9 @@ mod tests {
         matches!(parse(&src, 7, &Silent), Ok(Some(_)))
     }
 
-    /// The streamed reader gives the whole-file parser's parts or error,
-    /// with chunks small enough to cross every boundary.
+    /// The streamed reader gives the whole-file parser's parts or error.
     fn same_as_whole(f: &[u8]) {
-        let want = describe(parse_whole(p(), f));
-        for chunk in [1, 3, 7, 64, 1 << 20] {
-            let got = describe(parse_streamed(p(), f, chunk));
-            assert_eq!(got, want, "chunk {chunk}\n{}", String::from_utf8_lossy(f));
-        }
+        crate::io::compare::same_as_whole(p(), f, parse_whole, parse_streamed);
     }
 
     /// A small deterministic generator.

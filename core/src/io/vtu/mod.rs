@@ -60,7 +60,7 @@ pub use write::{to_bytes, write};
 use self::base64::{payload, Framing, Src, B64};
 use super::cells::{tetrahedralize, CellSplit};
 use super::error::{At, Fail, Problem, ReadError};
-use super::file::{size_of, Input, Loading};
+use super::file::{size_of, streamed_or_whole, Input, Loading};
 use super::num::{decode_f64, decode_i64, field_from, parse_float, parse_int, Num};
 use crate::ids::VertId;
 use crate::mesh::{Field, Mesh, MeshParts};
@@ -79,12 +79,10 @@ pub fn load(path: &Path) -> Result<Mesh, ReadError> {
 pub fn load_with(path: &Path, progress: &dyn Progress) -> Result<Mesh, ReadError> {
     let loading = Loading::start(progress, path, size_of(path));
     let input = Input::open(path, head, progress)?;
-    let streamed = stream::parse(&input.source(), stream::CHUNK, progress)
-        .map_err(|(at, p)| ReadError::new(path, at, p))?;
-    let parts = match streamed {
-        Some(parts) => parts,
-        None => parse(path, &input.into_bytes(path, progress)?)?,
-    };
+    let streamed = stream::parse(&input.source(), stream::CHUNK, progress);
+    let parts = streamed_or_whole(path, streamed, || {
+        parse(path, &input.into_bytes(path, progress)?)
+    })?;
     loading.parsed(path, parts)
 }
 
@@ -98,11 +96,9 @@ pub(crate) fn parse_streamed(
     chunk: usize,
 ) -> Result<MeshParts, ReadError> {
     let src = super::source::Source::Mem(bytes);
-    match stream::parse(&src, chunk, &Silent) {
-        Ok(Some(parts)) => Ok(parts),
-        Ok(None) => parse(path, bytes),
-        Err((at, p)) => Err(ReadError::new(path, at, p)),
-    }
+    streamed_or_whole(path, stream::parse(&src, chunk, &Silent), || {
+        parse(path, bytes)
+    })
 }
 
 /// Whether `bytes` start like XML: `<` after any whitespace (and a
@@ -542,6 +538,7 @@ fn merge_fields(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::compare::describe;
     use ::base64::engine::general_purpose::STANDARD;
     use ::base64::Engine;
     use std::io::Write;
@@ -779,32 +776,6 @@ mod tests {
         }
     }
 
-    /// A parse's outcome as text: the parts (floats by their bits) or the
-    /// error's message.
-    fn describe(r: Result<MeshParts, ReadError>) -> String {
-        match r {
-            Ok(p) => {
-                let pos: Vec<[u32; 3]> = p
-                    .positions
-                    .iter()
-                    .map(|v| v.to_array().map(f32::to_bits))
-                    .collect();
-                let fields: Vec<(String, Vec<u32>)> = p
-                    .fields
-                    .iter()
-                    .map(|f| {
-                        (
-                            f.name.clone(),
-                            f.values.iter().map(|v| v.to_bits()).collect(),
-                        )
-                    })
-                    .collect();
-                format!("{pos:?} {:?} {fields:?} {:?}", p.tets, p.warnings)
-            }
-            Err(e) => format!("error: {e}"),
-        }
-    }
-
     /// Whether the streamed reader reads `f` itself (not handing it back
     /// to be read whole).
     fn streams(f: &[u8]) -> bool {
@@ -812,14 +783,9 @@ mod tests {
         !matches!(stream::parse(&src, 7, &Silent), Ok(None))
     }
 
-    /// The streamed reader gives the whole-file reader's parts or error,
-    /// with chunks small enough to cross every boundary.
+    /// The streamed reader gives the whole-file parser's parts or error.
     fn same_as_whole(f: &[u8]) {
-        let want = describe(parse(p(), f));
-        for chunk in [1, 3, 7, 64, 1 << 20] {
-            let got = describe(parse_streamed(p(), f, chunk));
-            assert_eq!(got, want, "chunk {chunk}\n{}", String::from_utf8_lossy(f));
-        }
+        crate::io::compare::same_as_whole(p(), f, parse, parse_streamed);
     }
 
     #[test]
