@@ -296,6 +296,26 @@ pub(crate) fn load_whole(
     loading.parsed(path, parts)
 }
 
+/// Load a format with a streamed reader: open the file, let `stream` read
+/// it or hand it back (`None`), in which case read it whole and `parse` it;
+/// then check the parsed counts against the memory limit and build the
+/// mesh.
+pub(crate) fn load_streamed(
+    path: &Path,
+    head: impl Fn(&[u8]) -> Result<(), Fail>,
+    progress: &dyn Progress,
+    stream: impl FnOnce(&Input) -> Result<Option<MeshParts>, Fail>,
+    parse: impl FnOnce(&Path, &[u8]) -> Result<MeshParts, ReadError>,
+) -> Result<Mesh, ReadError> {
+    let loading = Loading::start(progress, path, size_of(path));
+    let input = Input::open(path, head, progress)?;
+    let streamed = stream(&input);
+    let parts = streamed_or_whole(path, streamed, || {
+        parse(path, &input.into_bytes(path, progress)?)
+    })?;
+    loading.parsed(path, parts)
+}
+
 /// The parts a streamed reader gave (`streamed`: its error located in
 /// `path`), or, when it handed the input back (`None`), those of `whole`,
 /// the whole-file parse.

@@ -44,7 +44,7 @@ mod stream;
 
 use super::cells::tetrahedralize;
 use super::error::{At, Fail, Problem, ReadError};
-use super::file::{size_of, streamed_or_whole, Input, Loading};
+use super::file::{load_streamed, Input};
 use super::num::{decode_f64, decode_i64, field_from, parse_float, parse_int, Num};
 use crate::mesh::{Field, Mesh, MeshParts};
 use crate::progress::{Progress, Silent};
@@ -63,16 +63,16 @@ pub fn load(path: &Path) -> Result<Mesh, ReadError> {
 /// the streamed walk does not take (ASCII data, a pipe or device read
 /// whole, an error) is parsed whole by [`parse`].
 pub fn load_with(path: &Path, progress: &dyn Progress) -> Result<Mesh, ReadError> {
-    let loading = Loading::start(progress, path, size_of(path));
-    let input = Input::open(path, head, progress)?;
-    let streamed = match &input {
-        Input::File(..) => stream::parse(&input.source(), stream::CHUNK, progress),
-        Input::Mem(_) => Ok(None),
-    };
-    let parts = streamed_or_whole(path, streamed, || {
-        parse(path, &input.into_bytes(path, progress)?)
-    })?;
-    loading.parsed(path, parts)
+    load_streamed(
+        path,
+        head,
+        progress,
+        |input| match input {
+            Input::File(..) => stream::parse(&input.source(), stream::CHUNK, progress),
+            Input::Mem(_) => Ok(None),
+        },
+        parse,
+    )
 }
 
 /// Parse a `.vtk` held in memory as a regular file is loaded: streamed in
@@ -85,7 +85,7 @@ pub(crate) fn parse_streamed(
     chunk: usize,
 ) -> Result<MeshParts, ReadError> {
     let src = super::source::Source::Mem(bytes);
-    streamed_or_whole(path, stream::parse(&src, chunk, &Silent), || {
+    super::file::streamed_or_whole(path, stream::parse(&src, chunk, &Silent), || {
         parse(path, bytes)
     })
 }

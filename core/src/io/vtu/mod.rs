@@ -60,7 +60,7 @@ pub use write::{to_bytes, write};
 use self::base64::{payload, Framing, Src, B64};
 use super::cells::{tetrahedralize, CellSplit};
 use super::error::{At, Fail, Problem, ReadError};
-use super::file::{size_of, streamed_or_whole, Input, Loading};
+use super::file::load_streamed;
 use super::num::{decode_f64, decode_i64, field_from, parse_float, parse_int, Num};
 use crate::ids::VertId;
 use crate::mesh::{Field, Mesh, MeshParts};
@@ -77,13 +77,13 @@ pub fn load(path: &Path) -> Result<Mesh, ReadError> {
 
 /// [`load`], reporting the bytes read to `progress`.
 pub fn load_with(path: &Path, progress: &dyn Progress) -> Result<Mesh, ReadError> {
-    let loading = Loading::start(progress, path, size_of(path));
-    let input = Input::open(path, head, progress)?;
-    let streamed = stream::parse(&input.source(), stream::CHUNK, progress);
-    let parts = streamed_or_whole(path, streamed, || {
-        parse(path, &input.into_bytes(path, progress)?)
-    })?;
-    loading.parsed(path, parts)
+    load_streamed(
+        path,
+        head,
+        progress,
+        |input| stream::parse(&input.source(), stream::CHUNK, progress),
+        parse,
+    )
 }
 
 /// Parse a `.vtu` held in memory as a file is loaded: its appended raw
@@ -96,7 +96,7 @@ pub(crate) fn parse_streamed(
     chunk: usize,
 ) -> Result<MeshParts, ReadError> {
     let src = super::source::Source::Mem(bytes);
-    streamed_or_whole(path, stream::parse(&src, chunk, &Silent), || {
+    super::file::streamed_or_whole(path, stream::parse(&src, chunk, &Silent), || {
         parse(path, bytes)
     })
 }
