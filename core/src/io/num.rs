@@ -168,13 +168,24 @@ pub(crate) fn field_from(name: String, values: &[f64], ncomp: usize) -> Field {
     if ncomp <= 1 {
         return Field::new(name, values.iter().map(|&v| v as f32).collect());
     }
-    Field::new(
-        name,
-        values
-            .chunks_exact(ncomp)
-            .map(|t| t.iter().map(|v| v * v).sum::<f64>().sqrt() as f32)
-            .collect(),
-    )
+    Field::new(name, values.chunks_exact(ncomp).map(magnitude).collect())
+}
+
+/// A field value from one tuple of `ncomp` components: the value itself
+/// (`0` if none) for one component, else the tuple's magnitude.
+pub(crate) fn tuple_value(ncomp: usize) -> impl Fn(&[f64]) -> f32 + Sync {
+    move |t| {
+        if ncomp <= 1 {
+            t.first().copied().unwrap_or(0.0) as f32
+        } else {
+            magnitude(t)
+        }
+    }
+}
+
+/// A tuple's Euclidean magnitude.
+fn magnitude(t: &[f64]) -> f32 {
+    t.iter().map(|v| v * v).sum::<f64>().sqrt() as f32
 }
 
 #[cfg(test)]

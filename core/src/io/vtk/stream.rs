@@ -25,7 +25,7 @@ use super::{arg, count_arg, decode_name, head, is_attribute, typed, upper, Secti
 use crate::io::cells::{split_cells, Column};
 use crate::io::error::{At, Fail};
 use crate::io::limit::{self, Need};
-use crate::io::num::{float_at, ints_into, parse_int, Num};
+use crate::io::num::{float_at, ints_into, parse_int, tuple_value, Num};
 use crate::io::source::Source;
 use crate::mesh::{Field, MeshParts};
 use crate::progress::Progress;
@@ -528,13 +528,7 @@ fn attribute(
         let off = c.bin(total, num)?;
         let f = if keep {
             let name = decode_name(t.get(1).copied().unwrap_or(b""));
-            let v = c.floats(off, n, ncomp, num, |tu| {
-                if ncomp <= 1 {
-                    tu.first().copied().unwrap_or(0.0) as f32
-                } else {
-                    tu.iter().map(|v| v * v).sum::<f64>().sqrt() as f32
-                }
-            })?;
+            let v = c.floats(off, n, ncomp, num, tuple_value(ncomp))?;
             Some(Field::new(name, v))
         } else {
             None
@@ -603,13 +597,7 @@ fn field_block(
         let total = ncomp.checked_mul(ntup).ok_or(Back)?;
         let off = c.bin(total, num)?;
         let f = if keep && ntup == n && ncomp >= 1 {
-            let v = c.floats(off, ntup, ncomp, num, |tu| {
-                if ncomp <= 1 {
-                    tu.first().copied().unwrap_or(0.0) as f32
-                } else {
-                    tu.iter().map(|v| v * v).sum::<f64>().sqrt() as f32
-                }
-            })?;
+            let v = c.floats(off, ntup, ncomp, num, tuple_value(ncomp))?;
             Some(Field::new(name.clone(), v))
         } else {
             None

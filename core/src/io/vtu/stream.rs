@@ -26,7 +26,7 @@ use super::{assemble, element_type, expect_len, whole, Data, PieceReader};
 use crate::io::cells::{split_cells, CellSplit, Column, Ends, Ints};
 use crate::io::error::{At, Fail, Problem};
 use crate::io::limit::{self, Need};
-use crate::io::num::{float_at, ints_into, Num};
+use crate::io::num::{float_at, ints_into, tuple_value, Num};
 use crate::io::source::Source;
 use crate::mesh::{Field, MeshParts};
 use crate::progress::Progress;
@@ -602,13 +602,7 @@ impl PieceReader for Reader<'_> {
         what: &str,
     ) -> Result<Field, Fail> {
         let ncomp = arr.ncomp;
-        let v = self.floats(arr, ncomp.max(1), want, what, |t| {
-            if ncomp <= 1 {
-                t.first().copied().unwrap_or(0.0) as f32
-            } else {
-                t.iter().map(|v| v * v).sum::<f64>().sqrt() as f32
-            }
-        })?;
+        let v = self.floats(arr, ncomp.max(1), want, what, tuple_value(ncomp))?;
         Ok(Field::new(name, v))
     }
 }
