@@ -625,26 +625,36 @@ fn keyword(
             };
             let keep = matches!(section, Section::Point(_));
             let found = attribute(c, at, k, toks, n)?;
-            for (name, field) in found {
-                match field {
-                    Some(f) if keep => {
-                        if st.fields.iter().any(|g| g.name == f.name) {
-                            st.warnings
-                                .push(format!("ignored a second point array named {:?}", f.name));
-                        } else {
-                            st.fields.push(f);
-                        }
-                    }
-                    None if keep => st
-                        .warnings
-                        .push(format!("ignored point attribute {k} {name:?}")),
-                    _ => {}
-                }
-            }
+            keep_point_fields(k, found, keep, &mut st.fields, &mut st.warnings);
         }
         _ => return Err((at, Problem::Syntax(format!("unknown keyword {key:?}")))),
     }
     Ok(())
+}
+
+/// Keep an attribute's fields when it is point data (`keep`): a new name
+/// is added to `fields`; a repeated name, or an attribute that is not a
+/// field (`None`), is dropped with a warning.
+fn keep_point_fields(
+    key: &str,
+    found: Vec<(String, Option<Field>)>,
+    keep: bool,
+    fields: &mut Vec<Field>,
+    warnings: &mut Vec<String>,
+) {
+    for (name, field) in found {
+        match field {
+            Some(f) if keep => {
+                if fields.iter().any(|g| g.name == f.name) {
+                    warnings.push(format!("ignored a second point array named {:?}", f.name));
+                } else {
+                    fields.push(f);
+                }
+            }
+            None if keep => warnings.push(format!("ignored point attribute {key} {name:?}")),
+            _ => {}
+        }
+    }
 }
 
 /// The old layout: `size` integers, each cell its count then its ids.

@@ -21,7 +21,9 @@
 //! or warnings are then today's by construction. Only a refusal by the
 //! memory limit is its own error.
 
-use super::{arg, count_arg, decode_name, head, is_attribute, typed, upper, Section};
+use super::{
+    arg, count_arg, decode_name, head, is_attribute, keep_point_fields, typed, upper, Section,
+};
 use crate::io::cells::{split_cells, Column};
 use crate::io::error::{At, Fail};
 use crate::io::limit::{self, Need};
@@ -424,22 +426,8 @@ fn keyword(
                 Section::None => return Err(Back),
             };
             let keep = matches!(section, Section::Point(_));
-            for (name, field) in attribute(c, key, &t, n, keep)? {
-                match field {
-                    Some(f) if keep => {
-                        if st.fields.iter().any(|g| g.name == f.name) {
-                            st.warnings
-                                .push(format!("ignored a second point array named {:?}", f.name));
-                        } else {
-                            st.fields.push(f);
-                        }
-                    }
-                    None if keep => st
-                        .warnings
-                        .push(format!("ignored point attribute {key} {name:?}")),
-                    _ => {}
-                }
-            }
+            let found = attribute(c, key, &t, n, keep)?;
+            keep_point_fields(key, found, keep, &mut st.fields, &mut st.warnings);
         }
         _ => return Err(Back),
     }
