@@ -316,6 +316,25 @@ pub(crate) fn load_streamed(
     loading.parsed(path, parts)
 }
 
+/// A streamed reader: the parts of a source read in chunks of the given
+/// size, or `None` to have it parsed whole.
+#[cfg(test)]
+type StreamedParse = fn(&Source<'_>, usize, &dyn Progress) -> Result<Option<MeshParts>, Fail>;
+
+/// Parse a file held in memory as it is loaded: `stream` (the streamed
+/// reader) on `bytes` in chunks of `chunk` bytes, else `whole` on them.
+#[cfg(test)]
+pub(crate) fn parse_streamed(
+    path: &Path,
+    bytes: &[u8],
+    chunk: usize,
+    stream: StreamedParse,
+    whole: fn(&Path, &[u8]) -> Result<MeshParts, ReadError>,
+) -> Result<MeshParts, ReadError> {
+    let streamed = stream(&Source::Mem(bytes), chunk, &crate::progress::Silent);
+    streamed_or_whole(path, streamed, || whole(path, bytes))
+}
+
 /// The parts a streamed reader gave (`streamed`: its error located in
 /// `path`), or, when it handed the input back (`None`), those of `whole`,
 /// the whole-file parse.

@@ -95,10 +95,7 @@ pub(crate) fn parse_streamed(
     bytes: &[u8],
     chunk: usize,
 ) -> Result<MeshParts, ReadError> {
-    let src = super::source::Source::Mem(bytes);
-    super::file::streamed_or_whole(path, stream::parse(&src, chunk, &Silent), || {
-        parse(path, bytes)
-    })
+    super::file::parse_streamed(path, bytes, chunk, stream::parse, parse)
 }
 
 /// Whether `bytes` start like XML: `<` after any whitespace (and a
