@@ -296,6 +296,59 @@ pub(crate) fn load_whole(
     loading.parsed(path, parts)
 }
 
+/// Load a format with a streamed reader: open the file, let `stream` read
+/// it or hand it back (`None`), in which case read it whole and `parse` it;
+/// then check the parsed counts against the memory limit and build the
+/// mesh.
+pub(crate) fn load_streamed(
+    path: &Path,
+    head: impl Fn(&[u8]) -> Result<(), Fail>,
+    progress: &dyn Progress,
+    stream: impl FnOnce(&Input) -> Result<Option<MeshParts>, Fail>,
+    parse: impl FnOnce(&Path, &[u8]) -> Result<MeshParts, ReadError>,
+) -> Result<Mesh, ReadError> {
+    let loading = Loading::start(progress, path, size_of(path));
+    let input = Input::open(path, head, progress)?;
+    let streamed = stream(&input);
+    let parts = streamed_or_whole(path, streamed, || {
+        parse(path, &input.into_bytes(path, progress)?)
+    })?;
+    loading.parsed(path, parts)
+}
+
+/// A streamed reader: the parts of a source read in chunks of the given
+/// size, or `None` to have it parsed whole.
+#[cfg(test)]
+type StreamedParse = fn(&Source<'_>, usize, &dyn Progress) -> Result<Option<MeshParts>, Fail>;
+
+/// Parse a file held in memory as it is loaded: `stream` (the streamed
+/// reader) on `bytes` in chunks of `chunk` bytes, else `whole` on them.
+#[cfg(test)]
+pub(crate) fn parse_streamed(
+    path: &Path,
+    bytes: &[u8],
+    chunk: usize,
+    stream: StreamedParse,
+    whole: fn(&Path, &[u8]) -> Result<MeshParts, ReadError>,
+) -> Result<MeshParts, ReadError> {
+    let streamed = stream(&Source::Mem(bytes), chunk, &crate::progress::Silent);
+    streamed_or_whole(path, streamed, || whole(path, bytes))
+}
+
+/// The parts a streamed reader gave (`streamed`: its error located in
+/// `path`), or, when it handed the input back (`None`), those of `whole`,
+/// the whole-file parse.
+pub(crate) fn streamed_or_whole(
+    path: &Path,
+    streamed: Result<Option<MeshParts>, Fail>,
+    whole: impl FnOnce() -> Result<MeshParts, ReadError>,
+) -> Result<MeshParts, ReadError> {
+    match streamed.map_err(|(at, p)| ReadError::new(path, at, p))? {
+        Some(parts) => Ok(parts),
+        None => whole(),
+    }
+}
+
 impl Loading<'_> {
     /// Check the parsed counts against the memory limit (the mesh's
     /// topology is still to come) and build the mesh.

@@ -44,7 +44,7 @@ mod stream;
 
 use super::cells::tetrahedralize;
 use super::error::{At, Fail, Problem, ReadError};
-use super::file::{size_of, Input, Loading};
+use super::file::{load_streamed, Input};
 use super::num::{decode_f64, decode_i64, field_from, parse_float, parse_int, Num};
 use crate::mesh::{Field, Mesh, MeshParts};
 use crate::progress::{Progress, Silent};
@@ -63,18 +63,16 @@ pub fn load(path: &Path) -> Result<Mesh, ReadError> {
 /// the streamed walk does not take (ASCII data, a pipe or device read
 /// whole, an error) is parsed whole by [`parse`].
 pub fn load_with(path: &Path, progress: &dyn Progress) -> Result<Mesh, ReadError> {
-    let loading = Loading::start(progress, path, size_of(path));
-    let input = Input::open(path, head, progress)?;
-    let streamed = match &input {
-        Input::File(..) => stream::parse(&input.source(), stream::CHUNK, progress)
-            .map_err(|(at, p)| ReadError::new(path, at, p))?,
-        Input::Mem(_) => None,
-    };
-    let parts = match streamed {
-        Some(parts) => parts,
-        None => parse(path, &input.into_bytes(path, progress)?)?,
-    };
-    loading.parsed(path, parts)
+    load_streamed(
+        path,
+        head,
+        progress,
+        |input| match input {
+            Input::File(..) => stream::parse(&input.source(), stream::CHUNK, progress),
+            Input::Mem(_) => Ok(None),
+        },
+        parse,
+    )
 }
 
 /// Parse a `.vtk` held in memory as a regular file is loaded: streamed in
@@ -86,12 +84,7 @@ pub(crate) fn parse_streamed(
     bytes: &[u8],
     chunk: usize,
 ) -> Result<MeshParts, ReadError> {
-    let src = super::source::Source::Mem(bytes);
-    match stream::parse(&src, chunk, &Silent) {
-        Ok(Some(parts)) => Ok(parts),
-        Ok(None) => parse(path, bytes),
-        Err((at, p)) => Err(ReadError::new(path, at, p)),
-    }
+    super::file::parse_streamed(path, bytes, chunk, stream::parse, parse)
 }
 
 /// Whether `bytes` start like a legacy VTK file.
@@ -629,26 +622,36 @@ fn keyword(
             };
             let keep = matches!(section, Section::Point(_));
             let found = attribute(c, at, k, toks, n)?;
-            for (name, field) in found {
-                match field {
-                    Some(f) if keep => {
-                        if st.fields.iter().any(|g| g.name == f.name) {
-                            st.warnings
-                                .push(format!("ignored a second point array named {:?}", f.name));
-                        } else {
-                            st.fields.push(f);
-                        }
-                    }
-                    None if keep => st
-                        .warnings
-                        .push(format!("ignored point attribute {k} {name:?}")),
-                    _ => {}
-                }
-            }
+            keep_point_fields(k, found, keep, &mut st.fields, &mut st.warnings);
         }
         _ => return Err((at, Problem::Syntax(format!("unknown keyword {key:?}")))),
     }
     Ok(())
+}
+
+/// Keep an attribute's fields when it is point data (`keep`): a new name
+/// is added to `fields`; a repeated name, or an attribute that is not a
+/// field (`None`), is dropped with a warning.
+fn keep_point_fields(
+    key: &str,
+    found: Vec<(String, Option<Field>)>,
+    keep: bool,
+    fields: &mut Vec<Field>,
+    warnings: &mut Vec<String>,
+) {
+    for (name, field) in found {
+        match field {
+            Some(f) if keep => {
+                if fields.iter().any(|g| g.name == f.name) {
+                    warnings.push(format!("ignored a second point array named {:?}", f.name));
+                } else {
+                    fields.push(f);
+                }
+            }
+            None if keep => warnings.push(format!("ignored point attribute {key} {name:?}")),
+            _ => {}
+        }
+    }
 }
 
 /// The old layout: `size` integers, each cell its count then its ids.

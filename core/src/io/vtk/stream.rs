@@ -21,11 +21,13 @@
 //! or warnings are then today's by construction. Only a refusal by the
 //! memory limit is its own error.
 
-use super::{arg, count_arg, decode_name, head, is_attribute, typed, upper, Section};
+use super::{
+    arg, count_arg, decode_name, head, is_attribute, keep_point_fields, typed, upper, Section,
+};
 use crate::io::cells::{split_cells, Column};
 use crate::io::error::{At, Fail};
 use crate::io::limit::{self, Need};
-use crate::io::num::{float_at, ints_into, parse_int, Num};
+use crate::io::num::{float_at, ints_into, parse_int, tuple_value, Num};
 use crate::io::source::Source;
 use crate::mesh::{Field, MeshParts};
 use crate::progress::Progress;
@@ -424,22 +426,8 @@ fn keyword(
                 Section::None => return Err(Back),
             };
             let keep = matches!(section, Section::Point(_));
-            for (name, field) in attribute(c, key, &t, n, keep)? {
-                match field {
-                    Some(f) if keep => {
-                        if st.fields.iter().any(|g| g.name == f.name) {
-                            st.warnings
-                                .push(format!("ignored a second point array named {:?}", f.name));
-                        } else {
-                            st.fields.push(f);
-                        }
-                    }
-                    None if keep => st
-                        .warnings
-                        .push(format!("ignored point attribute {key} {name:?}")),
-                    _ => {}
-                }
-            }
+            let found = attribute(c, key, &t, n, keep)?;
+            keep_point_fields(key, found, keep, &mut st.fields, &mut st.warnings);
         }
         _ => return Err(Back),
     }
@@ -528,13 +516,7 @@ fn attribute(
         let off = c.bin(total, num)?;
         let f = if keep {
             let name = decode_name(t.get(1).copied().unwrap_or(b""));
-            let v = c.floats(off, n, ncomp, num, |tu| {
-                if ncomp <= 1 {
-                    tu.first().copied().unwrap_or(0.0) as f32
-                } else {
-                    tu.iter().map(|v| v * v).sum::<f64>().sqrt() as f32
-                }
-            })?;
+            let v = c.floats(off, n, ncomp, num, tuple_value(ncomp))?;
             Some(Field::new(name, v))
         } else {
             None
@@ -603,13 +585,7 @@ fn field_block(
         let total = ncomp.checked_mul(ntup).ok_or(Back)?;
         let off = c.bin(total, num)?;
         let f = if keep && ntup == n && ncomp >= 1 {
-            let v = c.floats(off, ntup, ncomp, num, |tu| {
-                if ncomp <= 1 {
-                    tu.first().copied().unwrap_or(0.0) as f32
-                } else {
-                    tu.iter().map(|v| v * v).sum::<f64>().sqrt() as f32
-                }
-            })?;
+            let v = c.floats(off, ntup, ncomp, num, tuple_value(ncomp))?;
             Some(Field::new(name.clone(), v))
         } else {
             None
@@ -624,37 +600,12 @@ fn field_block(
 mod tests {
     use super::super::{parse as parse_whole, parse_streamed};
     use super::*;
-    use crate::io::ReadError;
+    use crate::io::compare::describe;
     use crate::progress::Silent;
     use std::path::Path;
 
     fn p() -> &'static Path {
         Path::new("t.vtk")
-    }
-
-    /// Everything a parse gives, bit for bit, or its error's text.
-    fn describe(r: Result<MeshParts, ReadError>) -> String {
-        match r {
-            Ok(p) => {
-                let pos: Vec<[u32; 3]> = p
-                    .positions
-                    .iter()
-                    .map(|v| v.to_array().map(f32::to_bits))
-                    .collect();
-                let fields: Vec<(String, Vec<u32>)> = p
-                    .fields
-                    .iter()
-                    .map(|f| {
-                        (
-                            f.name.clone(),
-                            f.values.iter().map(|v| v.to_bits()).collect(),
-                        )
-                    })
-                    .collect();
-                format!("{pos:?} {:?} {fields:?} {:?}", p.tets, p.warnings)
-            }
-            Err(e) => format!("error: {e}"),
-        }
     }
 
     /// Whether the streamed walk reads `f` itself.
@@ -663,14 +614,9 @@ mod tests {
         matches!(parse(&src, 7, &Silent), Ok(Some(_)))
     }
 
-    /// The streamed reader gives the whole-file parser's parts or error,
-    /// with chunks small enough to cross every boundary.
+    /// The streamed reader gives the whole-file parser's parts or error.
     fn same_as_whole(f: &[u8]) {
-        let want = describe(parse_whole(p(), f));
-        for chunk in [1, 3, 7, 64, 1 << 20] {
-            let got = describe(parse_streamed(p(), f, chunk));
-            assert_eq!(got, want, "chunk {chunk}\n{}", String::from_utf8_lossy(f));
-        }
+        crate::io::compare::same_as_whole(p(), f, parse_whole, parse_streamed);
     }
 
     /// A small deterministic generator.
