@@ -105,7 +105,7 @@ impl Renderer {
         let ntiles = capacity.count();
         let pixels = (opts.max_width * opts.max_height) as usize;
         Ok(Renderer {
-            vcache: VertexCache::new(pos, scalars.to_vec(), cells.len()),
+            vcache: VertexCache::new(pos, scalars.to_vec(), cells.len(), opts.lazy),
             bins: Bins::new(bfaces.len(), ntiles),
             cells,
             bfaces,
@@ -577,7 +577,7 @@ impl Renderer {
     /// faces, and find the near cells.
     fn project<P: Proj, const LAZY: bool>(&mut self, k: &FrameK, counters: &mut Counters) {
         if !LAZY {
-            let vcache = &self.vcache;
+            let vcache = &mut self.vcache;
             self.workers.install(|| vcache.transform_all(k));
             counters.verts = self.vcache.len() as u64;
             counters.cells = self.cells.len() as u64;

@@ -1,17 +1,26 @@
 //! The per-vertex cache of frame coordinates, and the per-cell tags of the
-//! lazy mode, both invalidated at once by bumping the frame's epoch.
+//! lazy mode.
 //!
-//! A vertex's camera coordinates and scalar are four `f64`s stored as
-//! atomic bits and published by a tag (`2 * epoch + 1`), so a frame never
-//! clears the array: a stale tag is a miss. In eager mode every vertex is
-//! transformed up front and [`VertexCache::fetch`] is a plain load; in lazy
-//! mode the first ray to reach a vertex transforms it, the rare race (two
-//! threads at once) taken off the hot path in a cold function.
-//!
-//! The records are 32 bytes aligned to 32, and the tags a separate array:
-//! a walk step's one new vertex is then one cache line, where a 40-byte
-//! record with its tag inside straddled two lines every other vertex; the
-//! eager walk never reads the tags at all.
+//! ## Why it looks like this
+//! A walk step reads one new vertex: its camera coordinates and scalar,
+//! four `f64`s in a 32-byte record aligned to 32 (one half cache line,
+//! where an unaligned 32-byte record straddles two lines every other
+//! vertex). How the records are held depends on the renderer's mode, fixed
+//! when it is made, so each mode pays only for what it needs:
+//! - **Eager** (the default): every vertex is transformed up front, in
+//!   parallel, into plain records ([`Rec`]), and [`VertexCache::fetch`] is
+//!   a plain copy the compiler keeps in vector registers. An earlier
+//!   layout, shared with the lazy mode, read the eager records as four
+//!   atomic words: the compiler moved them through general registers and
+//!   the stack, and each step's copy of the vertex into the walk's triple
+//!   then read them back as 16-byte loads of 8-byte stores, which the
+//!   store buffer cannot forward (about 15% of an exact Blunt Fin frame).
+//! - **Lazy**: the first ray to reach a vertex transforms it. The record
+//!   is four `f64`s stored as atomic bits and published by a tag
+//!   (`2 * epoch + 1`) in an array of its own, so a frame never clears the
+//!   array (a stale tag is a miss) and the rare race (two threads at once)
+//!   is taken off the hot path in a cold function. Its per-cell tags count
+//!   the cells the rays reach (Table 3).
 
 use super::camera::View;
 use super::plucker::FVert;
@@ -34,11 +43,26 @@ pub(crate) struct FrameK {
     pub(crate) diag: f64,
 }
 
-/// Cached frame coordinates of one vertex (published by its epoch tag in
-/// [`VertexCache::tags`]): one aligned half cache line.
+/// Cached frame coordinates of one vertex in lazy mode (published by its
+/// epoch tag in [`Lazy::tags`]): one aligned half cache line.
 #[repr(align(32))]
 struct VSlot {
     rec: [AtomicU64; 4],
+}
+
+/// Frame coordinates of one vertex in eager mode: one aligned half cache
+/// line.
+#[derive(Clone, Copy, Default)]
+#[repr(align(32))]
+struct Rec(FVert);
+
+/// The lazy mode's records and tags.
+struct Lazy {
+    slots: Vec<VSlot>,
+    /// Per vertex, the epoch tag of its slot.
+    tags: Vec<AtomicU32>,
+    /// Per cell, the last epoch a ray reached it (lazy mode's counts).
+    cell_tag: Vec<AtomicU32>,
 }
 
 /// The mesh's vertices and scalars, and their frame coordinates.
@@ -48,29 +72,37 @@ pub(crate) struct VertexCache {
     pub(crate) pos: Arc<[Vec3]>,
     /// The rendered scalar per vertex (widened exactly when transformed).
     pub(crate) scalar: Vec<f32>,
-    slots: Vec<VSlot>,
-    /// Per vertex, the epoch tag of its slot.
-    tags: Vec<AtomicU32>,
-    /// Per cell, the last epoch a ray reached it (lazy mode's counts).
-    cell_tag: Vec<AtomicU32>,
+    /// Eager mode's records (empty in lazy mode).
+    eager: Vec<Rec>,
+    /// Lazy mode's records and tags (all empty in eager mode).
+    lazy: Lazy,
 }
 
 impl VertexCache {
-    /// A cache for `pos` and `scalar` (one per vertex) and `cells` cells.
-    pub(crate) fn new(pos: Arc<[Vec3]>, scalar: Vec<f32>, cells: usize) -> VertexCache {
+    /// A cache for `pos` and `scalar` (one per vertex) and `cells` cells,
+    /// for a renderer in lazy mode or not.
+    pub(crate) fn new(pos: Arc<[Vec3]>, scalar: Vec<f32>, cells: usize, lazy: bool) -> VertexCache {
+        let (nv, nc) = if lazy { (pos.len(), cells) } else { (0, 0) };
         VertexCache {
-            slots: (0..pos.len())
-                .map(|_| VSlot {
-                    rec: [
-                        AtomicU64::new(0),
-                        AtomicU64::new(0),
-                        AtomicU64::new(0),
-                        AtomicU64::new(0),
-                    ],
-                })
-                .collect(),
-            tags: (0..pos.len()).map(|_| AtomicU32::new(0)).collect(),
-            cell_tag: (0..cells).map(|_| AtomicU32::new(0)).collect(),
+            eager: if lazy {
+                Vec::new()
+            } else {
+                vec![Rec::default(); pos.len()]
+            },
+            lazy: Lazy {
+                slots: (0..nv)
+                    .map(|_| VSlot {
+                        rec: [
+                            AtomicU64::new(0),
+                            AtomicU64::new(0),
+                            AtomicU64::new(0),
+                            AtomicU64::new(0),
+                        ],
+                    })
+                    .collect(),
+                tags: (0..nv).map(|_| AtomicU32::new(0)).collect(),
+                cell_tag: (0..nc).map(|_| AtomicU32::new(0)).collect(),
+            },
             pos,
             scalar,
         }
@@ -78,27 +110,28 @@ impl VertexCache {
 
     /// Number of vertices.
     pub(crate) fn len(&self) -> usize {
-        self.slots.len()
+        self.pos.len()
     }
 
     /// Clear every tag (before the epoch wraps).
     pub(crate) fn clear_tags(&self) {
-        for t in &self.tags {
+        for t in &self.lazy.tags {
             t.store(0, Ordering::Relaxed);
         }
-        for t in &self.cell_tag {
+        for t in &self.lazy.cell_tag {
             t.store(0, Ordering::Relaxed);
         }
     }
 
-    /// Transform every vertex for frame `k`, in parallel (call inside the
-    /// renderer's pool).
-    pub(crate) fn transform_all(&self, k: &FrameK) {
+    /// Transform every vertex for frame `k`, in parallel (eager mode; call
+    /// inside the renderer's pool).
+    pub(crate) fn transform_all(&mut self, k: &FrameK) {
         use rayon::prelude::*;
-        self.slots.par_iter().enumerate().for_each(|(v, slot)| {
-            let r = transform(&k.view, self.pos[v], self.scalar[v]);
-            store(slot, &self.tags[v], &r, k.epoch);
-        });
+        let (pos, scalar) = (&self.pos, &self.scalar);
+        self.eager
+            .par_iter_mut()
+            .zip(pos.par_iter().zip(scalar.par_iter()))
+            .for_each(|(r, (&p, &s))| *r = Rec(transform(&k.view, p, s)));
     }
 
     /// The frame coordinates of vertex `v`, transforming it on first use in
@@ -107,8 +140,11 @@ impl VertexCache {
     /// claimed but not yet published computes the same value locally.
     #[inline(always)]
     pub(crate) fn fetch<const LAZY: bool>(&self, v: u32, k: &FrameK, counted: &mut u64) -> FVert {
-        let slot = &self.slots[v as usize];
-        if !LAZY || self.tags[v as usize].load(Ordering::Acquire) == 2 * k.epoch + 1 {
+        if !LAZY {
+            return self.eager[v as usize].0;
+        }
+        let slot = &self.lazy.slots[v as usize];
+        if self.lazy.tags[v as usize].load(Ordering::Acquire) == 2 * k.epoch + 1 {
             return load(slot);
         }
         self.fetch_slow(v, k, counted)
@@ -117,8 +153,8 @@ impl VertexCache {
     #[cold]
     #[inline(never)]
     fn fetch_slow(&self, v: u32, k: &FrameK, counted: &mut u64) -> FVert {
-        let slot = &self.slots[v as usize];
-        let tag = &self.tags[v as usize];
+        let slot = &self.lazy.slots[v as usize];
+        let tag = &self.lazy.tags[v as usize];
         let (claimed, done) = (2 * k.epoch, 2 * k.epoch + 1);
         let cur = tag.load(Ordering::Acquire);
         if cur == done {
@@ -140,7 +176,7 @@ impl VertexCache {
     /// reaches `cell`; tags it.
     #[inline(always)]
     pub(crate) fn first_reach(&self, cell: u32, epoch: u32) -> bool {
-        let tag = &self.cell_tag[cell as usize];
+        let tag = &self.lazy.cell_tag[cell as usize];
         tag.load(Ordering::Relaxed) != epoch && tag.swap(epoch, Ordering::Relaxed) != epoch
     }
 }
