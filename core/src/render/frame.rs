@@ -11,12 +11,19 @@
 //! workers (`pool.rs`), the counters belong to the frame. What always completes before the deadline is looked at is the
 //! plan's [`Floor`]: the first level (a full, coarse image), or in a run
 //! one item per worker (so a run always ends).
+//!
+//! On a coarse grid an item is a few samples (three or four a tile at
+//! block 9), so a worker takes several consecutive items from the counter
+//! at once ([`grab`]): one counter access per about 32 samples, not per
+//! item, whose cache line would otherwise bounce between the workers once
+//! per item. The deadline is still checked before every item, and items
+//! stay in level-major order but for the grab a worker holds.
 
-use super::mode::{Floor, Plan};
+use super::mode::{Floor, Pixels, Plan};
 use super::optics::Optics;
 use super::plucker::Proj;
 use super::stats::Counters;
-use super::store::{SharedOut, TileBits};
+use super::store::{SharedOut, TileBits, TILE};
 use super::tile::{Scratch, TileCtx};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -31,6 +38,25 @@ pub(crate) struct Traced {
     pub(crate) overrun: f64,
     /// What the workers did.
     pub(crate) counters: Counters,
+}
+
+/// Samples a worker takes from the shared counter at once, at least: a
+/// grab of one item of a coarse pass (three or four samples a tile at
+/// block 9) would make the counter's cache line, bounced between the
+/// workers, cost as much as the item.
+const GRAB_SAMPLES: u32 = 32;
+
+/// How many consecutive items a worker takes at once in pass `li`: one
+/// for the passes of [`GRAB_SAMPLES`] samples a tile or more, up to 16 for
+/// the coarsest grids.
+fn grab(plan: &Plan, li: usize) -> usize {
+    match plan.pixels(li) {
+        Pixels::Grid(l) => {
+            let per_side = TILE.div_ceil(l.step.max(1));
+            GRAB_SAMPLES.div_ceil(per_side * per_side).clamp(1, 16) as usize
+        }
+        Pixels::Masked => 1,
+    }
 }
 
 /// Trace the items of `plan` over the frame's tiles (call inside the
@@ -61,11 +87,25 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
         // In a run, a worker traces one item before it looks at the
         // deadline, so the run ends.
         let mut owed = matches!(deadline, Some((_, Floor::OneItemPerWorker)));
+        // The worker's current grab of consecutive items, `[item, end)`.
+        let (mut item, mut end) = (0, 0);
         loop {
-            let item = next.fetch_add(1, Ordering::Relaxed);
+            if item == end {
+                // The grab's size from the pass the counter is in now.
+                let at = next.load(Ordering::Relaxed);
+                let n = grab(
+                    plan,
+                    (at / ntiles.max(1)).min(plan.passes().saturating_sub(1)),
+                );
+                item = next.fetch_add(n, Ordering::Relaxed);
+                end = (item + n).min(total);
+            }
             if item >= total {
                 break;
             }
+            let this = item;
+            item += 1;
+            let item = this;
             let (li, tile) = (item / ntiles, item % ntiles);
             let bit = plan.tile_bit(li);
             // Items traced by an earlier frame of the refinement or of the
