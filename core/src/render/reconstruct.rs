@@ -28,7 +28,7 @@
 //! - Each pixel stays in a register ([`Px`]) from the sample loads through
 //!   the blend to the 8-bit (or raw) store: on x86-64 the blend and the
 //!   display value are SSE2 operations on the four channels at once,
-//!   operation for operation the scalar `f32` arithmetic of `bilinear` and
+//!   operation for operation the scalar `f32` arithmetic of `blend` and
 //!   [`display_rgba8`] (no fused multiply-add, the same roundings), so the
 //!   image is the same bit for bit. A sample interval's pixels are written
 //!   as one span (one bounds check, a slice walk), their fractions read
@@ -55,18 +55,10 @@ use super::px::{Px, Quad};
 use super::store::{SampleStore, TileBits, Tiles, TILE};
 use super::types::Reconstruct;
 
-/// Bilinear blend of the samples at `(i0, j0)`, `(i1, j0)`, `(i0, j1)` and
-/// `(i1, j1)` at fractions `fx`, `fy`, on premultiplied values.
+/// The bilinear blend of the samples `[a, b, c, d]` (`a`, `b` the top row,
+/// left to right) at fractions `fx`, `fy`, on premultiplied values.
 #[inline]
-fn bilinear(
-    store: &SampleStore,
-    (i0, i1): (u32, u32),
-    (j0, j1): (u32, u32),
-    fx: f32,
-    fy: f32,
-) -> [f32; 4] {
-    let (a, b) = (store.get(i0, j0), store.get(i1, j0));
-    let (c, d) = (store.get(i0, j1), store.get(i1, j1));
+fn blend([a, b, c, d]: [[f32; 4]; 4], fx: f32, fy: f32) -> [f32; 4] {
     let mut o = [0.0f32; 4];
     for ch in 0..4 {
         let top = a[ch] + (b[ch] - a[ch]) * fx;
@@ -80,6 +72,12 @@ fn bilinear(
 /// level `level` was not traced, set the `p`-grid samples off the `2p` grid
 /// by bilinear interpolation of the `2p` grid, which must be complete. Past
 /// the last `2p` row or column the nearest one holds.
+///
+/// Tiles are filled in parallel (call inside the renderer's pool): the fill
+/// reads only `2p`-grid samples and writes only samples off that grid, so
+/// no sample is both read and written, and each is computed as the serial
+/// fill would, bit for bit, whatever the thread count. It is the work that
+/// follows a frame's deadline, so it must be short.
 pub(crate) fn fill_unfinished_tiles(
     store: &mut SampleStore,
     bits: &TileBits,
@@ -87,14 +85,17 @@ pub(crate) fn fill_unfinished_tiles(
     p: u32,
     level: usize,
 ) {
+    use rayon::prelude::*;
     let q = 2 * p;
     let (last_i, last_j) = ((w - 1) / q * q, (h - 1) / q * q);
     // The tile bits are numbered on the frame's tile grid, like the items
     // that set them (not on the store's capacity grid).
     let tiles = Tiles::of(w, h);
-    for tile in 0..tiles.count() {
+    let out = store.writer();
+    let get = |i: u32, j: u32| out.read(out.index(i, j));
+    (0..tiles.count()).into_par_iter().for_each(|tile| {
         if bits.has(tile, level) {
-            continue;
+            return;
         }
         let (tx, ty) = tiles.coords(tile);
         let (x0, y0) = (tx * TILE, ty * TILE);
@@ -110,11 +111,11 @@ pub(crate) fn fill_unfinished_tiles(
                 let i0 = (i / q * q).min(last_i);
                 let i1 = (i0 + q).min(last_i);
                 let fx = if i1 > i0 && i > i0 { 0.5 } else { 0.0 };
-                let o = bilinear(store, (i0, i1), (j0, j1), fx, fy);
-                store.set(i, j, o);
+                let corners = [get(i0, j0), get(i1, j0), get(i0, j1), get(i1, j1)];
+                out.write(out.index(i, j), blend(corners, fx, fy));
             }
         }
-    }
+    });
 }
 
 /// Where a frame's reconstruction writes: row-major images of the frame's
@@ -443,7 +444,7 @@ impl Interval {
 /// `j0` and `j1`, so per pixel the top and bottom blends and their
 /// difference are computed once for the band, and each row adds its `fy`
 /// share (operation for operation the per-row blend, so bit for bit
-/// `bilinear`). A band spans at most two tile rows; a tile of a row that
+/// `blend`). A band spans at most two tile rows; a tile of a row that
 /// is blank is filled (or left, when held) as in [`row`].
 fn band<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, out: &mut R) {
     let q = how.step;
@@ -553,7 +554,7 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
     } else {
         0.0
     };
-    // `fx` of the pixel `k` past its sample column, as `bilinear` computes
+    // `fx` of the pixel `k` past its sample column, as `blend` computes
     // it (`k / q`), without a division per pixel.
     let mut fxs = [Px::splat(0.0); FX_TABLE];
     let tabled = q as usize <= FX_TABLE;
@@ -598,7 +599,7 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
                 while i < x1 {
                     // The pixels up to the next sample column share their
                     // four samples, loaded once; each pixel is then blended
-                    // and converted in registers, as `bilinear` computes
+                    // and converted in registers, as `blend` computes
                     // it operation for operation.
                     let s = Interval::at(store, i, q, x1, last_i, j0, j1);
                     let blend = |fx: Px| {

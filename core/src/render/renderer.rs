@@ -648,9 +648,11 @@ impl Renderer {
             Finish::BlockAnytime { p, run: false } => {
                 // Level 1 from the 4p grid, then level 2 from the 2p grid,
                 // complete by then.
-                let store = &mut self.sample_store;
-                fill_unfinished_tiles(store, &self.tile_bits, (w, h), 2 * p, 1);
-                fill_unfinished_tiles(store, &self.tile_bits, (w, h), p, 2);
+                let (store, bits) = (&mut self.sample_store, &self.tile_bits);
+                self.workers.install(|| {
+                    fill_unfinished_tiles(store, bits, (w, h), 2 * p, 1);
+                    fill_unfinished_tiles(store, bits, (w, h), p, 2);
+                });
                 reach = 6 * p;
                 p
             }

@@ -100,6 +100,7 @@ impl SampleStore {
     }
 
     /// Set the sample at pixel `(i, j)`.
+    #[cfg(test)]
     pub(crate) fn set(&mut self, i: u32, j: u32, v: [f32; 4]) {
         let slot = self.index(i, j);
         if let Some(s) = self.data.get_mut(slot) {
@@ -120,7 +121,8 @@ impl SampleStore {
 
 /// The sample store, shared by the workers. Each (level, tile) item writes
 /// only its own tile's pixels of its own level, and items are handed out
-/// once each, so no two workers write the same element.
+/// once each, so no two workers write the same element; and what is read
+/// through it ([`SharedOut::read`]) is written by none of them.
 pub(crate) struct SharedOut<'a> {
     ptr: *mut [f32; 4],
     len: usize,
@@ -128,8 +130,9 @@ pub(crate) struct SharedOut<'a> {
     _store: PhantomData<&'a mut SampleStore>,
 }
 
-// SAFETY: see the type's doc: writes are to disjoint elements, and the
-// store is borrowed mutably for as long as the writer lives.
+// SAFETY: see the type's doc: writes are to disjoint elements, reads of
+// elements nobody writes, and the store is borrowed mutably for as long as
+// the writer lives.
 unsafe impl Sync for SharedOut<'_> {}
 unsafe impl Send for SharedOut<'_> {}
 
@@ -138,6 +141,28 @@ impl SharedOut<'_> {
     #[inline(always)]
     pub(crate) fn tile_base(&self, tx: u32, ty: u32) -> usize {
         self.tiles.sample_base(tx, ty)
+    }
+
+    /// Where pixel `(i, j)`'s sample lives ([`SampleStore::index`]).
+    #[inline]
+    pub(crate) fn index(&self, i: u32, j: u32) -> usize {
+        self.tiles.sample_base(i / TILE, j / TILE) + ((j % TILE) * TILE + (i % TILE)) as usize
+    }
+
+    /// Read sample `idx` (a [`SampleStore`] index), one that no worker
+    /// writes while the writer is shared: the fill of unfinished tiles
+    /// reads only the complete coarser grid and writes only the samples
+    /// off it (`reconstruct::fill_unfinished_tiles`).
+    #[inline(always)]
+    pub(crate) fn read(&self, idx: usize) -> [f32; 4] {
+        if idx < self.len {
+            // SAFETY: in bounds (checked); the element is not written
+            // while the writer is shared (above), so this read races with
+            // no write.
+            unsafe { *self.ptr.add(idx) }
+        } else {
+            [0.0; 4]
+        }
     }
 
     /// Write sample `idx` (a [`SampleStore`] index).

@@ -421,6 +421,40 @@ fn cut_frames_smaller_than_the_capacity_fill_exactly_their_unfinished_tiles() {
 }
 
 #[test]
+fn cut_frames_are_the_same_bit_for_bit_on_any_thread_count() {
+    // Cut at once: the 4p grid traced, then the unfinished tiles filled in
+    // parallel; a frame larger than a few tiles, so the workers share them.
+    let (w, h) = (150, 97);
+    let sc = ea_scene(persp());
+    let image = |threads| {
+        let opts = RenderOptions {
+            max_width: w,
+            max_height: h,
+            threads,
+            ..Default::default()
+        };
+        let mut r = Renderer::new(&grid(5), opts).unwrap();
+        let mut out = Vec::new();
+        for p in [1u32, 2, 3] {
+            let mode = Mode::BlockAnytime {
+                p,
+                deadline: Instant::now(),
+                reconstruct: Reconstruct::Bilinear,
+                resume: false,
+            };
+            let st = r.render_mode(&sc, w, h, mode).unwrap();
+            assert!(st.cut, "p {p}");
+            out.push(bits(&r));
+        }
+        out
+    };
+    let one = image(1);
+    for threads in [2, 3] {
+        assert!(image(threads) == one, "{threads} threads");
+    }
+}
+
+#[test]
 fn block_one_is_exact_bit_for_bit() {
     let (mut r, sc, exact) = with_exact(61, 47);
     for recon in [Reconstruct::Nearest, Reconstruct::Bilinear] {
