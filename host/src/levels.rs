@@ -18,7 +18,7 @@ use anyhow::Context;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use tetcast_core::lod::LodOptions;
-use tetcast_core::render::{RenderOptions, Renderer, Scene};
+use tetcast_core::render::{Mode, Reconstruct, RenderOptions, Renderer, Scene};
 use tetcast_core::Mesh;
 use tetcast_scheduler::{ConfigSet, LevelInfo};
 
@@ -118,25 +118,64 @@ impl LoopMeshes {
     }
 }
 
+/// What warming the renderers of a loop found.
+#[derive(Clone, Copy, Debug)]
+pub struct Warmed {
+    /// How long warming took.
+    pub took: Duration,
+    /// What a cut frame at this size takes after its deadline: the fill of
+    /// its unfinished tiles and the reconstruction, which grow with the
+    /// pixels (the least of three frames of the first renderer cut at
+    /// once). The scheduler's deadline leaves room for it from the first
+    /// frame on ([`ControllerParams::initial_overrun`](tetcast_scheduler::ControllerParams::initial_overrun)).
+    pub tail: Duration,
+}
+
+/// Block size of the frames that measure [`Warmed::tail`]: the cut frames
+/// at display sizes are of blocks 4 to 6, and the fill is larger for
+/// smaller blocks.
+const TAIL_BLOCK: u32 = 4;
+
 /// Warm `renderers` (each level's, and any other a loop renders with) for
 /// `w x h` frames of `scene` before the timed loop starts
 /// ([`Renderer::warm`]: one untimed block 9 frame each, all on the shared
-/// workers); returns how long it took.
+/// workers), and measure what a cut frame takes after its deadline.
 pub fn warm(
     renderers: &mut [&mut Renderer],
     scene: &Scene,
     (w, h): (u32, u32),
-) -> anyhow::Result<Duration> {
+) -> anyhow::Result<Warmed> {
     let Some(workers) = renderers.first().map(|r| r.workers()) else {
-        return Ok(Duration::ZERO);
+        return Ok(Warmed {
+            took: Duration::ZERO,
+            tail: Duration::ZERO,
+        });
     };
     let t0 = Instant::now();
-    workers.install(|| {
+    let tail = workers.install(|| {
         for (l, r) in renderers.iter_mut().enumerate() {
             r.warm(scene, w, h)
                 .with_context(|| format!("warming renderer {l} for {w}x{h}"))?;
         }
-        anyhow::Ok(())
+        let mut tail = f64::INFINITY;
+        if let Some(r) = renderers.first_mut() {
+            for _ in 0..3 {
+                let mode = Mode::BlockAnytime {
+                    p: TAIL_BLOCK,
+                    deadline: Instant::now(),
+                    reconstruct: Reconstruct::Bilinear,
+                    resume: false,
+                };
+                let st = r
+                    .render_mode(scene, w, h, mode)
+                    .with_context(|| format!("measuring a cut frame at {w}x{h}"))?;
+                tail = tail.min(st.t_reconstruct);
+            }
+        }
+        anyhow::Ok(tail)
     })?;
-    Ok(t0.elapsed())
+    Ok(Warmed {
+        took: t0.elapsed(),
+        tail: Duration::from_secs_f64(if tail.is_finite() { tail } else { 0.0 }),
+    })
 }

@@ -154,8 +154,8 @@ fn check_args(a: &ViewArgs) -> anyhow::Result<(u32, u32)> {
 
 /// The scheduler of a view over `set` at `hz`: as replay's `tetcast`
 /// controller, block frames cut at the deadline, chosen by expected error.
-fn scheduler(set: &ConfigSet, errors: &Errors, hz: f64) -> anyhow::Result<Scheduler> {
-    let params = tetcast_params(Ticks::from_secs_f64(1.0 / hz));
+fn scheduler(set: &ConfigSet, errors: &Errors, hz: f64, tail: Ticks) -> anyhow::Result<Scheduler> {
+    let params = tetcast_params(Ticks::from_secs_f64(1.0 / hz), tail);
     Scheduler::new(set.clone(), errors.model.clone(), params)
         .map_err(|e| anyhow::anyhow!("scheduler: {e}"))
 }
@@ -346,7 +346,6 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
     let mut renderers = lm.renderers(opts)?;
     let set = lm.config_set((w, h))?;
     let errors = choose_errors(&a.errors, &set, &mut renderers, &controls.scene, lm)?;
-    let mut sched = scheduler(&set, &errors, a.hz)?;
     // The window shows the 8-bit display image, made straight by the
     // reconstruction (the calibration above read the raw one).
     for r in &mut renderers {
@@ -358,6 +357,8 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
         let mut all: Vec<&mut Renderer> = renderers.iter_mut().collect();
         crate::levels::warm(&mut all, &controls.scene, (w, h))?
     };
+    let tail = Ticks::from_secs_f64(warmed.tail.as_secs_f64());
+    let mut sched = scheduler(&set, &errors, a.hz, tail)?;
     let end_frame = match (&script, a.frames) {
         (_, Some(n)) => Some(n),
         (Some(s), None) => Some(s.end(a.hz)),
@@ -378,9 +379,10 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
     );
     println!("error model     {}", errors.what);
     println!(
-        "warmed          {} renderers in {:.1} ms (an untimed block 9 frame each)",
+        "warmed          {} renderers in {:.1} ms (an untimed block 9 frame each); a cut frame finishes {:.2} ms after its deadline",
         renderers.len(),
-        warmed.as_secs_f64() * 1e3
+        warmed.took.as_secs_f64() * 1e3,
+        warmed.tail.as_secs_f64() * 1e3
     );
     let session = Session {
         size: (w, h),

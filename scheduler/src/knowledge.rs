@@ -67,6 +67,7 @@ impl Knowledge {
                 cold_start = i;
             }
         }
+        let overrun = params.initial_overrun.as_secs_f64();
         Ok(Knowledge {
             margin: Margin::new(&params),
             set,
@@ -76,7 +77,7 @@ impl Knowledge {
             preds: Predictions::default(),
             by_error,
             cold_start,
-            overrun: 0.0,
+            overrun,
         })
     }
 

@@ -79,6 +79,12 @@ pub struct ControllerParams {
     /// Deadline of anytime frames and refinement steps, as a share of the
     /// budget (0, 1].
     pub deadline_fraction: f64,
+    /// What a cut frame is expected to take past its deadline before one
+    /// has been measured (the finishing of the image, which grows with
+    /// its pixels): the host measures it before the loop. The allowance
+    /// the deadline leaves for it starts here and then follows the frames
+    /// (a slowly decaying maximum). Below the budget.
+    pub initial_overrun: Ticks,
     /// Share of a cut frame's rays the renderer traces before it looks at
     /// the deadline, [0, 1): its first level (tetcast's block anytime
     /// frames trace the `4p` grid first, a sixteenth of the rays). A frame
@@ -135,6 +141,7 @@ impl ControllerParams {
             spread_excess: 1.5,
             rule: Rule::Fit,
             deadline_fraction: 1.0,
+            initial_overrun: Ticks::ZERO,
             cut_floor: 1.0 / 16.0,
             cut_floor_time: 0.25,
             probe_share: 0.5,
@@ -195,6 +202,9 @@ impl ControllerParams {
         }
         if !(self.deadline_fraction > 0.0 && self.deadline_fraction <= 1.0) {
             return bad("deadline_fraction");
+        }
+        if self.initial_overrun >= self.budget {
+            return bad("initial_overrun");
         }
         if !(self.probe_share >= 0.0 && self.probe_share <= 1.0) {
             return bad("probe_share");

@@ -508,3 +508,27 @@ fn the_expected_error_rule_takes_the_finer_block_that_fits_at_1024() {
     );
     assert!(late.iter().all(FrameRecord::hit), "{count:?}");
 }
+
+#[test]
+fn the_first_deadline_leaves_room_for_the_measured_overrun() {
+    let sc = bluntfin_1024();
+    let deadline_with = |seed: Ticks| {
+        let mut params = ControllerParams::new(sc.budget);
+        params.rule = Rule::ExpectedError;
+        params.deadline_fraction = 0.92;
+        params.initial_overrun = seed;
+        let mut s = scheduler(&sc, params);
+        s.begin_frame(Ticks::ZERO, true).deadline()
+    };
+    let b = sc.budget.as_secs_f64();
+    let plain = deadline_with(Ticks::ZERO).unwrap().as_secs_f64();
+    assert!((plain - 0.92 * b).abs() < 1e-6, "{plain}");
+    // A 3 ms finishing tail measured before the loop: the first deadline
+    // is that much earlier, before any cut frame has been seen.
+    let seeded = deadline_with(Ticks::from_millis(3)).unwrap().as_secs_f64();
+    assert!((plain - seeded - 0.003).abs() < 1e-6, "{plain} {seeded}");
+    // An overrun of the whole budget is refused.
+    let mut params = ControllerParams::new(sc.budget);
+    params.initial_overrun = sc.budget;
+    assert!(Scheduler::new(sc.set.clone(), sc.errors.clone(), params).is_err());
+}

@@ -15,12 +15,15 @@ use tetcast_scheduler::{
 };
 
 /// The parameters of the `tetcast` controller (the expected-error rule,
-/// block frames cut at the deadline) for `budget`: replay's and the
-/// viewer's.
-pub fn tetcast_params(budget: Ticks) -> ControllerParams {
+/// block frames cut at the deadline) for `budget`, with `tail` measured
+/// for what a cut frame takes past its deadline
+/// ([`Warmed::tail`](crate::levels::Warmed::tail), at most half the
+/// budget): replay's and the viewer's.
+pub fn tetcast_params(budget: Ticks, tail: Ticks) -> ControllerParams {
     let mut p = ControllerParams::new(budget);
     p.rule = Rule::ExpectedError;
     p.deadline_fraction = DEADLINE_FRACTION;
+    p.initial_overrun = tail.min(Ticks(budget.0 / 2));
     p
 }
 
@@ -85,11 +88,12 @@ pub fn build_controller(
     set: &ConfigSet,
     errors: &ErrorModel,
     budget: Ticks,
+    tail: Ticks,
 ) -> anyhow::Result<Box<dyn FrameController + Send>> {
     Ok(match kind {
         ControllerKind::Tetcast | ControllerKind::TetcastFit => {
             let p = match kind {
-                ControllerKind::Tetcast => tetcast_params(budget),
+                ControllerKind::Tetcast => tetcast_params(budget, tail),
                 _ => ControllerParams::new(budget),
             };
             Box::new(

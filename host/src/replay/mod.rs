@@ -105,8 +105,9 @@ struct Replay {
     /// With --check-exact: a renderer of its own for the exact images, so
     /// that the frames' renderers keep their runs' samples.
     exact: Option<Renderer>,
-    /// How many renderers were warmed before the loop, and how long it took.
-    warmed: (usize, std::time::Duration),
+    /// How many renderers were warmed before the loop, and what warming
+    /// found.
+    warmed: (usize, crate::levels::Warmed),
 }
 
 /// Run `tetcast replay`.
@@ -232,7 +233,6 @@ fn prepare(
     // The calibration reads the raw image (the renderers' default output).
     let errors = choose_errors(&a.errors, &set, &mut renderers, &scene, lm)?;
     let budget = Ticks::from_secs_f64(1.0 / a.hz);
-    let controller = build_controller(a.controller, &set, &errors.model, budget)?;
     // What the frames make: the display image, and the raw one that the
     // comparison and the frame files read.
     let output = if a.check_exact || a.frames_out.is_some() {
@@ -255,7 +255,10 @@ fn prepare(
     // Every renderer the loop uses, warm before the first timed frame.
     let mut all: Vec<&mut Renderer> = renderers.iter_mut().chain(exact.as_mut()).collect();
     let warmed = crate::levels::warm(&mut all, &scene, (w, h))?;
-    let warmed = (all.len(), warmed);
+    let n_warmed = all.len();
+    let tail = Ticks::from_secs_f64(warmed.tail.as_secs_f64());
+    let controller = build_controller(a.controller, &set, &errors.model, budget, tail)?;
+    let warmed = (n_warmed, warmed);
     Ok(Replay {
         name: loaded.name.clone(),
         frames,
@@ -295,11 +298,12 @@ fn print_header(rp: &Replay, a: &ReplayArgs) {
         println!("                block size 1..=9 on one level of detail");
     }
     println!("                error model: {}", rp.errors.what);
-    let (n, t) = rp.warmed;
+    let (n, wm) = rp.warmed;
     println!(
-        "                warmed {n} renderer{} at {w}x{h} in {:.1} ms (an untimed block 9 frame each at the start camera)",
+        "                warmed {n} renderer{} at {w}x{h} in {:.1} ms (an untimed block 9 frame each at the start camera); a cut frame finishes {:.2} ms after its deadline",
         if n == 1 { "" } else { "s" },
-        t.as_secs_f64() * 1e3
+        wm.took.as_secs_f64() * 1e3,
+        wm.tail.as_secs_f64() * 1e3
     );
 }
 
