@@ -62,18 +62,43 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Solve the least-squares fit `t = a + b rays + c pixels`: (a, b, c).
+/// Solve the least-squares fit `t = a + b rays + c pixels`: (a, b, c),
+/// in relative terms (each row weighted by `1 / t^2`), so that the small
+/// frames, where `a` and `c` show, weigh as much as the exact ones.
 fn fit(rows: &[Row]) -> Option<[f64; 3]> {
-    // Normal equations, 3x3, by Cramer's rule.
+    fit_with(rows, |r| [1.0, r.rays as f64, r.pixels as f64])
+}
+
+/// The fit `t = a + c pixels` of the empty frames alone (no ray enters the
+/// mesh, so their samples cost a store each): (a, c).
+fn fit_empty(rows: &[Row]) -> Option<[f64; 2]> {
+    let empty: Vec<&Row> = rows.iter().filter(|r| r.kind == "empty").collect();
+    let [a, _, c] = fit_with(&empty, |r| [1.0, 0.0, r.pixels as f64])?;
+    Some([a, c])
+}
+
+/// Weighted least squares over `x(row)`, by the normal equations and
+/// Cramer's rule; a column of zeros is solved as zero.
+fn fit_with<R: std::borrow::Borrow<Row>>(
+    rows: &[R],
+    x: impl Fn(&Row) -> [f64; 3],
+) -> Option<[f64; 3]> {
     let mut m = [[0.0f64; 3]; 3];
     let mut v = [0.0f64; 3];
     for r in rows {
-        let x = [1.0, r.rays as f64, r.pixels as f64];
+        let r = r.borrow();
+        let x = x(r);
+        let w = 1.0 / (r.seconds * r.seconds).max(1e-18);
         for i in 0..3 {
             for j in 0..3 {
-                m[i][j] += x[i] * x[j];
+                m[i][j] += w * x[i] * x[j];
             }
-            v[i] += x[i] * r.seconds;
+            v[i] += w * x[i] * r.seconds;
+        }
+    }
+    for (i, row) in m.iter_mut().enumerate() {
+        if row[i] == 0.0 {
+            row[i] = 1.0;
         }
     }
     let det = |m: &[[f64; 3]; 3]| {
@@ -199,12 +224,19 @@ fn main() {
         }
         match fit(rows) {
             Some([a, b, cp]) => println!(
-                "\nfit t = a + b rays + c pixels: a = {:.3} ms, b = {:.1} ns per ray, c = {:.3} ns per pixel\n",
+                "\nfit t = a + b rays + c pixels (relative least squares): a = {:.3} ms, b = {:.1} ns per ray, c = {:.3} ns per pixel\n",
                 a * 1e3,
                 b * 1e9,
                 cp * 1e9
             ),
             None => println!("\nfit: singular (too few distinct sizes)\n"),
+        }
+        if let Some([a, cp]) = fit_empty(rows) {
+            println!(
+                "empty frames alone, t = a + c pixels: a = {:.3} ms, c = {:.3} ns per pixel\n",
+                a * 1e3,
+                cp * 1e9
+            );
         }
     }
     c.final_summary();
