@@ -87,25 +87,21 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
         // In a run, a worker traces one item before it looks at the
         // deadline, so the run ends.
         let mut owed = matches!(deadline, Some((_, Floor::OneItemPerWorker)));
-        // The worker's current grab of consecutive items, `[item, end)`.
-        let (mut item, mut end) = (0, 0);
+        // The worker's current grab of consecutive items, `[at, end)`.
+        let (mut at, mut end) = (0, 0);
         loop {
-            if item == end {
+            if at == end {
                 // The grab's size from the pass the counter is in now.
-                let at = next.load(Ordering::Relaxed);
-                let n = grab(
-                    plan,
-                    (at / ntiles.max(1)).min(plan.passes().saturating_sub(1)),
-                );
-                item = next.fetch_add(n, Ordering::Relaxed);
-                end = (item + n).min(total);
+                let pass = next.load(Ordering::Relaxed) / ntiles.max(1);
+                let n = grab(plan, pass.min(plan.passes().saturating_sub(1)));
+                at = next.fetch_add(n, Ordering::Relaxed);
+                end = (at + n).min(total);
             }
-            if item >= total {
+            if at >= total {
                 break;
             }
-            let this = item;
-            item += 1;
-            let item = this;
+            let item = at;
+            at += 1;
             let (li, tile) = (item / ntiles, item % ntiles);
             let bit = plan.tile_bit(li);
             // Items traced by an earlier frame of the refinement or of the
