@@ -66,7 +66,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// in relative terms (each row weighted by `1 / t^2`), so that the small
 /// frames, where `a` and `c` show, weigh as much as the exact ones.
 fn fit(rows: &[Row]) -> Option<[f64; 3]> {
-    fit_with(rows, |r| [1.0, r.rays as f64, r.pixels as f64])
+    let all: Vec<&Row> = rows.iter().collect();
+    fit_with(&all, |r| [1.0, r.rays as f64, r.pixels as f64])
 }
 
 /// The fit `t = a + c pixels` of the empty frames alone (no ray enters the
@@ -79,14 +80,10 @@ fn fit_empty(rows: &[Row]) -> Option<[f64; 2]> {
 
 /// Weighted least squares over `x(row)`, by the normal equations and
 /// Cramer's rule; a column of zeros is solved as zero.
-fn fit_with<R: std::borrow::Borrow<Row>>(
-    rows: &[R],
-    x: impl Fn(&Row) -> [f64; 3],
-) -> Option<[f64; 3]> {
+fn fit_with(rows: &[&Row], x: impl Fn(&Row) -> [f64; 3]) -> Option<[f64; 3]> {
     let mut m = [[0.0f64; 3]; 3];
     let mut v = [0.0f64; 3];
     for r in rows {
-        let r = r.borrow();
         let x = x(r);
         let w = 1.0 / (r.seconds * r.seconds).max(1e-18);
         for i in 0..3 {

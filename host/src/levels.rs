@@ -20,7 +20,7 @@ use std::time::{Duration, Instant};
 use tetcast_core::lod::LodOptions;
 use tetcast_core::render::{Mode, Reconstruct, RenderOptions, Renderer, Scene};
 use tetcast_core::Mesh;
-use tetcast_scheduler::{ConfigSet, LevelInfo};
+use tetcast_scheduler::{ConfigSet, LevelInfo, Ticks};
 
 /// The meshes of a loop.
 pub struct LoopMeshes {
@@ -128,7 +128,7 @@ pub struct Warmed {
     /// pixels (the least of three frames of the first renderer cut at
     /// once). The scheduler's deadline leaves room for it from the first
     /// frame on ([`ControllerParams::initial_overrun`](tetcast_scheduler::ControllerParams::initial_overrun)).
-    pub tail: Duration,
+    pub tail: Ticks,
 }
 
 /// Block size of the frames that measure [`Warmed::tail`]: the cut frames
@@ -148,7 +148,7 @@ pub fn warm(
     let Some(workers) = renderers.first().map(|r| r.workers()) else {
         return Ok(Warmed {
             took: Duration::ZERO,
-            tail: Duration::ZERO,
+            tail: Ticks::ZERO,
         });
     };
     let t0 = Instant::now();
@@ -176,6 +176,6 @@ pub fn warm(
     })?;
     Ok(Warmed {
         took: t0.elapsed(),
-        tail: Duration::from_secs_f64(if tail.is_finite() { tail } else { 0.0 }),
+        tail: Ticks::from_secs_f64(if tail.is_finite() { tail } else { 0.0 }),
     })
 }

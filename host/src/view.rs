@@ -357,8 +357,7 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<()> {
         let mut all: Vec<&mut Renderer> = renderers.iter_mut().collect();
         crate::levels::warm(&mut all, &controls.scene, (w, h))?
     };
-    let tail = Ticks::from_secs_f64(warmed.tail.as_secs_f64());
-    let mut sched = scheduler(&set, &errors, a.hz, tail)?;
+    let mut sched = scheduler(&set, &errors, a.hz, warmed.tail)?;
     let end_frame = match (&script, a.frames) {
         (_, Some(n)) => Some(n),
         (Some(s), None) => Some(s.end(a.hz)),

@@ -52,6 +52,13 @@ impl Tiles {
         self.index(tx, ty) * TILE_PX
     }
 
+    /// Where pixel `(i, j)`'s sample lives in a tile-major store of this
+    /// grid.
+    #[inline(always)]
+    pub(crate) fn sample_index(self, i: u32, j: u32) -> usize {
+        self.sample_base(i / TILE, j / TILE) + ((j % TILE) * TILE + (i % TILE)) as usize
+    }
+
     /// The position of tile number `tile`.
     #[inline(always)]
     pub(crate) fn coords(self, tile: usize) -> (u32, u32) {
@@ -83,7 +90,7 @@ impl SampleStore {
     /// Where pixel `(i, j)`'s sample lives.
     #[inline]
     pub(crate) fn index(&self, i: u32, j: u32) -> usize {
-        self.tile_base(i / TILE, j / TILE) + ((j % TILE) * TILE + (i % TILE)) as usize
+        self.tiles.sample_index(i, j)
     }
 
     /// The samples of row `r` (in `0..TILE`) of tile `(tx, ty)`.
@@ -146,7 +153,7 @@ impl SharedOut<'_> {
     /// Where pixel `(i, j)`'s sample lives ([`SampleStore::index`]).
     #[inline]
     pub(crate) fn index(&self, i: u32, j: u32) -> usize {
-        self.tiles.sample_base(i / TILE, j / TILE) + ((j % TILE) * TILE + (i % TILE)) as usize
+        self.tiles.sample_index(i, j)
     }
 
     /// Read sample `idx` (a [`SampleStore`] index), one that no worker

@@ -254,11 +254,8 @@ fn prepare(
     };
     // Every renderer the loop uses, warm before the first timed frame.
     let mut all: Vec<&mut Renderer> = renderers.iter_mut().chain(exact.as_mut()).collect();
-    let warmed = crate::levels::warm(&mut all, &scene, (w, h))?;
-    let n_warmed = all.len();
-    let tail = Ticks::from_secs_f64(warmed.tail.as_secs_f64());
-    let controller = build_controller(a.controller, &set, &errors.model, budget, tail)?;
-    let warmed = (n_warmed, warmed);
+    let warmed = (all.len(), crate::levels::warm(&mut all, &scene, (w, h))?);
+    let controller = build_controller(a.controller, &set, &errors.model, budget, warmed.1.tail)?;
     Ok(Replay {
         name: loaded.name.clone(),
         frames,
