@@ -32,6 +32,17 @@
 //! [`Px::lerp`] and [`Px::display`], so the bits are the same; tests check
 //! it per pixel. The band transposes its top and bottom blends to quads
 //! once per tile column; every row of the band reads them.
+//!
+//! [`Oct`] is eight pixels channel-major in AVX2 registers, for CPUs that
+//! have them ([`Lanes::detect`], once per renderer): the band's display
+//! rows then blend and convert eight pixels per instruction, half the
+//! instructions of the quads. AVX2 is not in the x86-64 baseline, so its
+//! operations are `#[target_feature]` functions, callable only with an
+//! [`Avx2`] token, which exists only where the CPU was seen to have it.
+//! The operations are those of [`Quad`] lane by lane (the 256-bit forms of
+//! the same instructions: no fused multiply-add, the same roundings and
+//! the same NaN rule of `maxps`), so the bits are the same; tests check
+//! the two against each other and against `display_rgba8`.
 
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
@@ -184,6 +195,86 @@ impl Quad {
     }
 }
 
+/// Proof that this CPU runs AVX2: made only by [`Lanes::detect`] after
+/// the CPU said so, and required by every [`Oct`] operation's caller.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Avx2(());
+
+/// The pixel registers the band's display rows use: four pixels (SSE2,
+/// every x86-64) or eight (AVX2, when the CPU has it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Lanes {
+    /// [`Quad`]s.
+    Four,
+    /// [`Oct`]s.
+    #[cfg(target_arch = "x86_64")]
+    Eight(Avx2),
+}
+
+impl Lanes {
+    /// The widest this CPU runs.
+    pub(crate) fn detect() -> Lanes {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Lanes::Eight(Avx2(()));
+        }
+        Lanes::Four
+    }
+}
+
+/// Eight pixels, channel-major in AVX2 registers (module doc): lane `k`
+/// of channel `c` is channel `c` of pixel `k`.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+pub(crate) struct Oct([__m256; 4]);
+
+#[cfg(target_arch = "x86_64")]
+impl Oct {
+    /// Pixels `lo` then `hi`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn from_quads(lo: &Quad, hi: &Quad) -> Oct {
+        Oct([0, 1, 2, 3].map(|c| _mm256_set_m128(hi.0[c], lo.0[c])))
+    }
+
+    /// `self + d * f`, per pixel and channel: [`Quad::lerp`] of each half.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn lerp(self, d: Oct, f: Px) -> Oct {
+        let f = _mm256_broadcastss_ps(f.0);
+        Oct([0, 1, 2, 3].map(|c| _mm256_add_ps(self.0[c], _mm256_mul_ps(d.0[c], f))))
+    }
+
+    /// The eight pixels' 8-bit display values over `bg` (eight of the
+    /// background pixel) into `out`: [`Quad::display`] of each half.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn display(self, bg: &Oct, out: &mut [[u8; 4]; 8]) {
+        let one = _mm256_set1_ps(1.0);
+        let ia = _mm256_sub_ps(one, self.0[3]);
+        let ch = |c: usize| {
+            let v = _mm256_add_ps(self.0[c], _mm256_mul_ps(ia, bg.0[c]));
+            let v = _mm256_min_ps(_mm256_max_ps(v, _mm256_setzero_ps()), one);
+            let x = _mm256_mul_ps(v, _mm256_set1_ps(255.0));
+            let t = _mm256_cvttps_epi32(x);
+            let frac = _mm256_sub_ps(x, _mm256_cvtepi32_ps(t));
+            // `cmpge_ps`'s predicate: greater or equal, ordered.
+            let up = _mm256_cmp_ps::<_CMP_GE_OS>(frac, _mm256_set1_ps(0.5));
+            _mm256_sub_epi32(t, _mm256_castps_si256(up))
+        };
+        let (r, g, b) = (
+            ch(0),
+            _mm256_slli_epi32::<8>(ch(1)),
+            _mm256_slli_epi32::<16>(ch(2)),
+        );
+        let alpha = _mm256_set1_epi32(0xFF00_0000_u32 as i32);
+        let u = _mm256_or_si256(_mm256_or_si256(r, g), _mm256_or_si256(b, alpha));
+        // SAFETY: the store writes the 32 bytes of `out`.
+        unsafe { _mm256_storeu_si256(out.as_mut_ptr().cast::<__m256i>(), u) }
+    }
+}
+
 #[cfg(not(target_arch = "x86_64"))]
 impl Quad {
     /// Pixels `p[0..4]`.
@@ -312,6 +403,60 @@ mod tests {
         }
     }
 
+    /// Eight pixels through [`Oct`] are the two quads through [`Quad`], bit
+    /// for bit, blend and display (when this CPU has AVX2).
+    #[cfg(target_arch = "x86_64")]
+    fn check_oct(px: [[f32; 4]; 8], d: [[f32; 4]; 8], f: f32, bg: [f32; 3]) {
+        let Lanes::Eight(_) = Lanes::detect() else {
+            return;
+        };
+        let bgp = Px::load(&[bg[0], bg[1], bg[2], 0.0]);
+        let bg4 = Quad::from_pixels(&[bgp; 4]);
+        let quad = |a: &[[f32; 4]; 8], k: usize| {
+            Quad::from_pixels(&[0, 1, 2, 3].map(|i| Px::load(&a[4 * k + i])))
+        };
+        let mut want = [[0u8; 4]; 8];
+        for k in 0..2 {
+            let mut half = [[0u8; 4]; 4];
+            quad(&px, k)
+                .lerp(quad(&d, k), Px::splat(f))
+                .display(&bg4, &mut half);
+            want[4 * k..4 * k + 4].copy_from_slice(&half);
+        }
+        let mut got = [[0u8; 4]; 8];
+        // SAFETY: `detect` found AVX2.
+        unsafe {
+            let o = Oct::from_quads(&quad(&px, 0), &quad(&px, 1));
+            let od = Oct::from_quads(&quad(&d, 0), &quad(&d, 1));
+            o.lerp(od, Px::splat(f))
+                .display(&Oct::from_quads(&bg4, &bg4), &mut got);
+        }
+        assert_eq!(got, want, "{px:?} + {d:?} * {f} over {bg:?}");
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn oct_display_is_quad_display_at_every_half_step() {
+        if Lanes::detect() == Lanes::Four {
+            eprintln!("skipped: this CPU has no AVX2");
+            return;
+        }
+        let mut vs = vec![0.0f32, -0.0, 1.0, 1e-30, 2.0, -3.0, f32::NAN, f32::INFINITY];
+        for k in 0..=255u32 {
+            let v = (k as f32 + 0.5) / 255.0;
+            vs.extend([v, v.next_down(), v.next_up()]);
+        }
+        for (n, w) in vs.windows(8).enumerate() {
+            let px = [0, 1, 2, 3, 4, 5, 6, 7]
+                .map(|k| [w[k], w[(k + 1) % 8], w[(k + 2) % 8], w[(k + n) % 8]]);
+            let d = px.map(|p| p.map(|x| x * 0.5));
+            for bg in [[0.0; 3], [0.5, 0.25, 1.0]] {
+                check_oct(px, d, 0.0, bg);
+                check_oct(px, d, 0.375, bg);
+            }
+        }
+    }
+
     proptest::proptest! {
         #[test]
         fn display_is_display_rgba8(
@@ -329,6 +474,17 @@ mod tests {
             f in 0.0f32..=1.0,
         ) {
             check_quad(px, bg, d, f);
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[test]
+        fn oct_display_and_lerp_are_those_of_the_quads(
+            px in proptest::array::uniform8(proptest::array::uniform4(proptest::num::f32::ANY)),
+            d in proptest::array::uniform8(proptest::array::uniform4(-1e3f32..1e3)),
+            bg in proptest::array::uniform3(0.0f32..=1.0),
+            f in 0.0f32..=1.0,
+        ) {
+            check_oct(px, d, f, bg);
         }
 
         #[test]

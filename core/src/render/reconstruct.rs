@@ -51,7 +51,9 @@
 //!   tile.
 
 use super::metrics::display_rgba8;
-use super::px::{Px, Quad};
+#[cfg(target_arch = "x86_64")]
+use super::px::{Avx2, Oct};
+use super::px::{Lanes, Px, Quad};
 use super::store::{SampleStore, TileBits, Tiles, TILE};
 use super::types::Reconstruct;
 
@@ -137,14 +139,15 @@ trait Row {
     fn span(&mut self, lo: usize, vals: impl Iterator<Item = Px>);
     /// Pixels `lo..hi` are the empty ray's value.
     fn blank(&mut self, lo: usize, hi: usize);
-    /// Whether [`Row::band_span`] reads the quads (the band makes them
-    /// only then).
-    const QUADS: bool = false;
+    /// A band's top and bottom blends of one tile column, packed as
+    /// [`Row::band_span`] reads them (made once per column and band).
+    type Cols: Copy;
+    /// Pack the column's blends (its first pixels, up to [`TILE`]).
+    fn pack(&self, top: &[Px; TILE as usize], diff: &[Px; TILE as usize]) -> Self::Cols;
     /// A band's row from `lo` on: pixel `l` is `top[l] + diff[l] fy`;
-    /// `quads` holds the same `(top, diff)` four pixels at a time (made
-    /// only when [`Row::QUADS`]).
+    /// `cols` holds the same `(top, diff)`, packed by [`Row::pack`].
     #[inline(always)]
-    fn band_span(&mut self, lo: usize, top: &[Px], diff: &[Px], _quads: &[(Quad, Quad)], fy: Px) {
+    fn band_span(&mut self, lo: usize, top: &[Px], diff: &[Px], _cols: &Self::Cols, fy: Px) {
         self.span(lo, top.iter().zip(diff).map(|(&t, &d)| t.lerp(d, fy)));
     }
 }
@@ -155,6 +158,9 @@ struct RawRow<'r> {
 }
 
 impl Row for RawRow<'_> {
+    type Cols = ();
+    #[inline(always)]
+    fn pack(&self, _: &[Px; TILE as usize], _: &[Px; TILE as usize]) {}
     #[inline(always)]
     fn put(&mut self, i: usize, v: Px) {
         if let Some(p) = self.px.get_mut(i) {
@@ -197,9 +203,13 @@ impl Row for DisplayRow<'_> {
             *p = v.display(self.bg);
         }
     }
-    const QUADS: bool = true;
+    type Cols = [(Quad, Quad); TILE as usize / 4];
     #[inline(always)]
-    fn band_span(&mut self, lo: usize, top: &[Px], diff: &[Px], quads: &[(Quad, Quad)], fy: Px) {
+    fn pack(&self, top: &[Px; TILE as usize], diff: &[Px; TILE as usize]) -> Self::Cols {
+        quads(top, diff)
+    }
+    #[inline(always)]
+    fn band_span(&mut self, lo: usize, top: &[Px], diff: &[Px], cols: &Self::Cols, fy: Px) {
         let n = top.len().min(diff.len());
         let Some(px) = self.px.get_mut(lo..lo + n) else {
             return;
@@ -207,15 +217,13 @@ impl Row for DisplayRow<'_> {
         // Four pixels at a time, channel-major (`px.rs`), then the rest
         // one by one: the same operations on the same values either way.
         let mut chunks = px.chunks_exact_mut(4);
-        for (o, &(t, d)) in (&mut chunks).zip(quads) {
+        for (o, &(t, d)) in (&mut chunks).zip(cols) {
             if let Ok(o) = <&mut [[u8; 4]; 4]>::try_from(o) {
                 t.lerp(d, fy).display(&self.bg4, o);
             }
         }
         let done = n - chunks.into_remainder().len();
-        for ((o, &t), &d) in px[done..].iter_mut().zip(&top[done..]).zip(&diff[done..]) {
-            *o = t.lerp(d, fy).display(self.bg);
-        }
+        display_each(&mut px[done..], &top[done..], &diff[done..], fy, self.bg);
     }
     #[inline(always)]
     fn blank(&mut self, lo: usize, hi: usize) {
@@ -230,9 +238,95 @@ impl Row for DisplayRow<'_> {
     }
 }
 
+/// A band column's blends as four quads (`top`, `diff` transposed four
+/// pixels at a time).
+#[inline(always)]
+fn quads(
+    top: &[Px; TILE as usize],
+    diff: &[Px; TILE as usize],
+) -> [(Quad, Quad); TILE as usize / 4] {
+    let four = |a: &[Px; TILE as usize], k: usize| {
+        Quad::from_pixels(&[a[k], a[k + 1], a[k + 2], a[k + 3]])
+    };
+    [0, 1, 2, 3].map(|k| (four(top, 4 * k), four(diff, 4 * k)))
+}
+
+/// The band row's pixels `px` one by one (`top[l] + diff[l] fy` over
+/// `bg`), where no whole quad or oct is left.
+#[inline(always)]
+fn display_each(px: &mut [[u8; 4]], top: &[Px], diff: &[Px], fy: Px, bg: Px) {
+    for ((o, &t), &d) in px.iter_mut().zip(top).zip(diff) {
+        *o = t.lerp(d, fy).display(bg);
+    }
+}
+
+/// A display row whose band rows go eight pixels at a time ([`Oct`]); the
+/// rest as [`DisplayRow`]. Made only with the [`Avx2`] token.
+#[cfg(target_arch = "x86_64")]
+struct OctRow<'r> {
+    row: DisplayRow<'r>,
+    /// Eight of the background.
+    bg8: Oct,
+    /// The proof that the CPU runs AVX2.
+    _cpu: Avx2,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Row for OctRow<'_> {
+    #[inline(always)]
+    fn put(&mut self, i: usize, v: Px) {
+        self.row.put(i, v);
+    }
+    #[inline(always)]
+    fn span(&mut self, lo: usize, vals: impl Iterator<Item = Px>) {
+        self.row.span(lo, vals);
+    }
+    #[inline(always)]
+    fn blank(&mut self, lo: usize, hi: usize) {
+        self.row.blank(lo, hi);
+    }
+    type Cols = [(Oct, Oct); TILE as usize / 8];
+    #[inline(always)]
+    fn pack(&self, top: &[Px; TILE as usize], diff: &[Px; TILE as usize]) -> Self::Cols {
+        let q = quads(top, diff);
+        // SAFETY: the row holds the token, so the CPU runs AVX2.
+        [0, 1].map(|k| unsafe {
+            (
+                Oct::from_quads(&q[2 * k].0, &q[2 * k + 1].0),
+                Oct::from_quads(&q[2 * k].1, &q[2 * k + 1].1),
+            )
+        })
+    }
+    #[inline(always)]
+    fn band_span(&mut self, lo: usize, top: &[Px], diff: &[Px], cols: &Self::Cols, fy: Px) {
+        let n = top.len().min(diff.len());
+        let Some(px) = self.row.px.get_mut(lo..lo + n) else {
+            return;
+        };
+        let mut chunks = px.chunks_exact_mut(8);
+        for (o, &(t, d)) in (&mut chunks).zip(cols) {
+            if let Ok(o) = <&mut [[u8; 4]; 8]>::try_from(o) {
+                // SAFETY: the row holds the token, so the CPU runs AVX2.
+                unsafe { t.lerp(d, fy).display(&self.bg8, o) };
+            }
+        }
+        let done = n - chunks.into_remainder().len();
+        display_each(
+            &mut px[done..],
+            &top[done..],
+            &diff[done..],
+            fy,
+            self.row.bg,
+        );
+    }
+}
+
 struct BothRow<'r>(RawRow<'r>, DisplayRow<'r>);
 
 impl Row for BothRow<'_> {
+    type Cols = ();
+    #[inline(always)]
+    fn pack(&self, _: &[Px; TILE as usize], _: &[Px; TILE as usize]) {}
     #[inline(always)]
     fn put(&mut self, i: usize, v: Px) {
         self.0.put(i, v);
@@ -314,6 +408,8 @@ pub(crate) struct Rebuild<'b> {
     /// `empty` (so a blank tile there is left as it is); `None`: nothing
     /// is known, every blank tile is filled.
     pub(crate) held: Option<&'b [bool]>,
+    /// The registers the display image's bands are rebuilt in.
+    pub(crate) lanes: Lanes,
 }
 
 /// Rebuild the `w x h` image into `target` (call inside the renderer's
@@ -338,14 +434,33 @@ pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32
         Target::Display(disp, bg) => {
             let empty = display_rgba8(empty, bg);
             let bg = bg4(bg);
-            disp[..n]
-                .par_chunks_mut(rows)
-                .enumerate()
-                .for_each(|(b, px)| {
-                    let bg4 = Quad::from_pixels(&[bg; 4]);
-                    let out = DisplayRow { px, bg, bg4, empty };
-                    share(store, how, dims, b * band, out);
-                })
+            let display = |px| {
+                let bg4 = Quad::from_pixels(&[bg; 4]);
+                DisplayRow { px, bg, bg4, empty }
+            };
+            match how.lanes {
+                #[cfg(target_arch = "x86_64")]
+                Lanes::Eight(cpu) if band > 1 => {
+                    disp[..n]
+                        .par_chunks_mut(rows)
+                        .enumerate()
+                        .for_each(|(b, px)| {
+                            let row = display(px);
+                            // SAFETY: the token says the CPU runs AVX2.
+                            let bg8 = unsafe { Oct::from_quads(&row.bg4, &row.bg4) };
+                            let out = OctRow {
+                                row,
+                                bg8,
+                                _cpu: cpu,
+                            };
+                            band_avx2(cpu, store, how, dims, b * band, out);
+                        })
+                }
+                _ => disp[..n]
+                    .par_chunks_mut(rows)
+                    .enumerate()
+                    .for_each(|(b, px)| share(store, how, dims, b * band, display(px))),
+            }
         }
         Target::Both(raw, disp, bg) => {
             let empty8 = display_rgba8(empty, bg);
@@ -384,6 +499,27 @@ fn share<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: usize
     } else {
         row(store, how, (w, h), j as u32, &mut out);
     }
+}
+
+/// [`band`] compiled for AVX2, so that its [`Oct`] operations are inlined
+/// (an [`OctRow`]'s band).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn band_avx2(
+    cpu: Avx2,
+    store: &SampleStore,
+    how: Rebuild,
+    dims: (u32, u32),
+    j: usize,
+    out: OctRow,
+) {
+    #[target_feature(enable = "avx2")]
+    fn run(store: &SampleStore, how: Rebuild, dims: (u32, u32), j: usize, mut out: OctRow) {
+        band(store, how, dims, j as u32, &mut out);
+    }
+    let Avx2 { .. } = cpu;
+    // SAFETY: the token says the CPU runs AVX2.
+    unsafe { run(store, how, dims, j, out) }
 }
 
 /// The pixels from `i` up to the next sample column (at most `x1`) between
@@ -446,6 +582,7 @@ impl Interval {
 /// share (operation for operation the per-row blend, so bit for bit
 /// `blend`). A band spans at most two tile rows; a tile of a row that
 /// is blank is filled (or left, when held) as in [`row`].
+#[inline(always)]
 fn band<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, out: &mut R) {
     let q = how.step;
     let tiles = Tiles::of(w, h);
@@ -475,8 +612,7 @@ fn band<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, 
     let held = how.held.map(|hd| (&hd[trow(ta)], &hd[trow(tb)]));
     let mut top = [Px::splat(0.0); TILE as usize];
     let mut diff = [Px::splat(0.0); TILE as usize];
-    let zero = Quad::from_pixels(&[Px::splat(0.0); 4]);
-    let mut quads = [(zero, zero); TILE as usize / 4];
+    let mut cols = out.pack(&top, &diff);
     for tx in 0..tiles.x {
         let (x0, x1) = (tx * TILE, ((tx + 1) * TILE).min(w));
         let t = tx as usize;
@@ -503,14 +639,7 @@ fn band<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, 
                 }
                 i = s.end;
             }
-            if R::QUADS {
-                let (t4, d4) = (top.chunks_exact(4), diff.chunks_exact(4));
-                for ((q, t), d) in quads.iter_mut().zip(t4).zip(d4) {
-                    if let (Ok(t), Ok(d)) = (<&[Px; 4]>::try_from(t), <&[Px; 4]>::try_from(d)) {
-                        *q = (Quad::from_pixels(t), Quad::from_pixels(d));
-                    }
-                }
-            }
+            cols = out.pack(&top, &diff);
         }
         let n = (x1 - x0) as usize;
         for r in 0..rows {
@@ -525,7 +654,7 @@ fn band<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j0: u32, 
                 continue;
             }
             let fy = fys[r as usize];
-            out.band_span(at, &top[..n], &diff[..n], &quads[..n / 4], fy);
+            out.band_span(at, &top[..n], &diff[..n], &cols, fy);
         }
     }
 }
@@ -629,6 +758,63 @@ fn row<R: Row>(store: &SampleStore, how: Rebuild, (w, h): (u32, u32), j: u32, ou
 mod tests {
     use super::*;
 
+    /// The display image's bands rebuilt four pixels at a time and eight
+    /// at a time are the same bit for bit, and both are `display_rgba8` of
+    /// the raw image: on sizes whose last tile column is partial (so the
+    /// one-by-one tail runs too), at every spacing the bands take, with
+    /// samples spread over and beyond `[0, 1]`.
+    #[test]
+    fn display_bands_in_four_and_eight_lanes_agree_with_the_raw_image() {
+        let eight = Lanes::detect();
+        if eight == Lanes::Four {
+            eprintln!("skipped the eight-lane half: this CPU has no AVX2");
+        }
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32 * 1.5 - 0.25
+        };
+        for (w, h) in [(53u32, 37u32), (40, 40), (16, 9)] {
+            let tiles = Tiles::of(w, h);
+            let mut store = SampleStore::new(tiles);
+            for j in 0..h {
+                for i in 0..w {
+                    let a = next().clamp(0.0, 1.0);
+                    store.set(i, j, [next() * a, next() * a, next() * a, a]);
+                }
+            }
+            let blank = vec![false; tiles.count()];
+            let bg = [0.2f32, 0.6, 0.9];
+            for q in 2..=9u32 {
+                let how = |lanes| Rebuild {
+                    step: q,
+                    recon: Reconstruct::Bilinear,
+                    blank: &blank,
+                    empty: [0.0; 4],
+                    held: None,
+                    lanes,
+                };
+                let n = (w * h) as usize;
+                let (mut raw, mut both) = (vec![[0.0f32; 4]; n], vec![[0u8; 4]; n]);
+                reconstruct(
+                    &store,
+                    Target::Both(&mut raw, &mut both, bg),
+                    (w, h),
+                    how(Lanes::Four),
+                );
+                let want: Vec<[u8; 4]> = raw.iter().map(|&p| display_rgba8(p, bg)).collect();
+                assert_eq!(both, want, "{w}x{h}, q {q}: both");
+                for lanes in [Lanes::Four, eight] {
+                    let mut disp = vec![[7u8; 4]; n];
+                    reconstruct(&store, Target::Display(&mut disp, bg), (w, h), how(lanes));
+                    assert_eq!(disp, want, "{w}x{h}, q {q}, {lanes:?}");
+                }
+            }
+        }
+    }
+
     /// A band spans two tile rows whose blank tiles are held in one and
     /// not the other: the held rows keep what the images hold, the others
     /// are filled, and a traced tile next to them is blended. (Skipping a
@@ -658,7 +844,10 @@ mod tests {
         let held: Vec<bool> = (0..tiles.count()).map(|t| t < tiles.x as usize).collect();
         let bg = [0.1f32, 0.2, 0.3];
         let stale = [7u8, 7, 7, 7];
-        for q in [9u32, 5, 3] {
+        for (q, lanes) in [9u32, 5, 3]
+            .into_iter()
+            .flat_map(|q| [(q, Lanes::Four), (q, Lanes::detect())])
+        {
             let mut disp = vec![stale; (w * h) as usize];
             let how = Rebuild {
                 step: q,
@@ -666,6 +855,7 @@ mod tests {
                 blank: &blank,
                 empty,
                 held: Some(&held),
+                lanes,
             };
             reconstruct(&store, Target::Display(&mut disp, bg), (w, h), how);
             let (mut raw, mut disp2) = (vec![[0.0f32; 4]; (w * h) as usize], disp.clone());
