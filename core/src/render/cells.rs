@@ -1,11 +1,14 @@
 //! The cell table the walk reads, and the boundary faces it starts from.
 //!
-//! One walk step reads one cell as a [`CellRec`]: its four vertex ids and
-//! its four packed [`Neighbor`]s (id and back-slot), two 16-byte records.
-//! They are not copied into a renderer-owned table: [`Cells`] holds the
-//! mesh's own arrays (`Arc`s), because a packed 32-byte copy beside the
-//! mesh's cells and adjacency doubled the resident bytes per cell of a
-//! big mesh, and the walk reads the same two 16-byte loads from either.
+//! One walk step reads a cell's four vertex ids (a 16-byte record), one
+//! of them again by its slot, and the one packed [`Neighbor`] (id and
+//! back-slot) it leaves by, each straight from the mesh's arrays at a
+//! computed address ([`CellSlices::vert`], [`CellSlices::neighbor`]); the
+//! near cells' setup reads whole [`CellRec`]s. They are not copied into a
+//! renderer-owned table: [`Cells`] holds the mesh's own arrays (`Arc`s),
+//! because a packed 32-byte copy beside the mesh's cells and adjacency
+//! doubled the resident bytes per cell of a big mesh, and the walk reads
+//! the same loads from either.
 
 use crate::ids::{Neighbor, VertId};
 use crate::mesh::Mesh;
@@ -71,6 +74,28 @@ pub(crate) struct CellSlices<'a> {
 }
 
 impl CellSlices<'_> {
+    /// The vertex ids of cell `c`.
+    #[inline(always)]
+    pub(crate) fn verts(&self, c: u32) -> [u32; 4] {
+        self.v[c as usize].map(|x| x.0)
+    }
+
+    /// The id of cell `c`'s vertex in slot `slot`, read straight from the
+    /// mesh's array (a load at a computed address: indexing a copy of the
+    /// record would go through the stack, a store-to-load hop on the
+    /// walk's critical path).
+    #[inline(always)]
+    pub(crate) fn vert(&self, c: u32, slot: usize) -> u32 {
+        self.v[c as usize][slot].0
+    }
+
+    /// The neighbour of cell `c` across face `slot`, read straight from
+    /// the mesh's array ([`Self::vert`]).
+    #[inline(always)]
+    pub(crate) fn neighbor(&self, c: u32, slot: usize) -> Neighbor {
+        self.n[c as usize][slot]
+    }
+
     /// Cell `c`.
     #[inline(always)]
     pub(crate) fn get(&self, c: u32) -> CellRec {

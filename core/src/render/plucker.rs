@@ -200,10 +200,17 @@ pub fn exact_sign(x: f64, y: f64, a: [f64; 3], b: [f64; 3]) -> i8 {
 
 /// The side for a product the filter could not decide: `+-TIE` or
 /// `+-CLOSE` (see [`Side`]).
+///
+/// Its arguments are scalars, passed in registers: a vertex passed by
+/// reference must have an address, so the walk's new vertex, loaded into
+/// registers, would be stored to the stack and read back on every step
+/// (a store-to-load hop on the step's critical path) for a call that
+/// almost never happens.
 #[cold]
 #[inline(never)]
-fn exact_side<P: Proj>(ray: &Ray, a: &FVert, b: &FVert) -> Side {
-    let (sign, tie) = exact(ray.x, ray.y, [a.x, a.y, P::w(a.z)], [b.x, b.y, P::w(b.z)]);
+#[allow(clippy::too_many_arguments)]
+fn exact_side(x: f64, y: f64, ax: f64, ay: f64, aw: f64, bx: f64, by: f64, bw: f64) -> Side {
+    let (sign, tie) = exact(x, y, [ax, ay, aw], [bx, by, bw]);
     sign as f64 * if tie { TIE } else { CLOSE }
 }
 
@@ -221,7 +228,7 @@ pub fn side<P: Proj>(ray: &Ray, a: &FVert, ra: Rel, b: &FVert, rb: Rel, tol: f64
     if v.abs() > tol {
         v
     } else {
-        exact_side::<P>(ray, a, b)
+        exact_side(ray.x, ray.y, a.x, a.y, P::w(a.z), b.x, b.y, P::w(b.z))
     }
 }
 

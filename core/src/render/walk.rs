@@ -1,9 +1,11 @@
 //! The walk: one ray from its entries through the mesh, cell to cell.
 //!
 //! ## Why the loop looks like this
-//! - A step reads one [`CellRec`] (four vertex ids and four packed
-//!   neighbours: two 16-byte records of the mesh's shared arrays) and one
-//!   new vertex, takes that vertex's offset from the ray
+//! - A step reads the cell's four vertex ids (a 16-byte record of the
+//!   mesh's shared array), its new vertex's id and the neighbour it leaves
+//!   to straight from the arrays at computed addresses (indexing a copied
+//!   record sent both through the stack, a store-to-load hop on the
+//!   step's critical path), and one new vertex, takes that vertex's offset from the ray
 //!   ([`plucker::rel`]: two products) and evaluates three Plücker sides as
 //!   2D crosses of offsets (two products each); the entry face's three
 //!   sides, vertices and offsets are carried in registers from the previous
@@ -213,17 +215,21 @@ impl Walker<'_> {
         let tol = self.k.tol;
         // Segments are counted here and added once on return.
         let mut steps = 0u32;
+        // The cell, its slot opposite the entry face and the entry depth
+        // and scalar, as locals the compiler keeps in registers (as fields
+        // of the walk state they went through the stack each step).
+        let (mut cur, mut slot, mut t_in, mut s_in) = (w.cell, w.slot, w.t_in, w.s_in);
         let out = loop {
             steps += 1;
             if steps > self.k.step_limit {
                 steps -= 1;
                 break Outcome::Fail;
             }
-            let cell = self.cells.get(w.cell);
-            if LAZY && self.vc.first_reach(w.cell, self.k.epoch) {
+            let cv = self.cells.verts(cur);
+            if LAZY && self.vc.first_reach(cur, self.k.epoch) {
                 c.cells += 1;
             }
-            let vid = cell.v[w.slot];
+            let vid = self.cells.vert(cur, slot);
             let v = self.vc.fetch::<LAZY>(vid, &self.k, counted);
             let rv = rel::<P>(ray, &v);
             // An entry face with all three sides too close to call holds
@@ -280,7 +286,7 @@ impl Walker<'_> {
                 // Or the ray meets the shared edge's line (within rounding)
                 // and lies in neither face's plane: both faces are crossed
                 // at that one point, so the exit is the entry.
-                (w.t_in, w.s_in)
+                (t_in, s_in)
             } else {
                 let (z, s_out) =
                     plucker::hit_sum(&w.v[0], &w.v[1], &w.v[2], w.s[0], w.s[1], w.s[2], sum);
@@ -288,11 +294,11 @@ impl Walker<'_> {
             };
             // Clip to the part in front of the ray origin.
             if t_out > 0.0 {
-                let (t0, s0) = if w.t_in < 0.0 {
-                    let u = -w.t_in / (t_out - w.t_in);
-                    (0.0, w.s_in + (s_out - w.s_in) * u)
+                let (t0, s0) = if t_in < 0.0 {
+                    let u = -t_in / (t_out - t_in);
+                    (0.0, s_in + (s_out - s_in) * u)
                 } else {
-                    (w.t_in, w.s_in)
+                    (t_in, s_in)
                 };
                 optics.segment(acc, self.tf, s0, s_out, (t_out - t0).max(0.0));
             }
@@ -300,18 +306,17 @@ impl Walker<'_> {
                 break Outcome::Done;
             }
             // The cell slot of the vertex opposite the exit face.
-            let jslot = (cell.v[1] == opp) as usize
-                + 2 * (cell.v[2] == opp) as usize
-                + 3 * (cell.v[3] == opp) as usize;
-            let nb = cell.n[jslot];
-            let t_next = t_out.max(w.t_in);
+            let jslot =
+                (cv[1] == opp) as usize + 2 * (cv[2] == opp) as usize + 3 * (cv[3] == opp) as usize;
+            let nb = self.cells.neighbor(cur, jslot);
+            let t_next = t_out.max(t_in);
             let Some((next, back)) = nb.get() else {
                 break Outcome::Exit(t_next);
             };
-            w.cell = next.0;
-            w.slot = back;
-            w.t_in = t_next;
-            w.s_in = s_out;
+            cur = next.0;
+            slot = back;
+            t_in = t_next;
+            s_in = s_out;
         };
         c.segments += steps as u64;
         out
