@@ -73,6 +73,7 @@ pub mod plucker;
 pub mod tf;
 
 mod cells;
+mod cpu;
 mod frame;
 mod mode;
 mod near;

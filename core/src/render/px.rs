@@ -34,11 +34,11 @@
 //! once per tile column; every row of the band reads them.
 //!
 //! [`Oct`] is eight pixels channel-major in AVX2 registers, for CPUs that
-//! have them ([`Lanes::detect`], once per renderer): the band's display
-//! rows then blend and convert eight pixels per instruction, half the
-//! instructions of the quads. AVX2 is not in the x86-64 baseline, so its
-//! operations are `#[target_feature]` functions, callable only with an
-//! [`Avx2`] token, which exists only where the CPU was seen to have it.
+//! have them ([`Isa`](super::cpu::Isa), found once per renderer): the
+//! band's display rows then blend and convert eight pixels per
+//! instruction, half the instructions of the quads. AVX2 is not in the
+//! x86-64 baseline, so its operations are `#[target_feature]` functions,
+//! callable only with an [`Avx2`](super::cpu::Avx2) token.
 //! The operations are those of [`Quad`] lane by lane (the 256-bit forms of
 //! the same instructions: no fused multiply-add, the same roundings and
 //! the same NaN rule of `maxps`), so the bits are the same; tests check
@@ -195,34 +195,6 @@ impl Quad {
     }
 }
 
-/// Proof that this CPU runs AVX2: made only by [`Lanes::detect`] after
-/// the CPU said so, and required by every [`Oct`] operation's caller.
-#[cfg(target_arch = "x86_64")]
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) struct Avx2(());
-
-/// The pixel registers the band's display rows use: four pixels (SSE2,
-/// every x86-64) or eight (AVX2, when the CPU has it).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Lanes {
-    /// [`Quad`]s.
-    Four,
-    /// [`Oct`]s.
-    #[cfg(target_arch = "x86_64")]
-    Eight(Avx2),
-}
-
-impl Lanes {
-    /// The widest this CPU runs.
-    pub(crate) fn detect() -> Lanes {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            return Lanes::Eight(Avx2(()));
-        }
-        Lanes::Four
-    }
-}
-
 /// Eight pixels, channel-major in AVX2 registers (module doc): lane `k`
 /// of channel `c` is channel `c` of pixel `k`.
 #[cfg(target_arch = "x86_64")]
@@ -340,6 +312,7 @@ impl Px {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::render::cpu::Isa;
     use crate::render::metrics::display_rgba8;
 
     fn check(px: [f32; 4], bg: [f32; 3]) {
@@ -407,7 +380,7 @@ mod tests {
     /// for bit, blend and display (when this CPU has AVX2).
     #[cfg(target_arch = "x86_64")]
     fn check_oct(px: [[f32; 4]; 8], d: [[f32; 4]; 8], f: f32, bg: [f32; 3]) {
-        let Lanes::Eight(_) = Lanes::detect() else {
+        let Isa::Avx2(_) = Isa::detect() else {
             return;
         };
         let bgp = Px::load(&[bg[0], bg[1], bg[2], 0.0]);
@@ -437,7 +410,7 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn oct_display_is_quad_display_at_every_half_step() {
-        if Lanes::detect() == Lanes::Four {
+        if Isa::detect() == Isa::Baseline {
             eprintln!("skipped: this CPU has no AVX2");
             return;
         }

@@ -50,10 +50,13 @@
 //! - The bilinear weights of a row are computed once per row, not per
 //!   tile.
 
+#[cfg(target_arch = "x86_64")]
+use super::cpu::Avx2;
+use super::cpu::Isa;
 use super::metrics::display_rgba8;
 #[cfg(target_arch = "x86_64")]
-use super::px::{Avx2, Oct};
-use super::px::{Lanes, Px, Quad};
+use super::px::Oct;
+use super::px::{Px, Quad};
 use super::store::{SampleStore, TileBits, Tiles, TILE};
 use super::types::Reconstruct;
 
@@ -408,8 +411,8 @@ pub(crate) struct Rebuild<'b> {
     /// `empty` (so a blank tile there is left as it is); `None`: nothing
     /// is known, every blank tile is filled.
     pub(crate) held: Option<&'b [bool]>,
-    /// The registers the display image's bands are rebuilt in.
-    pub(crate) lanes: Lanes,
+    /// What the display image's bands are rebuilt with.
+    pub(crate) isa: Isa,
 }
 
 /// Rebuild the `w x h` image into `target` (call inside the renderer's
@@ -438,9 +441,9 @@ pub(crate) fn reconstruct(store: &SampleStore, target: Target, (w, h): (u32, u32
                 let bg4 = Quad::from_pixels(&[bg; 4]);
                 DisplayRow { px, bg, bg4, empty }
             };
-            match how.lanes {
+            match how.isa {
                 #[cfg(target_arch = "x86_64")]
-                Lanes::Eight(cpu) if band > 1 => {
+                Isa::Avx2(cpu) if band > 1 => {
                     disp[..n]
                         .par_chunks_mut(rows)
                         .enumerate()
@@ -765,8 +768,8 @@ mod tests {
     /// samples spread over and beyond `[0, 1]`.
     #[test]
     fn display_bands_in_four_and_eight_lanes_agree_with_the_raw_image() {
-        let eight = Lanes::detect();
-        if eight == Lanes::Four {
+        let eight = Isa::detect();
+        if eight == Isa::Baseline {
             eprintln!("skipped the eight-lane half: this CPU has no AVX2");
         }
         let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
@@ -788,13 +791,13 @@ mod tests {
             let blank = vec![false; tiles.count()];
             let bg = [0.2f32, 0.6, 0.9];
             for q in 2..=9u32 {
-                let how = |lanes| Rebuild {
+                let how = |isa| Rebuild {
                     step: q,
                     recon: Reconstruct::Bilinear,
                     blank: &blank,
                     empty: [0.0; 4],
                     held: None,
-                    lanes,
+                    isa,
                 };
                 let n = (w * h) as usize;
                 let (mut raw, mut both) = (vec![[0.0f32; 4]; n], vec![[0u8; 4]; n]);
@@ -802,14 +805,14 @@ mod tests {
                     &store,
                     Target::Both(&mut raw, &mut both, bg),
                     (w, h),
-                    how(Lanes::Four),
+                    how(Isa::Baseline),
                 );
                 let want: Vec<[u8; 4]> = raw.iter().map(|&p| display_rgba8(p, bg)).collect();
                 assert_eq!(both, want, "{w}x{h}, q {q}: both");
-                for lanes in [Lanes::Four, eight] {
+                for isa in [Isa::Baseline, eight] {
                     let mut disp = vec![[7u8; 4]; n];
-                    reconstruct(&store, Target::Display(&mut disp, bg), (w, h), how(lanes));
-                    assert_eq!(disp, want, "{w}x{h}, q {q}, {lanes:?}");
+                    reconstruct(&store, Target::Display(&mut disp, bg), (w, h), how(isa));
+                    assert_eq!(disp, want, "{w}x{h}, q {q}, {isa:?}");
                 }
             }
         }
@@ -844,9 +847,9 @@ mod tests {
         let held: Vec<bool> = (0..tiles.count()).map(|t| t < tiles.x as usize).collect();
         let bg = [0.1f32, 0.2, 0.3];
         let stale = [7u8, 7, 7, 7];
-        for (q, lanes) in [9u32, 5, 3]
+        for (q, isa) in [9u32, 5, 3]
             .into_iter()
-            .flat_map(|q| [(q, Lanes::Four), (q, Lanes::detect())])
+            .flat_map(|q| [(q, Isa::Baseline), (q, Isa::detect())])
         {
             let mut disp = vec![stale; (w * h) as usize];
             let how = Rebuild {
@@ -855,7 +858,7 @@ mod tests {
                 blank: &blank,
                 empty,
                 held: Some(&held),
-                lanes,
+                isa,
             };
             reconstruct(&store, Target::Display(&mut disp, bg), (w, h), how);
             let (mut raw, mut disp2) = (vec![[0.0f32; 4]; (w * h) as usize], disp.clone());

@@ -20,6 +20,7 @@
 
 use super::camera::View;
 use super::cells::{self, BFace, Cells, MAX_CELLS};
+use super::cpu::Isa;
 use super::frame::{trace_items, Traced};
 use super::metrics::display_rgba8;
 use super::mode::{plan, Finish, Plan, LEVELS};
@@ -28,7 +29,6 @@ use super::optics::{self, Optics};
 use super::plucker::{self, Ortho, Persp, Proj};
 use super::pool::Workers;
 use super::project::Bins;
-use super::px::Lanes;
 use super::reconstruct::{blank_tiles, fill_unfinished_tiles, reconstruct, Rebuild, Target};
 use super::stats::{Counters, FrameStats};
 use super::store::{Projected, Run, SampleStore, Samples, Shading, TileBits, Tiles};
@@ -76,8 +76,8 @@ pub struct Renderer {
     pub(super) blank_tmp: Vec<bool>,
     /// Which tiles the images hold blank, and for what ([`HeldBlank`]).
     pub(super) shown_blank: HeldBlank,
-    /// The registers the display image's bands are rebuilt in, found once.
-    pub(super) lanes: Lanes,
+    /// What the twice-compiled kernels run on this CPU, found once.
+    pub(super) isa: Isa,
     /// Pixels to trace in [`Mode::Masked`] frames, row-major.
     pub(super) mask: Vec<u8>,
     /// Per tile of the frame, the levels of its plan traced.
@@ -129,7 +129,7 @@ impl Renderer {
                 key: None,
                 tiles: vec![false; ntiles],
             },
-            lanes: Lanes::detect(),
+            isa: Isa::detect(),
             mask: vec![0; pixels],
             tile_bits: TileBits::new(ntiles),
             held: Samples::Stale,
@@ -618,6 +618,7 @@ impl Renderer {
                 near: &self.near,
                 k,
                 tf,
+                isa: self.isa,
             },
             bins: &self.bins,
             mask: &self.mask,
@@ -727,7 +728,7 @@ impl Renderer {
             blank: &self.blank,
             empty,
             held: known.then_some(&held.tiles[..n]),
-            lanes: self.lanes,
+            isa: self.isa,
         };
         let store = &self.sample_store;
         let target = match (self.output, &mut self.raw, &mut self.rgba) {

@@ -952,3 +952,63 @@ fn a_ray_that_only_touches_the_mesh_at_its_origin_is_no_hit() {
     let want = 1.0 / 3f64.sqrt();
     assert!((t - want).abs() < 1e-5 * want, "{t} vs {want}");
 }
+
+/// The walk compiled for AVX2 and for the baseline (`cpu::Isa`) makes the
+/// same frames bit for bit: every optics and quantity, both projections
+/// (the orthographic one axis-aligned, its rays through the grid's
+/// vertices and edges, where the exact predicate decides), eager and lazy
+/// vertices, and an eye inside the mesh.
+#[test]
+fn frames_are_the_same_bit_for_bit_on_either_instruction_set() {
+    let detected = cpu::Isa::detect();
+    if detected == cpu::Isa::Baseline {
+        eprintln!("skipped: this CPU has no AVX2");
+        return;
+    }
+    let (w, h) = (53, 41);
+    let m = grid(4);
+    let inside = Camera {
+        eye: [0.45, 0.55, 0.5],
+        target: [1.0, 0.2, 0.9],
+        ..persp()
+    };
+    let mut scenes = Vec::new();
+    for camera in [persp(), ortho_down(1.3), inside] {
+        for optics in [
+            OpticsKind::EmissionAbsorption,
+            OpticsKind::Absorption,
+            OpticsKind::Emission,
+            OpticsKind::MaxIntensity,
+        ] {
+            scenes.push(Scene {
+                optics,
+                ..ea_scene(camera)
+            });
+        }
+        for q in [Quantity::Thickness, Quantity::Crossings] {
+            scenes.push(scene(camera, q));
+        }
+    }
+    for lazy in [false, true] {
+        let frames = |isa| {
+            let opts = RenderOptions {
+                max_width: w,
+                max_height: h,
+                lazy,
+                ..Default::default()
+            };
+            let mut r = Renderer::new(&m, opts).unwrap();
+            r.isa = isa;
+            let mut out = Vec::new();
+            for sc in &scenes {
+                r.render(sc, w, h).unwrap();
+                out.push(bits(&r));
+            }
+            out
+        };
+        let (base, wide) = (frames(cpu::Isa::Baseline), frames(detected));
+        for (k, (a, b)) in base.iter().zip(&wide).enumerate() {
+            assert!(a == b, "scene {k}, lazy {lazy}");
+        }
+    }
+}

@@ -27,13 +27,18 @@
 //!   signs alone; the exact, antisymmetric predicate ([`plucker`]) makes the
 //!   walk unable to stall, skip or loop.
 //! - Generic over the projection, the optics and lazy or eager vertices, so
-//!   each combination is compiled straight; segments are counted in a local
+//!   each combination is compiled straight, and each compiled twice: for
+//!   the baseline and, where the CPU has it, for AVX2 ([`Isa`], found once
+//!   per renderer; the same IEEE operations, so the same bits), whose
+//!   three-operand instructions spare the two-operand forms' register
+//!   copies; segments are counted in a local
 //!   and added once per walk.
 //! - Entry depths are computed canonically (vertex-id order), so the two
 //!   cells of a face, and a boundary entry and a near-cell start, agree bit
 //!   for bit.
 
 use super::cells::{BFace, CellSlices};
+use super::cpu::Isa;
 use super::near::{Near, SKELETON_NEAR};
 use super::optics::Optics;
 use super::plucker::{self, near_edge, rel, side, FVert, Proj, Ray, Rel, Side};
@@ -86,6 +91,8 @@ pub(crate) struct Walker<'a> {
     pub(crate) near: &'a Near,
     pub(crate) k: FrameK,
     pub(crate) tf: &'a TransferFunction,
+    /// What the walk is compiled for on this CPU.
+    pub(crate) isa: Isa,
 }
 
 impl Walker<'_> {
@@ -186,7 +193,7 @@ impl Walker<'_> {
                 c.reentries += 1;
             }
             entered = true;
-            match self.walk::<P, O, LAZY>(ray, w, &mut acc, optics, c, counted) {
+            match self.walk_on::<P, O, LAZY>(ray, w, &mut acc, optics, c, counted) {
                 Outcome::Exit(t) => t_last = t,
                 Outcome::Done => break,
                 Outcome::Fail => {
@@ -201,8 +208,53 @@ impl Walker<'_> {
         optics.finish(&acc)
     }
 
-    /// Walk from `w` until the ray leaves the mesh.
-    #[inline(never)]
+    /// [`Self::walk`] compiled for the frame's instruction set ([`Isa`]):
+    /// one branch per entry, the same on every ray of a frame.
+    #[inline(always)]
+    fn walk_on<P: Proj, O: Optics, const LAZY: bool>(
+        &self,
+        ray: &Ray,
+        w: Walk,
+        acc: &mut O::Acc,
+        optics: O,
+        c: &mut Counters,
+        counted: &mut u64,
+    ) -> Outcome {
+        #[inline(never)]
+        fn baseline<P: Proj, O: Optics, const LAZY: bool>(
+            wk: &Walker,
+            (ray, w): (&Ray, Walk),
+            acc: &mut O::Acc,
+            optics: O,
+            (c, counted): (&mut Counters, &mut u64),
+        ) -> Outcome {
+            wk.walk::<P, O, LAZY>(ray, w, acc, optics, c, counted)
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[inline(never)]
+        #[target_feature(enable = "avx2")]
+        fn avx2<P: Proj, O: Optics, const LAZY: bool>(
+            wk: &Walker,
+            (ray, w): (&Ray, Walk),
+            acc: &mut O::Acc,
+            optics: O,
+            (c, counted): (&mut Counters, &mut u64),
+        ) -> Outcome {
+            wk.walk::<P, O, LAZY>(ray, w, acc, optics, c, counted)
+        }
+        match self.isa {
+            // SAFETY: the token says the CPU runs AVX2.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2(_) => unsafe {
+                avx2::<P, O, LAZY>(self, (ray, w), acc, optics, (c, counted))
+            },
+            Isa::Baseline => baseline::<P, O, LAZY>(self, (ray, w), acc, optics, (c, counted)),
+        }
+    }
+
+    /// Walk from `w` until the ray leaves the mesh (inlined into the
+    /// compilations of [`Self::walk_on`]).
+    #[inline(always)]
     fn walk<P: Proj, O: Optics, const LAZY: bool>(
         &self,
         ray: &Ray,
