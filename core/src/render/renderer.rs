@@ -488,13 +488,15 @@ impl Renderer {
                 .find(|&l| !self.tile_bits.all_have(tiles, l))
                 .unwrap_or(LEVELS.len())
         });
+        // The empty ray's value, once a frame: the rays that meet nothing
+        // and the tiles no ray of which meets the mesh get it.
+        self.empty = optics.finish(&optics.start());
         let traced = self.trace::<P, O, LAZY>(k, tf, optics, &plan, tiles);
         stats.cut = traced.cut;
         stats.overrun = traced.overrun;
         counters.add(&traced.counters);
         // Reconstruction from the finest complete grid.
         let t_rec = Instant::now();
-        self.empty = optics.finish(&optics.start());
         stats.step = self.finish(&plan, tiles, traced.cut);
         stats.t_reconstruct = t_rec.elapsed().as_secs_f64();
         let t2 = Instant::now();
@@ -623,6 +625,7 @@ impl Renderer {
             bins: &self.bins,
             mask: &self.mask,
             tiles,
+            empty: self.empty,
         };
         let out = self.sample_store.writer();
         let (scratch, bits) = (&self.workers.scratch, &self.tile_bits);

@@ -127,6 +127,10 @@ pub(crate) struct TileCtx<'a> {
     pub(crate) mask: &'a [u8],
     /// The frame's tiles.
     pub(crate) tiles: Tiles,
+    /// The empty ray's value (`optics.finish(&optics.start())`), found
+    /// once a frame: made per tile, it cost about 50 instructions for
+    /// each of the 8,160 tiles of a blank 1080p frame.
+    pub(crate) empty: [f32; 4],
 }
 
 impl TileCtx<'_> {
@@ -161,8 +165,7 @@ impl TileCtx<'_> {
         let bin = self.bins.faces(self.tiles.index(tx, ty));
         if bin.is_empty() && self.walker.near.cells.is_empty() {
             // No ray of this tile meets the mesh (module doc).
-            let empty = optics.finish(&optics.start());
-            counters.rays_traced += reg.fill(empty, |lp, v| out.write(out_base + lp, v));
+            counters.rays_traced += reg.fill(self.empty, |lp, v| out.write(out_base + lp, v));
             return;
         }
         let mut counted = 0u64;
