@@ -488,8 +488,8 @@ impl Renderer {
                 .find(|&l| !self.tile_bits.all_have(tiles, l))
                 .unwrap_or(LEVELS.len())
         });
-        // The empty ray's value, once a frame: the rays that meet nothing
-        // and the tiles no ray of which meets the mesh get it.
+        // The empty ray's value, once a frame: the tiles no ray of which
+        // meets the mesh get it, and the reconstruction's blank tiles.
         self.empty = optics.finish(&optics.start());
         let traced = self.trace::<P, O, LAZY>(k, tf, optics, &plan, tiles);
         stats.cut = traced.cut;
