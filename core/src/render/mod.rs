@@ -102,3 +102,5 @@ pub use types::{
 mod tests;
 #[cfg(test)]
 mod tests_display;
+#[cfg(test)]
+mod tests_walk;
