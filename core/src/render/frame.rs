@@ -16,14 +16,18 @@
 //! block 9), so a worker takes several consecutive items from the counter
 //! at once ([`grab`]): one counter access per about 32 samples, not per
 //! item, whose cache line would otherwise bounce between the workers once
-//! per item. The deadline is still checked before every item, and items
-//! stay in level-major order but for the grab a worker holds.
+//! per item. The deadline is looked at before the first item of each
+//! grab that may stop (a clock read an item was 3% of a block 9 frame), so
+//! a worker overruns it by at most one grab, about 32 samples; items stay
+//! in level-major order but for the grab a worker holds. The tile bits of
+//! the items a worker traced are set a word at a time ([`Marks`]), for the
+//! same cache line.
 
 use super::mode::{Floor, Pixels, Plan};
 use super::optics::Optics;
 use super::plucker::Proj;
 use super::stats::Counters;
-use super::store::{SharedOut, TileBits, TILE};
+use super::store::{Marks, SharedOut, TileBits, TILE};
 use super::tile::{Scratch, TileCtx};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -89,6 +93,10 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
         let mut owed = matches!(deadline, Some((_, Floor::OneItemPerWorker)));
         // The worker's current grab of consecutive items, `[at, end)`.
         let (mut at, mut end) = (0, 0);
+        // Whether the deadline is to be looked at before the next item
+        // traced: the first of each grab.
+        let mut look = false;
+        let mut marks = Marks::default();
         loop {
             if at == end {
                 // The grab's size from the pass the counter is in now.
@@ -96,6 +104,7 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
                 let n = grab(plan, pass.min(plan.passes().saturating_sub(1)));
                 at = next.fetch_add(n, Ordering::Relaxed);
                 end = (at + n).min(total);
+                look = true;
             }
             if at >= total {
                 break;
@@ -109,14 +118,17 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
             if bit.is_some_and(|b| bits.has(tile, b)) {
                 continue;
             }
-            if let Some((d, floor)) = deadline {
+            if let (Some((d, floor)), true) = (deadline, look) {
                 let may_stop = match floor {
                     Floor::FirstLevel => li > 0,
                     Floor::OneItemPerWorker => !owed,
                 };
-                if may_stop && Instant::now() >= d {
-                    cut.store(true, Ordering::Relaxed);
-                    break;
+                if may_stop {
+                    if Instant::now() >= d {
+                        cut.store(true, Ordering::Relaxed);
+                        break;
+                    }
+                    look = false;
                 }
             }
             owed = false;
@@ -124,9 +136,10 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
             let pixels = plan.pixels(li);
             ctx.tile::<P, O, LAZY>((tx, ty), pixels, optics, &mut guard, out, &mut counters);
             if let Some(b) = bit {
-                bits.mark(tile, b);
+                marks.mark(bits, tile, b);
             }
         }
+        marks.flush(bits);
         if let Some((d, _)) = deadline {
             let over = Instant::now().saturating_duration_since(d).as_nanos() as u64;
             last_stop.fetch_max(over, Ordering::Relaxed);

@@ -34,9 +34,10 @@
 //!   bins) grows only between frames and is counted in [`FrameStats::grows`];
 //!   a tile whose entry fragments overflow its fixed buffer falls back to a
 //!   per-pixel scan, counted in [`FrameStats::list_fallbacks`].
-//! - Output is tile-major: each (level, tile) item writes only its own
-//!   tile's samples, through one shared writer (`store::SharedOut`), so the
-//!   image is bit-identical whatever the thread count.
+//! - Each (level, tile) item writes only its own tile's samples, through
+//!   one shared writer (`store::SharedOut`), so the image is bit-identical
+//!   whatever the thread count; the store is row-major, a tile's rows on
+//!   whole cache lines.
 //! - Per pixel a frame does one thing, the reconstruction, written
 //!   straight into the images asked for ([`Output`]): a viewer shows
 //!   [`Renderer::display_image`] (8-bit RGBA over a background) and never
@@ -52,8 +53,9 @@
 //! | `cells` | the packed cell record and its packed neighbour |
 //! | `types` | [`Scene`], [`RenderOptions`], [`Mode`], the scene enums, [`RenderError`] |
 //! | `stats` | [`FrameStats`] and the per-worker counters |
-//! | `store` | the tile grid, the tile-major sample store, the tile bits and the sample state between frames |
+//! | `store` | the tile grid, the row-major sample store, the tile bits and the sample state between frames |
 //! | `mode` | the mode-to-plan function and the level tables ([`LEVELS`]) |
+//! | `region` | the pixels one item traces in its tile, a bit a pixel |
 //! | `vcache` | the epoch-tagged vertex cache and the frame's constants |
 //! | `project` | boundary-face projection and tile binning |
 //! | `near` | the cells holding ray origins when the eye is inside |
@@ -81,6 +83,7 @@ mod pool;
 mod project;
 mod px;
 mod reconstruct;
+mod region;
 mod renderer;
 mod stats;
 mod store;

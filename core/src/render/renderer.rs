@@ -58,7 +58,7 @@ pub struct Renderer {
     pub(super) bins: Bins,
     pub(super) near: Near,
     pub(super) grows_pending: u64,
-    /// The traced samples, tile-major.
+    /// The traced samples, row-major.
     pub(super) sample_store: SampleStore,
     /// The reconstructed raw image, row-major: what [`Renderer::image`]
     /// returns (empty unless the output asks for it).

@@ -1,9 +1,14 @@
-//! Where samples live between frames: the tile grid, the tile-major sample
+//! Where samples live between frames: the tile grid, the row-major sample
 //! store, the per-tile record of the levels traced, and what those hold.
 //!
-//! The store is tile-major on the renderer's capacity grid, so a tile's 256
-//! samples are one contiguous chunk and workers on different tiles never
-//! share a cache line; the image is bit-identical whatever the thread count.
+//! The store is row-major on the renderer's capacity grid, its rows
+//! starting on a cache line: a tile's row is 256 bytes, four whole lines,
+//! so workers on different tiles never share a line, and the image is
+//! bit-identical whatever the thread count. Row-major, not tile-major,
+//! because of the coarse grids: a block 9 frame at 1920x1080 writes three
+//! or four samples a tile, and tile-major (a 4 KiB page per tile) put
+//! each on a page of its own, 8,160 pages a frame whose TLB misses stalled
+//! the stores; row-major puts a sample row's 214 samples on 8 pages.
 //! The tile bits and the face bins are indexed on the *frame's* tile grid
 //! ([`Tiles::of`] its size): [`Tiles::index`] and [`Tiles::coords`] are the
 //! one mapping between a tile's number and its position.
@@ -11,7 +16,7 @@
 use super::camera::View;
 use super::types::{OpticsKind, Quantity, Scene};
 use std::marker::PhantomData;
-use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Tile edge in pixels.
 pub const TILE: u32 = 16;
@@ -45,20 +50,6 @@ impl Tiles {
         (ty * self.x + tx) as usize
     }
 
-    /// Where the samples of tile `(tx, ty)` start in a tile-major store of
-    /// this grid.
-    #[inline(always)]
-    pub(crate) fn sample_base(self, tx: u32, ty: u32) -> usize {
-        self.index(tx, ty) * TILE_PX
-    }
-
-    /// Where pixel `(i, j)`'s sample lives in a tile-major store of this
-    /// grid.
-    #[inline(always)]
-    pub(crate) fn sample_index(self, i: u32, j: u32) -> usize {
-        self.sample_base(i / TILE, j / TILE) + ((j % TILE) * TILE + (i % TILE)) as usize
-    }
-
     /// The position of tile number `tile`.
     #[inline(always)]
     pub(crate) fn coords(self, tile: usize) -> (u32, u32) {
@@ -66,37 +57,65 @@ impl Tiles {
     }
 }
 
-/// The traced samples, tile-major on the capacity grid.
+/// The traced samples, row-major on the capacity grid (module doc).
 pub(crate) struct SampleStore {
     data: Vec<[f32; 4]>,
-    tiles: Tiles,
+    layout: Layout,
 }
+
+/// Where a pixel's sample lives in a [`SampleStore`]: row-major with rows
+/// of `stride` samples, from element `start` of the store's buffer (the
+/// first on a cache line).
+#[derive(Clone, Copy, Debug)]
+struct Layout {
+    start: usize,
+    stride: usize,
+}
+
+impl Layout {
+    /// Where pixel `(i, j)`'s sample lives.
+    #[inline(always)]
+    fn index(self, i: u32, j: u32) -> usize {
+        self.start + j as usize * self.stride + i as usize
+    }
+
+    /// Where the sample of pixel `lp` (row-major in the tile) of the tile
+    /// whose first sample is `base` lives.
+    #[inline(always)]
+    fn in_tile(self, base: usize, lp: usize) -> usize {
+        base + (lp / TILE as usize) * self.stride + lp % TILE as usize
+    }
+}
+
+/// Samples in a cache line: the store's rows start on one.
+const LINE_SAMPLES: usize = 64 / std::mem::size_of::<[f32; 4]>();
 
 impl SampleStore {
     /// A store for images up to `capacity` tiles.
     pub(crate) fn new(capacity: Tiles) -> SampleStore {
+        let data = vec![[0.0; 4]; capacity.count() * TILE_PX + LINE_SAMPLES - 1];
+        // A row is a whole number of lines (16 samples a tile); its first
+        // element is put on a line (the allocator promises 16 bytes).
+        let start = data.as_ptr().align_offset(64).min(LINE_SAMPLES - 1);
         SampleStore {
-            data: vec![[0.0; 4]; capacity.count() * TILE_PX],
-            tiles: capacity,
+            data,
+            layout: Layout {
+                start,
+                stride: (capacity.x * TILE) as usize,
+            },
         }
-    }
-
-    /// Where the samples of tile `(tx, ty)` start.
-    #[inline(always)]
-    pub(crate) fn tile_base(&self, tx: u32, ty: u32) -> usize {
-        self.tiles.sample_base(tx, ty)
     }
 
     /// Where pixel `(i, j)`'s sample lives.
     #[inline]
     pub(crate) fn index(&self, i: u32, j: u32) -> usize {
-        self.tiles.sample_index(i, j)
+        self.layout.index(i, j)
     }
 
     /// The samples of row `r` (in `0..TILE`) of tile `(tx, ty)`.
     #[inline]
     pub(crate) fn tile_row(&self, tx: u32, ty: u32, r: u32) -> &[[f32; 4]] {
-        let b = self.tile_base(tx, ty) + (r * TILE) as usize;
+        let b = self.index(tx * TILE, ty * TILE + r);
         &self.data[b..b + TILE as usize]
     }
 
@@ -120,7 +139,7 @@ impl SampleStore {
         SharedOut {
             ptr: self.data.as_mut_ptr(),
             len: self.data.len(),
-            tiles: self.tiles,
+            layout: self.layout,
             _store: PhantomData,
         }
     }
@@ -133,7 +152,7 @@ impl SampleStore {
 pub(crate) struct SharedOut<'a> {
     ptr: *mut [f32; 4],
     len: usize,
-    tiles: Tiles,
+    layout: Layout,
     _store: PhantomData<&'a mut SampleStore>,
 }
 
@@ -144,16 +163,23 @@ unsafe impl Sync for SharedOut<'_> {}
 unsafe impl Send for SharedOut<'_> {}
 
 impl SharedOut<'_> {
-    /// Where the samples of tile `(tx, ty)` start ([`SampleStore::tile_base`]).
+    /// Where the first sample of tile `(tx, ty)` lives.
     #[inline(always)]
     pub(crate) fn tile_base(&self, tx: u32, ty: u32) -> usize {
-        self.tiles.sample_base(tx, ty)
+        self.layout.index(tx * TILE, ty * TILE)
+    }
+
+    /// Where the sample of pixel `lp` (row-major in the tile) of the tile
+    /// whose first sample is `base` ([`SharedOut::tile_base`]) lives.
+    #[inline(always)]
+    pub(crate) fn in_tile(&self, base: usize, lp: usize) -> usize {
+        self.layout.in_tile(base, lp)
     }
 
     /// Where pixel `(i, j)`'s sample lives ([`SampleStore::index`]).
     #[inline]
     pub(crate) fn index(&self, i: u32, j: u32) -> usize {
-        self.tiles.sample_index(i, j)
+        self.layout.index(i, j)
     }
 
     /// Read sample `idx` (a [`SampleStore`] index), one that no worker
@@ -182,38 +208,100 @@ impl SharedOut<'_> {
     }
 }
 
-/// Per tile of the frame's grid, the levels of the frame's plan traced, one
-/// bit per level.
-pub(crate) struct TileBits(Vec<AtomicU8>);
+/// Per tile of the frame's grid, the levels of the frame's plan traced: a
+/// bitset over the tiles for each level.
+///
+/// One bitset a level, not a byte a tile, because of the coarse grids: the
+/// two workers take neighbouring tiles, and a byte a tile marked with one
+/// atomic operation an item made them fight over the same cache line for
+/// every three samples of a block 9 frame. A worker now gathers its marks
+/// in [`Marks`] and sets them a word (64 tiles) at a time.
+pub(crate) struct TileBits {
+    words: Vec<AtomicU64>,
+    /// Words in one level's bitset.
+    per_level: usize,
+}
+
+/// Levels a [`TileBits`] records (the plans' levels are fewer).
+const BIT_LEVELS: usize = 8;
 
 impl TileBits {
     /// Bits for up to `n` tiles.
     pub(crate) fn new(n: usize) -> TileBits {
-        TileBits((0..n).map(|_| AtomicU8::new(0)).collect())
+        let per_level = n.div_ceil(64);
+        TileBits {
+            words: (0..per_level * BIT_LEVELS)
+                .map(|_| AtomicU64::new(0))
+                .collect(),
+            per_level,
+        }
+    }
+
+    /// The word holding tile `tile`'s bit of `level`, and the bit.
+    #[inline(always)]
+    fn slot(&self, tile: usize, level: usize) -> (usize, u64) {
+        (level * self.per_level + tile / 64, 1u64 << (tile % 64))
     }
 
     /// Set the bits of every tile of `tiles` to `levels` (a mask).
     pub(crate) fn reset(&self, tiles: Tiles, levels: u8) {
-        for t in &self.0[..tiles.count()] {
-            t.store(levels, Ordering::Relaxed);
+        let n = tiles.count();
+        for level in 0..BIT_LEVELS {
+            let set = levels & (1u8 << level) != 0;
+            let words = &self.words[level * self.per_level..][..n.div_ceil(64)];
+            for (k, w) in words.iter().enumerate() {
+                // Only the bits of the grid's tiles.
+                let valid = n - k * 64;
+                let all = if valid >= 64 {
+                    u64::MAX
+                } else {
+                    (1u64 << valid) - 1
+                };
+                w.store(if set { all } else { 0 }, Ordering::Relaxed);
+            }
         }
     }
 
     /// Whether tile `tile` has traced level `level`.
     #[inline]
     pub(crate) fn has(&self, tile: usize, level: usize) -> bool {
-        self.0[tile].load(Ordering::Relaxed) & (1u8 << level) != 0
-    }
-
-    /// Record that tile `tile` has traced level `level`.
-    #[inline]
-    pub(crate) fn mark(&self, tile: usize, level: usize) {
-        self.0[tile].fetch_or(1u8 << level, Ordering::Relaxed);
+        let (w, bit) = self.slot(tile, level);
+        self.words[w].load(Ordering::Relaxed) & bit != 0
     }
 
     /// Whether every tile of `tiles` has traced level `level`.
     pub(crate) fn all_have(&self, tiles: Tiles, level: usize) -> bool {
         (0..tiles.count()).all(|t| self.has(t, level))
+    }
+}
+
+/// One worker's marks not yet set in the [`TileBits`]: the bits of one
+/// word, set when a mark falls in another word and by [`Marks::flush`],
+/// which the worker calls before it ends.
+#[derive(Default)]
+pub(crate) struct Marks {
+    word: usize,
+    bits: u64,
+}
+
+impl Marks {
+    /// Record that tile `tile` has traced level `level`.
+    #[inline]
+    pub(crate) fn mark(&mut self, to: &TileBits, tile: usize, level: usize) {
+        let (w, bit) = to.slot(tile, level);
+        if w != self.word {
+            self.flush(to);
+            self.word = w;
+        }
+        self.bits |= bit;
+    }
+
+    /// Set the marks gathered.
+    pub(crate) fn flush(&mut self, to: &TileBits) {
+        if self.bits != 0 {
+            to.words[self.word].fetch_or(self.bits, Ordering::Relaxed);
+            self.bits = 0;
+        }
     }
 }
 
@@ -325,5 +413,70 @@ impl Shading {
     /// The scalars the samples were shaded with were replaced.
     pub(crate) fn scalars_changed(&mut self) {
         self.generation += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn marks_set_exactly_the_bits_marked_and_reset_sets_only_the_grid() {
+        // 150 tiles: three words a level, the last one partial.
+        let grid = Tiles { x: 15, y: 10 };
+        let bits = TileBits::new(grid.count() + 7);
+        let mut marks = Marks::default();
+        let marked = |t: usize, l: usize| (t * 7 + l) % 5 == 0;
+        // Out of order, across words and levels, flushed once at the end.
+        for t in (0..grid.count()).rev().chain(0..grid.count()) {
+            for l in 0..BIT_LEVELS {
+                if marked(t, l) {
+                    marks.mark(&bits, t, l);
+                }
+            }
+        }
+        marks.flush(&bits);
+        for t in 0..grid.count() {
+            for l in 0..BIT_LEVELS {
+                assert_eq!(bits.has(t, l), marked(t, l), "tile {t} level {l}");
+            }
+        }
+        bits.reset(grid, 0b101);
+        for l in 0..BIT_LEVELS {
+            assert_eq!(bits.all_have(grid, l), l == 0 || l == 2, "level {l}");
+        }
+        // The tiles past the grid keep no bit.
+        assert!(!bits.has(grid.count(), 0));
+        assert!(!bits.has(grid.count() + 6, 2));
+    }
+
+    #[test]
+    fn the_store_is_row_major_with_rows_on_cache_lines() {
+        let cap = Tiles { x: 5, y: 3 };
+        let mut store = SampleStore::new(cap);
+        let (w, h) = (cap.x * TILE, cap.y * TILE);
+        let base = store.data.as_ptr() as usize;
+        let out = store.writer();
+        for j in 0..h {
+            // A tile row is 256 bytes, whole cache lines (the allocation
+            // has the 16-byte alignment every allocator here gives).
+            assert_eq!((base + out.index(0, j) * 16) % 64, 0, "row {j}");
+            for i in 0..w {
+                let (tx, ty) = (i / TILE, j / TILE);
+                let lp = ((j % TILE) * TILE + i % TILE) as usize;
+                assert_eq!(out.in_tile(out.tile_base(tx, ty), lp), out.index(i, j));
+                assert_eq!(out.index(i, j), out.index(0, j) + i as usize);
+                out.write(out.index(i, j), [i as f32, j as f32, 0.0, 1.0]);
+            }
+        }
+        for j in 0..h {
+            for i in 0..w {
+                assert_eq!(store.get(i, j), [i as f32, j as f32, 0.0, 1.0]);
+            }
+            assert_eq!(
+                store.tile_row(1, j / TILE, j % TILE)[3],
+                [19.0, j as f32, 0.0, 1.0]
+            );
+        }
     }
 }

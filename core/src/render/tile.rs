@@ -29,6 +29,7 @@ use super::mode::Pixels;
 use super::optics::Optics;
 use super::plucker::{Proj, Ray};
 use super::project::Bins;
+use super::region::Region;
 use super::stats::Counters;
 use super::store::{SharedOut, Tiles, TILE, TILE_PX};
 use super::walk::{Frag, Walker};
@@ -54,68 +55,6 @@ impl Scratch {
             count: vec![0; TILE_PX + 1],
             cursor: vec![0; TILE_PX],
         }
-    }
-}
-
-/// The pixels of one item: the tile's pixel range `[x0, x1) x [y0, y1)`
-/// and which of them are traced.
-struct Region<'m> {
-    x0: u32,
-    y0: u32,
-    x1: u32,
-    y1: u32,
-    step: u32,
-    skip: u32,
-    /// The frame's sample mask when the item traces it, row-major.
-    mask: Option<&'m [u8]>,
-    width: u32,
-}
-
-impl Region<'_> {
-    /// The first coordinate at or after `lo` on the `step` grid.
-    #[inline(always)]
-    fn first(&self, lo: u32) -> u32 {
-        lo.div_ceil(self.step) * self.step
-    }
-
-    /// Whether pixel `(i, j)` of the `step` grid is traced: not on the
-    /// coarser `skip` grid already traced, or marked in the mask.
-    #[inline(always)]
-    fn traced(&self, i: u32, j: u32) -> bool {
-        if let Some(mask) = self.mask {
-            mask[(j * self.width + i) as usize] != 0
-        } else {
-            self.skip == 0 || !i.is_multiple_of(self.skip) || !j.is_multiple_of(self.skip)
-        }
-    }
-
-    /// Pixel `(i, j)`'s index in the tile.
-    #[inline(always)]
-    fn local(&self, i: u32, j: u32) -> usize {
-        ((j - self.y0) * TILE + (i - self.x0)) as usize
-    }
-
-    /// Call `f` with the index in the tile of every traced pixel, in
-    /// increasing order.
-    #[inline(always)]
-    fn each(&self, mut f: impl FnMut(usize)) {
-        for j in (self.first(self.y0)..self.y1).step_by(self.step as usize) {
-            for i in (self.first(self.x0)..self.x1).step_by(self.step as usize) {
-                if self.traced(i, j) {
-                    f(self.local(i, j));
-                }
-            }
-        }
-    }
-
-    /// Give every traced pixel `v` (its index in the tile); returns how many.
-    fn fill(&self, v: [f32; 4], write: impl Fn(usize, [f32; 4])) -> u64 {
-        let mut n = 0;
-        self.each(|lp| {
-            write(lp, v);
-            n += 1;
-        });
-        n
     }
 }
 
@@ -148,24 +87,13 @@ impl TileCtx<'_> {
         let out_base = out.tile_base(tx, ty);
         let (w, h) = (self.walker.k.view.width, self.walker.k.view.height);
         let (x0, y0) = (tx * TILE, ty * TILE);
-        let (step, skip, mask) = match pixels {
-            Pixels::Grid(l) => (l.step, l.skip, None),
-            Pixels::Masked => (1, 0, Some(self.mask)),
-        };
-        let reg = Region {
-            x0,
-            y0,
-            x1: (x0 + TILE).min(w),
-            y1: (y0 + TILE).min(h),
-            step,
-            skip,
-            mask,
-            width: w,
-        };
+        let size = ((x0 + TILE).min(w) - x0, (y0 + TILE).min(h) - y0);
+        let reg = Region::new((x0, y0), size, pixels, self.mask, w);
         let bin = self.bins.faces(self.tiles.index(tx, ty));
         if bin.is_empty() && self.walker.near.cells.is_empty() {
             // No ray of this tile meets the mesh (module doc).
-            counters.rays_traced += reg.fill(self.empty, |lp, v| out.write(out_base + lp, v));
+            reg.each(|r, c| out.write(out.in_tile(out_base, local(r, c)), self.empty));
+            counters.rays_traced += reg.count();
             return;
         }
         let mut counted = 0u64;
@@ -185,7 +113,7 @@ impl TileCtx<'_> {
             sc,
             &mut c,
             &mut counted,
-            |lp, v| out.write(out_base + lp, v),
+            |lp, v| out.write(out.in_tile(out_base, lp), v),
         );
         c.verts += counted;
         counters.add(&c);
@@ -204,32 +132,20 @@ impl TileCtx<'_> {
         sc.frags.clear();
         let cap = sc.frags.capacity();
         for &fi in bin {
-            let b = self.bins.face_box(fi);
-            let (jb, je) = (
-                reg.first((b[1] as u32).max(reg.y0)),
-                (b[3] as u32).min(reg.y1 - 1),
-            );
-            let (ib, ie) = (
-                reg.first((b[0] as u32).max(reg.x0)),
-                (b[2] as u32).min(reg.x1 - 1),
-            );
-            if jb > je || ib > ie {
-                // No pixel of the item's grid in the face's box (module doc).
+            let Some(cut) = reg.cut(self.bins.face_box(fi)) else {
+                // No pixel of the item in the face's box (module doc).
                 continue;
-            }
+            };
             let f = &wk.bfaces[fi as usize];
             let p = f.v.map(|v| wk.vc.fetch::<LAZY>(v, &wk.k, counted));
-            for j in (jb..=je).step_by(reg.step as usize) {
-                for i in (ib..=ie).step_by(reg.step as usize) {
-                    if !reg.traced(i, j) {
-                        continue;
-                    }
-                    let ray = wk.ray::<P>(i, j);
+            for r in cut.rows.iter() {
+                for c in reg.row(r).and(cut.cols).iter() {
+                    let ray = wk.ray::<P>(reg.x0 + c, reg.y0 + r);
                     if let Some(t) = wk.covers::<P>(&ray, f, &p) {
                         if sc.frags.len() == cap {
                             return true;
                         }
-                        let pix = reg.local(i, j) as u16;
+                        let pix = local(r, c) as u16;
                         sc.frags.push(Frag { t, face: fi, pix });
                     }
                 }
@@ -253,29 +169,24 @@ impl TileCtx<'_> {
         write: impl Fn(usize, [f32; 4]),
     ) {
         let wk = &self.walker;
-        for j in (reg.first(reg.y0)..reg.y1).step_by(reg.step as usize) {
-            for i in (reg.first(reg.x0)..reg.x1).step_by(reg.step as usize) {
-                if !reg.traced(i, j) {
-                    continue;
-                }
-                c.rays_traced += 1;
-                let lp = reg.local(i, j);
-                let ray = wk.ray::<P>(i, j);
-                let (start, end) = if overflow {
-                    // Measured fallback: this pixel's entries alone.
-                    let n = self.pixel_entries::<P, LAZY>(&ray, (i, j), lp, bin, sc, c, counted);
-                    (0, n)
-                } else {
-                    let counts = &sc.count;
-                    let s = if lp == 0 { 0 } else { counts[lp - 1] as usize };
-                    (s, counts[lp] as usize)
-                };
-                c.entries += (end - start) as u64;
-                let v =
-                    wk.trace::<P, O, LAZY>(&ray, i, j, &sc.sorted[start..end], optics, c, counted);
-                write(lp, v);
-            }
-        }
+        reg.each(|r, col| {
+            let (i, j) = (reg.x0 + col, reg.y0 + r);
+            c.rays_traced += 1;
+            let lp = local(r, col);
+            let ray = wk.ray::<P>(i, j);
+            let (start, end) = if overflow {
+                // Measured fallback: this pixel's entries alone.
+                let n = self.pixel_entries::<P, LAZY>(&ray, (i, j), lp, bin, sc, c, counted);
+                (0, n)
+            } else {
+                let counts = &sc.count;
+                let s = if lp == 0 { 0 } else { counts[lp - 1] as usize };
+                (s, counts[lp] as usize)
+            };
+            c.entries += (end - start) as u64;
+            let v = wk.trace::<P, O, LAZY>(&ray, i, j, &sc.sorted[start..end], optics, c, counted);
+            write(lp, v);
+        });
     }
 
     /// The entries of pixel `(i, j)` (tile index `lp`) alone, sorted into
@@ -331,12 +242,13 @@ fn lists(sc: &mut Scratch, reg: &Region) {
         count,
         cursor,
     } = sc;
-    reg.each(|lp| cursor[lp] = 0);
+    reg.each(|r, c| cursor[local(r, c)] = 0);
     for f in frags.iter() {
         cursor[f.pix as usize] += 1;
     }
     let mut end = 0u32;
-    reg.each(|lp| {
+    reg.each(|r, c| {
+        let lp = local(r, c);
         if lp > 0 {
             count[lp - 1] = end;
         }
@@ -351,14 +263,20 @@ fn lists(sc: &mut Scratch, reg: &Region) {
         *slot += 1;
     }
     let mut start = 0usize;
-    reg.each(|lp| {
-        let end = count[lp] as usize;
+    reg.each(|r, c| {
+        let end = count[local(r, c)] as usize;
         // Most lists of a coarse grid's tile are empty, or one entry long.
         if end > start + 1 {
             insertion_sort(&mut sorted[start..end]);
         }
         start = end;
     });
+}
+
+/// The index in the tile of the pixel in row `r`, column `c`.
+#[inline(always)]
+fn local(r: u32, c: u32) -> usize {
+    (r * TILE + c) as usize
 }
 
 /// Order entries by depth, ties by face id.
