@@ -98,7 +98,7 @@ pub use renderer::Renderer;
 pub use stats::FrameStats;
 pub use store::TILE;
 pub use types::{
-    Mode, OpticsKind, Output, Quantity, Reconstruct, RenderError, RenderOptions, Scene,
+    Mode, OpticsKind, Output, Quantity, Reconstruct, RenderError, RenderOptions, Scene, MAX_SIDE,
 };
 
 #[cfg(test)]

@@ -31,11 +31,11 @@ use super::pool::Workers;
 use super::project::Bins;
 use super::reconstruct::{blank_tiles, fill_unfinished_tiles, reconstruct, Rebuild, Target};
 use super::stats::{Counters, FrameStats};
-use super::store::{Projected, Run, SampleStore, Samples, Shading, TileBits, Tiles};
+use super::store::{cell_of, Projected, Run, SampleStore, Samples, Shading, TileBits, Tiles};
 use super::tf::TransferFunction;
 use super::tile::TileCtx;
 use super::types::{
-    Mode, OpticsKind, Output, Quantity, Reconstruct, RenderError, RenderOptions, Scene,
+    Mode, OpticsKind, Output, Quantity, Reconstruct, RenderError, RenderOptions, Scene, MAX_SIDE,
 };
 use super::vcache::{FrameK, VertexCache};
 use super::walk::Walker;
@@ -97,6 +97,13 @@ impl Renderer {
         let scalars = mesh.scalars().ok_or(RenderError::NoField)?;
         if mesh.tet_count() >= MAX_CELLS as usize {
             return Err(RenderError::TooLarge(mesh.tet_count()));
+        }
+        let sides = 1..=MAX_SIDE;
+        if !sides.contains(&opts.max_width) || !sides.contains(&opts.max_height) {
+            return Err(RenderError::Capacity {
+                w: opts.max_width,
+                h: opts.max_height,
+            });
         }
         // The mesh's positions, cells and neighbours are shared, not copied.
         let cells = Cells::of(mesh);
@@ -405,6 +412,14 @@ impl Renderer {
         let tiles = Tiles::of(view.width, view.height);
         let resized = (view.width, view.height) != (self.width, self.height);
         let last = std::mem::replace(&mut self.held, Samples::Stale);
+        // The store's layout (`store::cell_of`): the same for a run of `p`
+        // and the runs of `2p` and `4p` it may build on, so every held
+        // sample a frame reuses below is where it was written.
+        let cell = match mode {
+            Mode::Block { p, .. } | Mode::BlockAnytime { p, .. } => cell_of(p),
+            _ => 1,
+        };
+        self.sample_store.set_cell(cell);
         match mode {
             // These frames overwrite the samples a refinement relies on.
             Mode::Exact | Mode::Block { .. } | Mode::Masked => Start::fresh(),

@@ -1,20 +1,28 @@
 //! Where samples live between frames: the tile grid, the row-major sample
 //! store, the per-tile record of the levels traced, and what those hold.
 //!
-//! The store is row-major on the renderer's capacity grid, its rows
-//! starting on a cache line: a tile's row is 256 bytes, four whole lines,
-//! so workers on different tiles never share a line, and the image is
-//! bit-identical whatever the thread count. Row-major, not tile-major,
-//! because of the coarse grids: a block 9 frame at 1920x1080 writes three
-//! or four samples a tile, and tile-major (a 4 KiB page per tile) put
-//! each on a page of its own, 8,160 pages a frame whose TLB misses stalled
-//! the stores; row-major puts a sample row's 214 samples on 8 pages.
+//! The store is row-major over the pixels of the frame's *cell grid*
+//! (every pixel for most frames; for a block `p` frame, the pixels on the
+//! grid of `p`'s odd part, [`cell_of`]), its rows starting on a cache
+//! line. Each sample has one writer, so the image is bit-identical
+//! whatever the thread count; with cell 1 a tile's row is 256 bytes, four
+//! whole lines, so workers on different tiles never share a line.
+//!
+//! ## Why it looks like this
+//! For the coarse grids. A block 9 frame at 1920x1080 writes three or four
+//! samples a tile: tile-major (a 4 KiB page a tile) put each on a page of
+//! its own, and a row-major store of every pixel still puts each on a
+//! cache line of its own, 33 MB of store for 26k samples, read back by the
+//! reconstruction. On the 9 grid the same samples are 0.4 MB, dense, and
+//! stay in the cache from frame to frame. The cell is `p`'s odd part, not
+//! `p`, so that a run of `p` built on a finished run of `2p` or `4p`
+//! (`Renderer::begin`) finds its first levels where that run wrote them.
 //! The tile bits and the face bins are indexed on the *frame's* tile grid
 //! ([`Tiles::of`] its size): [`Tiles::index`] and [`Tiles::coords`] are the
 //! one mapping between a tile's number and its position.
 
 use super::camera::View;
-use super::types::{OpticsKind, Quantity, Scene};
+use super::types::{OpticsKind, Quantity, Scene, MAX_SIDE};
 use std::marker::PhantomData;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -61,29 +69,63 @@ impl Tiles {
 pub(crate) struct SampleStore {
     data: Vec<[f32; 4]>,
     layout: Layout,
+    capacity: Tiles,
 }
 
-/// Where a pixel's sample lives in a [`SampleStore`]: row-major with rows
-/// of `stride` samples, from element `start` of the store's buffer (the
-/// first on a cache line).
+// Pixel coordinates are in `CellDiv`'s exact range.
+const _: () = assert!(MAX_SIDE < 1 << 16);
+
+/// The cell grid of a block `p` frame (module doc): `p`'s odd part.
+pub(crate) fn cell_of(p: u32) -> u32 {
+    let p = p.max(1);
+    p >> p.trailing_zeros()
+}
+
+/// Division by a cell size `d` in `1..2^16`, exact for numerators below
+/// `2^16`, as a multiply and a shift: with `m = ceil(2^32 / d) = (2^32 + e)
+/// / d`, `e < d`, `x * m / 2^32 = x / d + x * e / (d * 2^32)`, and the
+/// added term is below `2^-16 <= 1 / d`, too little to carry `x / d` past
+/// the next integer (`floor(x / d)` has a fraction of at most `1 - 1 / d`).
+#[derive(Clone, Copy, Debug)]
+struct CellDiv {
+    d: u32,
+    m: u64,
+}
+
+impl CellDiv {
+    fn new(d: u32) -> CellDiv {
+        debug_assert!((1..1 << 16).contains(&d));
+        CellDiv {
+            d,
+            m: (1u64 << 32).div_ceil(u64::from(d)),
+        }
+    }
+
+    /// `x / d`, for `x < 2^16`.
+    #[inline(always)]
+    fn of(self, x: u32) -> usize {
+        debug_assert!(x < 1 << 16);
+        ((u64::from(x) * self.m) >> 32) as usize
+    }
+}
+
+/// Where a pixel's sample lives in a [`SampleStore`]: row-major over the
+/// cell grid with rows of `stride` samples (a whole number of cache
+/// lines), from element `start` of the store's buffer (the first on a
+/// line).
 #[derive(Clone, Copy, Debug)]
 struct Layout {
     start: usize,
     stride: usize,
+    cell: CellDiv,
 }
 
 impl Layout {
-    /// Where pixel `(i, j)`'s sample lives.
+    /// Where pixel `(i, j)`'s sample lives (a pixel on the cell grid).
     #[inline(always)]
     fn index(self, i: u32, j: u32) -> usize {
-        self.start + j as usize * self.stride + i as usize
-    }
-
-    /// Where the sample of pixel `lp` (row-major in the tile) of the tile
-    /// whose first sample is `base` lives.
-    #[inline(always)]
-    fn in_tile(self, base: usize, lp: usize) -> usize {
-        base + (lp / TILE as usize) * self.stride + lp % TILE as usize
+        debug_assert!(i.is_multiple_of(self.cell.d) && j.is_multiple_of(self.cell.d));
+        self.start + self.cell.of(j) * self.stride + self.cell.of(i)
     }
 }
 
@@ -94,16 +136,35 @@ impl SampleStore {
     /// A store for images up to `capacity` tiles.
     pub(crate) fn new(capacity: Tiles) -> SampleStore {
         let data = vec![[0.0; 4]; capacity.count() * TILE_PX + LINE_SAMPLES - 1];
-        // A row is a whole number of lines (16 samples a tile); its first
-        // element is put on a line (the allocator promises 16 bytes).
+        // The first element on a line (the allocator promises 16 bytes).
         let start = data.as_ptr().align_offset(64).min(LINE_SAMPLES - 1);
         SampleStore {
             data,
             layout: Layout {
                 start,
                 stride: (capacity.x * TILE) as usize,
+                cell: CellDiv::new(1),
             },
+            capacity,
         }
+    }
+
+    /// Lay the store out over the grid of `cell` (from [`cell_of`], or 1
+    /// for every pixel); the samples held under another cell are lost.
+    pub(crate) fn set_cell(&mut self, cell: u32) {
+        if cell == self.layout.cell.d {
+            return;
+        }
+        let cell = CellDiv::new(cell);
+        // A row is a whole number of lines (16 samples a tile with cell
+        // 1), and the rows fit in the pixels' room.
+        let w = self.capacity.x * TILE;
+        let stride = (cell.of(w - 1) + 1).next_multiple_of(LINE_SAMPLES);
+        self.layout = Layout {
+            stride,
+            cell,
+            ..self.layout
+        };
     }
 
     /// Where pixel `(i, j)`'s sample lives.
@@ -112,9 +173,11 @@ impl SampleStore {
         self.layout.index(i, j)
     }
 
-    /// The samples of row `r` (in `0..TILE`) of tile `(tx, ty)`.
+    /// The samples of row `r` (in `0..TILE`) of tile `(tx, ty)`, with the
+    /// store laid out for every pixel (cell 1).
     #[inline]
     pub(crate) fn tile_row(&self, tx: u32, ty: u32, r: u32) -> &[[f32; 4]] {
+        debug_assert_eq!(self.layout.cell.d, 1);
         let b = self.index(tx * TILE, ty * TILE + r);
         &self.data[b..b + TILE as usize]
     }
@@ -163,19 +226,6 @@ unsafe impl Sync for SharedOut<'_> {}
 unsafe impl Send for SharedOut<'_> {}
 
 impl SharedOut<'_> {
-    /// Where the first sample of tile `(tx, ty)` lives.
-    #[inline(always)]
-    pub(crate) fn tile_base(&self, tx: u32, ty: u32) -> usize {
-        self.layout.index(tx * TILE, ty * TILE)
-    }
-
-    /// Where the sample of pixel `lp` (row-major in the tile) of the tile
-    /// whose first sample is `base` ([`SharedOut::tile_base`]) lives.
-    #[inline(always)]
-    pub(crate) fn in_tile(&self, base: usize, lp: usize) -> usize {
-        self.layout.in_tile(base, lp)
-    }
-
     /// Where pixel `(i, j)`'s sample lives ([`SampleStore::index`]).
     #[inline]
     pub(crate) fn index(&self, i: u32, j: u32) -> usize {
@@ -462,9 +512,6 @@ mod tests {
             // has the 16-byte alignment every allocator here gives).
             assert_eq!((base + out.index(0, j) * 16) % 64, 0, "row {j}");
             for i in 0..w {
-                let (tx, ty) = (i / TILE, j / TILE);
-                let lp = ((j % TILE) * TILE + i % TILE) as usize;
-                assert_eq!(out.in_tile(out.tile_base(tx, ty), lp), out.index(i, j));
                 assert_eq!(out.index(i, j), out.index(0, j) + i as usize);
                 out.write(out.index(i, j), [i as f32, j as f32, 0.0, 1.0]);
             }
@@ -477,6 +524,54 @@ mod tests {
                 store.tile_row(1, j / TILE, j % TILE)[3],
                 [19.0, j as f32, 0.0, 1.0]
             );
+        }
+    }
+
+    #[test]
+    fn the_cell_division_is_exact_over_every_pixel_coordinate() {
+        for d in (1..=64).chain([81, 1000, 16383, 65535]) {
+            let cell = CellDiv::new(d);
+            for x in 0..1u32 << 16 {
+                assert_eq!(cell.of(x), (x / d) as usize, "{x} / {d}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_block_frame_s_cell_is_the_odd_part_of_its_block() {
+        let cells: Vec<u32> = (1..=9).map(cell_of).collect();
+        assert_eq!(cells, [1, 1, 3, 1, 5, 3, 7, 1, 9]);
+        // A run of p and the runs of 2p and 4p it builds on share it.
+        for p in 1..=9 {
+            assert_eq!(cell_of(2 * p), cell_of(p));
+            assert_eq!(cell_of(4 * p), cell_of(p));
+        }
+    }
+
+    #[test]
+    fn on_a_cell_grid_every_grid_pixel_has_a_slot_of_its_own_on_line_aligned_rows() {
+        let cap = Tiles { x: 7, y: 4 };
+        let (w, h) = (cap.x * TILE, cap.y * TILE);
+        for cell in [1, 3, 5, 7, 9] {
+            let mut store = SampleStore::new(cap);
+            store.set_cell(cell);
+            let base = store.data.as_ptr() as usize;
+            let len = store.data.len();
+            let out = store.writer();
+            let mut seen = std::collections::HashSet::new();
+            for j in (0..h).step_by(cell as usize) {
+                assert_eq!((base + out.index(0, j) * 16) % 64, 0, "cell {cell} row {j}");
+                for i in (0..w).step_by(cell as usize) {
+                    let k = out.index(i, j);
+                    assert!(k < len && seen.insert(k), "cell {cell} pixel ({i}, {j})");
+                    out.write(k, [i as f32, j as f32, cell as f32, 1.0]);
+                }
+            }
+            for j in (0..h).step_by(cell as usize) {
+                for i in (0..w).step_by(cell as usize) {
+                    assert_eq!(store.get(i, j), [i as f32, j as f32, cell as f32, 1.0]);
+                }
+            }
         }
     }
 }

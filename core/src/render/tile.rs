@@ -84,7 +84,6 @@ impl TileCtx<'_> {
         out: &SharedOut,
         counters: &mut Counters,
     ) {
-        let out_base = out.tile_base(tx, ty);
         let (w, h) = (self.walker.k.view.width, self.walker.k.view.height);
         let (x0, y0) = (tx * TILE, ty * TILE);
         let size = ((x0 + TILE).min(w) - x0, (y0 + TILE).min(h) - y0);
@@ -92,7 +91,7 @@ impl TileCtx<'_> {
         let bin = self.bins.faces(self.tiles.index(tx, ty));
         if bin.is_empty() && self.walker.near.cells.is_empty() {
             // No ray of this tile meets the mesh (module doc).
-            reg.each(|r, c| out.write(out.in_tile(out_base, local(r, c)), self.empty));
+            reg.each(|r, c| out.write(out.index(x0 + c, y0 + r), self.empty));
             counters.rays_traced += reg.count();
             return;
         }
@@ -113,7 +112,7 @@ impl TileCtx<'_> {
             sc,
             &mut c,
             &mut counted,
-            |lp, v| out.write(out.in_tile(out_base, lp), v),
+            |i, j, v| out.write(out.index(i, j), v),
         );
         c.verts += counted;
         counters.add(&c);
@@ -155,7 +154,7 @@ impl TileCtx<'_> {
     }
 
     /// Step 3: walk every traced pixel, handing each value to `write` with its
-    /// index in the tile.
+    /// pixel's coordinates.
     #[allow(clippy::too_many_arguments)]
     fn walk_pixels<P: Proj, O: Optics, const LAZY: bool>(
         &self,
@@ -166,7 +165,7 @@ impl TileCtx<'_> {
         sc: &mut Scratch,
         c: &mut Counters,
         counted: &mut u64,
-        write: impl Fn(usize, [f32; 4]),
+        write: impl Fn(u32, u32, [f32; 4]),
     ) {
         let wk = &self.walker;
         reg.each(|r, col| {
@@ -185,7 +184,7 @@ impl TileCtx<'_> {
             };
             c.entries += (end - start) as u64;
             let v = wk.trace::<P, O, LAZY>(&ray, i, j, &sc.sorted[start..end], optics, c, counted);
-            write(lp, v);
+            write(i, j, v);
         });
     }
 

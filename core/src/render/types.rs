@@ -212,6 +212,11 @@ impl Default for RenderOptions {
     }
 }
 
+/// The largest image side a renderer takes ([`RenderOptions::max_width`]
+/// and `max_height`): below `2^16`, so that pixel coordinates fit the face
+/// boxes' `u16` and the sample store's exact division.
+pub const MAX_SIDE: u32 = 16384;
+
 /// Errors from the renderer.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
@@ -235,6 +240,15 @@ pub enum RenderError {
         max_w: u32,
         /// Capacity height.
         max_h: u32,
+    },
+    /// A capacity (`RenderOptions::max_width`, `max_height`) outside
+    /// `1..=MAX_SIDE`.
+    #[error("renderer capacity {w}x{h}: each side must be in 1..={MAX_SIDE}")]
+    Capacity {
+        /// Asked capacity width.
+        w: u32,
+        /// Asked capacity height.
+        h: u32,
     },
     /// The thread pool could not start.
     #[error("thread pool: {0}")]
