@@ -476,7 +476,7 @@ mod tests {
         let grid = Tiles { x: 15, y: 10 };
         let bits = TileBits::new(grid.count() + 7);
         let mut marks = Marks::default();
-        let marked = |t: usize, l: usize| (t * 7 + l) % 5 == 0;
+        let marked = |t: usize, l: usize| (t * 7 + l).is_multiple_of(5);
         // Out of order, across words and levels, flushed once at the end.
         for t in (0..grid.count()).rev().chain(0..grid.count()) {
             for l in 0..BIT_LEVELS {
