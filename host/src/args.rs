@@ -8,6 +8,7 @@ use anyhow::{bail, Context};
 use std::path::Path;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::tf::TransferFunction;
+use tetcast_core::render::MAX_SIDE;
 
 /// Parse `WxH`.
 pub fn parse_size(s: &str) -> anyhow::Result<(u32, u32)> {
@@ -22,8 +23,9 @@ pub fn parse_size(s: &str) -> anyhow::Result<(u32, u32)> {
         .trim()
         .parse()
         .with_context(|| format!("--size {s:?}: bad height"))?;
-    if w == 0 || h == 0 || w > 16384 || h > 16384 {
-        bail!("--size {s:?}: each side must be in 1..=16384");
+    let sides = 1..=MAX_SIDE;
+    if !sides.contains(&w) || !sides.contains(&h) {
+        bail!("--size {s:?}: each side must be in 1..={MAX_SIDE}");
     }
     Ok((w, h))
 }

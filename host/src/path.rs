@@ -25,6 +25,7 @@ use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use tetcast_core::render::camera::{Camera, Projection};
+use tetcast_core::render::MAX_SIDE;
 
 /// The most keyframes a path may have (read or generated): 100 000, an
 /// hour of rotation at 130 degrees per second, keyed every 5 degrees.
@@ -57,8 +58,9 @@ impl CameraPath {
     /// Check sizes, times and cameras; the problem is named in the error.
     pub fn validate(&self) -> anyhow::Result<()> {
         let [w, h] = self.size;
-        if !(1..=16384).contains(&w) || !(1..=16384).contains(&h) {
-            bail!("size [{w}, {h}]: each side must be in 1..=16384");
+        let sides = 1..=MAX_SIDE;
+        if !sides.contains(&w) || !sides.contains(&h) {
+            bail!("size [{w}, {h}]: each side must be in 1..={MAX_SIDE}");
         }
         if self.keyframes.is_empty() {
             bail!("no keyframes");

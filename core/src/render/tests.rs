@@ -822,3 +822,30 @@ fn frames_of_renderers_sharing_workers_at_once_count_only_their_own() {
         }
     });
 }
+
+#[test]
+fn a_capacity_outside_one_to_max_side_is_refused_and_the_edges_are_taken() {
+    let m = grid(1);
+    let with = |w: u32, h: u32| {
+        Renderer::new(
+            &m,
+            RenderOptions {
+                max_width: w,
+                max_height: h,
+                ..RenderOptions::default()
+            },
+        )
+    };
+    for (w, h) in [
+        (0, 16),
+        (16, 0),
+        (MAX_SIDE + 1, 16),
+        (16, MAX_SIDE + 1),
+        (u32::MAX, u32::MAX),
+    ] {
+        let e = with(w, h).err().expect("refused");
+        assert!(matches!(e, RenderError::Capacity { w: ew, h: eh } if (ew, eh) == (w, h)));
+        assert!(e.to_string().contains(&MAX_SIDE.to_string()), "{e}");
+    }
+    assert!(with(1, MAX_SIDE).is_ok() && with(MAX_SIDE, 1).is_ok());
+}
