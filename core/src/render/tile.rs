@@ -45,6 +45,9 @@ pub(crate) struct Scratch {
     /// Per pixel of the tile, its fragments' count, then its list's
     /// cursor while they are scattered.
     cursor: Vec<u32>,
+    /// Per traced pixel of the item, its ray, set up once for the entry
+    /// tests of every face over it and for its walk.
+    rays: Vec<Ray>,
 }
 
 impl Scratch {
@@ -54,6 +57,14 @@ impl Scratch {
             sorted: vec![Frag::default(); TILE_PX * FRAGS_PER_PIXEL],
             count: vec![0; TILE_PX + 1],
             cursor: vec![0; TILE_PX],
+            rays: vec![
+                Ray {
+                    x: 0.0,
+                    y: 0.0,
+                    t_scale: 1.0
+                };
+                TILE_PX
+            ],
         }
     }
 }
@@ -96,6 +107,8 @@ impl TileCtx<'_> {
             return;
         }
         let mut counted = 0u64;
+        let rays = &mut sc.rays;
+        reg.each(|r, c| rays[local(r, c)] = self.walker.ray::<P>(x0 + c, y0 + r));
         let overflow = self.fragments::<P, LAZY>(&reg, bin, sc, &mut counted);
         if overflow {
             sc.count.iter_mut().for_each(|c| *c = 0);
@@ -139,12 +152,12 @@ impl TileCtx<'_> {
             let p = f.v.map(|v| wk.vc.fetch::<LAZY>(v, &wk.k, counted));
             for r in cut.rows.iter() {
                 for c in reg.row(r).and(cut.cols).iter() {
-                    let ray = wk.ray::<P>(reg.x0 + c, reg.y0 + r);
-                    if let Some(t) = wk.covers::<P>(&ray, f, &p) {
+                    let lp = local(r, c);
+                    if let Some(t) = wk.covers::<P>(&sc.rays[lp], f, &p) {
                         if sc.frags.len() == cap {
                             return true;
                         }
-                        let pix = local(r, c) as u16;
+                        let pix = lp as u16;
                         sc.frags.push(Frag { t, face: fi, pix });
                     }
                 }
@@ -172,7 +185,7 @@ impl TileCtx<'_> {
             let (i, j) = (reg.x0 + col, reg.y0 + r);
             c.rays_traced += 1;
             let lp = local(r, col);
-            let ray = wk.ray::<P>(i, j);
+            let ray = sc.rays[lp];
             let (start, end) = if overflow {
                 // Measured fallback: this pixel's entries alone.
                 let n = self.pixel_entries::<P, LAZY>(&ray, (i, j), lp, bin, sc, c, counted);
@@ -240,6 +253,7 @@ fn lists(sc: &mut Scratch, reg: &Region) {
         sorted,
         count,
         cursor,
+        ..
     } = sc;
     reg.each(|r, c| cursor[local(r, c)] = 0);
     for f in frags.iter() {
