@@ -166,6 +166,12 @@ impl Region {
         self.rows[r as usize]
     }
 
+    /// Whether no pixel is traced.
+    #[inline(always)]
+    pub(crate) fn is_empty(&self) -> bool {
+        self.rows_any.is_empty()
+    }
+
     /// The number of pixels traced.
     pub(crate) fn count(&self) -> u64 {
         self.rows_any
@@ -241,6 +247,7 @@ mod tests {
             let want = brute(x0, y0, (w, h), l);
             prop_assert_eq!(&got, &want);
             prop_assert_eq!(reg.count(), want.len() as u64);
+            prop_assert_eq!(reg.is_empty(), want.is_empty());
             // A box near the tile: its cut holds exactly the pixels inside.
             let bx = [b.0 % 40 + x0.saturating_sub(12) as u16, b.1 % 40 + y0.saturating_sub(12) as u16];
             let bb = [bx[0], bx[1], bx[0] + b.2, bx[1] + b.3];

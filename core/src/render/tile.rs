@@ -17,6 +17,10 @@
 //!   skipped on its box alone, before its vertices are fetched.
 //! - A tile whose fragments overflow the buffer is scanned per pixel
 //!   instead, counted in [`FrameStats::list_fallbacks`](super::FrameStats).
+//! - An item with no pixel in its tile (at block 9, the 36 grid misses
+//!   four tiles of five, the 18 grid one of five) ends before its bin is
+//!   looked at: its faces' boxes and lists would cost it as much as a
+//!   tile with samples.
 //! - A tile no face's box meets, with the eye outside the mesh, can be
 //!   entered by no ray: its traced pixels get the empty ray's value
 //!   (`finish` of `start`, what the walk returns for a ray with no entry)
@@ -99,6 +103,10 @@ impl TileCtx<'_> {
         let (x0, y0) = (tx * TILE, ty * TILE);
         let size = ((x0 + TILE).min(w) - x0, (y0 + TILE).min(h) - y0);
         let reg = Region::new((x0, y0), size, pixels, self.mask, w);
+        if reg.is_empty() {
+            // No pixel of the grid in the tile (module doc).
+            return;
+        }
         let bin = self.bins.faces(self.tiles.index(tx, ty));
         if bin.is_empty() && self.walker.near.cells.is_empty() {
             // No ray of this tile meets the mesh (module doc).
