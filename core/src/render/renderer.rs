@@ -267,12 +267,13 @@ impl Renderer {
     }
 
     /// The traced sample at pixel `(i, j)` of the last frame (meaningful
-    /// only where that frame traced it).
+    /// only where that frame traced it; zeros off a block frame's grid and
+    /// outside the frame).
     pub fn samples_at(&self, i: u32, j: u32) -> [f32; 4] {
         if i >= self.width || j >= self.height {
             return [0.0; 4];
         }
-        self.sample_store.get(i, j)
+        self.sample_store.get_any(i, j).unwrap_or([0.0; 4])
     }
 
     /// Check that a `width x height` frame fits the renderer's capacity.

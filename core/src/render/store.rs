@@ -6,7 +6,8 @@
 //! grid of `p`'s odd part, [`cell_of`]), its rows starting on a cache
 //! line. Each sample has one writer, so the image is bit-identical
 //! whatever the thread count; with cell 1 a tile's row is 256 bytes, four
-//! whole lines, so workers on different tiles never share a line.
+//! whole lines, so workers on different tiles never share a line (with a
+//! larger cell neighbouring tiles' samples may: a cost, never a race).
 //!
 //! ## Why it looks like this
 //! For the coarse grids. A block 9 frame at 1920x1080 writes three or four
@@ -182,7 +183,14 @@ impl SampleStore {
         &self.data[b..b + TILE as usize]
     }
 
-    /// The sample at pixel `(i, j)`.
+    /// The sample at pixel `(i, j)`, or `None` off the cell grid (no
+    /// sample is kept there).
+    pub(crate) fn get_any(&self, i: u32, j: u32) -> Option<[f32; 4]> {
+        let d = self.layout.cell.d;
+        (i.is_multiple_of(d) && j.is_multiple_of(d)).then(|| self.get(i, j))
+    }
+
+    /// The sample at pixel `(i, j)` (on the cell grid).
     #[inline]
     pub(crate) fn get(&self, i: u32, j: u32) -> [f32; 4] {
         self.data[self.index(i, j)]

@@ -849,3 +849,35 @@ fn a_capacity_outside_one_to_max_side_is_refused_and_the_edges_are_taken() {
     }
     assert!(with(1, MAX_SIDE).is_ok() && with(MAX_SIDE, 1).is_ok());
 }
+
+#[test]
+fn samples_of_a_block_frame_are_read_on_its_grid_and_zeros_off_it() {
+    let (w, h) = (40, 24);
+    let (mut r, sc, _) = with_exact(w, h);
+    // Every pixel traced, each sample at its pixel.
+    r.mask_mut(w, h).fill(1);
+    r.render_mode(&sc, w, h, Mode::Masked).unwrap();
+    let masked: Vec<[f32; 4]> = (0..h)
+        .flat_map(|j| (0..w).map(move |i| (i, j)))
+        .map(|(i, j)| r.samples_at(i, j))
+        .collect();
+    let block = Mode::Block {
+        p: 9,
+        reconstruct: Reconstruct::Nearest,
+    };
+    r.render_mode(&sc, w, h, block).unwrap();
+    let mut on_grid = 0;
+    for j in 0..h {
+        for i in 0..w {
+            let s = r.samples_at(i, j);
+            if i.is_multiple_of(9) && j.is_multiple_of(9) {
+                // A block pixel's ray is the exact frame's at that pixel.
+                assert_eq!(s, masked[(j * w + i) as usize], "({i}, {j})");
+                on_grid += u32::from(s[3] > 0.0);
+            } else {
+                assert_eq!(s, [0.0; 4], "({i}, {j})");
+            }
+        }
+    }
+    assert!(on_grid > 0, "the grid's rays meet the mesh");
+}
