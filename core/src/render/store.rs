@@ -301,20 +301,28 @@ impl TileBits {
         (level * self.per_level + tile / 64, 1u64 << (tile % 64))
     }
 
-    /// Set the bits of every tile of `tiles` to `levels` (a mask).
-    pub(crate) fn reset(&self, tiles: Tiles, levels: u8) {
-        let n = tiles.count();
-        for level in 0..BIT_LEVELS {
-            let set = levels & (1u8 << level) != 0;
-            let words = &self.words[level * self.per_level..][..n.div_ceil(64)];
-            for (k, w) in words.iter().enumerate() {
-                // Only the bits of the grid's tiles.
-                let valid = n - k * 64;
-                let all = if valid >= 64 {
+    /// The words of `level`'s bitset over the `n` tiles of a grid, each
+    /// with the mask of the grid's tiles it holds.
+    fn grid_words(&self, level: usize, n: usize) -> impl Iterator<Item = (&AtomicU64, u64)> {
+        let words = &self.words[level * self.per_level..][..n.div_ceil(64)];
+        words.iter().enumerate().map(move |(k, w)| {
+            let valid = n - k * 64;
+            (
+                w,
+                if valid >= 64 {
                     u64::MAX
                 } else {
                     (1u64 << valid) - 1
-                };
+                },
+            )
+        })
+    }
+
+    /// Set the bits of every tile of `tiles` to `levels` (a mask).
+    pub(crate) fn reset(&self, tiles: Tiles, levels: u8) {
+        for level in 0..BIT_LEVELS {
+            let set = levels & (1u8 << level) != 0;
+            for (w, all) in self.grid_words(level, tiles.count()) {
                 w.store(if set { all } else { 0 }, Ordering::Relaxed);
             }
         }
@@ -327,9 +335,11 @@ impl TileBits {
         self.words[w].load(Ordering::Relaxed) & bit != 0
     }
 
-    /// Whether every tile of `tiles` has traced level `level`.
+    /// Whether every tile of `tiles` has traced level `level`, a word of
+    /// 64 tiles at a time.
     pub(crate) fn all_have(&self, tiles: Tiles, level: usize) -> bool {
-        (0..tiles.count()).all(|t| self.has(t, level))
+        self.grid_words(level, tiles.count())
+            .all(|(w, all)| w.load(Ordering::Relaxed) & all == all)
     }
 }
 
