@@ -3,7 +3,8 @@
 //!
 //! ## Why it looks like this
 //! Items go out in level-major order, so every tile gets its coarse
-//! samples before any tile gets finer ones, and a deadline is checked
+//! samples before any tile gets finer ones; a pass's items are the tiles
+//! its grid lines cross ([`Items`]). A deadline is checked
 //! between items, never inside one: a cut frame is a set of whole items,
 //! recorded in the tile bits. Each worker locks its own scratch once per
 //! frame and counts what it does in counters of its own, summed when the
@@ -16,13 +17,20 @@
 //! block 9), so a worker takes several consecutive items from the counter
 //! at once ([`grab`]): one counter access per about 32 samples, not per
 //! item, whose cache line would otherwise bounce between the workers once
-//! per item. The deadline is looked at before the first item of each
-//! grab that may stop (a clock read an item was 3% of a block 9 frame), so
-//! a worker overruns it by at most one grab, about 32 samples; items stay
-//! in level-major order but for the grab a worker holds. The tile bits of
-//! the items a worker traced are set a word at a time ([`Marks`]), for the
+//! per item. A grab's size comes from the pass the worker's last grab
+//! ended in: reading the counter for it too was a second trip of the line
+//! (with the tile-bit reads below and the counter's own update, about 6%
+//! of a block 9 frame in a profile). The tile bits are read only in the
+//! passes whose bits held items of an earlier frame when this one began;
+//! this frame hands out each of its own items once. The deadline is looked
+//! at before the first item of each grab that may stop (a clock read an
+//! item was 3% of a block 9 frame), so a worker overruns it by at most one
+//! grab, about 32 samples; items stay in level-major order but for the
+//! grab a worker holds. The tile bits of the items a worker traced are set
+//! a word at a time ([`Marks`]), for the
 //! same cache line.
 
+use super::items::{Cursor, Items};
 use super::mode::{Floor, Pixels, Plan};
 use super::optics::Optics;
 use super::plucker::Proj;
@@ -74,8 +82,19 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
     optics: O,
     out: &SharedOut,
 ) -> Traced {
-    let ntiles = ctx.tiles.count();
-    let total = plan.passes() * ntiles;
+    let tiles = ctx.tiles;
+    let view = &ctx.walker.k.view;
+    let items = Items::of(plan, (view.width, view.height));
+    // The passes whose tile bits hold items of earlier frames (a resumed
+    // run, the next level of a refinement): only theirs are looked at,
+    // since this frame hands out each of its own items once. Found before
+    // the tiles left out of the items are marked.
+    let mut held = [false; 4];
+    for (li, h) in held.iter_mut().enumerate().take(plan.passes()) {
+        *h = plan.tile_bit(li).is_some_and(|b| bits.any(tiles, b));
+    }
+    items.mark_left_out(plan, tiles, bits);
+    let total = items.total();
     let deadline = plan.deadline();
     let next = AtomicUsize::new(0);
     let cut = AtomicBool::new(false);
@@ -91,32 +110,40 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
         // In a run, a worker traces one item before it looks at the
         // deadline, so the run ends.
         let mut owed = matches!(deadline, Some((_, Floor::OneItemPerWorker)));
-        // The worker's current grab of consecutive items, `[at, end)`.
+        // The worker's current grab of consecutive items, `[at, end)`, and
+        // the position of item `at`.
         let (mut at, mut end) = (0, 0);
+        let mut cur = Cursor::START;
         // Whether the deadline is to be looked at before the next item
         // traced: the first of each grab.
         let mut look = false;
         let mut marks = Marks::default();
         loop {
             if at == end {
-                // The grab's size from the pass the counter is in now.
-                let pass = next.load(Ordering::Relaxed) / ntiles.max(1);
-                let n = grab(plan, pass.min(plan.passes().saturating_sub(1)));
+                // The grab's size from the pass this worker's last grab
+                // ended in (not from the shared counter: reading it is one
+                // more trip of its cache line between the workers).
+                let n = grab(plan, items.pass_of(end.min(total.saturating_sub(1))));
                 at = next.fetch_add(n, Ordering::Relaxed);
                 end = (at + n).min(total);
                 look = true;
+                if at >= total {
+                    break;
+                }
+                cur = items.at(at);
             }
-            if at >= total {
-                break;
-            }
-            let item = at;
             at += 1;
-            let (li, tile) = (item / ntiles, item % ntiles);
+            let li = cur.pass;
+            let (tx, ty) = items.tile(&cur);
+            items.advance(&mut cur);
+            let tile = tiles.index(tx, ty);
             let bit = plan.tile_bit(li);
             // Items traced by an earlier frame of the refinement or of the
-            // resumed run (the bits are clear otherwise).
-            if bit.is_some_and(|b| bits.has(tile, b)) {
-                continue;
+            // resumed run.
+            if let (Some(b), true) = (bit, held[li]) {
+                if bits.has(tile, b) {
+                    continue;
+                }
             }
             if let (Some((d, floor)), true) = (deadline, look) {
                 let may_stop = match floor {
@@ -132,7 +159,6 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
                 }
             }
             owed = false;
-            let (tx, ty) = ctx.tiles.coords(tile);
             let pixels = plan.pixels(li);
             ctx.tile::<P, O, LAZY>((tx, ty), pixels, optics, &mut guard, out, &mut counters);
             if let Some(b) = bit {

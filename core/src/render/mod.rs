@@ -77,6 +77,7 @@ pub mod tf;
 mod cells;
 mod cpu;
 mod frame;
+mod items;
 mod mode;
 mod near;
 mod pool;

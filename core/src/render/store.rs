@@ -335,6 +335,36 @@ impl TileBits {
         self.words[w].load(Ordering::Relaxed) & bit != 0
     }
 
+    /// Whether any tile of `tiles` has traced level `level`.
+    pub(crate) fn any(&self, tiles: Tiles, level: usize) -> bool {
+        self.grid_words(level, tiles.count())
+            .any(|(w, all)| w.load(Ordering::Relaxed) & all != 0)
+    }
+
+    /// Set level `level`'s bits of tiles `at..at + n` where bit `k` of
+    /// `src` (`k < n`, `n <= 64 * src.len()`) is set, a word at a time.
+    pub(crate) fn set_run(&self, level: usize, at: usize, src: &[u64], n: usize) {
+        let base = level * self.per_level;
+        let mut k = 0;
+        while k < n {
+            let (w, b) = ((at + k) / 64, (at + k) % 64);
+            let take = (64 - b).min(n - k);
+            // `take` bits of `src` from bit `k`.
+            let (sw, sb) = (k / 64, k % 64);
+            let mut v = src[sw] >> sb;
+            if sb > 0 {
+                v |= src.get(sw + 1).map_or(0, |x| x << (64 - sb));
+            }
+            if take < 64 {
+                v &= (1u64 << take) - 1;
+            }
+            if v != 0 {
+                self.words[base + w].fetch_or(v << b, Ordering::Relaxed);
+            }
+            k += take;
+        }
+    }
+
     /// Whether every tile of `tiles` has traced level `level`, a word of
     /// 64 tiles at a time.
     pub(crate) fn all_have(&self, tiles: Tiles, level: usize) -> bool {
@@ -516,6 +546,24 @@ mod tests {
         // The tiles past the grid keep no bit.
         assert!(!bits.has(grid.count(), 0));
         assert!(!bits.has(grid.count() + 6, 2));
+    }
+
+    #[test]
+    fn a_run_sets_the_bits_of_its_source_at_any_offset_and_any_says_so() {
+        let grid = Tiles { x: 70, y: 9 };
+        let src: [u64; 3] = [0x8000_0000_0000_0001 | 0x0f0f_0000, u64::MAX, 0x5];
+        for (at, n) in [(0, 70), (3, 70), (63, 2), (64, 130), (5, 129), (200, 1), (490, 140)] {
+            let bits = TileBits::new(grid.count());
+            assert!(!bits.any(grid, 1));
+            bits.set_run(1, at, &src, n);
+            for t in 0..grid.count() {
+                let k = t.wrapping_sub(at);
+                let want = t >= at && k < n && src[k / 64] >> (k % 64) & 1 == 1;
+                assert_eq!(bits.has(t, 1), want, "run at {at} of {n}: tile {t}");
+                assert!(!bits.has(t, 0) && !bits.has(t, 2), "another level");
+            }
+            assert!(bits.any(grid, 1));
+        }
     }
 
     #[test]

@@ -17,10 +17,11 @@
 //!   skipped on its box alone, before its vertices are fetched.
 //! - A tile whose fragments overflow the buffer is scanned per pixel
 //!   instead, counted in [`FrameStats::list_fallbacks`](super::FrameStats).
-//! - An item with no pixel in its tile (at block 9, the 36 grid misses
-//!   four tiles of five, the 18 grid one of five) ends before its bin is
-//!   looked at: its faces' boxes and lists would cost it as much as a
-//!   tile with samples.
+//! - An item with no pixel in its tile ends before its bin is looked at:
+//!   its faces' boxes and lists would cost it as much as a tile with
+//!   samples. The coarse passes hand out no tile their grid lines miss
+//!   (`items.rs`), so these are the few a `skip` grid empties (at block 9,
+//!   an 18 grid tile whose one sample is on the 36 grid).
 //! - A tile no face's box meets, with the eye outside the mesh, can be
 //!   entered by no ray: its traced pixels get the empty ray's value
 //!   (`finish` of `start`, what the walk returns for a ray with no entry)
