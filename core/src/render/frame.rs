@@ -52,6 +52,12 @@ pub(crate) struct Traced {
     pub(crate) counters: Counters,
 }
 
+/// The frame's item counter, on a cache line of its own (two, for the
+/// adjacent-line prefetcher): the workers' frequent updates of it must not
+/// take from them the line of anything they read.
+#[repr(align(128))]
+struct Counter(AtomicUsize);
+
 /// Samples a worker takes from the shared counter at once, at least: a
 /// grab of one item of a coarse pass (three or four samples a tile at
 /// block 9) would make the counter's cache line, bounced between the
@@ -96,11 +102,16 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
     items.mark_left_out(plan, tiles, bits);
     let total = items.total();
     let deadline = plan.deadline();
-    let next = AtomicUsize::new(0);
+    let next = Counter(AtomicUsize::new(0));
     let cut = AtomicBool::new(false);
     let last_stop = AtomicU64::new(0);
     use rayon::prelude::*;
     let counters = (0..scratch.len()).into_par_iter().map(|_| {
+        // The frame's constants, copied into the worker: captured, they are
+        // read through the spawning stack, whose cache lines the shared
+        // counter's updates take from under them.
+        let (items, tiles, held, deadline, plan) = (items, tiles, held, deadline, *plan);
+        let plan = &plan;
         let mut counters = Counters::default();
         let idx = rayon::current_thread_index().unwrap_or(0) % scratch.len();
         let mut guard = match scratch[idx].lock() {
@@ -124,7 +135,7 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
                 // ended in (not from the shared counter: reading it is one
                 // more trip of its cache line between the workers).
                 let n = grab(plan, items.pass_of(end.min(total.saturating_sub(1))));
-                at = next.fetch_add(n, Ordering::Relaxed);
+                at = next.0.fetch_add(n, Ordering::Relaxed);
                 end = (at + n).min(total);
                 look = true;
                 if at >= total {

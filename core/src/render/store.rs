@@ -552,7 +552,15 @@ mod tests {
     fn a_run_sets_the_bits_of_its_source_at_any_offset_and_any_says_so() {
         let grid = Tiles { x: 70, y: 9 };
         let src: [u64; 3] = [0x8000_0000_0000_0001 | 0x0f0f_0000, u64::MAX, 0x5];
-        for (at, n) in [(0, 70), (3, 70), (63, 2), (64, 130), (5, 129), (200, 1), (490, 140)] {
+        for (at, n) in [
+            (0, 70),
+            (3, 70),
+            (63, 2),
+            (64, 130),
+            (5, 129),
+            (200, 1),
+            (490, 140),
+        ] {
             let bits = TileBits::new(grid.count());
             assert!(!bits.any(grid, 1));
             bits.set_run(1, at, &src, n);
