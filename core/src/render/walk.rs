@@ -463,7 +463,18 @@ fn hit_canonical(id: [u32; 3], v: [FVert; 3], s: [f64; 3]) -> (f64, f64) {
         (id[1], s[2], v[1]),
         (id[2], s[0], v[2]),
     ];
-    wv.sort_unstable_by_key(|x| x.0);
+    // Three compare-exchanges, not a sort call (an entry test costs one of
+    // these): a cell's vertex ids are distinct (the mesh drops cells that
+    // repeat one), so the order is the one any sort gives.
+    if wv[0].0 > wv[1].0 {
+        wv.swap(0, 1);
+    }
+    if wv[1].0 > wv[2].0 {
+        wv.swap(1, 2);
+    }
+    if wv[0].0 > wv[1].0 {
+        wv.swap(0, 1);
+    }
     let sum = wv[0].1 + wv[1].1 + wv[2].1;
     if sum > 0.0 {
         (
