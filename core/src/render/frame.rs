@@ -27,11 +27,10 @@
 //! item was 3% of a block 9 frame), so a worker overruns it by at most one
 //! grab, about 32 samples; items stay in level-major order but for the
 //! grab a worker holds. The tile bits of the items a worker traced are set
-//! a word at a time ([`Marks`]), for the
-//! same cache line.
+//! a word at a time ([`Marks`]), for the same cache line.
 
 use super::items::{Cursor, Items};
-use super::mode::{Floor, Pixels, Plan};
+use super::mode::{Floor, Pixels, Plan, MAX_PASSES};
 use super::optics::Optics;
 use super::plucker::Proj;
 use super::stats::Counters;
@@ -95,7 +94,7 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
     // run, the next level of a refinement): only theirs are looked at,
     // since this frame hands out each of its own items once. Found before
     // the tiles left out of the items are marked.
-    let mut held = [false; 4];
+    let mut held = [false; MAX_PASSES];
     for (li, h) in held.iter_mut().enumerate().take(plan.passes()) {
         *h = plan.tile_bit(li).is_some_and(|b| bits.any(tiles, b));
     }

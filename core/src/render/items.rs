@@ -21,7 +21,7 @@
 //! A worker takes consecutive items, so [`Cursor`] steps through them with
 //! no division; [`Items::at`] divides once for the first item of a grab.
 
-use super::mode::{Pixels, Plan};
+use super::mode::{Pixels, Plan, MAX_PASSES};
 use super::store::{TileBits, Tiles, TILE};
 use super::types::MAX_SIDE;
 
@@ -70,9 +70,6 @@ impl Pass {
         self.cols.n as usize * self.rows.n as usize
     }
 }
-
-/// Passes a plan has at most.
-const MAX_PASSES: usize = 4;
 
 /// The items of one frame.
 #[derive(Clone, Copy, Debug)]

@@ -71,10 +71,13 @@ pub(crate) enum Finish {
     },
 }
 
+/// Passes (levels) a plan has at most.
+pub(crate) const MAX_PASSES: usize = 4;
+
 /// The levels a frame traces, one pass of items per level.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Levels {
-    grids: [Level; 4],
+    grids: [Level; MAX_PASSES],
     count: usize,
     /// The tile bit of the first level (its index in the hierarchy), or
     /// `None` when the frame keeps no tile bits.
@@ -146,7 +149,7 @@ impl Plan {
 pub(crate) fn plan(mode: Mode, next_refine: impl FnOnce() -> usize) -> Plan {
     let levels = |grids: &[Level], first_bit, deadline, recon, finish| {
         let mut l = Levels {
-            grids: [level(1, 0); 4],
+            grids: [level(1, 0); MAX_PASSES],
             count: grids.len(),
             first_bit,
             deadline,
