@@ -207,7 +207,10 @@ impl Oct {
     #[inline]
     #[target_feature(enable = "avx2")]
     pub(crate) fn from_quads(lo: &Quad, hi: &Quad) -> Oct {
-        Oct([0, 1, 2, 3].map(|c| _mm256_set_m128(hi.0[c], lo.0[c])))
+        // Written out, not an array `map`: its closure is a function of its
+        // own without AVX, which the intrinsics would not inline into.
+        let c = |k: usize| _mm256_set_m128(hi.0[k], lo.0[k]);
+        Oct([c(0), c(1), c(2), c(3)])
     }
 
     /// `self + d * f`, per pixel and channel: [`Quad::lerp`] of each half.
@@ -215,7 +218,8 @@ impl Oct {
     #[target_feature(enable = "avx2")]
     pub(crate) fn lerp(self, d: Oct, f: Px) -> Oct {
         let f = _mm256_broadcastss_ps(f.0);
-        Oct([0, 1, 2, 3].map(|c| _mm256_add_ps(self.0[c], _mm256_mul_ps(d.0[c], f))))
+        let c = |k: usize| _mm256_add_ps(self.0[k], _mm256_mul_ps(d.0[k], f));
+        Oct([c(0), c(1), c(2), c(3)])
     }
 
     /// The eight pixels' 8-bit display values over `bg` (eight of the

@@ -251,7 +251,9 @@ fn quads(
     let four = |a: &[Px; TILE as usize], k: usize| {
         Quad::from_pixels(&[a[k], a[k + 1], a[k + 2], a[k + 3]])
     };
-    [0, 1, 2, 3].map(|k| (four(top, 4 * k), four(diff, 4 * k)))
+    // Written out, not an array `map`, which stayed a call a tile column.
+    let q = |k: usize| (four(top, 4 * k), four(diff, 4 * k));
+    [q(0), q(1), q(2), q(3)]
 }
 
 /// The band row's pixels `px` one by one (`top[l] + diff[l] fy` over
@@ -292,13 +294,22 @@ impl Row for OctRow<'_> {
     #[inline(always)]
     fn pack(&self, top: &[Px; TILE as usize], diff: &[Px; TILE as usize]) -> Self::Cols {
         let q = quads(top, diff);
-        // SAFETY: the row holds the token, so the CPU runs AVX2.
-        [0, 1].map(|k| unsafe {
-            (
-                Oct::from_quads(&q[2 * k].0, &q[2 * k + 1].0),
-                Oct::from_quads(&q[2 * k].1, &q[2 * k + 1].1),
-            )
-        })
+        // SAFETY: the row holds the token, so the CPU runs AVX2. Written out,
+        // not an array `map`: its closure, a function of its own without
+        // AVX, kept `from_quads` a call and the pairs copies through memory
+        // (3% of a block 9 frame's instructions).
+        unsafe {
+            [
+                (
+                    Oct::from_quads(&q[0].0, &q[1].0),
+                    Oct::from_quads(&q[0].1, &q[1].1),
+                ),
+                (
+                    Oct::from_quads(&q[2].0, &q[3].0),
+                    Oct::from_quads(&q[2].1, &q[3].1),
+                ),
+            ]
+        }
     }
     #[inline(always)]
     fn band_span(&mut self, lo: usize, top: &[Px], diff: &[Px], cols: &Self::Cols, fy: Px) {
