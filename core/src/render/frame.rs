@@ -21,11 +21,14 @@
 //! ended in: reading the counter for it too was a second trip of the line
 //! (with the tile-bit reads below and the counter's own update, about 6%
 //! of a block 9 frame in a profile). The tile bits are read only in the
-//! passes whose bits held items of an earlier frame when this one began;
-//! this frame hands out each of its own items once. The deadline is looked
-//! at before the first item of each grab that may stop (a clock read an
-//! item was 3% of a block 9 frame), so a worker overruns it by at most one
-//! grab, about 32 samples; items stay in level-major order but for the
+//! passes where some were set when this frame began (by earlier frames,
+//! or the tiles left out of earlier frames' items); this frame hands out
+//! each of its own items once. The deadline is looked at before the first
+//! item of each grab that may stop (a clock read an item was 3% of a block
+//! 9 frame), and again after as many items as a grab of the current pass
+//! holds, since a grab sized for a coarser pass may run on into a finer
+//! one: a worker overruns it by about 32 samples at most, or by one item
+//! where an item holds more; items stay in level-major order but for the
 //! grab a worker holds. The tile bits of the items a worker traced are set
 //! a word at a time ([`Marks`]), for the same cache line.
 
@@ -78,7 +81,8 @@ fn grab(plan: &Plan, li: usize) -> usize {
 
 /// Trace the items of `plan` over the frame's tiles (call inside the
 /// renderer's pool; one task per scratch). Items whose tile bit is set were
-/// traced by an earlier frame and are skipped; traced ones are marked.
+/// traced by an earlier frame and are skipped; traced ones are marked, and
+/// so are the tiles a pass has nothing in ([`Items::mark_left_out`]).
 pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
     ctx: &TileCtx<'_>,
     scratch: &[Mutex<Scratch>],
@@ -89,17 +93,22 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
 ) -> Traced {
     let tiles = ctx.tiles;
     let view = &ctx.walker.k.view;
-    let items = Items::of(plan, (view.width, view.height));
-    // The passes whose tile bits hold items of earlier frames (a resumed
-    // run, the next level of a refinement): only theirs are looked at,
-    // since this frame hands out each of its own items once. Found before
-    // the tiles left out of the items are marked.
+    let items = Items::of(plan, (view.width, view.height), tiles);
+    // The passes with tile bits set before this frame (a resumed run, the
+    // next level of a refinement): only theirs are looked at, since this
+    // frame hands out each of its own items once. Found before the tiles
+    // left out of this frame's items are marked.
     let mut held = [false; MAX_PASSES];
     for (li, h) in held.iter_mut().enumerate().take(plan.passes()) {
         *h = plan.tile_bit(li).is_some_and(|b| bits.any(tiles, b));
     }
     items.mark_left_out(plan, tiles, bits);
     let total = items.total();
+    // Each pass's grab, found once a frame.
+    let mut sizes = [1; MAX_PASSES];
+    for (li, g) in sizes.iter_mut().enumerate().take(plan.passes()) {
+        *g = grab(plan, li);
+    }
     let deadline = plan.deadline();
     let next = Counter(AtomicUsize::new(0));
     let cut = AtomicBool::new(false);
@@ -109,7 +118,8 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
         // The frame's constants, copied into the worker: captured, they are
         // read through the spawning stack, whose cache lines the shared
         // counter's updates take from under them.
-        let (items, tiles, held, deadline, plan) = (items, tiles, held, deadline, *plan);
+        let (items, tiles, held, sizes, deadline, plan) =
+            (items, tiles, held, sizes, deadline, *plan);
         let plan = &plan;
         let mut counters = Counters::default();
         let idx = rayon::current_thread_index().unwrap_or(0) % scratch.len();
@@ -125,15 +135,19 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
         let (mut at, mut end) = (0, 0);
         let mut cur = Cursor::START;
         // Whether the deadline is to be looked at before the next item
-        // traced: the first of each grab.
+        // traced: the first of each grab, and the first after as many
+        // items as a grab of the item's own pass holds (a grab sized for a
+        // coarser pass may run on into a finer one, whose items hold more
+        // samples), counted in `since`.
         let mut look = false;
+        let mut since = 0;
         let mut marks = Marks::default();
         loop {
             if at == end {
                 // The grab's size from the pass this worker's last grab
                 // ended in (not from the shared counter: reading it is one
                 // more trip of its cache line between the workers).
-                let n = grab(plan, items.pass_of(end.min(total.saturating_sub(1))));
+                let n = sizes[items.pass_of(end.min(total.saturating_sub(1)))];
                 at = next.0.fetch_add(n, Ordering::Relaxed);
                 end = (at + n).min(total);
                 look = true;
@@ -155,6 +169,9 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
                     continue;
                 }
             }
+            if since >= sizes[li] {
+                look = true;
+            }
             if let (Some((d, floor)), true) = (deadline, look) {
                 let may_stop = match floor {
                     Floor::FirstLevel => li > 0,
@@ -166,9 +183,11 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
                         break;
                     }
                     look = false;
+                    since = 0;
                 }
             }
             owed = false;
+            since += 1;
             let pixels = plan.pixels(li);
             ctx.tile::<P, O, LAZY>((tx, ty), pixels, optics, &mut guard, out, &mut counters);
             if let Some(b) = bit {

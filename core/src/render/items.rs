@@ -1,5 +1,6 @@
-//! The items of a frame: for each pass of its plan, the tiles that hold a
-//! pixel of the pass's grid, level-major and row by row.
+//! The items of a frame: for each pass of its plan, the tiles its grid
+//! lines cross (every tile holding a pixel of the pass, and a few that
+//! hold none), level-major and row by row.
 //!
 //! ## Why it looks like this
 //! A grid coarser than a tile misses most tiles: at block 9 and 1080p,
@@ -9,14 +10,17 @@
 //! items are therefore the tiles of the columns and rows a grid line
 //! crosses, found without a table: for a grid of step `s > TILE`, line `m`
 //! (pixel `m s`) lies in tile `m s / TILE`, a different tile for each `m`;
-//! for `s <= TILE`, every tile is an item. A `skip` grid can still leave
-//! an item empty (its one line crossing is on the coarser grid), which
-//! the item finds out on its own, as before.
+//! for `s <= TILE`, every tile is an item. An item can still be empty (a
+//! `skip` grid's one line crossing in it is on the coarser grid, or a
+//! partial last tile lies between two lines), which the item finds out on
+//! its own, as before.
 //!
 //! The tiles left out have nothing to trace, so a frame keeping tile bits
 //! sets theirs before the workers start ([`Items::mark_left_out`]): every
 //! reader of the bits (a resumed run, the fill of a cut frame, the
-//! refinement's next level) sees what it saw when every tile was an item.
+//! refinement's next level) sees, for every tile holding a pixel of a
+//! pass, what it saw when every tile was an item; the bits of the tiles
+//! left out say done, which for them is true from the start.
 //!
 //! A worker takes consecutive items, so [`Cursor`] steps through them with
 //! no division; [`Items::at`] divides once for the first item of a grab.
@@ -98,9 +102,10 @@ impl Cursor {
 }
 
 impl Items {
-    /// The items of `plan` over a `w x h` frame.
-    pub(crate) fn of(plan: &Plan, (w, h): (u32, u32)) -> Items {
-        let tiles = Tiles::of(w, h);
+    /// The items of `plan` over a `w x h` frame of tiles `tiles`
+    /// (`Tiles::of(w, h)`, the frame's one tile grid).
+    pub(crate) fn of(plan: &Plan, (w, h): (u32, u32), tiles: Tiles) -> Items {
+        debug_assert_eq!((tiles.x, tiles.y), (w.div_ceil(TILE), h.div_ceil(TILE)));
         let mut items = Items {
             pass: [Pass::default(); MAX_PASSES],
             passes: plan.passes().min(MAX_PASSES),
@@ -280,7 +285,7 @@ mod tests {
             let tiles = Tiles::of(w, h);
             for p in [1, 2, 3, 4, 5, 7, 9, 16, 17, 40] {
                 let plan = block_anytime(p);
-                let items = Items::of(&plan, (w, h));
+                let items = Items::of(&plan, (w, h), tiles);
                 let mut c = items.at(0);
                 let mut seen = vec![BTreeSet::new(); plan.passes()];
                 let mut last: Option<(usize, usize)> = None;
@@ -320,10 +325,20 @@ mod tests {
 
     #[test]
     fn tiles_left_out_hold_no_pixel_and_get_their_bits() {
-        let (w, h) = (1920, 1080);
+        for ((w, h), p) in [
+            ((1920, 1080), 9),
+            ((333, 217), 9),
+            ((47, 300), 5),
+            ((61, 47), 7),
+        ] {
+            left_out_at((w, h), p);
+        }
+    }
+
+    fn left_out_at((w, h): (u32, u32), p: u32) {
         let tiles = Tiles::of(w, h);
-        let plan = block_anytime(9);
-        let items = Items::of(&plan, (w, h));
+        let plan = block_anytime(p);
+        let items = Items::of(&plan, (w, h), tiles);
         let bits = TileBits::new(tiles.count());
         items.mark_left_out(&plan, tiles, &bits);
         let mut c = items.at(0);
@@ -354,16 +369,19 @@ mod tests {
                 }
             }
         }
-        // Four of five tiles of the 36 pass are left out.
+        // The 4p pass lists one tile a grid line crossing: at block 9 and
+        // 1080p, 54 x 30 of the 120 x 68 tiles.
         let out = (0..tiles.count()).filter(|&t| bits.has(t, 0)).count();
-        assert_eq!(out, tiles.count() - 54 * 30);
+        let lines = (w.div_ceil(4 * p) * h.div_ceil(4 * p)) as usize;
+        assert_eq!(out, tiles.count() - lines, "{w}x{h} p {p}");
+        assert!(out > 0, "{w}x{h} p {p}: no tile left out, nothing tested");
     }
 
     #[test]
     fn masked_and_exact_plans_list_every_tile() {
         for mode in [Mode::Masked, Mode::Exact] {
             let plan = plan(mode, || unreachable!());
-            let items = Items::of(&plan, (100, 37));
+            let items = Items::of(&plan, (100, 37), Tiles::of(100, 37));
             assert_eq!(items.total(), Tiles::of(100, 37).count());
         }
     }

@@ -561,14 +561,18 @@ mod tests {
             (200, 1),
             (490, 140),
         ] {
-            let bits = TileBits::new(grid.count());
+            let bits = TileBits::new(grid.count() + 100);
+            // Bits of other levels, and past the grid, are not `any`'s.
+            bits.set_run(0, 0, &[u64::MAX; 10], 630);
+            bits.set_run(2, 0, &[u64::MAX; 10], 630);
+            bits.set_run(1, 630, &[u64::MAX], 64);
             assert!(!bits.any(grid, 1));
             bits.set_run(1, at, &src, n);
             for t in 0..grid.count() {
                 let k = t.wrapping_sub(at);
                 let want = t >= at && k < n && src[k / 64] >> (k % 64) & 1 == 1;
                 assert_eq!(bits.has(t, 1), want, "run at {at} of {n}: tile {t}");
-                assert!(!bits.has(t, 0) && !bits.has(t, 2), "another level");
+                assert!(bits.has(t, 0) && bits.has(t, 2), "another level");
             }
             assert!(bits.any(grid, 1));
         }

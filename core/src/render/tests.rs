@@ -127,7 +127,9 @@ fn with_exact(w: u32, h: u32) -> (Renderer, Scene, Vec<[u32; 4]>) {
 fn block_anytime_is_block_when_not_cut_and_twice_the_block_when_cut_at_once() {
     let (w, h) = (61, 47);
     let (mut r, sc, _) = with_exact(w, h);
-    for p in [1u32, 2, 3, 4] {
+    // From p = 5 on the 4p grid misses tiles, which the frame leaves out
+    // of its items (`items.rs`); at 9 the 2p grid does too.
+    for p in [1u32, 2, 3, 4, 5, 9] {
         for recon in [Reconstruct::Nearest, Reconstruct::Bilinear] {
             r.render_mode(
                 &sc,
@@ -238,7 +240,9 @@ fn resumed_block_anytime_frames_trace_each_sample_once_and_end_as_the_block_fram
         )
         .unwrap()
     };
-    for p in [1u32, 2, 3] {
+    // At p = 7 the run's first pass (the 28 grid) leaves tiles out of its
+    // items, which it marks done before its first frame.
+    for p in [1u32, 2, 3, 7] {
         r.render_mode(
             &sc,
             w,

@@ -20,8 +20,9 @@
 //! - An item with no pixel in its tile ends before its bin is looked at:
 //!   its faces' boxes and lists would cost it as much as a tile with
 //!   samples. The coarse passes hand out no tile their grid lines miss
-//!   (`items.rs`), so these are the few a `skip` grid empties (at block 9,
-//!   an 18 grid tile whose one sample is on the 36 grid).
+//!   (`items.rs`), so these are the few whose one line crossing is on a
+//!   coarser pass's grid (at block 9, an 18 grid tile whose one sample is
+//!   on the 36 grid) or that a partial last tile leaves between two lines.
 //! - A tile no face's box meets, with the eye outside the mesh, can be
 //!   entered by no ray: its traced pixels get the empty ray's value
 //!   (`finish` of `start`, what the walk returns for a ray with no entry)
