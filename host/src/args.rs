@@ -8,7 +8,7 @@ use anyhow::{bail, Context};
 use std::path::Path;
 use tetcast_core::render::camera::Camera;
 use tetcast_core::render::tf::TransferFunction;
-use tetcast_core::render::MAX_SIDE;
+use tetcast_core::render::{size_in_range, MAX_SIDE};
 
 /// Parse `WxH`.
 pub fn parse_size(s: &str) -> anyhow::Result<(u32, u32)> {
@@ -23,8 +23,7 @@ pub fn parse_size(s: &str) -> anyhow::Result<(u32, u32)> {
         .trim()
         .parse()
         .with_context(|| format!("--size {s:?}: bad height"))?;
-    let sides = 1..=MAX_SIDE;
-    if !sides.contains(&w) || !sides.contains(&h) {
+    if !size_in_range(w, h) {
         bail!("--size {s:?}: each side must be in 1..={MAX_SIDE}");
     }
     Ok((w, h))

@@ -25,7 +25,7 @@ use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use tetcast_core::render::camera::{Camera, Projection};
-use tetcast_core::render::MAX_SIDE;
+use tetcast_core::render::{size_in_range, MAX_SIDE};
 
 /// The most keyframes a path may have (read or generated): 100 000, an
 /// hour of rotation at 130 degrees per second, keyed every 5 degrees.
@@ -58,8 +58,7 @@ impl CameraPath {
     /// Check sizes, times and cameras; the problem is named in the error.
     pub fn validate(&self) -> anyhow::Result<()> {
         let [w, h] = self.size;
-        let sides = 1..=MAX_SIDE;
-        if !sides.contains(&w) || !sides.contains(&h) {
+        if !size_in_range(w, h) {
             bail!("size [{w}, {h}]: each side must be in 1..={MAX_SIDE}");
         }
         if self.keyframes.is_empty() {

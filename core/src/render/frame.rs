@@ -15,7 +15,7 @@
 //!
 //! On a coarse grid an item is a few samples (three or four a tile at
 //! block 9), so a worker takes several consecutive items from the counter
-//! at once ([`grab`]): one counter access per about 32 samples, not per
+//! at once ([`Items::grab`]): one counter access per about 32 samples, not per
 //! item, whose cache line would otherwise bounce between the workers once
 //! per item. A grab's size comes from the pass the worker's last grab
 //! ended in: reading the counter for it too was a second trip of the line
@@ -33,11 +33,11 @@
 //! a word at a time ([`Marks`]), for the same cache line.
 
 use super::items::{Cursor, Items};
-use super::mode::{Floor, Pixels, Plan, MAX_PASSES};
+use super::mode::{Floor, Plan, MAX_PASSES};
 use super::optics::Optics;
 use super::plucker::Proj;
 use super::stats::Counters;
-use super::store::{Marks, SharedOut, TileBits, TILE};
+use super::store::{Marks, SharedOut, TileBits};
 use super::tile::{Scratch, TileCtx};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -59,25 +59,6 @@ pub(crate) struct Traced {
 /// take from them the line of anything they read.
 #[repr(align(128))]
 struct Counter(AtomicUsize);
-
-/// Samples a worker takes from the shared counter at once, at least: a
-/// grab of one item of a coarse pass (three or four samples a tile at
-/// block 9) would make the counter's cache line, bounced between the
-/// workers, cost as much as the item.
-const GRAB_SAMPLES: u32 = 32;
-
-/// How many consecutive items a worker takes at once in pass `li`: one
-/// for the passes of [`GRAB_SAMPLES`] samples a tile or more, up to 16 for
-/// the coarsest grids.
-fn grab(plan: &Plan, li: usize) -> usize {
-    match plan.pixels(li) {
-        Pixels::Grid(l) => {
-            let per_side = TILE.div_ceil(l.step.max(1));
-            GRAB_SAMPLES.div_ceil(per_side * per_side).clamp(1, 16) as usize
-        }
-        Pixels::Masked => 1,
-    }
-}
 
 /// Trace the items of `plan` over the frame's tiles (call inside the
 /// renderer's pool; one task per scratch). Items whose tile bit is set were
@@ -104,11 +85,6 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
     }
     items.mark_left_out(plan, tiles, bits);
     let total = items.total();
-    // Each pass's grab, found once a frame.
-    let mut sizes = [1; MAX_PASSES];
-    for (li, g) in sizes.iter_mut().enumerate().take(plan.passes()) {
-        *g = grab(plan, li);
-    }
     let deadline = plan.deadline();
     let next = Counter(AtomicUsize::new(0));
     let cut = AtomicBool::new(false);
@@ -118,8 +94,7 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
         // The frame's constants, copied into the worker: captured, they are
         // read through the spawning stack, whose cache lines the shared
         // counter's updates take from under them.
-        let (items, tiles, held, sizes, deadline, plan) =
-            (items, tiles, held, sizes, deadline, *plan);
+        let (items, tiles, held, deadline, plan) = (items, tiles, held, deadline, *plan);
         let plan = &plan;
         let mut counters = Counters::default();
         let idx = rayon::current_thread_index().unwrap_or(0) % scratch.len();
@@ -147,7 +122,7 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
                 // The grab's size from the pass this worker's last grab
                 // ended in (not from the shared counter: reading it is one
                 // more trip of its cache line between the workers).
-                let n = sizes[items.pass_of(end.min(total.saturating_sub(1)))];
+                let n = items.grab(items.pass_of(end.min(total.saturating_sub(1))));
                 at = next.0.fetch_add(n, Ordering::Relaxed);
                 end = (at + n).min(total);
                 look = true;
@@ -169,7 +144,7 @@ pub(crate) fn trace_items<P: Proj, O: Optics, const LAZY: bool>(
                     continue;
                 }
             }
-            if since >= sizes[li] {
+            if since >= items.grab(li) {
                 look = true;
             }
             if let (Some((d, floor)), true) = (deadline, look) {

@@ -61,12 +61,29 @@ impl Axis {
     }
 }
 
-/// One pass's items: the tiles of `cols x rows`, numbered from `first`.
+/// Samples a worker takes from the shared counter at once, at least: a
+/// grab of one item of a coarse pass (three or four samples a tile at
+/// block 9) would make the counter's cache line, bounced between the
+/// workers, cost as much as the item.
+const GRAB_SAMPLES: u32 = 32;
+
+/// How many consecutive items a worker takes at once in a pass of grid
+/// spacing `step` (1 for every pixel, or a mask): one for the passes of
+/// [`GRAB_SAMPLES`] samples a tile or more, up to 16 for the coarsest
+/// grids.
+fn grab(step: u32) -> usize {
+    let per_side = TILE.div_ceil(step.max(1));
+    GRAB_SAMPLES.div_ceil(per_side * per_side).clamp(1, 16) as usize
+}
+
+/// One pass's items: the tiles of `cols x rows`, numbered from `first`,
+/// handed out `grab` at a time.
 #[derive(Clone, Copy, Debug, Default)]
 struct Pass {
     first: usize,
     cols: Axis,
     rows: Axis,
+    grab: usize,
 }
 
 impl Pass {
@@ -120,6 +137,7 @@ impl Items {
                 first: items.total,
                 cols: Axis::new(w, tiles.x, step),
                 rows: Axis::new(h, tiles.y, step),
+                grab: grab(step),
             };
             items.total += pass.count();
             items.pass[li] = pass;
@@ -130,6 +148,12 @@ impl Items {
     /// Number of items.
     pub(crate) fn total(&self) -> usize {
         self.total
+    }
+
+    /// How many consecutive items of pass `li` a worker takes at once.
+    #[inline(always)]
+    pub(crate) fn grab(&self, li: usize) -> usize {
+        self.pass[li].grab
     }
 
     /// The pass item `item` (`< total`) belongs to.

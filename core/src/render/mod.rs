@@ -99,7 +99,8 @@ pub use renderer::Renderer;
 pub use stats::FrameStats;
 pub use store::TILE;
 pub use types::{
-    Mode, OpticsKind, Output, Quantity, Reconstruct, RenderError, RenderOptions, Scene, MAX_SIDE,
+    size_in_range, Mode, OpticsKind, Output, Quantity, Reconstruct, RenderError, RenderOptions,
+    Scene, MAX_SIDE,
 };
 
 #[cfg(test)]

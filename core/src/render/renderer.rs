@@ -35,7 +35,8 @@ use super::store::{cell_of, Projected, Run, SampleStore, Samples, Shading, TileB
 use super::tf::TransferFunction;
 use super::tile::TileCtx;
 use super::types::{
-    Mode, OpticsKind, Output, Quantity, Reconstruct, RenderError, RenderOptions, Scene, MAX_SIDE,
+    size_in_range, Mode, OpticsKind, Output, Quantity, Reconstruct, RenderError, RenderOptions,
+    Scene,
 };
 use super::vcache::{FrameK, VertexCache};
 use super::walk::Walker;
@@ -98,8 +99,7 @@ impl Renderer {
         if mesh.tet_count() >= MAX_CELLS as usize {
             return Err(RenderError::TooLarge(mesh.tet_count()));
         }
-        let sides = 1..=MAX_SIDE;
-        if !sides.contains(&opts.max_width) || !sides.contains(&opts.max_height) {
+        if !size_in_range(opts.max_width, opts.max_height) {
             return Err(RenderError::Capacity {
                 w: opts.max_width,
                 h: opts.max_height,

@@ -217,6 +217,13 @@ impl Default for RenderOptions {
 /// boxes' `u16` and the sample store's exact division.
 pub const MAX_SIDE: u32 = 16384;
 
+/// Whether a `w x h` image is one a renderer can take: each side in
+/// `1..=MAX_SIDE`.
+pub fn size_in_range(w: u32, h: u32) -> bool {
+    let sides = 1..=MAX_SIDE;
+    sides.contains(&w) && sides.contains(&h)
+}
+
 /// Errors from the renderer.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
