@@ -17,6 +17,22 @@ use super::store::TILE;
 // A row of a tile is one `Cols`.
 const _: () = assert!(TILE == 16);
 
+/// For each step below [`TILE`], the offsets in `0..16` that are its
+/// multiples.
+const STEP_MULTIPLES: [u16; TILE as usize] = {
+    let mut t = [0u16; TILE as usize];
+    let mut s = 1;
+    while s < TILE as usize {
+        let mut k = 0;
+        while k < TILE as usize {
+            t[s] |= 1 << k;
+            k += s;
+        }
+        s += 1;
+    }
+    t
+};
+
 /// A set of offsets in `0..16` along a tile's edge, one bit each.
 #[derive(Clone, Copy, Default, Debug, PartialEq, Eq)]
 pub(crate) struct Cols(u16);
@@ -33,15 +49,20 @@ impl Cols {
     }
 
     /// The offsets `k` in `0..len` (`len <= 16`) whose coordinate
-    /// `origin + k` is a multiple of `step` (at least 1).
+    /// `origin + k` is a multiple of `step` (at least 1): the multiples of
+    /// `step` from offset 0, shifted to the first one in the tile, with
+    /// one remainder and no loop (an item asks for four of these).
+    #[inline(always)]
     fn multiples(origin: u32, len: u32, step: u32) -> Cols {
-        let mut c = Cols::NONE;
-        let mut x = origin.div_ceil(step) * step;
-        while x < origin + len {
-            c.0 |= 1 << (x - origin);
-            x += step;
+        debug_assert!(step >= 1 && len <= TILE);
+        let r = origin % step;
+        let first = if r == 0 { 0 } else { step - r };
+        if first >= len {
+            return Cols::NONE;
         }
-        c
+        let from_zero = if step < TILE { STEP_MULTIPLES[step as usize] } else { 1 };
+        let inside = (1u32 << len) - 1;
+        Cols(((u32::from(from_zero) << first) & inside) as u16)
     }
 
     /// Whether offset `k` is in the set.
@@ -266,6 +287,23 @@ mod tests {
                 prop_assert!(!cut.is_empty());
             }
             prop_assert_eq!(cut, inside);
+        }
+    }
+
+    /// Every origin, length and step of a tile's edge against the
+    /// multiples counted one by one.
+    #[test]
+    fn multiples_are_the_offsets_on_the_grid() {
+        for step in 1..=40u32 {
+            for origin in 0..400u32 {
+                for len in 1..=TILE {
+                    let want = (0..len)
+                        .filter(|k| (origin + k) % step == 0)
+                        .fold(0u16, |m, k| m | 1 << k);
+                    let got = Cols::multiples(origin, len, step);
+                    assert_eq!(got, Cols(want), "origin {origin} len {len} step {step}");
+                }
+            }
         }
     }
 
