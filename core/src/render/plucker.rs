@@ -67,6 +67,23 @@ pub struct FVert {
     pub s: f64,
 }
 
+/// What a face crossing takes from a vertex: its depth and scalar.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Zs {
+    /// Camera Z.
+    pub z: f64,
+    /// Scalar.
+    pub s: f64,
+}
+
+impl FVert {
+    /// The vertex's depth and scalar.
+    #[inline(always)]
+    pub fn zs(&self) -> Zs {
+        Zs { z: self.z, s: self.s }
+    }
+}
+
 /// A projection, as a type, so the walk is monomorphised per projection.
 pub trait Proj: Copy + Send + Sync + 'static {
     /// Whether rays share the eye as origin.
@@ -251,16 +268,16 @@ pub fn tolerance(m: f64, xy: f64) -> f64 {
 /// side of the edge opposite it.
 #[inline(always)]
 pub fn hit(p: &FVert, q: &FVert, r: &FVert, spq: f64, sqr: f64, srp: f64) -> (f64, f64) {
-    hit_sum(p, q, r, spq, sqr, srp, sqr + srp + spq)
+    hit_sum(p.zs(), q.zs(), r.zs(), spq, sqr, srp, sqr + srp + spq)
 }
 
 /// [`hit`] with the sum of the three sides given (in any order), for a
 /// caller that has it already.
 #[inline(always)]
 pub fn hit_sum(
-    p: &FVert,
-    q: &FVert,
-    r: &FVert,
+    p: Zs,
+    q: Zs,
+    r: Zs,
     spq: f64,
     sqr: f64,
     srp: f64,

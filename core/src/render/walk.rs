@@ -8,9 +8,17 @@
 //!   step's critical path), and one new vertex, takes that vertex's offset from the ray
 //!   ([`plucker::rel`]: two products) and evaluates three Plücker sides as
 //!   2D crosses of offsets (two products each); the entry face's three
-//!   sides, vertices and offsets are carried in registers from the previous
-//!   step, and the vertex replaced in place keeps the triple a positive
-//!   cycle, so only two sides change.
+//!   sides, vertex ids, offsets, depths and scalars are carried from the
+//!   previous step, and the vertex replaced in place keeps the triple a
+//!   positive cycle, so only two sides change.
+//! - The triple's frame coordinates are not carried: a side needs only the
+//!   offsets, a crossing only depths and scalars ([`Zs`]), and the rare
+//!   side the filter cannot decide fetches its vertex again by id
+//!   ([`Walker::side_to`]). Carrying all four coordinates of each vertex
+//!   as well kept more state than the registers hold, and every exit
+//!   branch copied it through the stack; the smaller state takes 4% fewer
+//!   instructions a step. The slots are masked to `0..4` where they are
+//!   read, which spares two bounds checks a step.
 //! - A step whose entry and exit faces are crossed at one point of their
 //!   shared edge (the shared edge's side was too close for the filter,
 //!   [`plucker::near_edge`]: the ray runs through that edge or a vertex of
@@ -41,7 +49,7 @@ use super::cells::{BFace, CellSlices};
 use super::cpu::Isa;
 use super::near::{Near, SKELETON_NEAR};
 use super::optics::Optics;
-use super::plucker::{self, near_edge, rel, side, FVert, Proj, Ray, Rel, Side};
+use super::plucker::{self, near_edge, rel, side, FVert, Proj, Ray, Rel, Side, Zs};
 use super::project::ZMIN;
 use super::stats::Counters;
 use super::tf::TransferFunction;
@@ -68,7 +76,10 @@ struct Walk {
     cell: u32,
     slot: usize,
     id: [u32; 3],
-    v: [FVert; 3],
+    /// The triple's depths and scalars: all a step needs of its vertices
+    /// besides their offsets (the rare exact side fetches the vertex again
+    /// by id), so the state a step carries stays small.
+    zs: [Zs; 3],
     /// The triple's offsets from the ray.
     r: [Rel; 3],
     /// Sides `s(a,b)`, `s(b,c)`, `s(c,a)`, all positive.
@@ -181,7 +192,7 @@ impl Walker<'_> {
                         cell: f.cell,
                         slot: f.slot as usize,
                         id: f.v,
-                        v: p,
+                        zs: p.map(|q| q.zs()),
                         r,
                         s,
                         t_in: e.t,
@@ -281,7 +292,8 @@ impl Walker<'_> {
             if LAZY && self.vc.first_reach(cur, self.k.epoch) {
                 c.cells += 1;
             }
-            let vid = self.cells.vert(cur, slot);
+            // `& 3` says what the slot is (0..4), sparing a bounds check.
+            let vid = self.cells.vert(cur, slot & 3);
             let v = self.vc.fetch::<LAZY>(vid, &self.k, counted);
             let rv = rel::<P>(ray, &v);
             // An entry face with all three sides too close to call holds
@@ -291,9 +303,9 @@ impl Walker<'_> {
             let flat_in = w.s[0] + w.s[1] + w.s[2] < DEGENERATE;
             // Sides of the edges from the new vertex to the entry triple.
             let sv = [
-                side::<P>(ray, &v, rv, &w.v[0], w.r[0], tol),
-                side::<P>(ray, &v, rv, &w.v[1], w.r[1], tol),
-                side::<P>(ray, &v, rv, &w.v[2], w.r[2], tol),
+                self.side_to::<P, LAZY>(ray, &v, rv, (w.id[0], w.r[0]), tol, counted),
+                self.side_to::<P, LAZY>(ray, &v, rv, (w.id[1], w.r[1]), tol, counted),
+                self.side_to::<P, LAZY>(ray, &v, rv, (w.id[2], w.r[2]), tol, counted),
             ];
             // The exit face is the other face the line passes through: the
             // one opposite triple vertex k, made of v and the other two.
@@ -307,7 +319,7 @@ impl Walker<'_> {
                 w.s[0] = sv[1];
                 shared = w.s[1];
                 w.id[0] = vid;
-                w.v[0] = v;
+                w.zs[0] = v.zs();
                 w.r[0] = rv;
             } else if sv[2] > 0.0 && sv[0] < 0.0 {
                 opp = w.id[1];
@@ -315,7 +327,7 @@ impl Walker<'_> {
                 w.s[1] = sv[2];
                 shared = w.s[2];
                 w.id[1] = vid;
-                w.v[1] = v;
+                w.zs[1] = v.zs();
                 w.r[1] = rv;
             } else if sv[0] > 0.0 && sv[1] < 0.0 {
                 opp = w.id[2];
@@ -323,7 +335,7 @@ impl Walker<'_> {
                 w.s[2] = sv[0];
                 shared = w.s[0];
                 w.id[2] = vid;
-                w.v[2] = v;
+                w.zs[2] = v.zs();
                 w.r[2] = rv;
             } else {
                 steps -= 1;
@@ -341,7 +353,7 @@ impl Walker<'_> {
                 (t_in, s_in)
             } else {
                 let (z, s_out) =
-                    plucker::hit_sum(&w.v[0], &w.v[1], &w.v[2], w.s[0], w.s[1], w.s[2], sum);
+                    plucker::hit_sum(w.zs[0], w.zs[1], w.zs[2], w.s[0], w.s[1], w.s[2], sum);
                 (z * ray.t_scale, s_out)
             };
             // Clip to the part in front of the ray origin.
@@ -358,8 +370,12 @@ impl Walker<'_> {
                 break Outcome::Done;
             }
             // The cell slot of the vertex opposite the exit face.
-            let jslot =
-                (cv[1] == opp) as usize + 2 * (cv[2] == opp) as usize + 3 * (cv[3] == opp) as usize;
+            // Opp is one of the four (a vertex of the entry face), so at
+            // most one term is set; `& 3` spares the bounds check.
+            let jslot = ((cv[1] == opp) as usize
+                + 2 * (cv[2] == opp) as usize
+                + 3 * (cv[3] == opp) as usize)
+                & 3;
             let nb = self.cells.neighbor(cur, jslot);
             let t_next = t_out.max(t_in);
             let Some((next, back)) = nb.get() else {
@@ -372,6 +388,45 @@ impl Walker<'_> {
         };
         c.segments += steps as u64;
         out
+    }
+
+    /// [`side`] of the edge from the new vertex `v` (offset `rv`) to the
+    /// triple vertex `id` (offset `r`): the fast product inline, and for
+    /// the rare product the filter cannot decide, the vertex fetched again
+    /// by id (the same frame coordinates, bit for bit) for the exact sign.
+    #[inline(always)]
+    fn side_to<P: Proj, const LAZY: bool>(
+        &self,
+        ray: &Ray,
+        v: &FVert,
+        rv: Rel,
+        (id, r): (u32, Rel),
+        tol: f64,
+        counted: &mut u64,
+    ) -> Side {
+        let x = rv[0] * r[1] - rv[1] * r[0];
+        if x.abs() > tol {
+            x
+        } else {
+            self.side_exact::<P, LAZY>(ray, (v.x, v.y, v.z), rv, (id, r), counted)
+        }
+    }
+
+    /// The cold half of [`Self::side_to`]; the new vertex comes as scalars,
+    /// so the walk need not give it an address.
+    #[cold]
+    #[inline(never)]
+    fn side_exact<P: Proj, const LAZY: bool>(
+        &self,
+        ray: &Ray,
+        (x, y, z): (f64, f64, f64),
+        rv: Rel,
+        (id, r): (u32, Rel),
+        counted: &mut u64,
+    ) -> Side {
+        let v = FVert { x, y, z, s: 0.0 };
+        let b = self.vc.fetch::<LAZY>(id, &self.k, counted);
+        side::<P>(ray, &v, rv, &b, r, self.k.tol)
     }
 
     /// The walk state of a ray whose origin lies inside the mesh, or `None`.
@@ -441,7 +496,7 @@ impl Walker<'_> {
                         cell: ci,
                         slot: k,
                         id: lf.map(|x| cell.v[x]),
-                        v: lf.map(|x| p[x]),
+                        zs: lf.map(|x| p[x].zs()),
                         r: lf.map(|x| pr[x]),
                         s,
                         t_in,
