@@ -80,7 +80,10 @@ impl FVert {
     /// The vertex's depth and scalar.
     #[inline(always)]
     pub fn zs(&self) -> Zs {
-        Zs { z: self.z, s: self.s }
+        Zs {
+            z: self.z,
+            s: self.s,
+        }
     }
 }
 
@@ -274,15 +277,7 @@ pub fn hit(p: &FVert, q: &FVert, r: &FVert, spq: f64, sqr: f64, srp: f64) -> (f6
 /// [`hit`] with the sum of the three sides given (in any order), for a
 /// caller that has it already.
 #[inline(always)]
-pub fn hit_sum(
-    p: Zs,
-    q: Zs,
-    r: Zs,
-    spq: f64,
-    sqr: f64,
-    srp: f64,
-    sum: f64,
-) -> (f64, f64) {
+pub fn hit_sum(p: Zs, q: Zs, r: Zs, spq: f64, sqr: f64, srp: f64, sum: f64) -> (f64, f64) {
     let (wp, wq, wr) = (sqr, srp, spq);
     // Sides of a crossed face are all positive (see [`Side`]), so the sum is.
     debug_assert!(sum > 0.0);

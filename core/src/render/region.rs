@@ -60,7 +60,11 @@ impl Cols {
         if first >= len {
             return Cols::NONE;
         }
-        let from_zero = if step < TILE { STEP_MULTIPLES[step as usize] } else { 1 };
+        let from_zero = if step < TILE {
+            STEP_MULTIPLES[step as usize]
+        } else {
+            1
+        };
         let inside = (1u32 << len) - 1;
         Cols(((u32::from(from_zero) << first) & inside) as u16)
     }
@@ -210,6 +214,15 @@ impl Region {
                 f(r, c);
             }
         }
+    }
+
+    /// The traced pixels as `(row, column)` in the tile, in the order of
+    /// [`Self::each`].
+    #[inline(always)]
+    pub(crate) fn pixels(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
+        self.rows_any
+            .iter()
+            .flat_map(move |r| self.rows[r as usize].iter().map(move |c| (r, c)))
     }
 
     /// The part of pixel box `[b0, b2] x [b1, b3]` (inclusive) that holds
