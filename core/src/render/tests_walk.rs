@@ -1,6 +1,7 @@
 //! The walk's own cases, whole frames on small meshes: media too thick
 //! for the integral's naive form, a ray that only touches the mesh at its
-//! origin, and the walk's two compilations (`cpu::Isa`) frame for frame.
+//! origin, the walk's two compilations (`cpu::Isa`) frame for frame, and
+//! rays walked two at a time against each ray alone.
 
 use super::camera::{Camera, Projection};
 use super::tests::{bits, ea_scene, grid, persp, scene};
@@ -195,4 +196,109 @@ fn frames_are_the_same_bit_for_bit_on_either_instruction_set() {
             assert!(a == b, "scene {k}, lazy {lazy}");
         }
     }
+}
+
+/// Two unit grids side by side with a gap between them along x, so that a
+/// ray along x leaves the mesh and enters it again.
+fn two_blocks(n: usize) -> Mesh {
+    let a = grid(n);
+    let shift = Vec3::new(1.5, 0.0, 0.0);
+    let nv = a.vertex_count() as u32;
+    let positions: Vec<Vec3> = a
+        .positions()
+        .iter()
+        .copied()
+        .chain(a.positions().iter().map(|&p| p + shift))
+        .collect();
+    let tets = a
+        .tets()
+        .iter()
+        .copied()
+        .chain(a.tets().iter().map(|t| t.map(|v| crate::VertId(v.0 + nv))))
+        .collect();
+    let s = positions.iter().map(|p| p.x + 2.0 * p.y - p.z).collect();
+    Mesh::new(MeshParts {
+        positions,
+        tets,
+        fields: vec![Field::new("s", s)],
+        warnings: vec![],
+    })
+    .unwrap()
+}
+
+#[test]
+fn a_ray_traced_beside_others_is_the_ray_traced_alone() {
+    // The walk runs two rays at once, a lane refilled as its ray ends; each
+    // ray must come out as it does alone (its tile holding nothing else),
+    // value and counts. Cases: rays that leave and re-enter, an eye inside
+    // the mesh (near starts), early termination, and lazy vertices.
+    let m = two_blocks(3);
+    let (w, h) = (24, 16);
+    let tf = TransferFunction::from_points(&[
+        [-1.0, 1.0, 0.0, 0.0, 0.5],
+        [1.0, 0.0, 1.0, 0.0, 3.0],
+        [3.0, 0.0, 0.0, 1.0, 0.2],
+    ])
+    .unwrap();
+    let along_x = |eye: [f64; 3]| Camera {
+        eye,
+        target: [eye[0] + 1.0, 0.5, 0.5],
+        up: [0.0, 0.0, 1.0],
+        projection: Projection::Perspective { fov_y_deg: 60.0 },
+    };
+    let (mut reentered, mut inside) = (false, false);
+    for (cam, eps, lazy) in [
+        (along_x([-1.0, 0.5, 0.5]), None, false),
+        (along_x([0.3, 0.45, 0.55]), None, false),
+        (along_x([-1.0, 0.5, 0.5]), Some(0.6), true),
+    ] {
+        let sc = Scene {
+            camera: cam,
+            tf: tf.clone(),
+            ..ea_scene(cam)
+        };
+        let opts = RenderOptions {
+            max_width: w,
+            max_height: h,
+            lazy,
+            ..Default::default()
+        };
+        let mut r = Renderer::new(&m, opts).unwrap();
+        let sc = Scene { eps, ..sc };
+        r.mask_mut(w, h).fill(1);
+        let all = r.render_mode(&sc, w, h, Mode::Masked).unwrap();
+        assert_eq!(all.walk_failures, 0);
+        let whole: Vec<[u32; 4]> = (0..h)
+            .flat_map(|j| (0..w).map(move |i| (i, j)))
+            .map(|(i, j)| r.samples_at(i, j).map(f32::to_bits))
+            .collect();
+        let (mut segments, mut reentries, mut hit) = (0, 0, 0);
+        for j in 0..h {
+            for i in 0..w {
+                let mask = r.mask_mut(w, h);
+                mask.fill(0);
+                mask[(j * w + i) as usize] = 1;
+                let one = r.render_mode(&sc, w, h, Mode::Masked).unwrap();
+                assert_eq!(one.rays_traced, 1);
+                let got = r.samples_at(i, j).map(f32::to_bits);
+                assert_eq!(
+                    got,
+                    whole[(j * w + i) as usize],
+                    "({i}, {j}) {eps:?} {lazy}"
+                );
+                segments += one.segments;
+                reentries += one.reentries;
+                hit += one.rays_hit;
+            }
+        }
+        assert_eq!(
+            (segments, reentries, hit),
+            (all.segments, all.reentries, all.rays_hit)
+        );
+        assert!(all.rays_hit > 0);
+        reentered |= all.reentries > 0;
+        inside |= all.near_cells > 0;
+    }
+    assert!(reentered, "some rays leave the mesh and enter it again");
+    assert!(inside, "an eye inside the mesh starts rays in its cells");
 }
