@@ -226,14 +226,44 @@ fn two_blocks(n: usize) -> Mesh {
     .unwrap()
 }
 
+/// What one frame of [`a_ray_traced_beside_others_is_the_ray_traced_alone`]
+/// counted.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct Counts {
+    segments: u64,
+    reentries: u64,
+    hit: u64,
+    failures: u64,
+}
+
+impl Counts {
+    fn of(st: &FrameStats) -> Counts {
+        Counts {
+            segments: st.segments,
+            reentries: st.reentries,
+            hit: st.rays_hit,
+            failures: st.walk_failures,
+        }
+    }
+
+    fn add(&mut self, o: Counts) {
+        self.segments += o.segments;
+        self.reentries += o.reentries;
+        self.hit += o.hit;
+        self.failures += o.failures;
+    }
+}
+
 #[test]
 fn a_ray_traced_beside_others_is_the_ray_traced_alone() {
     // The walk runs two rays at once, a lane refilled as its ray ends; each
-    // ray must come out as it does alone (its tile holding nothing else),
-    // value and counts. Cases: rays that leave and re-enter, an eye inside
-    // the mesh (near starts), early termination, and lazy vertices.
+    // ray must come out as it does alone (the only pixel of its frame),
+    // value bits and counts. Cases: rays that leave and re-enter, an eye
+    // inside the mesh (near starts, then re-entries), early termination,
+    // failed walks (a tiny step limit), and rays along grid lines (the
+    // exact sides) with lazy vertices.
     let m = two_blocks(3);
-    let (w, h) = (24, 16);
+    let (w, h) = (25, 17);
     let tf = TransferFunction::from_points(&[
         [-1.0, 1.0, 0.0, 0.0, 0.5],
         [1.0, 0.0, 1.0, 0.0, 3.0],
@@ -242,63 +272,90 @@ fn a_ray_traced_beside_others_is_the_ray_traced_alone() {
     .unwrap();
     let along_x = |eye: [f64; 3]| Camera {
         eye,
-        target: [eye[0] + 1.0, 0.5, 0.5],
+        target: [eye[0] + 1.0, eye[1], eye[2]],
         up: [0.0, 0.0, 1.0],
         projection: Projection::Perspective { fov_y_deg: 60.0 },
     };
-    let (mut reentered, mut inside) = (false, false);
-    for (cam, eps, lazy) in [
-        (along_x([-1.0, 0.5, 0.5]), None, false),
-        (along_x([0.3, 0.45, 0.55]), None, false),
-        (along_x([-1.0, 0.5, 0.5]), Some(0.6), true),
-    ] {
+    // A grid line of the mesh (its f32 coordinate), which the centre
+    // pixel's ray runs along.
+    let third = f64::from(1.0f32 / 3.0);
+    let outside = along_x([-1.0, 0.5, 0.5]);
+    let cases = [
+        ("re-entries", outside, None, false, 1 << 20),
+        (
+            "eye inside",
+            along_x([0.3, 0.45, 0.55]),
+            None,
+            false,
+            1 << 20,
+        ),
+        ("early termination", outside, Some(0.6), true, 1 << 20),
+        ("step limit", outside, None, false, 3),
+        (
+            "grid lines",
+            along_x([-1.0, third, third]),
+            None,
+            true,
+            1 << 20,
+        ),
+    ];
+    let mut frames = Vec::new();
+    for (name, cam, eps, lazy, step_limit) in cases {
         let sc = Scene {
             camera: cam,
             tf: tf.clone(),
+            eps,
             ..ea_scene(cam)
         };
         let opts = RenderOptions {
             max_width: w,
             max_height: h,
             lazy,
+            step_limit,
             ..Default::default()
         };
         let mut r = Renderer::new(&m, opts).unwrap();
-        let sc = Scene { eps, ..sc };
         r.mask_mut(w, h).fill(1);
         let all = r.render_mode(&sc, w, h, Mode::Masked).unwrap();
-        assert_eq!(all.walk_failures, 0);
         let whole: Vec<[u32; 4]> = (0..h)
             .flat_map(|j| (0..w).map(move |i| (i, j)))
             .map(|(i, j)| r.samples_at(i, j).map(f32::to_bits))
             .collect();
-        let (mut segments, mut reentries, mut hit) = (0, 0, 0);
+        let mut alone = Counts::default();
         for j in 0..h {
             for i in 0..w {
                 let mask = r.mask_mut(w, h);
                 mask.fill(0);
                 mask[(j * w + i) as usize] = 1;
+                // The frame must write the pixel, not leave the last one's.
+                r.sample_store.set(i, j, [f32::NAN; 4]);
                 let one = r.render_mode(&sc, w, h, Mode::Masked).unwrap();
                 assert_eq!(one.rays_traced, 1);
                 let got = r.samples_at(i, j).map(f32::to_bits);
-                assert_eq!(
-                    got,
-                    whole[(j * w + i) as usize],
-                    "({i}, {j}) {eps:?} {lazy}"
-                );
-                segments += one.segments;
-                reentries += one.reentries;
-                hit += one.rays_hit;
+                assert_eq!(got, whole[(j * w + i) as usize], "{name}: ({i}, {j})");
+                alone.add(Counts::of(&one));
             }
         }
-        assert_eq!(
-            (segments, reentries, hit),
-            (all.segments, all.reentries, all.rays_hit)
-        );
-        assert!(all.rays_hit > 0);
-        reentered |= all.reentries > 0;
-        inside |= all.near_cells > 0;
+        let all = Counts::of(&all);
+        assert_eq!(alone, all, "{name}");
+        assert!(all.hit > 0, "{name}");
+        frames.push(all);
     }
-    assert!(reentered, "some rays leave the mesh and enter it again");
-    assert!(inside, "an eye inside the mesh starts rays in its cells");
+    let [re, inside, early, limit, lines] = frames[..] else {
+        panic!("five cases");
+    };
+    assert!(
+        re.reentries > 0,
+        "some rays leave the mesh and enter it again"
+    );
+    assert!(
+        inside.reentries > 0 && inside.hit > 0,
+        "rays that start in the eye's cell leave it and enter the other block"
+    );
+    assert!(early.segments < re.segments, "early termination stops rays");
+    assert!(limit.failures > 0 && limit.segments < re.segments);
+    assert_eq!(
+        (re.failures, inside.failures, early.failures, lines.failures),
+        (0, 0, 0, 0)
+    );
 }

@@ -193,7 +193,8 @@ impl TileCtx<'_> {
         let wk = &self.walker;
         if !overflow {
             // Every pixel's entries are in place: trace them two at a time,
-            // in the region's order.
+            // started in the region's order (they end, and are written, in
+            // any order).
             let (counts, rays, sorted) = (&sc.count, &sc.rays, &sc.sorted);
             let (mut traced, mut entries) = (0u64, 0u64);
             let mut px = reg.pixels();

@@ -39,8 +39,8 @@
 //!   the baseline and, where the CPU has it, for AVX2 ([`Isa`], found once
 //!   per renderer; the same IEEE operations, so the same bits), whose
 //!   three-operand instructions spare the two-operand forms' register
-//!   copies; segments are counted in a local
-//!   and added once per walk.
+//!   copies; a walk's segments are counted in its lane and added once the
+//!   walk ends.
 //! - A worker walks two rays at once ([`Walker::trace_lanes`]): a step of
 //!   one, then a step of the other, so the loads and the unpredictable
 //!   exit branch of one ray overlap the other's; a ray that is done is
@@ -203,8 +203,11 @@ impl Walker<'_> {
     /// turn, a lane refilled as soon as its ray is done. Each ray runs
     /// exactly the operations, in the same order, that it runs alone; only
     /// the rays' steps are interleaved, so that one ray's loads and branches
-    /// resolve while another's run. Compiled for the frame's instruction
-    /// set ([`Isa`]).
+    /// resolve while another's run. The loop of steps is compiled for the
+    /// frame's instruction set ([`Isa`]); a lane's setup (a ray's near start
+    /// or first entry, [`Self::next_lane`]) is out of line, in the
+    /// baseline, as the trace around the walk was before (the same
+    /// operations either way, so the same bits).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn trace_lanes<'e, P: Proj, O: Optics, const LAZY: bool>(
         &self,
@@ -266,8 +269,8 @@ impl Walker<'_> {
         // kept them in memory, and a lane's steps handled in turn with its
         // outcome (rather than both steps, then both outcomes) ran 20%
         // slower than one ray at a time.
-        let mut l0 = self.start::<P, O, LAZY>(&mut next, &mut write, optics, c, counted);
-        let mut l1 = self.start::<P, O, LAZY>(&mut next, &mut write, optics, c, counted);
+        let mut l0 = self.next_lane::<P, O, LAZY>(&mut next, &mut write, optics, c, counted);
+        let mut l1 = self.next_lane::<P, O, LAZY>(&mut next, &mut write, optics, c, counted);
         // Both lanes walking: a step of each, then what their outcomes ask.
         while let (Some(a), Some(b)) = (l0.as_mut(), l1.as_mut()) {
             let oa = self.step::<P, O, LAZY>(
@@ -329,6 +332,7 @@ impl Walker<'_> {
         c: &mut Counters,
         counted: &mut u64,
     ) {
+        // Called only for a lane that just took a step, so never `None`.
         let Some(lane) = l else { return };
         c.segments += u64::from(lane.steps);
         lane.steps = 0;
@@ -346,9 +350,9 @@ impl Walker<'_> {
         match again {
             Some(w) => lane.w = w,
             None => {
-                let t = lane.trip;
-                write(t.job.i, t.job.j, self.finish::<O>(&t, optics, c));
-                *l = self.start::<P, O, LAZY>(next, write, optics, c, counted);
+                let t = &lane.trip;
+                write(t.job.i, t.job.j, self.value::<O>(t, optics, c));
+                *l = self.next_lane::<P, O, LAZY>(next, write, optics, c, counted);
             }
         }
     }
@@ -356,7 +360,7 @@ impl Walker<'_> {
     /// The next ray of `next` that walks, as a lane: rays that enter
     /// nothing are finished (and written) on the way.
     #[inline(never)]
-    fn start<'e, P: Proj, O: Optics, const LAZY: bool>(
+    fn next_lane<'e, P: Proj, O: Optics, const LAZY: bool>(
         &self,
         next: &mut impl FnMut() -> Option<RayJob<'e>>,
         write: &mut impl FnMut(u32, u32, [f32; 4]),
@@ -386,7 +390,7 @@ impl Walker<'_> {
             };
             match w {
                 Some(w) => return Some(Lane { trip, w, steps: 0 }),
-                None => write(job.i, job.j, self.finish::<O>(&trip, optics, c)),
+                None => write(job.i, job.j, self.value::<O>(&trip, optics, c)),
             }
         }
         None
@@ -441,7 +445,7 @@ impl Walker<'_> {
 
     /// A finished ray's value.
     #[inline(always)]
-    fn finish<O: Optics>(&self, trip: &Trip<'_, O::Acc>, optics: O, c: &mut Counters) -> [f32; 4] {
+    fn value<O: Optics>(&self, trip: &Trip<'_, O::Acc>, optics: O, c: &mut Counters) -> [f32; 4] {
         if trip.entered {
             c.rays_hit += 1;
         }
