@@ -216,15 +216,6 @@ impl Region {
         }
     }
 
-    /// The traced pixels as `(row, column)` in the tile, in the order of
-    /// [`Self::each`].
-    #[inline(always)]
-    pub(crate) fn pixels(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
-        self.rows_any
-            .iter()
-            .flat_map(move |r| self.rows[r as usize].iter().map(move |c| (r, c)))
-    }
-
     /// The part of pixel box `[b0, b2] x [b1, b3]` (inclusive) that holds
     /// traced pixels of this item, or `None` when it holds none.
     #[inline(always)]

@@ -1,7 +1,7 @@
 //! The walk's own cases, whole frames on small meshes: media too thick
 //! for the integral's naive form, a ray that only touches the mesh at its
 //! origin, the walk's two compilations (`cpu::Isa`) frame for frame, and
-//! rays walked two at a time against each ray alone.
+//! each ray traced beside the others of its tile against the ray alone.
 
 use super::camera::{Camera, Projection};
 use super::tests::{bits, ea_scene, grid, persp, scene};
@@ -256,7 +256,7 @@ impl Counts {
 
 #[test]
 fn a_ray_traced_beside_others_is_the_ray_traced_alone() {
-    // The walk runs two rays at once, a lane refilled as its ray ends; each
+    // A tile's pixels share its entry fragments, lists and scratch; each
     // ray must come out as it does alone (the only pixel of its frame),
     // value bits and counts. Cases: rays that leave and re-enter, an eye
     // inside the mesh (near starts, then re-entries), early termination,

@@ -38,7 +38,7 @@ use super::project::Bins;
 use super::region::Region;
 use super::stats::Counters;
 use super::store::{SharedOut, Tiles, TILE, TILE_PX};
-use super::walk::{Frag, RayJob, Walker};
+use super::walk::{Frag, Walker};
 
 /// Fragment capacity of one tile's entry buffer (entries per pixel on average).
 const FRAGS_PER_PIXEL: usize = 48;
@@ -191,47 +191,23 @@ impl TileCtx<'_> {
         write: impl Fn(u32, u32, [f32; 4]),
     ) {
         let wk = &self.walker;
-        if !overflow {
-            // Every pixel's entries are in place: trace them two at a time,
-            // started in the region's order (they end, and are written, in
-            // any order).
-            let (counts, rays, sorted) = (&sc.count, &sc.rays, &sc.sorted);
-            let (mut traced, mut entries) = (0u64, 0u64);
-            let mut px = reg.pixels();
-            let next = || {
-                let (r, col) = px.next()?;
-                let lp = local(r, col);
-                let start = if lp == 0 { 0 } else { counts[lp - 1] as usize };
-                let end = counts[lp] as usize;
-                traced += 1;
-                entries += (end - start) as u64;
-                Some(RayJob {
-                    ray: rays[lp],
-                    i: reg.x0 + col,
-                    j: reg.y0 + r,
-                    entries: &sorted[start..end],
-                })
-            };
-            wk.trace_lanes::<P, O, LAZY>(next, write, optics, c, counted);
-            c.rays_traced += traced;
-            c.entries += entries;
-            return;
-        }
-        // Measured fallback: each pixel's entries alone, then its walk.
         reg.each(|r, col| {
             let (i, j) = (reg.x0 + col, reg.y0 + r);
             c.rays_traced += 1;
             let lp = local(r, col);
             let ray = sc.rays[lp];
-            let n = self.pixel_entries::<P, LAZY>(&ray, (i, j), lp, bin, sc, c, counted);
-            c.entries += n as u64;
-            let job = RayJob {
-                ray,
-                i,
-                j,
-                entries: &sc.sorted[..n],
+            let (start, end) = if overflow {
+                // Measured fallback: this pixel's entries alone.
+                let n = self.pixel_entries::<P, LAZY>(&ray, (i, j), lp, bin, sc, c, counted);
+                (0, n)
+            } else {
+                let counts = &sc.count;
+                let s = if lp == 0 { 0 } else { counts[lp - 1] as usize };
+                (s, counts[lp] as usize)
             };
-            write(i, j, wk.trace::<P, O, LAZY>(job, optics, c, counted));
+            c.entries += (end - start) as u64;
+            let v = wk.trace::<P, O, LAZY>(&ray, i, j, &sc.sorted[start..end], optics, c, counted);
+            write(i, j, v);
         });
     }
 

@@ -39,17 +39,8 @@
 //!   the baseline and, where the CPU has it, for AVX2 ([`Isa`], found once
 //!   per renderer; the same IEEE operations, so the same bits), whose
 //!   three-operand instructions spare the two-operand forms' register
-//!   copies; a walk's segments are counted in its lane and added once the
-//!   walk ends.
-//! - A worker walks two rays at once ([`Walker::trace_lanes`]): a step of
-//!   one, then a step of the other, so the loads and the unpredictable
-//!   exit branch of one ray overlap the other's; a ray that is done is
-//!   written and its lane refilled from the tile's next pixel. Each ray
-//!   runs the same operations in the same order as alone, so the images
-//!   are the same bit for bit. With the smaller state above, an exact frame
-//!   takes 12% fewer instructions than with whole vertices and one ray at
-//!   a time, and a few percent less time (the walk waits on its loads and
-//!   branches more than it computes).
+//!   copies; segments are counted in a local
+//!   and added once per walk.
 //! - Entry depths are computed canonically (vertex-id order), so the two
 //!   cells of a face, and a boundary entry and a near-cell start, agree bit
 //!   for bit.
@@ -95,34 +86,6 @@ struct Walk {
     s: [Side; 3],
     t_in: f64,
     s_in: f64,
-}
-
-/// A ray to trace: its ray, pixel and entries.
-#[derive(Clone, Copy)]
-pub(crate) struct RayJob<'e> {
-    pub(crate) ray: Ray,
-    pub(crate) i: u32,
-    pub(crate) j: u32,
-    pub(crate) entries: &'e [Frag],
-}
-
-/// A ray's trace under way: what it gathered and where it is in its
-/// entries.
-#[derive(Clone, Copy)]
-struct Trip<'e, A> {
-    job: RayJob<'e>,
-    acc: A,
-    idx: usize,
-    t_last: f64,
-    entered: bool,
-}
-
-/// A lane of [`Walker::trace_lanes`]: a ray and the walk it is on.
-#[derive(Clone, Copy)]
-struct Lane<'e, A> {
-    trip: Trip<'e, A>,
-    w: Walk,
-    steps: u32,
 }
 
 enum Outcome {
@@ -185,392 +148,246 @@ impl Walker<'_> {
     }
 
     /// Integrate one ray through all its entries.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn trace<P: Proj, O: Optics, const LAZY: bool>(
         &self,
-        job: RayJob<'_>,
+        ray: &Ray,
+        i: u32,
+        j: u32,
+        entries: &[Frag],
         optics: O,
         c: &mut Counters,
         counted: &mut u64,
     ) -> [f32; 4] {
-        let mut out = [0.0; 4];
-        let mut one = Some(job);
-        self.trace_lanes::<P, O, LAZY>(|| one.take(), |_, _, v| out = v, optics, c, counted);
-        out
+        let mut acc = optics.start();
+        let mut cur = if self.near.cells.is_empty() {
+            None
+        } else {
+            self.near_start::<P, LAZY>(ray, i, j, counted)
+        };
+        let mut idx = 0usize;
+        let mut t_last = f64::NEG_INFINITY;
+        let mut entered = false;
+        let delta = 1e-9 * self.k.diag;
+        loop {
+            let w = match cur.take() {
+                Some(w) => w,
+                None => {
+                    while idx < entries.len() && entries[idx].t < t_last - delta {
+                        idx += 1;
+                    }
+                    let Some(e) = entries.get(idx) else { break };
+                    idx += 1;
+                    let f = &self.bfaces[e.face as usize];
+                    let p = f.v.map(|v| self.vc.fetch::<LAZY>(v, &self.k, counted));
+                    let tol = self.k.tol;
+                    let r = p.map(|q| rel::<P>(ray, &q));
+                    let s = [
+                        side::<P>(ray, &p[0], r[0], &p[1], r[1], tol),
+                        side::<P>(ray, &p[1], r[1], &p[2], r[2], tol),
+                        side::<P>(ray, &p[2], r[2], &p[0], r[0], tol),
+                    ];
+                    let (_, s_in) = plucker::hit(&p[0], &p[1], &p[2], s[0], s[1], s[2]);
+                    Walk {
+                        cell: f.cell,
+                        slot: f.slot as usize,
+                        id: f.v,
+                        zs: p.map(|q| q.zs()),
+                        r,
+                        s,
+                        t_in: e.t,
+                        s_in,
+                    }
+                }
+            };
+            if entered {
+                c.reentries += 1;
+            }
+            entered = true;
+            match self.walk_on::<P, O, LAZY>(ray, w, &mut acc, optics, c, counted) {
+                Outcome::Exit(t) => t_last = t,
+                Outcome::Done => break,
+                Outcome::Fail => {
+                    c.failures += 1;
+                    break;
+                }
+            }
+        }
+        if entered {
+            c.rays_hit += 1;
+        }
+        optics.finish(&acc)
     }
 
-    /// Integrate every ray `next` gives, handing each value to `write`
-    /// with its pixel, two rays at a time: a step of each walking ray in
-    /// turn, a lane refilled as soon as its ray is done. Each ray runs
-    /// exactly the operations, in the same order, that it runs alone; only
-    /// the rays' steps are interleaved, so that one ray's loads and branches
-    /// resolve while another's run. The loop of steps is compiled for the
-    /// frame's instruction set ([`Isa`]); a lane's setup (a ray's near start
-    /// or first entry, [`Self::next_lane`]) is out of line, in the
-    /// baseline, as the trace around the walk was before (the same
-    /// operations either way, so the same bits).
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn trace_lanes<'e, P: Proj, O: Optics, const LAZY: bool>(
+    /// [`Self::walk`] compiled for the frame's instruction set ([`Isa`]):
+    /// one branch per entry, the same on every ray of a frame.
+    #[inline(always)]
+    fn walk_on<P: Proj, O: Optics, const LAZY: bool>(
         &self,
-        next: impl FnMut() -> Option<RayJob<'e>>,
-        write: impl FnMut(u32, u32, [f32; 4]),
+        ray: &Ray,
+        w: Walk,
+        acc: &mut O::Acc,
         optics: O,
         c: &mut Counters,
         counted: &mut u64,
-    ) {
+    ) -> Outcome {
         #[inline(never)]
-        fn baseline<'e, P: Proj, O: Optics, const LAZY: bool>(
+        fn baseline<P: Proj, O: Optics, const LAZY: bool>(
             wk: &Walker,
-            io: (
-                impl FnMut() -> Option<RayJob<'e>>,
-                impl FnMut(u32, u32, [f32; 4]),
-            ),
+            (ray, w): (&Ray, Walk),
+            acc: &mut O::Acc,
             optics: O,
             (c, counted): (&mut Counters, &mut u64),
-        ) {
-            wk.lanes::<P, O, LAZY>(io, optics, c, counted)
+        ) -> Outcome {
+            wk.walk::<P, O, LAZY>(ray, w, acc, optics, c, counted)
         }
         #[cfg(target_arch = "x86_64")]
         #[inline(never)]
         #[target_feature(enable = "avx2")]
-        fn avx2<'e, P: Proj, O: Optics, const LAZY: bool>(
+        fn avx2<P: Proj, O: Optics, const LAZY: bool>(
             wk: &Walker,
-            io: (
-                impl FnMut() -> Option<RayJob<'e>>,
-                impl FnMut(u32, u32, [f32; 4]),
-            ),
+            (ray, w): (&Ray, Walk),
+            acc: &mut O::Acc,
             optics: O,
             (c, counted): (&mut Counters, &mut u64),
-        ) {
-            wk.lanes::<P, O, LAZY>(io, optics, c, counted)
+        ) -> Outcome {
+            wk.walk::<P, O, LAZY>(ray, w, acc, optics, c, counted)
         }
         match self.isa {
             // SAFETY: the token says the CPU runs AVX2.
             #[cfg(target_arch = "x86_64")]
             Isa::Avx2(_) => unsafe {
-                avx2::<P, O, LAZY>(self, (next, write), optics, (c, counted))
+                avx2::<P, O, LAZY>(self, (ray, w), acc, optics, (c, counted))
             },
-            Isa::Baseline => baseline::<P, O, LAZY>(self, (next, write), optics, (c, counted)),
+            Isa::Baseline => baseline::<P, O, LAZY>(self, (ray, w), acc, optics, (c, counted)),
         }
     }
 
-    /// The loop of [`Self::trace_lanes`] (inlined into its compilations).
+    /// Walk from `w` until the ray leaves the mesh (inlined into the
+    /// compilations of [`Self::walk_on`]).
     #[inline(always)]
-    fn lanes<'e, P: Proj, O: Optics, const LAZY: bool>(
-        &self,
-        (mut next, mut write): (
-            impl FnMut() -> Option<RayJob<'e>>,
-            impl FnMut(u32, u32, [f32; 4]),
-        ),
-        optics: O,
-        c: &mut Counters,
-        counted: &mut u64,
-    ) {
-        // Two lanes, as two locals: an array of lanes indexed in a loop
-        // kept them in memory, and a lane's steps handled in turn with its
-        // outcome (rather than both steps, then both outcomes) ran 20%
-        // slower than one ray at a time.
-        let mut l0 = self.next_lane::<P, O, LAZY>(&mut next, &mut write, optics, c, counted);
-        let mut l1 = self.next_lane::<P, O, LAZY>(&mut next, &mut write, optics, c, counted);
-        // Both lanes walking: a step of each, then what their outcomes ask.
-        while let (Some(a), Some(b)) = (l0.as_mut(), l1.as_mut()) {
-            let oa = self.step::<P, O, LAZY>(
-                &a.trip.job.ray,
-                &mut a.w,
-                &mut a.steps,
-                &mut a.trip.acc,
-                optics,
-                c,
-                counted,
-            );
-            let ob = self.step::<P, O, LAZY>(
-                &b.trip.job.ray,
-                &mut b.w,
-                &mut b.steps,
-                &mut b.trip.acc,
-                optics,
-                c,
-                counted,
-            );
-            if let Some(o) = oa {
-                self.ended::<P, O, LAZY>(&mut l0, o, (&mut next, &mut write), optics, c, counted);
-            }
-            if let Some(o) = ob {
-                self.ended::<P, O, LAZY>(&mut l1, o, (&mut next, &mut write), optics, c, counted);
-            }
-        }
-        // The one left, on its own.
-        for l in [&mut l0, &mut l1] {
-            while let Some(a) = l.as_mut() {
-                let o = self.step::<P, O, LAZY>(
-                    &a.trip.job.ray,
-                    &mut a.w,
-                    &mut a.steps,
-                    &mut a.trip.acc,
-                    optics,
-                    c,
-                    counted,
-                );
-                if let Some(o) = o {
-                    self.ended::<P, O, LAZY>(l, o, (&mut next, &mut write), optics, c, counted);
-                }
-            }
-        }
-    }
-
-    /// Lane `l`'s walk ended with `o`: on to its ray's next entry, or the
-    /// ray is done, written, and the lane refilled from `next`.
-    #[inline(always)]
-    fn ended<'e, P: Proj, O: Optics, const LAZY: bool>(
-        &self,
-        l: &mut Option<Lane<'e, O::Acc>>,
-        o: Outcome,
-        (next, write): (
-            &mut impl FnMut() -> Option<RayJob<'e>>,
-            &mut impl FnMut(u32, u32, [f32; 4]),
-        ),
-        optics: O,
-        c: &mut Counters,
-        counted: &mut u64,
-    ) {
-        // Called only for a lane that just took a step, so never `None`.
-        let Some(lane) = l else { return };
-        c.segments += u64::from(lane.steps);
-        lane.steps = 0;
-        let again = match o {
-            Outcome::Exit(t) => {
-                lane.trip.t_last = t;
-                self.seek::<P, O, LAZY>(&mut lane.trip, c, counted)
-            }
-            Outcome::Done => None,
-            Outcome::Fail => {
-                c.failures += 1;
-                None
-            }
-        };
-        match again {
-            Some(w) => lane.w = w,
-            None => {
-                let t = &lane.trip;
-                write(t.job.i, t.job.j, self.value::<O>(t, optics, c));
-                *l = self.next_lane::<P, O, LAZY>(next, write, optics, c, counted);
-            }
-        }
-    }
-
-    /// The next ray of `next` that walks, as a lane: rays that enter
-    /// nothing are finished (and written) on the way.
-    #[inline(never)]
-    fn next_lane<'e, P: Proj, O: Optics, const LAZY: bool>(
-        &self,
-        next: &mut impl FnMut() -> Option<RayJob<'e>>,
-        write: &mut impl FnMut(u32, u32, [f32; 4]),
-        optics: O,
-        c: &mut Counters,
-        counted: &mut u64,
-    ) -> Option<Lane<'e, O::Acc>> {
-        while let Some(job) = next() {
-            let mut trip = Trip {
-                job,
-                acc: optics.start(),
-                idx: 0,
-                t_last: f64::NEG_INFINITY,
-                entered: false,
-            };
-            let near = if self.near.cells.is_empty() {
-                None
-            } else {
-                self.near_start::<P, LAZY>(&job.ray, job.i, job.j, counted)
-            };
-            let w = match near {
-                Some(w) => {
-                    trip.entered = true;
-                    Some(w)
-                }
-                None => self.seek::<P, O, LAZY>(&mut trip, c, counted),
-            };
-            match w {
-                Some(w) => return Some(Lane { trip, w, steps: 0 }),
-                None => write(job.i, job.j, self.value::<O>(&trip, optics, c)),
-            }
-        }
-        None
-    }
-
-    /// The walk state of `trip`'s next entry beyond its last exit, if any.
-    #[inline(always)]
-    fn seek<P: Proj, O: Optics, const LAZY: bool>(
-        &self,
-        trip: &mut Trip<'_, O::Acc>,
-        c: &mut Counters,
-        counted: &mut u64,
-    ) -> Option<Walk> {
-        let delta = 1e-9 * self.k.diag;
-        let entries = trip.job.entries;
-        while trip.idx < entries.len() && entries[trip.idx].t < trip.t_last - delta {
-            trip.idx += 1;
-        }
-        let e = entries.get(trip.idx)?;
-        trip.idx += 1;
-        if trip.entered {
-            c.reentries += 1;
-        }
-        trip.entered = true;
-        Some(self.enter::<P, LAZY>(&trip.job.ray, e, counted))
-    }
-
-    /// The walk state of a ray entering at `e`.
-    #[inline(always)]
-    fn enter<P: Proj, const LAZY: bool>(&self, ray: &Ray, e: &Frag, counted: &mut u64) -> Walk {
-        let f = &self.bfaces[e.face as usize];
-        let p = f.v.map(|v| self.vc.fetch::<LAZY>(v, &self.k, counted));
-        let tol = self.k.tol;
-        let r = p.map(|q| rel::<P>(ray, &q));
-        let s = [
-            side::<P>(ray, &p[0], r[0], &p[1], r[1], tol),
-            side::<P>(ray, &p[1], r[1], &p[2], r[2], tol),
-            side::<P>(ray, &p[2], r[2], &p[0], r[0], tol),
-        ];
-        let (_, s_in) = plucker::hit(&p[0], &p[1], &p[2], s[0], s[1], s[2]);
-        Walk {
-            cell: f.cell,
-            slot: f.slot as usize,
-            id: f.v,
-            zs: p.map(|q| q.zs()),
-            r,
-            s,
-            t_in: e.t,
-            s_in,
-        }
-    }
-
-    /// A finished ray's value.
-    #[inline(always)]
-    fn value<O: Optics>(&self, trip: &Trip<'_, O::Acc>, optics: O, c: &mut Counters) -> [f32; 4] {
-        if trip.entered {
-            c.rays_hit += 1;
-        }
-        optics.finish(&trip.acc)
-    }
-
-    /// One step of the walk from `w` (its cell, entry face, depth and
-    /// scalar) into the next cell, which it makes `w`'s; `Some` when the
-    /// ray leaves the mesh, is done, or fails. `steps` counts the steps
-    /// taken (inlined into every walk loop).
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    fn step<P: Proj, O: Optics, const LAZY: bool>(
+    fn walk<P: Proj, O: Optics, const LAZY: bool>(
         &self,
         ray: &Ray,
-        w: &mut Walk,
-        steps: &mut u32,
+        mut w: Walk,
         acc: &mut O::Acc,
         optics: O,
         c: &mut Counters,
         counted: &mut u64,
-    ) -> Option<Outcome> {
+    ) -> Outcome {
         let tol = self.k.tol;
-        *steps += 1;
-        if *steps > self.k.step_limit {
-            *steps -= 1;
-            return Some(Outcome::Fail);
-        }
-        let cv = self.cells.verts(w.cell);
-        if LAZY && self.vc.first_reach(w.cell, self.k.epoch) {
-            c.cells += 1;
-        }
-        // `& 3` says what the slot is (0..4), sparing a bounds check.
-        let vid = self.cells.vert(w.cell, w.slot & 3);
-        let v = self.vc.fetch::<LAZY>(vid, &self.k, counted);
-        let rv = rel::<P>(ray, &v);
-        // An entry face with all three sides too close to call holds
-        // the ray in its plane: its crossing is anywhere along the
-        // overlap, so a tie on the shared edge says nothing about the
-        // step's length.
-        let flat_in = w.s[0] + w.s[1] + w.s[2] < DEGENERATE;
-        // Sides of the edges from the new vertex to the entry triple.
-        let sv = [
-            self.side_to::<P, LAZY>(ray, &v, rv, (w.id[0], w.r[0]), tol, counted),
-            self.side_to::<P, LAZY>(ray, &v, rv, (w.id[1], w.r[1]), tol, counted),
-            self.side_to::<P, LAZY>(ray, &v, rv, (w.id[2], w.r[2]), tol, counted),
-        ];
-        // The exit face is the other face the line passes through: the
-        // one opposite triple vertex k, made of v and the other two.
-        // Vertex k is replaced by v in place: the triple stays a
-        // positive cycle, and only the two sides at slot k change; the
-        // third is the side of the edge the entry and exit faces share.
-        let (opp, shared);
-        if sv[1] > 0.0 && sv[2] < 0.0 {
-            opp = w.id[0];
-            w.s[2] = -sv[2];
-            w.s[0] = sv[1];
-            shared = w.s[1];
-            w.id[0] = vid;
-            w.zs[0] = v.zs();
-            w.r[0] = rv;
-        } else if sv[2] > 0.0 && sv[0] < 0.0 {
-            opp = w.id[1];
-            w.s[0] = -sv[0];
-            w.s[1] = sv[2];
-            shared = w.s[2];
-            w.id[1] = vid;
-            w.zs[1] = v.zs();
-            w.r[1] = rv;
-        } else if sv[0] > 0.0 && sv[1] < 0.0 {
-            opp = w.id[2];
-            w.s[1] = -sv[1];
-            w.s[2] = sv[0];
-            shared = w.s[0];
-            w.id[2] = vid;
-            w.zs[2] = v.zs();
-            w.r[2] = rv;
-        } else {
-            *steps -= 1;
-            return Some(Outcome::Fail);
-        }
-        let sum = w.s[0] + w.s[1] + w.s[2];
-        let (t_out, s_out) = if sum < DEGENERATE || (near_edge(shared) && !flat_in) {
-            // All three sides too close to call: the ray lies in the
-            // exit face's plane, where any depth along the overlap is the
-            // crossing. Taking the entry depth keeps the ray's total length
-            // (the next cell gets it) and never runs past the true exit.
-            // Or the ray meets the shared edge's line (within rounding)
-            // and lies in neither face's plane: both faces are crossed
-            // at that one point, so the exit is the entry.
-            (w.t_in, w.s_in)
-        } else {
-            let (z, s_out) =
-                plucker::hit_sum(w.zs[0], w.zs[1], w.zs[2], w.s[0], w.s[1], w.s[2], sum);
-            (z * ray.t_scale, s_out)
-        };
-        // Clip to the part in front of the ray origin.
-        if t_out > 0.0 {
-            let (t0, s0) = if w.t_in < 0.0 {
-                let u = -w.t_in / (t_out - w.t_in);
-                (0.0, w.s_in + (s_out - w.s_in) * u)
+        // Segments are counted here and added once on return.
+        let mut steps = 0u32;
+        // The cell, its slot opposite the entry face and the entry depth
+        // and scalar, as locals the compiler keeps in registers (as fields
+        // of the walk state they went through the stack each step).
+        let (mut cur, mut slot, mut t_in, mut s_in) = (w.cell, w.slot, w.t_in, w.s_in);
+        let out = loop {
+            steps += 1;
+            if steps > self.k.step_limit {
+                steps -= 1;
+                break Outcome::Fail;
+            }
+            let cv = self.cells.verts(cur);
+            if LAZY && self.vc.first_reach(cur, self.k.epoch) {
+                c.cells += 1;
+            }
+            // `& 3` says what the slot is (0..4), sparing a bounds check.
+            let vid = self.cells.vert(cur, slot & 3);
+            let v = self.vc.fetch::<LAZY>(vid, &self.k, counted);
+            let rv = rel::<P>(ray, &v);
+            // An entry face with all three sides too close to call holds
+            // the ray in its plane: its crossing is anywhere along the
+            // overlap, so a tie on the shared edge says nothing about the
+            // step's length.
+            let flat_in = w.s[0] + w.s[1] + w.s[2] < DEGENERATE;
+            // Sides of the edges from the new vertex to the entry triple.
+            let sv = [
+                self.side_to::<P, LAZY>(ray, &v, rv, (w.id[0], w.r[0]), tol, counted),
+                self.side_to::<P, LAZY>(ray, &v, rv, (w.id[1], w.r[1]), tol, counted),
+                self.side_to::<P, LAZY>(ray, &v, rv, (w.id[2], w.r[2]), tol, counted),
+            ];
+            // The exit face is the other face the line passes through: the
+            // one opposite triple vertex k, made of v and the other two.
+            // Vertex k is replaced by v in place: the triple stays a
+            // positive cycle, and only the two sides at slot k change; the
+            // third is the side of the edge the entry and exit faces share.
+            let (opp, shared);
+            if sv[1] > 0.0 && sv[2] < 0.0 {
+                opp = w.id[0];
+                w.s[2] = -sv[2];
+                w.s[0] = sv[1];
+                shared = w.s[1];
+                w.id[0] = vid;
+                w.zs[0] = v.zs();
+                w.r[0] = rv;
+            } else if sv[2] > 0.0 && sv[0] < 0.0 {
+                opp = w.id[1];
+                w.s[0] = -sv[0];
+                w.s[1] = sv[2];
+                shared = w.s[2];
+                w.id[1] = vid;
+                w.zs[1] = v.zs();
+                w.r[1] = rv;
+            } else if sv[0] > 0.0 && sv[1] < 0.0 {
+                opp = w.id[2];
+                w.s[1] = -sv[1];
+                w.s[2] = sv[0];
+                shared = w.s[0];
+                w.id[2] = vid;
+                w.zs[2] = v.zs();
+                w.r[2] = rv;
             } else {
-                (w.t_in, w.s_in)
+                steps -= 1;
+                break Outcome::Fail;
+            }
+            let sum = w.s[0] + w.s[1] + w.s[2];
+            let (t_out, s_out) = if sum < DEGENERATE || (near_edge(shared) && !flat_in) {
+                // All three sides too close to call: the ray lies in the
+                // exit face's plane, where any depth along the overlap is the
+                // crossing. Taking the entry depth keeps the ray's total length
+                // (the next cell gets it) and never runs past the true exit.
+                // Or the ray meets the shared edge's line (within rounding)
+                // and lies in neither face's plane: both faces are crossed
+                // at that one point, so the exit is the entry.
+                (t_in, s_in)
+            } else {
+                let (z, s_out) =
+                    plucker::hit_sum(w.zs[0], w.zs[1], w.zs[2], w.s[0], w.s[1], w.s[2], sum);
+                (z * ray.t_scale, s_out)
             };
-            optics.segment(acc, self.tf, s0, s_out, (t_out - t0).max(0.0));
-        }
-        if optics.done(acc) {
-            return Some(Outcome::Done);
-        }
-        // The cell slot of the vertex opposite the exit face.
-        // Opp is one of the four (a vertex of the entry face), so at
-        // most one term is set; `& 3` spares the bounds check.
-        let jslot =
-            ((cv[1] == opp) as usize + 2 * (cv[2] == opp) as usize + 3 * (cv[3] == opp) as usize)
+            // Clip to the part in front of the ray origin.
+            if t_out > 0.0 {
+                let (t0, s0) = if t_in < 0.0 {
+                    let u = -t_in / (t_out - t_in);
+                    (0.0, s_in + (s_out - s_in) * u)
+                } else {
+                    (t_in, s_in)
+                };
+                optics.segment(acc, self.tf, s0, s_out, (t_out - t0).max(0.0));
+            }
+            if optics.done(acc) {
+                break Outcome::Done;
+            }
+            // The cell slot of the vertex opposite the exit face.
+            // Opp is one of the four (a vertex of the entry face), so at
+            // most one term is set; `& 3` spares the bounds check.
+            let jslot = ((cv[1] == opp) as usize
+                + 2 * (cv[2] == opp) as usize
+                + 3 * (cv[3] == opp) as usize)
                 & 3;
-        let nb = self.cells.neighbor(w.cell, jslot);
-        let t_next = t_out.max(w.t_in);
-        let Some((next, back)) = nb.get() else {
-            return Some(Outcome::Exit(t_next));
+            let nb = self.cells.neighbor(cur, jslot);
+            let t_next = t_out.max(t_in);
+            let Some((next, back)) = nb.get() else {
+                break Outcome::Exit(t_next);
+            };
+            cur = next.0;
+            slot = back;
+            t_in = t_next;
+            s_in = s_out;
         };
-        w.cell = next.0;
-        w.slot = back;
-        w.t_in = t_next;
-        w.s_in = s_out;
-        None
+        c.segments += steps as u64;
+        out
     }
 
     /// [`side`] of the edge from the new vertex `v` (offset `rv`) to the
