@@ -244,12 +244,25 @@ fn exact_side(x: f64, y: f64, ax: f64, ay: f64, aw: f64, bx: f64, by: f64, bw: f
 /// `side(b, a)` is bit for bit `-side(a, b)`, which a unit test checks.
 #[inline(always)]
 pub fn side<P: Proj>(ray: &Ray, a: &FVert, ra: Rel, b: &FVert, rb: Rel, tol: f64) -> Side {
-    let v = ra[0] * rb[1] - ra[1] * rb[0];
-    if v.abs() > tol {
-        v
-    } else {
-        exact_side(ray.x, ray.y, a.x, a.y, P::w(a.z), b.x, b.y, P::w(b.z))
+    match fast_side(ra, rb, tol) {
+        Some(v) => v,
+        None => exact_side_of::<P>(ray, a, b),
     }
+}
+
+/// The fast product of [`side`], when the error bound `tol` trusts it:
+/// the one filter every side goes through.
+#[inline(always)]
+pub fn fast_side(ra: Rel, rb: Rel, tol: f64) -> Option<Side> {
+    let v = ra[0] * rb[1] - ra[1] * rb[0];
+    (v.abs() > tol).then_some(v)
+}
+
+/// The exact, perturbed side of [`side`], for a product [`fast_side`]
+/// could not decide.
+#[inline(always)]
+pub fn exact_side_of<P: Proj>(ray: &Ray, a: &FVert, b: &FVert) -> Side {
+    exact_side(ray.x, ray.y, a.x, a.y, P::w(a.z), b.x, b.y, P::w(b.z))
 }
 
 /// A forward error bound for the fast side evaluation: camera coordinates

@@ -404,11 +404,9 @@ impl Walker<'_> {
         tol: f64,
         counted: &mut u64,
     ) -> Side {
-        let x = rv[0] * r[1] - rv[1] * r[0];
-        if x.abs() > tol {
-            x
-        } else {
-            self.side_exact::<P, LAZY>(ray, (v.x, v.y, v.z), rv, (id, r), counted)
+        match plucker::fast_side(rv, r, tol) {
+            Some(x) => x,
+            None => self.side_exact::<P, LAZY>(ray, (v.x, v.y, v.z), id, counted),
         }
     }
 
@@ -420,13 +418,12 @@ impl Walker<'_> {
         &self,
         ray: &Ray,
         (x, y, z): (f64, f64, f64),
-        rv: Rel,
-        (id, r): (u32, Rel),
+        id: u32,
         counted: &mut u64,
     ) -> Side {
         let v = FVert { x, y, z, s: 0.0 };
         let b = self.vc.fetch::<LAZY>(id, &self.k, counted);
-        side::<P>(ray, &v, rv, &b, r, self.k.tol)
+        plucker::exact_side_of::<P>(ray, &v, &b)
     }
 
     /// The walk state of a ray whose origin lies inside the mesh, or `None`.
